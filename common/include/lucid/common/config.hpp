@@ -1,0 +1,194 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The one configuration of a lucid process set. Every process reads the same TOML file(s)
+// (config/bench.toml), so physical parameters are written once. Every key is registered in a
+// ConfigSchema with its unit, range and help; unknown keys and bad values are errors that name
+// the key, the value and what is allowed. Command-line options `--section.key VALUE` override
+// the files. Setup-time only: this header throws lucid::ConfigError, never on a hot path.
+
+#include <cmath>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace CLI {
+class App;
+}
+
+namespace lucid {
+
+/// Thrown at process setup for any bad option, file or value; main prints it and exits 2.
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Robot-side cart (thesis §2.1, m_r).
+struct RobotParams {
+  double mass_kg = 16.0;                    ///< m_r, kg
+  double viscous_friction_n_s_per_m = 0.0;  ///< b_r, viscous friction to ground, N·s/m
+};
+
+/// Human-side mass (thesis §2.1, m_h).
+struct HumanParams {
+  double mass_kg = 8.9;  ///< m_h, kg
+};
+
+/// The strap between them: f_i = K (x_r - x_h) + c (xd_r - xd_h).
+struct CouplingParams {
+  double stiffness_n_per_m = 10000.0;  ///< K, N/m
+  double damping_n_s_per_m = 175.0;    ///< c, N·s/m
+};
+
+/// Linear motor driving the robot cart.
+struct ActuatorParams {
+  double force_limit_n = 250.0;      ///< symmetric saturation, N
+  double bandwidth_hz = 0.0;         ///< 2nd-order actuator natural frequency, Hz; 0 = ideal
+  double damping_ratio = 0.7;        ///< 2nd-order actuator damping ratio, 1
+  double command_timeout_s = 0.002;  ///< no command for this long: the drive applies 0 N, s
+};
+
+/// The real-time loop of the interface board.
+struct LoopParams {
+  double rate_hz = 5000.0;  ///< control tick rate, Hz
+};
+
+/// Sensors of the bench (what the plant simulator emulates).
+struct SensorParams {
+  double imu_rate_hz = 400.0;                   ///< IMU output rate, Hz (accelerations)
+  double encoder_resolution_m = 1e-6;           ///< position quantisation step, m
+  double velocity_noise_m_per_s = 1e-3;         ///< velocity noise std, m/s
+  double acceleration_noise_m_per_s2 = 0.05;    ///< IMU noise std, m/s^2
+  double force_noise_n = 0.5;                   ///< load cell noise std, N
+  double delay_s = 0.0;                         ///< measurement delay of every channel, s
+  bool load_cell_fitted = true;                 ///< the bench has a load cell in the coupling
+  bool human_sensors_fitted = true;             ///< x_h, xd_h, xdd_h are measured
+};
+
+/// Human force profile f_h(t) = offset + sum_k a_k sin(2 pi f_k t + phi_k).
+struct HumanForceParams {
+  double offset_n = 0.0;
+  std::vector<double> amplitudes_n{30.0, 12.0, 5.0};
+  std::vector<double> frequencies_hz{0.5, 1.3, 2.9};
+  std::vector<double> phases_rad{M_PI_2, -M_PI_2, M_PI_2};  // zero-mean momentum: no drift
+};
+
+/// Plant simulator process.
+struct PlantSimParams {
+  int64_t seed = 1;                     ///< RNG seed of the sensor noise
+  int64_t substeps = 4;                 ///< RK4 sub-steps per tick
+  double initial_force_n = 0.0;         ///< spring preload at t = 0, N
+  double duration_s = 10.0;             ///< experiment length, s (0 = until stopped)
+  std::string clock = "realtime";       ///< "realtime" or "lockstep"
+  double lockstep_timeout_s = 0.5;      ///< lockstep: wait this long for a command, s
+  double startup_timeout_s = 20.0;      ///< wait this long for the first command, s (0 = no wait)
+};
+
+/// Estimator process (bench model with a random-walk human force state).
+struct EstimatorParams {
+  std::string model = "bench_random_walk";
+  /// Measurements the filter may use (names of sensor_sample_t fields); a row is used only
+  /// when the sample also marks it valid and fresh.
+  std::vector<std::string> measurements{"x_r", "xd_r", "xdd_r", "x_h", "xd_h", "xdd_h"};
+  double position_std_m = 1e-6;              ///< R: position measurement std, m
+  double velocity_std_m_per_s = 1e-3;        ///< R: velocity measurement std, m/s
+  double acceleration_std_m_per_s2 = 0.05;   ///< R: acceleration measurement std, m/s^2
+  double force_std_n = 0.5;                  ///< R: load cell std, N
+  double human_force_rate_std_n_per_s = 2000.0;  ///< Q: random-walk intensity of f_h, N/sqrt(s)
+  double acceleration_process_std_m_per_s2 = 0.5;  ///< Q: unmodelled acceleration, m/s^2 per sqrt(s)
+  double initial_force_std_n = 50.0;          ///< P0: std of the initial human force, N
+  double stale_after_s = 0.002;               ///< input older than this is flagged stale, s
+};
+
+/// Controller process (thesis §2.2: FF + PI acceleration + PD force feedback).
+struct ControllerParams {
+  std::string mode = "full";        ///< "disabled" (passive), "ff", "ff_acc" or "full"
+  double kp_acc_kg = 0.0;           ///< K_p,a, N/(m/s^2)
+  double ki_acc_n_s_per_m = 300.0;  ///< K_i,a, N/(m/s)
+  double kp_force = 1.0;            ///< K_p,f, N/N
+  double kd_force_s = 0.08;         ///< K_d,f, N/(N/s)
+  double slew_rate_n_per_s = 0.0;   ///< |df_r/dt| limit, N/s (0 = none)
+  std::string signal_source = "estimate";  ///< accelerations/velocities: "estimate" or "sensor"
+  double status_rate_hz = 10.0;     ///< controller_status_t rate, Hz
+};
+
+/// Everything, in one struct; sections map to [robot], [human], ... in the TOML file.
+struct SystemConfig {
+  RobotParams robot;
+  HumanParams human;
+  CouplingParams coupling;
+  ActuatorParams actuator;
+  LoopParams loop;
+  SensorParams sensors;
+  HumanForceParams human_force;
+  PlantSimParams plant_sim;
+  EstimatorParams estimator;
+  ControllerParams controller;
+};
+
+/// One configurable value: its key, unit, help and how to parse and check it.
+struct ConfigEntry {
+  std::string key;   ///< "section.name"
+  std::string unit;  ///< e.g. "kg", "" for none
+  std::string help;
+  std::string allowed;  ///< human-readable allowed range or set, for error messages
+  /// Parses `inputs` (one string for scalars, one per element for arrays), checks and stores.
+  /// Throws ConfigError with a message that does not yet name the key (the caller adds it).
+  std::function<void(const std::vector<std::string>& inputs)> assign;
+  std::function<std::string()> show;  ///< current value as TOML text
+};
+
+/// The registry of every key of a SystemConfig (bound to one instance).
+class ConfigSchema {
+ public:
+  explicit ConfigSchema(SystemConfig& config);
+
+  [[nodiscard]] const std::vector<ConfigEntry>& entries() const { return entries_; }
+  [[nodiscard]] const ConfigEntry* find(const std::string& key) const;
+
+  /// Applies one TOML file. Unknown keys and bad values throw ConfigError naming file and key.
+  void apply_file(const std::string& path);
+  /// Applies TOML text (for tests); `origin` names it in error messages.
+  void apply_text(const std::string& text, const std::string& origin);
+  /// Sets one key from a command-line string (array: "1,2,3" or "[1, 2, 3]").
+  void apply_value(const std::string& key, const std::string& value, const std::string& origin);
+
+  /// The whole configuration as TOML (what a run really used, for logs and run records).
+  [[nodiscard]] std::string to_toml() const;
+
+ private:
+  std::vector<ConfigEntry> entries_;
+  std::map<std::string, std::size_t> index_;
+  void add(ConfigEntry entry);
+};
+
+/// Cross-field checks (e.g. the IMU rate may not exceed the loop rate). Throws ConfigError.
+void validate(const SystemConfig& config);
+
+/// Adds `--config FILE` (repeatable) and `--section.key VALUE` for every key of the given
+/// sections to `app`. After app.parse(), call CliConfig::resolve().
+class CliConfig {
+ public:
+  CliConfig(CLI::App& app, SystemConfig& config, const std::vector<std::string>& cli_sections);
+  /// Files first (in the order given; config/bench.toml of the source tree when none is
+  /// given and it exists), then command-line overrides, then validate(). Throws ConfigError.
+  void resolve();
+  [[nodiscard]] const std::vector<std::string>& files_used() const { return files_used_; }
+  [[nodiscard]] const ConfigSchema& schema() const { return schema_; }
+
+ private:
+  SystemConfig& config_;
+  ConfigSchema schema_;
+  std::vector<std::string> files_;
+  std::vector<std::string> files_used_;
+  std::map<std::string, std::string> overrides_;
+  CLI::App& app_;
+};
+
+/// Path of config/bench.toml in the source tree this binary was built from.
+[[nodiscard]] std::string default_config_path();
+
+}  // namespace lucid

@@ -1,0 +1,37 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// What every lucid process main shares: common options, logging, stop signals, and the one
+// place that turns setup exceptions into a clear message and an exit code.
+
+#include <functional>
+#include <string>
+
+namespace CLI {
+class App;
+}
+
+namespace lucid {
+
+struct CommonOptions {
+  std::string lcm_url = "udpm://239.255.76.67:7667?ttl=0";
+  std::string channel_prefix;
+  std::string log_level = "info";
+};
+
+/// Adds --lcm-url, --channel-prefix and --log-level.
+void add_common_options(CLI::App& app, CommonOptions& options);
+
+/// Sets spdlog's default logger for process `name` (level from --log-level, then SPDLOG_LEVEL).
+void setup_logging(const std::string& name, const std::string& level);
+
+/// Installs SIGINT/SIGTERM handlers that set a flag (and nothing else).
+void install_stop_signals();
+[[nodiscard]] bool stop_requested();
+/// For tests and for processes that decide to stop by themselves.
+void request_stop();
+
+/// Runs `body`; setup errors (lucid::ConfigError, CLI11 errors) print one line and give 2,
+/// any other exception prints one line and gives 1.
+int run_process(const std::string& name, const std::function<int()>& body);
+
+}  // namespace lucid

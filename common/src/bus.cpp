@@ -1,0 +1,60 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/common/bus.hpp"
+
+#include <sys/select.h>
+
+#include <cerrno>
+#include <chrono>
+
+#include "lucid/common/config.hpp"
+
+namespace lucid {
+
+std::string lcm_url_with_buffers(const std::string& url) {
+  if (url.rfind("udpm://", 0) != 0 || url.find("recv_buf_size") != std::string::npos) return url;
+  // 2 MiB: no loss up to ~250 k msgs/s on this class of machine (capped by net.core.rmem_max).
+  return url + (url.find('?') == std::string::npos ? "?" : "&") + "recv_buf_size=2097152";
+}
+
+int64_t wall_utime() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+int64_t monotonic_us() {
+  return std::chrono::duration_cast<std::chrono::microseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+Bus::Bus(const std::string& url) : url_(lcm_url_with_buffers(url)), lcm_(url_) {
+  if (!lcm_.good()) {
+    throw ConfigError("--lcm-url '" + url_ +
+                      "': LCM could not start (is there a multicast route? e.g. "
+                      "'ip route add 224.0.0.0/4 dev lo')");
+  }
+}
+
+Bus::~Bus() = default;
+
+int Bus::handle_for(int64_t timeout_us) {
+  const int fd = lcm_.getFileno();
+  int handled = 0;
+  int64_t wait_us = timeout_us < 0 ? 0 : timeout_us;
+  for (;;) {
+    fd_set fds;
+    FD_ZERO(&fds);
+    FD_SET(fd, &fds);
+    timeval tv{};
+    tv.tv_sec = static_cast<time_t>(wait_us / 1000000);
+    tv.tv_usec = static_cast<suseconds_t>(wait_us % 1000000);
+    const int ready = select(fd + 1, &fds, nullptr, nullptr, &tv);
+    if (ready <= 0) return handled;  // timeout, or EINTR from a signal: the caller checks stop
+    if (lcm_.handle() != 0) return handled;
+    ++handled;
+    wait_us = 0;  // drain whatever else is already queued, then return
+  }
+}
+
+}  // namespace lucid

@@ -1,0 +1,408 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/common/config.hpp"
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <limits>
+#include <sstream>
+
+#include "lucid/common/toml_lite.hpp"
+
+#ifndef LUCID_SOURCE_DIR
+#error "LUCID_SOURCE_DIR must be defined by the build"
+#endif
+
+namespace lucid {
+namespace {
+
+std::string format_double(double v) {
+  std::ostringstream os;
+  os.precision(17);
+  os << v;
+  std::string s = os.str();
+  // Keep it a TOML float, not an integer.
+  if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+  return s;
+}
+
+std::string join(const std::vector<std::string>& parts, const std::string& sep) {
+  std::string out;
+  for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? sep : "") + parts[i];
+  return out;
+}
+
+double parse_double(const std::string& text) {
+  if (text.empty()) throw ConfigError("empty value, expected a number");
+  errno = 0;
+  char* end = nullptr;
+  const double v = std::strtod(text.c_str(), &end);
+  if (end != text.c_str() + text.size() || errno == ERANGE) {
+    throw ConfigError("'" + text + "' is not a number");
+  }
+  if (!std::isfinite(v)) throw ConfigError("'" + text + "' is not a finite number");
+  return v;
+}
+
+int64_t parse_int(const std::string& text) {
+  if (text.empty()) throw ConfigError("empty value, expected an integer");
+  errno = 0;
+  char* end = nullptr;
+  const long long v = std::strtoll(text.c_str(), &end, 10);
+  if (end != text.c_str() + text.size() || errno == ERANGE) {
+    throw ConfigError("'" + text + "' is not an integer");
+  }
+  return static_cast<int64_t>(v);
+}
+
+bool parse_bool(const std::string& text) {
+  if (text == "true") return true;
+  if (text == "false") return false;
+  throw ConfigError("'" + text + "' is not a boolean (allowed: true, false)");
+}
+
+const std::string& single(const std::vector<std::string>& inputs) {
+  if (inputs.size() != 1) throw ConfigError("expected one value, got an array");
+  return inputs.front();
+}
+
+struct Range {
+  double min;
+  double max;
+  bool min_open = false;  // true: (min, ...
+};
+
+std::string describe(const Range& r, const std::string& unit) {
+  std::ostringstream os;
+  os << (r.min_open ? "(" : "[") << r.min << ", " << r.max << "]" << (unit.empty() ? "" : " " + unit);
+  return os.str();
+}
+
+void check_range(double v, const Range& r, const std::string& unit) {
+  const bool low_ok = r.min_open ? v > r.min : v >= r.min;
+  if (!low_ok || v > r.max) {
+    throw ConfigError("value " + format_double(v) + " is out of range, allowed " + describe(r, unit));
+  }
+}
+
+std::vector<std::string> split_cli_array(const std::string& text) {
+  std::string body = text;
+  if (body.size() >= 2 && body.front() == '[' && body.back() == ']') {
+    body = body.substr(1, body.size() - 2);
+  }
+  std::vector<std::string> out;
+  std::string part;
+  std::istringstream in(body);
+  while (std::getline(in, part, ',')) {
+    const auto b = part.find_first_not_of(" \t\"");
+    const auto e = part.find_last_not_of(" \t\"");
+    out.push_back(b == std::string::npos ? std::string{} : part.substr(b, e - b + 1));
+  }
+  if (out.size() == 1 && out.front().empty()) out.clear();
+  return out;
+}
+
+}  // namespace
+
+std::string default_config_path() { return std::string(LUCID_SOURCE_DIR) + "/config/bench.toml"; }
+
+void ConfigSchema::add(ConfigEntry entry) {
+  index_[entry.key] = entries_.size();
+  entries_.push_back(std::move(entry));
+}
+
+ConfigSchema::ConfigSchema(SystemConfig& c) {
+  const auto number = [this](const std::string& key, double& target, Range range,
+                             const std::string& unit, const std::string& help) {
+    add({key, unit, help, describe(range, unit),
+         [&target, range, unit](const std::vector<std::string>& in) {
+           const double v = parse_double(single(in));
+           check_range(v, range, unit);
+           target = v;
+         },
+         [&target] { return format_double(target); }});
+  };
+  const auto integer = [this](const std::string& key, int64_t& target, int64_t min, int64_t max,
+                              const std::string& help) {
+    add({key, "", help, "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
+         [&target, min, max](const std::vector<std::string>& in) {
+           const int64_t v = parse_int(single(in));
+           if (v < min || v > max) {
+             throw ConfigError("value " + std::to_string(v) + " is out of range, allowed [" +
+                               std::to_string(min) + ", " + std::to_string(max) + "]");
+           }
+           target = v;
+         },
+         [&target] { return std::to_string(target); }});
+  };
+  const auto flag = [this](const std::string& key, bool& target, const std::string& help) {
+    add({key, "", help, "true or false",
+         [&target](const std::vector<std::string>& in) { target = parse_bool(single(in)); },
+         [&target] { return std::string(target ? "true" : "false"); }});
+  };
+  const auto choice = [this](const std::string& key, std::string& target,
+                             std::vector<std::string> allowed, const std::string& help) {
+    const std::string allowed_text = "one of: " + join(allowed, ", ");
+    add({key, "", help, allowed_text,
+         [&target, allowed, allowed_text](const std::vector<std::string>& in) {
+           const std::string& v = single(in);
+           if (std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
+             throw ConfigError("'" + v + "' is not allowed, " + allowed_text);
+           }
+           target = v;
+         },
+         [&target] { return "\"" + target + "\""; }});
+  };
+  const auto numbers = [this](const std::string& key, std::vector<double>& target, Range range,
+                              const std::string& unit, const std::string& help) {
+    add({key, unit, help, "array of up to 16 numbers in " + describe(range, unit),
+         [&target, range, unit](const std::vector<std::string>& in) {
+           if (in.size() > 16) throw ConfigError("array has " + std::to_string(in.size()) + " elements, at most 16 allowed");
+           std::vector<double> out;
+           for (std::size_t i = 0; i < in.size(); ++i) {
+             try {
+               const double v = parse_double(in[i]);
+               check_range(v, range, unit);
+               out.push_back(v);
+             } catch (const ConfigError& e) {
+               throw ConfigError("element " + std::to_string(i) + ": " + e.what());
+             }
+           }
+           target = out;
+         },
+         [&target] {
+           std::vector<std::string> parts;
+           for (const double v : target) parts.push_back(format_double(v));
+           return "[" + join(parts, ", ") + "]";
+         }});
+  };
+  const auto names = [this](const std::string& key, std::vector<std::string>& target,
+                            std::vector<std::string> allowed, const std::string& help) {
+    const std::string allowed_text = "array of distinct names from: " + join(allowed, ", ");
+    add({key, "", help, allowed_text,
+         [&target, allowed, allowed_text](const std::vector<std::string>& in) {
+           for (std::size_t i = 0; i < in.size(); ++i) {
+             if (std::find(allowed.begin(), allowed.end(), in[i]) == allowed.end()) {
+               throw ConfigError("element " + std::to_string(i) + " '" + in[i] + "' is not allowed, " + allowed_text);
+             }
+             if (std::find(in.begin(), in.begin() + static_cast<std::ptrdiff_t>(i), in[i]) != in.begin() + static_cast<std::ptrdiff_t>(i)) {
+               throw ConfigError("element " + std::to_string(i) + " '" + in[i] + "' appears twice");
+             }
+           }
+           target = in;
+         },
+         [&target] {
+           std::vector<std::string> parts;
+           for (const auto& v : target) parts.push_back("\"" + v + "\"");
+           return "[" + join(parts, ", ") + "]";
+         }});
+  };
+  constexpr double big = 1e6;
+
+  number("robot.mass_kg", c.robot.mass_kg, {0, 1000, true}, "kg", "robot mass m_r");
+  number("robot.viscous_friction_n_s_per_m", c.robot.viscous_friction_n_s_per_m, {0, 1e4}, "N*s/m",
+         "viscous friction of the robot cart to ground");
+  number("human.mass_kg", c.human.mass_kg, {0, 1000, true}, "kg", "human mass m_h");
+  number("coupling.stiffness_n_per_m", c.coupling.stiffness_n_per_m, {0, 1e7, true}, "N/m",
+         "strap stiffness K");
+  number("coupling.damping_n_s_per_m", c.coupling.damping_n_s_per_m, {0, 1e5}, "N*s/m",
+         "strap damping c");
+  number("actuator.force_limit_n", c.actuator.force_limit_n, {0, 1e5, true}, "N",
+         "actuator force saturation (symmetric)");
+  number("actuator.bandwidth_hz", c.actuator.bandwidth_hz, {0, 1e4}, "Hz",
+         "2nd-order actuator natural frequency (0 = ideal actuator)");
+  number("actuator.damping_ratio", c.actuator.damping_ratio, {0, 10, true}, "",
+         "2nd-order actuator damping ratio");
+  number("actuator.command_timeout_s", c.actuator.command_timeout_s, {0, 10, true}, "s",
+         "no command for this long: the drive applies zero force");
+  number("loop.rate_hz", c.loop.rate_hz, {10, 100000}, "Hz", "control tick rate");
+  number("sensors.imu_rate_hz", c.sensors.imu_rate_hz, {0, 100000, true}, "Hz", "IMU sample rate");
+  number("sensors.encoder_resolution_m", c.sensors.encoder_resolution_m, {0, 0.01}, "m",
+         "encoder quantisation step (0 = none)");
+  number("sensors.velocity_noise_m_per_s", c.sensors.velocity_noise_m_per_s, {0, 10}, "m/s",
+         "velocity noise std");
+  number("sensors.acceleration_noise_m_per_s2", c.sensors.acceleration_noise_m_per_s2, {0, 100},
+         "m/s^2", "IMU acceleration noise std");
+  number("sensors.force_noise_n", c.sensors.force_noise_n, {0, 1000}, "N", "load cell noise std");
+  number("sensors.delay_s", c.sensors.delay_s, {0, 1}, "s", "measurement delay of every channel");
+  flag("sensors.load_cell_fitted", c.sensors.load_cell_fitted, "a load cell measures f_i");
+  flag("sensors.human_sensors_fitted", c.sensors.human_sensors_fitted,
+       "human-side encoder and IMU are fitted");
+  number("human_force.offset_n", c.human_force.offset_n, {-1e4, 1e4}, "N", "constant human force");
+  numbers("human_force.amplitudes_n", c.human_force.amplitudes_n, {-1e4, 1e4}, "N",
+          "amplitudes of the human force sines");
+  numbers("human_force.frequencies_hz", c.human_force.frequencies_hz, {0, 1000}, "Hz",
+          "frequencies of the human force sines");
+  numbers("human_force.phases_rad", c.human_force.phases_rad, {-100, 100}, "rad",
+          "phases of the human force sines");
+  integer("plant_sim.seed", c.plant_sim.seed, 0, std::numeric_limits<int64_t>::max(),
+          "seed of the sensor-noise RNG");
+  integer("plant_sim.substeps", c.plant_sim.substeps, 1, 1000, "RK4 sub-steps per tick");
+  number("plant_sim.initial_force_n", c.plant_sim.initial_force_n, {-1e4, 1e4}, "N",
+         "spring preload at t = 0");
+  number("plant_sim.duration_s", c.plant_sim.duration_s, {0, 1e7}, "s",
+         "experiment length (0 = until stopped)");
+  choice("plant_sim.clock", c.plant_sim.clock, {"realtime", "lockstep"},
+         "realtime: ticks at loop.rate_hz on the wall clock; lockstep: tick k+1 after command k");
+  number("plant_sim.lockstep_timeout_s", c.plant_sim.lockstep_timeout_s, {0, 60, true}, "s",
+         "lockstep: wait this long for a command before counting a timeout");
+  number("plant_sim.startup_timeout_s", c.plant_sim.startup_timeout_s, {0, 600}, "s",
+         "wait this long for the first command before starting (0 = do not wait)");
+  choice("estimator.model", c.estimator.model, {"bench_random_walk"}, "estimator model");
+  names("estimator.measurements", c.estimator.measurements,
+        {"x_r", "xd_r", "xdd_r", "x_h", "xd_h", "xdd_h", "f_i"},
+        "measurements the filter may use (when also valid and fresh)");
+  number("estimator.position_std_m", c.estimator.position_std_m, {0, 1, true}, "m",
+         "R: position measurement std");
+  number("estimator.velocity_std_m_per_s", c.estimator.velocity_std_m_per_s, {0, 100, true}, "m/s",
+         "R: velocity measurement std");
+  number("estimator.acceleration_std_m_per_s2", c.estimator.acceleration_std_m_per_s2,
+         {0, 1000, true}, "m/s^2", "R: acceleration measurement std");
+  number("estimator.force_std_n", c.estimator.force_std_n, {0, 1e4, true}, "N",
+         "R: load cell std");
+  number("estimator.human_force_rate_std_n_per_s", c.estimator.human_force_rate_std_n_per_s,
+         {0, big, true}, "N/sqrt(s)", "Q: random-walk intensity of the human force state");
+  number("estimator.acceleration_process_std_m_per_s2", c.estimator.acceleration_process_std_m_per_s2,
+         {0, big}, "m/s^2/sqrt(s)", "Q: unmodelled acceleration of both masses");
+  number("estimator.initial_force_std_n", c.estimator.initial_force_std_n, {0, big, true}, "N",
+         "P0: std of the initial human force");
+  number("estimator.stale_after_s", c.estimator.stale_after_s, {0, 10, true}, "s",
+         "a sample older than this (sample_utime vs. the previous one) is flagged stale");
+  choice("controller.mode", c.controller.mode, {"disabled", "ff", "ff_acc", "full"},
+         "disabled: zero force (robot passive); ff; ff_acc; full");
+  number("controller.kp_acc_kg", c.controller.kp_acc_kg, {0, big}, "kg", "K_p,a");
+  number("controller.ki_acc_n_s_per_m", c.controller.ki_acc_n_s_per_m, {0, big}, "N*s/m", "K_i,a");
+  number("controller.kp_force", c.controller.kp_force, {0, big}, "", "K_p,f");
+  number("controller.kd_force_s", c.controller.kd_force_s, {0, big}, "s", "K_d,f");
+  number("controller.slew_rate_n_per_s", c.controller.slew_rate_n_per_s, {0, 1e9}, "N/s",
+         "slew-rate limit of the command (0 = none)");
+  choice("controller.signal_source", c.controller.signal_source, {"estimate", "sensor"},
+         "where xd/xdd of both masses come from: the estimator's state or the raw sensors");
+  number("controller.status_rate_hz", c.controller.status_rate_hz, {0, 1000, true}, "Hz",
+         "rate of controller_status_t");
+}
+
+const ConfigEntry* ConfigSchema::find(const std::string& key) const {
+  const auto it = index_.find(key);
+  return it == index_.end() ? nullptr : &entries_[it->second];
+}
+
+void ConfigSchema::apply_text(const std::string& text, const std::string& origin) {
+  for (const auto& item : toml_lite::parse(text, origin)) {
+    const ConfigEntry* entry = find(item.key);
+    const std::string where = origin + ":" + std::to_string(item.line) + ": ";
+    if (entry == nullptr) {
+      const auto dot = item.key.find('.');
+      const std::string section = dot == std::string::npos ? std::string{} : item.key.substr(0, dot + 1);
+      std::vector<std::string> known;
+      for (const auto& e : entries_) {
+        if (!section.empty() && e.key.rfind(section, 0) == 0) known.push_back(e.key.substr(section.size()));
+      }
+      throw ConfigError(where + "unknown key '" + item.key + "'" +
+                        (known.empty() ? std::string(" (unknown section)")
+                                       : " (known in [" + section.substr(0, section.size() - 1) +
+                                             "]: " + join(known, ", ") + ")"));
+    }
+    try {
+      entry->assign(item.values);
+    } catch (const ConfigError& e) {
+      throw ConfigError(where + item.key + ": " + e.what() + " (allowed: " + entry->allowed + ")");
+    }
+  }
+}
+
+void ConfigSchema::apply_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError("cannot read config file '" + path + "'");
+  std::ostringstream text;
+  text << in.rdbuf();
+  apply_text(text.str(), path);
+}
+
+void ConfigSchema::apply_value(const std::string& key, const std::string& value,
+                               const std::string& origin) {
+  const ConfigEntry* entry = find(key);
+  if (entry == nullptr) throw ConfigError(origin + ": unknown key '" + key + "'");
+  const bool is_array = entry->allowed.rfind("array", 0) == 0;
+  try {
+    entry->assign(is_array ? split_cli_array(value) : std::vector<std::string>{value});
+  } catch (const ConfigError& e) {
+    throw ConfigError(origin + ": " + key + ": " + e.what() + " (allowed: " + entry->allowed + ")");
+  }
+}
+
+std::string ConfigSchema::to_toml() const {
+  std::ostringstream out;
+  std::string section;
+  for (const auto& e : entries_) {
+    const auto dot = e.key.find('.');
+    const std::string s = e.key.substr(0, dot);
+    if (s != section) {
+      out << (section.empty() ? "" : "\n") << "[" << s << "]\n";
+      section = s;
+    }
+    out << e.key.substr(dot + 1) << " = " << e.show() << "\n";
+  }
+  return out.str();
+}
+
+void validate(const SystemConfig& c) {
+  const auto& hf = c.human_force;
+  if (hf.amplitudes_n.size() != hf.frequencies_hz.size() || hf.amplitudes_n.size() != hf.phases_rad.size()) {
+    throw ConfigError("human_force: amplitudes_n, frequencies_hz and phases_rad must have the same length (got " +
+                      std::to_string(hf.amplitudes_n.size()) + ", " + std::to_string(hf.frequencies_hz.size()) +
+                      ", " + std::to_string(hf.phases_rad.size()) + ")");
+  }
+  if (c.sensors.imu_rate_hz > c.loop.rate_hz) {
+    throw ConfigError("sensors.imu_rate_hz = " + format_double(c.sensors.imu_rate_hz) +
+                      " exceeds loop.rate_hz = " + format_double(c.loop.rate_hz) +
+                      " (the IMU is sampled by the loop: allowed up to the loop rate)");
+  }
+  if (c.actuator.bandwidth_hz * 2.0 * M_PI / (c.loop.rate_hz * static_cast<double>(c.plant_sim.substeps)) > 0.5) {
+    throw ConfigError("actuator.bandwidth_hz = " + format_double(c.actuator.bandwidth_hz) +
+                      " is too fast for loop.rate_hz * plant_sim.substeps (RK4 step must resolve it: "
+                      "increase plant_sim.substeps)");
+  }
+  const double coupling_hz = std::sqrt(c.coupling.stiffness_n_per_m / std::min(c.robot.mass_kg, c.human.mass_kg)) / (2.0 * M_PI);
+  if (coupling_hz * 2.0 * M_PI / (c.loop.rate_hz * static_cast<double>(c.plant_sim.substeps)) > 0.5) {
+    throw ConfigError("coupling.stiffness_n_per_m = " + format_double(c.coupling.stiffness_n_per_m) +
+                      " gives a " + format_double(coupling_hz) +
+                      " Hz mode the RK4 step cannot resolve: increase plant_sim.substeps");
+  }
+  if (c.sensors.delay_s * c.loop.rate_hz > 10000.0) {
+    throw ConfigError("sensors.delay_s = " + format_double(c.sensors.delay_s) + " is over 10000 ticks");
+  }
+}
+
+CliConfig::CliConfig(CLI::App& app, SystemConfig& config, const std::vector<std::string>& cli_sections)
+    : config_(config), schema_(config), app_(app) {
+  app.add_option("-c,--config", files_,
+                 "TOML config file(s), applied in order (default: " + default_config_path() + ")")
+      ->type_name("FILE");
+  for (const auto& entry : schema_.entries()) {
+    const std::string section = entry.key.substr(0, entry.key.find('.'));
+    if (std::find(cli_sections.begin(), cli_sections.end(), section) == cli_sections.end()) continue;
+    std::string help = entry.help + (entry.unit.empty() ? "" : " [" + entry.unit + "]") +
+                       " (default " + entry.show() + ")";
+    app.add_option("--" + entry.key, overrides_[entry.key], help)->type_name("VALUE")->group("Config (" + section + ")");
+  }
+}
+
+void CliConfig::resolve() {
+  std::vector<std::string> files = files_;
+  if (files.empty()) {
+    std::ifstream probe(default_config_path());
+    if (probe) files.push_back(default_config_path());
+  }
+  for (const auto& f : files) schema_.apply_file(f);
+  files_used_ = files;
+  for (const auto& [key, value] : overrides_) {
+    if (app_.count("--" + key) > 0) schema_.apply_value(key, value, "--" + key);
+  }
+  validate(config_);
+}
+
+}  // namespace lucid

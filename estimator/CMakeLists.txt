@@ -1,0 +1,14 @@
+# SPDX-License-Identifier: MIT
+# Portable core: header-only, fixed-size Eigen, no heap (also built for the Cortex-M4F).
+add_library(lucid_estimator INTERFACE)
+add_library(lucid::estimator ALIAS lucid_estimator)
+target_include_directories(lucid_estimator INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(lucid_estimator INTERFACE Eigen3::Eigen)
+
+# Host wiring from lucid's config.
+add_library(lucid_estimator_setup STATIC src/bench_setup.cpp)
+add_library(lucid::estimator_setup ALIAS lucid_estimator_setup)
+target_link_libraries(lucid_estimator_setup PUBLIC lucid::estimator lucid::common PRIVATE lucid::build_flags)
+
+add_executable(lucid-estimator src/estimator_main.cpp)
+target_link_libraries(lucid-estimator PRIVATE lucid::estimator_setup lucid::lcmtypes lucid::build_flags)

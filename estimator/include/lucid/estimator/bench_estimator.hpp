@@ -1,0 +1,201 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// One estimator step per sensor sample for the bench model: chooses the measurement rows from
+// the sample's valid/fresh bits and the configured set, rejects NaN/Inf/out-of-range values,
+// initialises from the first position sample, predicts with the sample's actuator force and
+// updates (Joseph form), detects divergence and resets within one sample. No heap, no I/O.
+
+#include <cmath>
+#include <cstdint>
+
+#include "lucid/estimator/bench_model.hpp"
+#include "lucid/estimator/kalman_filter.hpp"
+#include "lucid/estimator/sensor_bits.hpp"
+
+namespace lucid::estimator::bench {
+
+/// One sample as the core sees it (the fields of sensor_sample_t).
+template <typename Scalar>
+struct Sample {
+  Scalar x_r, xd_r, xdd_r, f_r, x_h, xd_h, xdd_h, f_i;
+  uint32_t valid;  ///< sensor_bit::*
+  uint32_t fresh;  ///< sensor_bit::*
+};
+
+template <typename Scalar>
+struct Output {
+  Scalar f_i, fd_i, f_h, var_f_i;
+  Scalar xd_r, xdd_r, xd_h, xdd_h;
+  Eigen::Matrix<Scalar, kStateSize, 1> state;
+  Eigen::Matrix<Scalar, kStateSize, 1> var_state;
+  Scalar nis;
+  int nis_dof;
+  uint32_t status;  ///< estimate_status::*
+};
+
+/// Plausibility limits: a value outside is rejected like a NaN.
+template <typename Scalar>
+struct Limits {
+  Scalar position_m = Scalar(100);
+  Scalar velocity_m_per_s = Scalar(20);
+  Scalar acceleration_m_per_s2 = Scalar(500);
+  Scalar force_n = Scalar(20000);
+  Scalar max_variance = Scalar(1e12);  ///< any state variance above: diverged
+};
+
+template <typename Scalar>
+struct Config {
+  Physical<Scalar> physical;
+  Model<Scalar> model;
+  uint32_t use_bits;  ///< sensor_bit::* the filter may use
+  Scalar initial_position_std_m;        ///< P0 for unmeasured positions
+  Scalar initial_velocity_std_m_per_s;  ///< P0 for velocities
+  Scalar initial_force_std_n;           ///< P0 for f_h
+  Scalar nis_gate;                      ///< <= 0: no gating
+  int max_prediction_ticks;             ///< a gap longer than this restarts the filter
+  Limits<Scalar> limits;
+};
+
+template <typename Scalar>
+class Estimator {
+ public:
+  using Filter = KalmanFilter<Scalar, kStateSize, kInputSize, kRowCount>;
+
+  explicit Estimator(const Config<Scalar>& config) : config_(config) {
+    fi_row_ = interaction_row(config_.physical);
+  }
+
+  [[nodiscard]] bool initialised() const { return initialised_; }
+  [[nodiscard]] const Filter& filter() const { return filter_; }
+  [[nodiscard]] int64_t resets() const { return resets_; }
+
+  /// Processes one sample taken `elapsed_ticks` ticks after the previous one (1 normally;
+  /// more after lost samples: the filter predicts over the gap). `out` is always fully written.
+  void step(const Sample<Scalar>& s, Output<Scalar>& out, int64_t elapsed_ticks = 1) {
+    out.status = 0;
+    out.nis = Scalar(0);
+    out.nis_dof = 0;
+    const Scalar z_values[kRowCount] = {s.x_r, s.xd_r, s.xdd_r, s.x_h, s.xd_h, s.xdd_h, s.f_i};
+    const Scalar row_limit[kRowCount] = {
+        config_.limits.position_m,           config_.limits.velocity_m_per_s,
+        config_.limits.acceleration_m_per_s2, config_.limits.position_m,
+        config_.limits.velocity_m_per_s,     config_.limits.acceleration_m_per_s2,
+        config_.limits.force_n};
+    constexpr uint32_t row_bit[kRowCount] = {sensor_bit::kXr,  sensor_bit::kXdR,  sensor_bit::kXddR,
+                                             sensor_bit::kXh,  sensor_bit::kXdH,  sensor_bit::kXddH,
+                                             sensor_bit::kFi};
+    typename Filter::Measurement z;
+    uint32_t mask = 0;
+    const uint32_t wanted = s.valid & s.fresh & config_.use_bits;
+    for (int j = 0; j < kRowCount; ++j) {
+      z(j) = Scalar(0);
+      if ((wanted & row_bit[j]) == 0U) continue;
+      if (!plausible(z_values[j], row_limit[j])) {
+        out.status |= estimate_status::kRejectedSample;
+        continue;
+      }
+      z(j) = z_values[j];
+      mask |= 1U << static_cast<unsigned>(j);
+    }
+    // The actuator force is the model input: without a plausible one the sample cannot be used.
+    Scalar f_r = s.f_r;
+    if ((s.valid & sensor_bit::kFr) == 0U) {
+      f_r = Scalar(0);
+    } else if (!plausible(f_r, config_.limits.force_n)) {
+      out.status |= estimate_status::kRejectedSample;
+      f_r = last_f_r_;
+      mask = 0;
+    }
+    last_f_r_ = f_r;
+    typename Filter::Input u;
+    u(0) = f_r;
+
+    if (!initialised_) {
+      if (!try_initialise(z, mask)) {
+        out.status |= estimate_status::kNotInitialised;
+        write_output(u, out);
+        return;
+      }
+    } else if (elapsed_ticks > config_.max_prediction_ticks || elapsed_ticks < 1) {
+      // Too long without data to trust a prediction: restart from this sample.
+      out.status |= estimate_status::kStaleInput;
+      ++resets_;
+      initialised_ = false;
+      if (!try_initialise(z, mask)) out.status |= estimate_status::kNotInitialised;
+    } else {
+      for (int64_t i = 1; i < elapsed_ticks; ++i) filter_.predict(config_.model, u);
+      filter_.predict(config_.model, u);
+      const auto r = filter_.update(config_.model, z, u, mask, config_.nis_gate);
+      out.nis = r.nis;
+      out.nis_dof = r.dof;
+      if (r.status == UpdateStatus::kGated) out.status |= estimate_status::kGatedOutlier;
+      if (r.status == UpdateStatus::kNotPositive || !filter_.healthy(config_.limits.max_variance)) {
+        // Bounded reset: restart from this sample's measurements (or wait for the next one).
+        out.status |= estimate_status::kDiverged;
+        ++resets_;
+        initialised_ = false;
+        if (!try_initialise(z, mask)) out.status |= estimate_status::kNotInitialised;
+      }
+    }
+    write_output(u, out);
+  }
+
+ private:
+  static bool plausible(Scalar v, Scalar limit) { return std::isfinite(v) && std::fabs(v) <= limit; }
+
+  bool try_initialise(const typename Filter::Measurement& z, uint32_t mask) {
+    const auto has = [mask](int row) { return ((mask >> static_cast<unsigned>(row)) & 1U) != 0U; };
+    if (!has(kRowXr)) return false;
+    typename Filter::State x0 = Filter::State::Zero();
+    typename Filter::Covariance p0 = Filter::Covariance::Zero();
+    const Scalar pos_var = config_.model.r(kRowXr, kRowXr);
+    const Scalar vel_var = config_.initial_velocity_std_m_per_s * config_.initial_velocity_std_m_per_s;
+    const Scalar unknown_pos_var = config_.initial_position_std_m * config_.initial_position_std_m;
+    x0(kXr) = z(kRowXr);
+    p0(kXr, kXr) = pos_var;
+    x0(kXdR) = has(kRowXdR) ? z(kRowXdR) : Scalar(0);
+    p0(kXdR, kXdR) = has(kRowXdR) ? config_.model.r(kRowXdR, kRowXdR) : vel_var;
+    if (has(kRowXh)) {
+      x0(kXh) = z(kRowXh);
+      p0(kXh, kXh) = config_.model.r(kRowXh, kRowXh);
+    } else if (has(kRowFi)) {
+      x0(kXh) = z(kRowXr) - z(kRowFi) / config_.physical.stiffness_n_per_m;
+      p0(kXh, kXh) = unknown_pos_var;
+    } else {
+      x0(kXh) = z(kRowXr);  // no information: assume an unloaded strap
+      p0(kXh, kXh) = unknown_pos_var;
+    }
+    x0(kXdH) = has(kRowXdH) ? z(kRowXdH) : x0(kXdR);
+    p0(kXdH, kXdH) = has(kRowXdH) ? config_.model.r(kRowXdH, kRowXdH) : vel_var;
+    x0(kFh) = Scalar(0);
+    p0(kFh, kFh) = config_.initial_force_std_n * config_.initial_force_std_n;
+    filter_.reset(x0, p0);
+    initialised_ = true;
+    return true;
+  }
+
+  void write_output(const typename Filter::Input& u, Output<Scalar>& out) const {
+    const auto& x = filter_.state();
+    const auto& p = filter_.covariance();
+    const auto& phys = config_.physical;
+    out.state = x;
+    out.var_state = p.diagonal();
+    out.f_i = fi_row_.dot(x.transpose());
+    out.var_f_i = (fi_row_ * p * fi_row_.transpose())(0, 0);
+    out.f_h = x(kFh);
+    out.xd_r = x(kXdR);
+    out.xd_h = x(kXdH);
+    out.xdd_r = (u(0) - out.f_i - phys.robot_friction_n_s_per_m * x(kXdR)) / phys.robot_mass_kg;
+    out.xdd_h = (x(kFh) + out.f_i) / phys.human_mass_kg;
+    out.fd_i = phys.stiffness_n_per_m * (x(kXdR) - x(kXdH)) + phys.damping_n_s_per_m * (out.xdd_r - out.xdd_h);
+  }
+
+  Config<Scalar> config_;
+  Filter filter_;
+  Eigen::Matrix<Scalar, 1, kStateSize> fi_row_;
+  bool initialised_ = false;
+  Scalar last_f_r_ = Scalar(0);
+  int64_t resets_ = 0;
+};
+
+}  // namespace lucid::estimator::bench

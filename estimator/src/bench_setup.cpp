@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/estimator/bench_setup.hpp"
+
+#include <map>
+
+namespace lucid::estimator {
+
+uint32_t measurement_bits(const std::vector<std::string>& names) {
+  static const std::map<std::string, uint32_t> bits = {
+      {"x_r", sensor_bit::kXr}, {"xd_r", sensor_bit::kXdR}, {"xdd_r", sensor_bit::kXddR},
+      {"x_h", sensor_bit::kXh}, {"xd_h", sensor_bit::kXdH}, {"xdd_h", sensor_bit::kXddH},
+      {"f_i", sensor_bit::kFi}};
+  uint32_t out = 0;
+  for (const auto& n : names) {
+    const auto it = bits.find(n);
+    if (it == bits.end()) throw ConfigError("estimator.measurements: unknown measurement '" + n + "'");
+    out |= it->second;
+  }
+  return out;
+}
+
+bench::Physical<double> bench_physical(const SystemConfig& c) {
+  return {c.robot.mass_kg, c.human.mass_kg, c.coupling.stiffness_n_per_m, c.coupling.damping_n_s_per_m,
+          c.robot.viscous_friction_n_s_per_m};
+}
+
+bench::Noise<double> bench_noise(const SystemConfig& c) {
+  const auto& e = c.estimator;
+  return {e.position_std_m,         e.velocity_std_m_per_s,           e.acceleration_std_m_per_s2,
+          e.force_std_n,            e.human_force_rate_std_n_per_s,   e.acceleration_process_std_m_per_s2};
+}
+
+bench::Config<double> bench_config(const SystemConfig& c) {
+  bench::Config<double> out{};
+  out.physical = bench_physical(c);
+  out.model = bench::discrete<double>(out.physical, bench_noise(c), 1.0 / c.loop.rate_hz);
+  out.use_bits = measurement_bits(c.estimator.measurements);
+  if ((out.use_bits & sensor_bit::kXr) == 0U) {
+    throw ConfigError("estimator.measurements must include \"x_r\" (the bench model needs the robot position)");
+  }
+  out.initial_position_std_m = 0.01;
+  out.initial_velocity_std_m_per_s = 0.1;
+  out.initial_force_std_n = c.estimator.initial_force_std_n;
+  out.nis_gate = 0.0;
+  out.max_prediction_ticks = static_cast<int>(c.estimator.stale_after_s * c.loop.rate_hz) + 1;
+  out.limits = bench::Limits<double>{};
+  return out;
+}
+
+}  // namespace lucid::estimator

@@ -1,0 +1,13 @@
+# SPDX-License-Identifier: MIT
+# Plant core: header-only, allocation-free on the tick path.
+add_library(lucid_plant_sim INTERFACE)
+add_library(lucid::plant_sim ALIAS lucid_plant_sim)
+target_include_directories(lucid_plant_sim INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(lucid_plant_sim INTERFACE lucid::estimator)  # sensor_bits.hpp
+
+add_library(lucid_plant_sim_setup STATIC src/sim_setup.cpp)
+add_library(lucid::plant_sim_setup ALIAS lucid_plant_sim_setup)
+target_link_libraries(lucid_plant_sim_setup PUBLIC lucid::plant_sim lucid::common PRIVATE lucid::build_flags)
+
+add_executable(lucid-plant-sim src/plant_sim_main.cpp)
+target_link_libraries(lucid-plant-sim PRIVATE lucid::plant_sim_setup lucid::lcmtypes lucid::build_flags)

@@ -1,0 +1,123 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Emulated bench sensors: encoder quantisation, seeded Gaussian noise, IMUs sampled at their
+// own rate under the loop (held in between, `fresh` bit only on new samples), an optional
+// load cell, and a transport delay of whole ticks. The delay buffer is sized once at
+// construction; measure() never allocates.
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "lucid/estimator/sensor_bits.hpp"
+
+namespace lucid::plant_sim {
+
+struct SensorParams {
+  double loop_rate_hz = 5000.0;
+  double imu_rate_hz = 400.0;
+  double encoder_resolution_m = 1e-6;
+  double velocity_noise_m_per_s = 1e-3;
+  double acceleration_noise_m_per_s2 = 0.05;
+  double force_noise_n = 0.5;
+  double delay_s = 0.0;
+  bool load_cell_fitted = true;
+  bool human_sensors_fitted = true;
+  uint64_t seed = 1;
+};
+
+/// True values at one tick.
+struct TrueSignals {
+  double x_r, xd_r, xdd_r, f_r, x_h, xd_h, xdd_h, f_i;
+};
+
+/// What the sensors report at one tick (fields of sensor_sample_t).
+struct Measured {
+  double x_r, xd_r, xdd_r, f_r, x_h, xd_h, xdd_h, f_i;
+  uint32_t valid;
+  uint32_t fresh;
+};
+
+class SensorModel {
+ public:
+  explicit SensorModel(const SensorParams& p)
+      : p_(p),
+        rng_(p.seed),
+        delay_ticks_(static_cast<std::size_t>(std::lround(p.delay_s * p.loop_rate_hz))),
+        buffer_(delay_ticks_ + 1) {
+    valid_ = sensor_bit::kXr | sensor_bit::kXdR | sensor_bit::kXddR | sensor_bit::kFr;
+    if (p.human_sensors_fitted) valid_ |= sensor_bit::kXh | sensor_bit::kXdH | sensor_bit::kXddH;
+    if (p.load_cell_fitted) valid_ |= sensor_bit::kFi;
+  }
+
+  [[nodiscard]] std::size_t delay_ticks() const { return delay_ticks_; }
+
+  /// Samples the sensors at one tick and returns what the loop sees (delayed by delay_ticks).
+  /// Random numbers are drawn in a fixed order every tick, so runs with one seed are identical.
+  [[nodiscard]] Measured measure(const TrueSignals& t) {
+    const double vn_r = normal_(rng_) * p_.velocity_noise_m_per_s;
+    const double vn_h = normal_(rng_) * p_.velocity_noise_m_per_s;
+    const double an_r = normal_(rng_) * p_.acceleration_noise_m_per_s2;
+    const double an_h = normal_(rng_) * p_.acceleration_noise_m_per_s2;
+    const double fn = normal_(rng_) * p_.force_noise_n;
+
+    Measured m{};
+    m.valid = valid_;
+    m.fresh = sensor_bit::kXr | sensor_bit::kXdR | sensor_bit::kFr | sensor_bit::kXh |
+              sensor_bit::kXdH | sensor_bit::kFi;
+    m.x_r = quantise(t.x_r);
+    m.xd_r = t.xd_r + vn_r;
+    m.f_r = t.f_r;
+    m.x_h = quantise(t.x_h);
+    m.xd_h = t.xd_h + vn_h;
+    m.f_i = t.f_i + fn;
+    // IMU: a new sample whenever its phase passes a whole period; held in between.
+    imu_phase_ += p_.imu_rate_hz / p_.loop_rate_hz;
+    if (first_ || imu_phase_ >= 1.0) {
+      if (!first_) imu_phase_ -= 1.0;
+      first_ = false;
+      imu_r_ = t.xdd_r + an_r;
+      imu_h_ = t.xdd_h + an_h;
+      m.fresh |= sensor_bit::kXddR | sensor_bit::kXddH;
+    }
+    m.xdd_r = imu_r_;
+    m.xdd_h = imu_h_;
+    m.fresh &= m.valid;
+    if (!p_.human_sensors_fitted) m.x_h = m.xd_h = m.xdd_h = std::nan("");
+    if (!p_.load_cell_fitted) m.f_i = std::nan("");
+
+    // Transport delay: a ring of delay_ticks + 1 entries.
+    buffer_[head_] = m;
+    head_ = (head_ + 1) % buffer_.size();
+    if (filled_ < buffer_.size()) ++filled_;
+    if (filled_ < buffer_.size()) {
+      Measured none = m;  // nothing has arrived yet: report the oldest known, not fresh
+      none = buffer_[0];
+      none.fresh = 0;
+      return none;
+    }
+    return buffer_[head_];
+  }
+
+ private:
+  [[nodiscard]] double quantise(double x) const {
+    if (p_.encoder_resolution_m <= 0.0) return x;
+    return std::round(x / p_.encoder_resolution_m) * p_.encoder_resolution_m;
+  }
+
+  SensorParams p_;
+  std::mt19937_64 rng_;
+  std::normal_distribution<double> normal_{0.0, 1.0};
+  std::size_t delay_ticks_;
+  std::vector<Measured> buffer_;
+  std::size_t head_ = 0;
+  std::size_t filled_ = 0;
+  uint32_t valid_ = 0;
+  bool first_ = true;
+  double imu_phase_ = 0.0;
+  double imu_r_ = 0.0;
+  double imu_h_ = 0.0;
+};
+
+}  // namespace lucid::plant_sim

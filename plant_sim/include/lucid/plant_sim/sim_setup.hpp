@@ -1,0 +1,12 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Host-side wiring: simulation parameters from lucid's SystemConfig.
+
+#include "lucid/common/config.hpp"
+#include "lucid/plant_sim/simulation.hpp"
+
+namespace lucid::plant_sim {
+
+[[nodiscard]] SimulationParams simulation_params(const SystemConfig& c);
+
+}  // namespace lucid::plant_sim

@@ -1,0 +1,80 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// One simulated bench: plant + human force + sensors, advanced one control tick at a time.
+// No I/O and no clocks: the process (or an in-process test) decides when to tick.
+//
+//   tick k:  measure() -> sensor reading and truth at t_k
+//            advance(f_cmd) -> integrate [t_k, t_k+1] with the command held (ZOH)
+
+#include <cstdint>
+
+#include "lucid/plant_sim/sensor_model.hpp"
+#include "lucid/plant_sim/two_mass_plant.hpp"
+
+namespace lucid::plant_sim {
+
+struct SimulationParams {
+  PlantParams plant;
+  SensorParams sensors;
+  SumOfSines human_force;
+  double loop_rate_hz = 5000.0;
+  int substeps = 4;
+  double initial_force_n = 0.0;  ///< spring preload at t = 0
+};
+
+struct TickTruth {
+  int64_t seq;
+  double t_s;
+  PlantState state;
+  PlantOutputs out;
+  double f_h;
+  double f_cmd;  ///< command in effect over the previous interval (after saturation)
+};
+
+class Simulation {
+ public:
+  explicit Simulation(const SimulationParams& p)
+      : p_(p), plant_(p.plant), sensors_(p.sensors), dt_s_(1.0 / p.loop_rate_hz) {
+    // Preload: the strap starts stretched by initial_force / K, both masses at rest.
+    state_.x_r = p.initial_force_n / p.plant.stiffness_n_per_m;
+    state_.x_h = 0.0;
+  }
+
+  [[nodiscard]] int64_t seq() const { return seq_; }
+  [[nodiscard]] double time_s() const { return static_cast<double>(seq_) * dt_s_; }
+  [[nodiscard]] double dt_s() const { return dt_s_; }
+  [[nodiscard]] const PlantState& state() const { return state_; }
+  [[nodiscard]] const TwoMassPlant& plant() const { return plant_; }
+
+  /// Truth at t_k (does not consume noise).
+  [[nodiscard]] TickTruth truth() const {
+    const double t = time_s();
+    const double f_h = p_.human_force(t);
+    return {seq_, t, state_, plant_.outputs(state_, f_cmd_, f_h), f_h, plant_.saturate(f_cmd_)};
+  }
+
+  /// Sensor reading at t_k; call once per tick, before advance().
+  [[nodiscard]] Measured measure() {
+    const TickTruth t = truth();
+    return sensors_.measure({t.state.x_r, t.state.xd_r, t.out.xdd_r, t.out.f_r, t.state.x_h,
+                             t.state.xd_h, t.out.xdd_h, t.out.f_i});
+  }
+
+  /// Integrates to t_k+1 with f_cmd (saturated by the actuator) and moves to tick k+1.
+  void advance(double f_cmd) {
+    f_cmd_ = f_cmd;
+    state_ = plant_.tick(state_, time_s(), dt_s_, p_.substeps, f_cmd, p_.human_force);
+    ++seq_;
+  }
+
+ private:
+  SimulationParams p_;
+  TwoMassPlant plant_;
+  SensorModel sensors_;
+  double dt_s_;
+  PlantState state_{};
+  double f_cmd_ = 0.0;
+  int64_t seq_ = 0;
+};
+
+}  // namespace lucid::plant_sim

@@ -1,0 +1,11 @@
+# SPDX-License-Identifier: MIT
+# In-process closed loop (tests, benchmarks, sweeps).
+add_library(lucid_closed_loop STATIC src/closed_loop.cpp)
+add_library(lucid::closed_loop ALIAS lucid_closed_loop)
+target_include_directories(lucid_closed_loop PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(lucid_closed_loop
+  PUBLIC lucid::common
+  PRIVATE lucid::estimator_setup lucid::plant_sim_setup lucid::controller lucid::build_flags)
+
+add_executable(lucid-closed-loop src/closed_loop_main.cpp)
+target_link_libraries(lucid-closed-loop PRIVATE lucid::closed_loop lucid::build_flags)

@@ -1,0 +1,42 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// In-process closed loop: plant + estimator + control law, ticked exactly like the LCM
+// processes in lockstep (sample k -> estimate k -> command k -> integrate [t_k, t_k+1]).
+// Deterministic and fast: for tests, benchmarks and sweeps. No I/O.
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "lucid/common/config.hpp"
+
+namespace lucid::tools {
+
+struct ClosedLoopMetrics {
+  int64_t ticks = 0;
+  double rms_f_i_n = 0.0;
+  double max_abs_f_i_n = 0.0;
+  double rms_f_h_n = 0.0;
+  double estimate_rmse_n = 0.0;
+  double estimate_max_abs_error_n = 0.0;
+  int64_t saturated = 0;
+  int64_t safe_stops = 0;
+};
+
+/// One tick's values, for tests that look at trajectories.
+struct TickRecord {
+  int64_t seq;
+  double t_s;
+  double f_i;      ///< true interaction force, N
+  double f_i_est;  ///< estimate, N
+  double f_h;      ///< human force, N
+  double f_r;      ///< command, N
+  double x_r, x_h;
+};
+
+/// Runs config.plant_sim.duration_s with the controller in config.controller.mode; calls
+/// `observer` (if set) once per tick.
+[[nodiscard]] ClosedLoopMetrics run_closed_loop(const SystemConfig& config,
+                                                const std::function<void(const TickRecord&)>& observer = {});
+
+}  // namespace lucid::tools
