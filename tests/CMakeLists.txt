@@ -1,1 +1,69 @@
 # SPDX-License-Identifier: MIT
+# Tests mirror the source tree. Every test gets its own UDP port when it uses LCM, so parallel
+# ctest runs never hear each other (LCM 1.3.1 does not isolate groups on one port).
+include(GoogleTest)
+
+function(lucid_gtest name)
+  cmake_parse_arguments(arg "" "" "SOURCES;LIBS;DEFINITIONS" ${ARGN})
+  add_executable(${name} ${arg_SOURCES})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main ${arg_LIBS} lucid::build_flags)
+  target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+  target_compile_definitions(${name} PRIVATE ${arg_DEFINITIONS})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+lucid_gtest(common_test
+  SOURCES common/config_test.cpp common/seq_tracker_test.cpp common/histogram_test.cpp
+  LIBS lucid::common
+  DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+
+lucid_gtest(estimator_test
+  SOURCES estimator/discretize_test.cpp estimator/kalman_filter_test.cpp estimator/bench_model_test.cpp
+          estimator/bench_estimator_test.cpp
+  LIBS lucid::estimator_setup lucid::plant_sim_setup)
+
+# Interposes malloc to prove the hot paths never allocate; ASan owns malloc, so not there.
+if(NOT LUCID_SANITIZE)
+  lucid_gtest(no_allocation_test
+    SOURCES estimator/no_allocation_test.cpp
+    LIBS lucid::estimator_setup lucid::plant_sim_setup lucid::controller)
+endif()
+
+lucid_gtest(plant_sim_test
+  SOURCES plant_sim/two_mass_plant_test.cpp plant_sim/sensor_model_test.cpp
+  LIBS lucid::plant_sim_setup)
+
+lucid_gtest(controller_test
+  SOURCES controller/control_law_test.cpp
+  LIBS lucid::controller)
+
+lucid_gtest(closed_loop_test
+  SOURCES tools/closed_loop_test.cpp
+  LIBS lucid::closed_loop lucid::plant_sim_setup)
+
+# Launches the real processes over LCM.
+lucid_gtest(system_test
+  SOURCES system/lcm_lockstep_test.cpp testing/process.cpp
+  LIBS lucid::closed_loop lucid::common
+  DEFINITIONS
+    LUCID_PLANT_SIM_EXE="$<TARGET_FILE:lucid-plant-sim>"
+    LUCID_ESTIMATOR_EXE="$<TARGET_FILE:lucid-estimator>"
+    LUCID_CONTROLLER_EXE="$<TARGET_FILE:lucid-controller>"
+    LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(system_test lucid-plant-sim lucid-estimator lucid-controller)
+
+# Command-line behaviour of every process: --help, bad options, bad config values.
+add_test(NAME cli.errors
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/cli_errors_test.sh"
+          $<TARGET_FILE:lucid-plant-sim> $<TARGET_FILE:lucid-estimator> $<TARGET_FILE:lucid-controller>)
+
+# A run recorded with lcm-logger decodes with the generated Python types and the Java jar.
+add_test(NAME system.log_decodes
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/log_decode_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
+          "${LUCID_PYTHON}" "${LUCID_TYPES_JAR}" 17420)
+set_tests_properties(system.log_decodes PROPERTIES TIMEOUT 300)
+
+# scripts/sim: stops everything at the end, and reports a process that dies.
+add_test(NAME system.sim_script
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/sim_script_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17430)
+set_tests_properties(system.sim_script PROPERTIES TIMEOUT 300)

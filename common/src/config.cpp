@@ -107,6 +107,11 @@ std::vector<std::string> split_cli_array(const std::string& text) {
 
 }  // namespace
 
+std::vector<std::string> all_sections() {
+  return {"robot", "human", "coupling", "actuator", "loop", "sensors", "human_force", "plant_sim", "estimator",
+          "controller"};
+}
+
 std::string default_config_path() { return std::string(LUCID_SOURCE_DIR) + "/config/bench.toml"; }
 
 void ConfigSchema::add(ConfigEntry entry) {

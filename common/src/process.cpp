@@ -14,6 +14,11 @@
 namespace lucid {
 namespace {
 volatile std::sig_atomic_t g_stop = 0;
+
+/// Thrown by parse_command_line once CLI11 has printed help or an error.
+struct ExitRequest {
+  int code;
+};
 extern "C" void on_stop_signal(int /*signal*/) { g_stop = 1; }
 }  // namespace
 
@@ -46,9 +51,20 @@ void install_stop_signals() {
 bool stop_requested() { return g_stop != 0; }
 void request_stop() { g_stop = 1; }
 
+void parse_command_line(CLI::App& app, int argc, char** argv) {
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);  // prints the help, or the error with a usage hint
+    throw ExitRequest{code == 0 ? 0 : 2};
+  }
+}
+
 int run_process(const std::string& name, const std::function<int()>& body) {
   try {
     return body();
+  } catch (const ExitRequest& e) {
+    return e.code;
   } catch (const CLI::ParseError& e) {
     // --help and --version are "errors" with exit code 0.
     return e.get_exit_code() == 0 ? 0 : (std::fprintf(stderr, "%s: %s\n", name.c_str(), e.what()), 2);

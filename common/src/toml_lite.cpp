@@ -48,7 +48,11 @@ std::string scalar(const std::string& raw, const std::string& origin, int line) 
     }
     return v.substr(1, v.size() - 2);
   }
-  if (v.find_first_of(" \t\"[]{}=") != std::string::npos) {
+  // Bare values are numbers or booleans; anything else is a string and needs quotes.
+  const bool boolean = v == "true" || v == "false";
+  const bool numeric = std::isdigit(static_cast<unsigned char>(v.front())) || v.front() == '+' ||
+                       v.front() == '-' || v.front() == '.' || v == "inf" || v == "nan";
+  if ((!boolean && !numeric) || v.find_first_of(" \t\"[]{}=") != std::string::npos) {
     fail(origin, line, "malformed value '" + v + "' (strings need double quotes)");
   }
   return v;

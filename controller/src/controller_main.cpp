@@ -7,6 +7,8 @@
 #include <spdlog/spdlog.h>
 
 #include <array>
+#include <vector>
+#include <fstream>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/controller_status_t.hpp>
 #include <lucid/estimate_t.hpp>
@@ -82,6 +84,19 @@ class ControllerNode {
     bus_.publish(channels_.controller_status(), st);
   }
 
+  [[nodiscard]] std::string summary_json() const {
+    return fmt::format(
+        "{{\n  \"mode\": {},\n  \"commands\": {},\n  \"samples\": {},\n  \"samples_lost\": {},\n"
+        "  \"estimates\": {},\n  \"estimates_lost\": {},\n  \"estimates_without_sample\": {},\n"
+        "  \"saturated\": {},\n  \"safe_stops\": {},\n  \"compute_us_p50\": {},\n  \"compute_us_max\": {},\n"
+        "  \"latency_us_p50\": {},\n  \"latency_us_p99\": {},\n  \"latency_us_max\": {},\n"
+        "  \"deadline_misses\": {},\n  \"period_us\": {}\n}}\n",
+        static_cast<int>(mode_.mode), commands_, samples_.received(), samples_.lost(), estimates_.received(),
+        estimates_.lost(), unmatched_, saturated_, safe_stops_, compute_us_.quantile(0.5), compute_us_.max(),
+        latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(), latency_us_.count_above(period_us_),
+        period_us_);
+  }
+
   void log_summary() const {
     spdlog::info("stopped: {} commands, {} samples ({} lost), {} estimates ({} lost), {} without a sample, "
                  "{} saturated, {} safe stops; latency p50 {} us p99 {} us max {} us, {} over one period; "
@@ -92,7 +107,7 @@ class ControllerNode {
   }
 
  private:
-  static constexpr std::size_t kRing = 256;
+  static constexpr std::size_t kRing = 8192;  // 1.6 s of samples: an estimator backlog still matches
 
   void on_sample(const lucid::sensor_sample_t& s) {
     const auto r = samples_.observe(s.seq);
@@ -166,7 +181,7 @@ class ControllerNode {
   bool use_estimate_signals_;
   double period_s_;
   int64_t period_us_;
-  std::array<lucid::sensor_sample_t, kRing> ring_{};
+  std::vector<lucid::sensor_sample_t> ring_ = std::vector<lucid::sensor_sample_t>(kRing);
   lucid::estimate_t pending_{};
   bool pending_valid_ = false;
   int64_t pending_arrival_us_ = 0;
@@ -190,9 +205,11 @@ int main(int argc, char** argv) {
                  "Subscribes SENSOR and ESTIMATE, publishes COMMAND and CONTROLLER_STATUS."};
     lucid::CommonOptions common;
     lucid::SystemConfig config;
+    std::string summary_path;
     lucid::add_common_options(app, common);
-    lucid::CliConfig cli_config(app, config, {"controller", "robot", "actuator", "loop"});
-    app.parse(argc, argv);
+    lucid::CliConfig cli_config(app, config, lucid::all_sections());
+    app.add_option("--summary", summary_path, "at exit, write loop statistics as JSON to this file");
+    lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
     lucid::setup_logging("controller", common.log_level);
     lucid::install_stop_signals();
@@ -216,6 +233,11 @@ int main(int argc, char** argv) {
     }
     node.publish_status();
     node.log_summary();
+    if (!summary_path.empty()) {
+      std::ofstream out(summary_path);
+      out << node.summary_json();
+      if (!out) throw lucid::ConfigError("--summary: cannot write '" + summary_path + "'");
+    }
     return 0;
   });
 }

@@ -130,8 +130,8 @@ int main(int argc, char** argv) {
     lucid::CommonOptions common;
     lucid::SystemConfig config;
     lucid::add_common_options(app, common);
-    lucid::CliConfig cli_config(app, config, {"estimator", "robot", "human", "coupling", "loop"});
-    app.parse(argc, argv);
+    lucid::CliConfig cli_config(app, config, lucid::all_sections());
+    lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
     lucid::setup_logging("estimator", common.log_level);
     lucid::install_stop_signals();

@@ -44,6 +44,8 @@ struct Metrics {
   int64_t retries = 0;             // lockstep: samples re-sent
   int64_t watchdog_zero_ticks = 0; // ticks the drive applied zero force for want of a command
   int64_t overruns = 0;            // realtime: a tick started more than one period late
+  int64_t stalls = 0;              // realtime: the simulator was not scheduled for > kStallUs
+  double stalled_s = 0.0;          // total simulated-time pause for stalls, s
 };
 
 class PlantNode {
@@ -74,6 +76,8 @@ class PlantNode {
     }
     spdlog::info("started ({} clock)", config_.plant_sim.clock);
     const int64_t start_us = lucid::monotonic_us();
+    int64_t anchor_us = start_us;
+    int64_t anchor_tick = 0;
     sim_.advance(command_for(0));
     while (!lucid::stop_requested() && (total < 0 || sim_.seq() < total)) {
       const int64_t k = sim_.seq();
@@ -85,12 +89,22 @@ class PlantNode {
         }
         sim_.advance(command_for(k));
       } else {
-        const int64_t deadline = start_us + static_cast<int64_t>(std::llround(static_cast<double>(k) * period_us));
+        const int64_t deadline =
+            anchor_us + static_cast<int64_t>(std::llround(static_cast<double>(k - anchor_tick) * period_us));
         for (int64_t now = lucid::monotonic_us(); now < deadline && !lucid::stop_requested();
              now = lucid::monotonic_us()) {
           bus_.handle_for(deadline - now);
         }
-        if (lucid::monotonic_us() - deadline > static_cast<int64_t>(period_us)) ++metrics_.overruns;
+        const int64_t late_us = lucid::monotonic_us() - deadline;
+        if (late_us > static_cast<int64_t>(period_us)) ++metrics_.overruns;
+        if (late_us > kStallUs) {
+          // The simulator itself was not scheduled (a VM or a loaded host): pause simulated
+          // time instead of bursting through the missed ticks, and report it.
+          ++metrics_.stalls;
+          metrics_.stalled_s += static_cast<double>(late_us) * 1e-6;
+          anchor_us = lucid::monotonic_us();
+          anchor_tick = k;
+        }
         bus_.handle_for(0);
         // The command in effect over [t_k, t_k+1] is the newest one that has arrived by t_k.
         if (latest_.seq < k - 1) ++metrics_.commands_late;
@@ -119,17 +133,18 @@ class PlantNode {
         "  \"estimates_matched\": {},\n  \"estimates_missing\": {},\n  \"estimate_rmse_n\": {},\n"
         "  \"estimate_max_abs_error_n\": {},\n  \"commands_received\": {},\n  \"command_seq_gaps\": {},\n"
         "  \"commands_late\": {},\n  \"lockstep_timeouts\": {},\n  \"lockstep_retries\": {},\n"
-        "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {}\n}}\n",
+        "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {},\n  \"stalls\": {},\n  \"stalled_s\": {}\n}}\n",
         config_.plant_sim.clock, config_.plant_sim.seed, static_cast<int>(last_mode_), m.ticks,
         num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(std::sqrt(m.sum_f_i_sq / n)),
         num(m.max_abs_f_i), num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched,
         m.ticks - m.estimates_matched, m.estimates_matched ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null",
         num(m.max_abs_est_err), commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts,
-        m.retries, m.watchdog_zero_ticks, m.overruns);
+        m.retries, m.watchdog_zero_ticks, m.overruns, m.stalls, num(m.stalled_s));
   }
 
  private:
   static constexpr std::size_t kTruthRing = 1U << 16;
+  static constexpr int64_t kStallUs = 1000;
 
   void on_command(const lucid::actuator_cmd_t& c) {
     const auto r = commands_.observe(c.seq);
@@ -250,14 +265,14 @@ int main(int argc, char** argv) {
     std::string summary_path;
     lucid::add_common_options(app, common);
     lucid::CliConfig cli_config(app, config,
-                                {"plant_sim", "robot", "human", "coupling", "actuator", "loop", "sensors", "human_force"});
+                                lucid::all_sections());
     app.add_option("--clock", config.plant_sim.clock, "shorthand for --plant_sim.clock")
         ->check(CLI::IsMember({"realtime", "lockstep"}));
     app.add_option("--duration", config.plant_sim.duration_s, "shorthand for --plant_sim.duration_s [s]")
         ->check(CLI::Range(0.0, 1e7));
     app.add_option("--seed", config.plant_sim.seed, "shorthand for --plant_sim.seed")->check(CLI::NonNegativeNumber);
     app.add_option("--summary", summary_path, "write the run's ground-truth metrics as JSON to this file");
-    app.parse(argc, argv);
+    lucid::parse_command_line(app, argc, argv);
     // Shorthands were stored into config before the files were read: re-apply them on top.
     const auto clock = config.plant_sim.clock;
     const auto duration = config.plant_sim.duration_s;

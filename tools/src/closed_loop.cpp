@@ -34,6 +34,7 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
   ClosedLoopMetrics m;
   double sum_fi = 0.0, sum_fh = 0.0, sum_err = 0.0;
   double previous_f_r = 0.0;
+  double sum_step = 0.0, sum_fb_force = 0.0;
   for (int64_t k = 0; k < total; ++k) {
     const auto meas = sim.measure();
     const auto truth = sim.truth();
@@ -49,6 +50,8 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
     }
     controller::Command<double> cmd{};
     if (!zero_force) cmd = controller::compute(gains, terms, limits, in, previous_f_r, dt);
+    sum_step += (cmd.f_r - previous_f_r) * (cmd.f_r - previous_f_r);
+    sum_fb_force += cmd.f_fb_force * cmd.f_fb_force;
     previous_f_r = cmd.f_r;
     if (cmd.flags & controller::flag::kSaturated) ++m.saturated;
     if (cmd.flags & controller::flag::kSafeStop) ++m.safe_stops;
@@ -69,6 +72,8 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
   m.rms_f_i_n = std::sqrt(sum_fi / n);
   m.rms_f_h_n = std::sqrt(sum_fh / n);
   m.estimate_rmse_n = std::sqrt(sum_err / n);
+  m.rms_f_r_step_n = std::sqrt(sum_step / n);
+  m.rms_f_fb_force_n = std::sqrt(sum_fb_force / n);
   return m;
 }
 

@@ -97,8 +97,8 @@ struct EstimatorParams {
   double velocity_std_m_per_s = 1e-3;        ///< R: velocity measurement std, m/s
   double acceleration_std_m_per_s2 = 0.05;   ///< R: acceleration measurement std, m/s^2
   double force_std_n = 0.5;                  ///< R: load cell std, N
-  double human_force_rate_std_n_per_s = 2000.0;  ///< Q: random-walk intensity of f_h, N/sqrt(s)
-  double acceleration_process_std_m_per_s2 = 0.5;  ///< Q: unmodelled acceleration, m/s^2 per sqrt(s)
+  double human_force_rate_std_n_per_s = 50.0;  ///< Q: random-walk intensity of f_h, N/sqrt(s)
+  double acceleration_process_std_m_per_s2 = 0.02;  ///< Q: unmodelled acceleration, m/s^2 per sqrt(s)
   double initial_force_std_n = 50.0;          ///< P0: std of the initial human force, N
   double stale_after_s = 0.002;               ///< input older than this is flagged stale, s
 };
@@ -187,6 +187,10 @@ class CliConfig {
   std::map<std::string, std::string> overrides_;
   CLI::App& app_;
 };
+
+/// Every section name, in file order (processes accept all of them, so one file and one
+/// set of `--section.key` overrides serve the whole process set).
+[[nodiscard]] std::vector<std::string> all_sections();
 
 /// Path of config/bench.toml in the source tree this binary was built from.
 [[nodiscard]] std::string default_config_path();

@@ -30,6 +30,10 @@ void install_stop_signals();
 /// For tests and for processes that decide to stop by themselves.
 void request_stop();
 
+/// Parses the command line; --help prints usage and ends the process with 0, a bad option
+/// prints CLI11's message and ends it with 2 (through run_process).
+void parse_command_line(CLI::App& app, int argc, char** argv);
+
 /// Runs `body`; setup errors (lucid::ConfigError, CLI11 errors) print one line and give 2,
 /// any other exception prints one line and gives 1.
 int run_process(const std::string& name, const std::function<int()>& body);

@@ -1,0 +1,173 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/common/config.hpp"
+
+#include <CLI/CLI.hpp>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <fstream>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace lucid {
+namespace {
+
+std::string error_of(const std::string& text) {
+  SystemConfig c;
+  ConfigSchema s(c);
+  try {
+    s.apply_text(text, "test.toml");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return {};
+}
+
+TEST(Config, CompiledDefaultsEqualBenchToml) {
+  // The compiled defaults and config/bench.toml must describe the same bench: a process that
+  // runs without the file behaves like one that reads it.
+  SystemConfig defaults;
+  ConfigSchema default_schema(defaults);
+  SystemConfig from_file;
+  ConfigSchema file_schema(from_file);
+  file_schema.apply_file(std::string(LUCID_SOURCE_DIR) + "/config/bench.toml");
+  EXPECT_EQ(default_schema.to_toml(), file_schema.to_toml());
+}
+
+TEST(Config, BenchTomlSetsEveryKey) {
+  // Every registered key appears in bench.toml, so the file documents the whole system.
+  SystemConfig c;
+  ConfigSchema s(c);
+  std::ifstream in(std::string(LUCID_SOURCE_DIR) + "/config/bench.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  std::string section;
+  std::set<std::string> keys;
+  std::string line;
+  while (std::getline(text, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line[0] == '[') {
+      section = line.substr(1, line.find(']') - 1);
+      continue;
+    }
+    const auto eq = line.find('=');
+    if (eq == std::string::npos) continue;
+    std::string key = line.substr(0, eq);
+    key.erase(key.find_last_not_of(' ') + 1);
+    keys.insert(section + "." + key);
+  }
+  for (const auto& e : s.entries()) EXPECT_TRUE(keys.count(e.key)) << e.key << " is not in bench.toml";
+}
+
+TEST(Config, ParsesSectionsArraysStringsAndComments) {
+  SystemConfig c;
+  ConfigSchema s(c);
+  s.apply_text(
+      "# comment\n[robot]\nmass_kg = 20.5 # trailing\n[human_force]\namplitudes_n = [1.0,\n 2.0]\n"
+      "frequencies_hz = [0.1, 0.2]\nphases_rad = [0, 0]\n[controller]\nmode = \"ff\"\n"
+      "[sensors]\nload_cell_fitted = false\n[plant_sim]\nseed = 42\n",
+      "t");
+  EXPECT_DOUBLE_EQ(c.robot.mass_kg, 20.5);
+  EXPECT_EQ(c.human_force.amplitudes_n, (std::vector<double>{1.0, 2.0}));
+  EXPECT_EQ(c.controller.mode, "ff");
+  EXPECT_FALSE(c.sensors.load_cell_fitted);
+  EXPECT_EQ(c.plant_sim.seed, 42);
+  EXPECT_NO_THROW(validate(c));
+}
+
+TEST(Config, UnknownKeyNamesKeyLineAndKnownKeys) {
+  const std::string e = error_of("[robot]\nmass_kg = 3\nmas_kg = 3\n");
+  EXPECT_NE(e.find("test.toml:3"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown key 'robot.mas_kg'"), std::string::npos) << e;
+  EXPECT_NE(e.find("mass_kg"), std::string::npos) << e;
+}
+
+TEST(Config, UnknownSectionIsAnError) {
+  const std::string e = error_of("[robto]\nmass_kg = 3\n");
+  EXPECT_NE(e.find("unknown key 'robto.mass_kg'"), std::string::npos) << e;
+  EXPECT_NE(e.find("unknown section"), std::string::npos) << e;
+}
+
+TEST(Config, OutOfRangeNamesValueAndAllowedRange) {
+  const std::string e = error_of("[robot]\nmass_kg = -1\n");
+  EXPECT_NE(e.find("robot.mass_kg"), std::string::npos) << e;
+  EXPECT_NE(e.find("-1"), std::string::npos) << e;
+  EXPECT_NE(e.find("(0, 1000] kg"), std::string::npos) << e;
+}
+
+TEST(Config, BadValuesAreErrors) {
+  EXPECT_NE(error_of("[robot]\nmass_kg = \"heavy\"\n").find("not a number"), std::string::npos);
+  EXPECT_NE(error_of("[robot]\nmass_kg = heavy\n").find("strings need double quotes"), std::string::npos);
+  EXPECT_NE(error_of("[robot]\nmass_kg = nan\n").find("not a finite number"), std::string::npos);
+  EXPECT_NE(error_of("[plant_sim]\nseed = 1.5\n").find("not an integer"), std::string::npos);
+  EXPECT_NE(error_of("[sensors]\nload_cell_fitted = \"yes\"\n").find("not a boolean"), std::string::npos);
+  EXPECT_NE(error_of("[controller]\nmode = \"fast\"\n").find("one of: disabled, ff, ff_acc, full"),
+            std::string::npos);
+  EXPECT_NE(error_of("[estimator]\nmeasurements = [\"x_r\", \"x_q\"]\n").find("'x_q' is not allowed"),
+            std::string::npos);
+  EXPECT_NE(error_of("[robot]\nmass_kg\n").find("expected 'key = value'"), std::string::npos);
+  EXPECT_NE(error_of("[robot]\nmass_kg = 1\nmass_kg = 2\n").find("set twice"), std::string::npos);
+  EXPECT_NE(error_of("[robot\n").find("malformed section"), std::string::npos);
+  EXPECT_NE(error_of("[controller]\nmode = ff\n").find("strings need double quotes"), std::string::npos);
+  EXPECT_NE(error_of("[human_force]\namplitudes_n = [1, 2\n").find("not closed"), std::string::npos);
+}
+
+TEST(Config, CrossFieldValidation) {
+  SystemConfig c;
+  c.human_force.amplitudes_n = {1.0};
+  EXPECT_THROW(validate(c), ConfigError);
+  SystemConfig d;
+  d.sensors.imu_rate_hz = 6000.0;
+  try {
+    validate(d);
+    FAIL() << "IMU faster than the loop accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("sensors.imu_rate_hz"), std::string::npos);
+  }
+}
+
+TEST(Config, CommandLineOverridesFileInOrder) {
+  SystemConfig c;
+  CLI::App app;
+  CliConfig cli(app, c, all_sections());
+  const std::string path = ::testing::TempDir() + "/lucid_override.toml";
+  {
+    std::ofstream f(path);
+    f << "[robot]\nmass_kg = 30.0\n[coupling]\nstiffness_n_per_m = 5000.0\n";
+  }
+  std::vector<std::string> args = {"--human_force.amplitudes_n", "[4, 5]", "--human_force.frequencies_hz",
+                                   "1,2", "--human_force.phases_rad", "0,0", "--robot.mass_kg", "12.5",
+                                   "--config", path};
+  std::reverse(args.begin(), args.end());  // CLI11 takes them in reverse
+  app.parse(args);
+  cli.resolve();
+  EXPECT_DOUBLE_EQ(c.robot.mass_kg, 12.5);               // command line beats the file
+  EXPECT_DOUBLE_EQ(c.coupling.stiffness_n_per_m, 5000);  // file beats the default
+  EXPECT_EQ(c.human_force.amplitudes_n, (std::vector<double>{4, 5}));
+  EXPECT_EQ(cli.files_used(), std::vector<std::string>{path});
+}
+
+TEST(Config, CommandLineValueIsValidated) {
+  SystemConfig c;
+  CLI::App app;
+  CliConfig cli(app, c, all_sections());
+  std::vector<std::string> args = {"-5", "--coupling.stiffness_n_per_m"};
+  app.parse(args);
+  try {
+    cli.resolve();
+    FAIL() << "negative stiffness accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("--coupling.stiffness_n_per_m"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Config, MissingFileIsAnError) {
+  SystemConfig c;
+  ConfigSchema s(c);
+  EXPECT_THROW(s.apply_file("/nonexistent/lucid.toml"), ConfigError);
+}
+
+}  // namespace
+}  // namespace lucid

@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: MIT
+// Proof that the estimator step, the control law and the plant tick never touch the heap:
+// malloc is interposed for this test binary and counted while the hot path runs.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+
+#include "lucid/controller/control_law.hpp"
+#include "lucid/estimator/bench_setup.hpp"
+#include "lucid/plant_sim/sim_setup.hpp"
+
+extern "C" void* __libc_malloc(std::size_t size);       // NOLINT(bugprone-reserved-identifier)
+extern "C" void* __libc_calloc(std::size_t n, std::size_t size);  // NOLINT
+extern "C" void* __libc_realloc(void* p, std::size_t size);       // NOLINT
+
+namespace {
+bool g_counting = false;
+long g_allocations = 0;
+}  // namespace
+
+#ifndef LUCID_NO_MALLOC_HOOK
+extern "C" void* malloc(std::size_t size) {
+  if (g_counting) ++g_allocations;
+  return __libc_malloc(size);
+}
+extern "C" void* calloc(std::size_t n, std::size_t size) {
+  if (g_counting) ++g_allocations;
+  return __libc_calloc(n, size);
+}
+extern "C" void* realloc(void* p, std::size_t size) {
+  if (g_counting) ++g_allocations;
+  return __libc_realloc(p, size);
+}
+#endif
+
+namespace lucid {
+namespace {
+
+TEST(NoAllocation, HookSeesAnAllocation) {
+  // The check below can fail: a real allocation is counted.
+  g_allocations = 0;
+  g_counting = true;
+  void* volatile p = std::malloc(64);
+  g_counting = false;
+  std::free(p);
+  EXPECT_EQ(g_allocations, 1);
+}
+
+TEST(NoAllocation, HotPathsDoNotAllocate) {
+  SystemConfig c;
+  plant_sim::Simulation sim(plant_sim::simulation_params(c));
+  estimator::bench::Estimator<double> est(estimator::bench_config(c));
+  const controller::Gains<double> gains{16.0, 0.0, 300.0, 1.0, 0.08};
+  const controller::Limits<double> limits{250.0, 1e5};
+  double f_r = 0.0;
+  g_allocations = 0;
+  g_counting = true;
+  for (int k = 0; k < 2000; ++k) {
+    const auto m = sim.measure();
+    estimator::bench::Output<double> out{};
+    est.step({m.x_r, m.xd_r, m.xdd_r, m.f_r, m.x_h, m.xd_h, m.xdd_h, m.f_i, m.valid, m.fresh}, out, 1);
+    const auto cmd = controller::compute(gains, controller::Terms{}, limits,
+                                         {out.xdd_h, out.xdd_r, out.xd_h, out.xd_r, out.f_i, out.fd_i, 0.0, 0.0},
+                                         f_r, 2e-4);
+    f_r = cmd.f_r;
+    sim.advance(f_r);
+  }
+  g_counting = false;
+  EXPECT_EQ(g_allocations, 0);
+}
+
+}  // namespace
+}  // namespace lucid

@@ -1,0 +1,103 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/plant_sim/sensor_model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace lucid::plant_sim {
+namespace {
+
+TrueSignals signals(double x) { return {x, 0.1, 1.0, 5.0, x - 0.001, 0.1, 2.0, 10.0}; }
+
+TEST(SensorModel, ImuIsFreshAtItsOwnRate) {
+  SensorParams p;
+  SensorModel m(p);
+  int fresh = 0;
+  for (int k = 0; k < 5000; ++k) {
+    const auto s = m.measure(signals(0.0));
+    if (s.fresh & sensor_bit::kXddR) ++fresh;
+    EXPECT_TRUE(s.fresh & sensor_bit::kXr);  // encoders every tick
+  }
+  EXPECT_EQ(fresh, 400);  // 400 Hz IMU under a 5 kHz loop, 1 s
+}
+
+TEST(SensorModel, HeldImuValueBetweenSamples) {
+  SensorParams p;
+  SensorModel m(p);
+  const auto first = m.measure(signals(0.0));
+  const auto second = m.measure(signals(0.0));
+  EXPECT_FALSE(second.fresh & sensor_bit::kXddR);
+  EXPECT_EQ(first.xdd_r, second.xdd_r);
+}
+
+TEST(SensorModel, EncoderQuantises) {
+  SensorParams p;
+  p.encoder_resolution_m = 1e-4;
+  SensorModel m(p);
+  const auto s = m.measure(signals(0.12345678));
+  EXPECT_NEAR(s.x_r, 0.1235, 1e-12);
+}
+
+TEST(SensorModel, SameSeedSameNoiseOtherSeedOtherNoise) {
+  SensorParams p;
+  SensorModel a(p), b(p);
+  p.seed = 2;
+  SensorModel c(p);
+  bool differs = false;
+  for (int k = 0; k < 100; ++k) {
+    const auto sa = a.measure(signals(0.0));
+    const auto sb = b.measure(signals(0.0));
+    const auto sc = c.measure(signals(0.0));
+    EXPECT_EQ(sa.xd_r, sb.xd_r);
+    EXPECT_EQ(sa.f_i, sb.f_i);
+    differs = differs || sa.xd_r != sc.xd_r;
+  }
+  EXPECT_TRUE(differs);
+}
+
+TEST(SensorModel, NoiseHasTheConfiguredStd) {
+  SensorParams p;
+  p.force_noise_n = 0.5;
+  SensorModel m(p);
+  double s2 = 0;
+  const int n = 20000;
+  for (int k = 0; k < n; ++k) {
+    const double e = m.measure(signals(0.0)).f_i - 10.0;
+    s2 += e * e;
+  }
+  EXPECT_NEAR(std::sqrt(s2 / n), 0.5, 0.02);
+}
+
+TEST(SensorModel, DelayShiftsByWholeTicks) {
+  SensorParams p;
+  p.delay_s = 3.0 / p.loop_rate_hz;
+  p.velocity_noise_m_per_s = 0.0;
+  SensorModel m(p);
+  EXPECT_EQ(m.delay_ticks(), 3U);
+  for (int k = 0; k < 10; ++k) {
+    const auto s = m.measure(signals(k * 1e-3));
+    if (k < 3) {
+      EXPECT_EQ(s.fresh, 0U) << k;  // nothing has arrived yet
+    } else {
+      EXPECT_NEAR(s.x_r, (k - 3) * 1e-3, 1e-9) << k;
+    }
+  }
+}
+
+TEST(SensorModel, UnfittedSensorsAreInvalidAndNan) {
+  SensorParams p;
+  p.load_cell_fitted = false;
+  p.human_sensors_fitted = false;
+  SensorModel m(p);
+  const auto s = m.measure(signals(0.0));
+  EXPECT_FALSE(s.valid & sensor_bit::kFi);
+  EXPECT_FALSE(s.valid & sensor_bit::kXh);
+  EXPECT_FALSE(s.fresh & sensor_bit::kXh);
+  EXPECT_TRUE(std::isnan(s.f_i));
+  EXPECT_TRUE(std::isnan(s.x_h));
+  EXPECT_TRUE(s.valid & sensor_bit::kXr);
+}
+
+}  // namespace
+}  // namespace lucid::plant_sim

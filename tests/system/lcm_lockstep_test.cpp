@@ -1,0 +1,101 @@
+// SPDX-License-Identifier: MIT
+// The three real processes in lockstep over LCM (a UDP port per test): the loop closes with
+// nothing lost, is transparent, and gives exactly the numbers of the in-process closed loop,
+// which shares the cores but none of the process, LCM or retry code.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <thread>
+#include <cstdio>
+
+#include "lucid/common/config.hpp"
+#include "lucid/tools/closed_loop.hpp"
+#include "testing/process.hpp"
+
+namespace lucid {
+namespace {
+
+using testing::ChildProcess;
+
+struct RunOutput {
+  std::string summary;
+  std::string plant_log;
+  int plant_rc;
+  int estimator_rc;
+  int controller_rc;
+};
+
+RunOutput run_lockstep(int port, const std::string& mode, double duration_s, const std::string& tag) {
+  const std::string dir = ::testing::TempDir();
+  const std::string url = testing::lcm_url_for_port(port);
+  const std::string summary = dir + "/lucid_" + tag + "_summary.json";
+  std::remove(summary.c_str());
+  const std::vector<std::string> common = {"--lcm-url", url, "--controller.mode", mode, "--log-level", "warn"};
+  ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_" + tag + "_estimator.log");
+  ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_" + tag + "_controller.log");
+  std::vector<std::string> plant_args = common;
+  plant_args.insert(plant_args.end(), {"--clock", "lockstep", "--duration", std::to_string(duration_s), "--summary",
+                                       summary, "--plant_sim.startup_timeout_s", "30"});
+  ChildProcess plant(LUCID_PLANT_SIM_EXE, plant_args, dir + "/lucid_" + tag + "_plant.log");
+  RunOutput out;
+  out.plant_rc = plant.wait(120.0);
+  out.estimator_rc = estimator.stop(10.0);
+  out.controller_rc = controller.stop(10.0);
+  out.summary = testing::read_file(summary);
+  out.plant_log = plant.output();
+  return out;
+}
+
+TEST(LcmLockstep, ThreeProcessesCloseTheLoopTransparentlyAndLoseNothing) {
+  constexpr double kSeconds = 3.0;
+  const auto passive = run_lockstep(17401, "disabled", kSeconds, "passive");
+  const auto full = run_lockstep(17402, "full", kSeconds, "full");
+  for (const auto* r : {&passive, &full}) {
+    ASSERT_EQ(r->plant_rc, 0) << r->plant_log;
+    EXPECT_EQ(r->estimator_rc, 0);
+    EXPECT_EQ(r->controller_rc, 0);
+    ASSERT_FALSE(r->summary.empty()) << r->plant_log;
+    EXPECT_EQ(testing::json_number(r->summary, "ticks"), kSeconds * 5000);
+    EXPECT_EQ(testing::json_number(r->summary, "estimates_missing"), 0);
+    EXPECT_EQ(testing::json_number(r->summary, "command_seq_gaps"), 0);
+    EXPECT_EQ(testing::json_number(r->summary, "lockstep_timeouts"), 0);
+    EXPECT_EQ(testing::json_number(r->summary, "watchdog_zero_ticks"), 0);
+  }
+  const double ratio =
+      testing::json_number(full.summary, "rms_f_i_n") / testing::json_number(passive.summary, "rms_f_i_n");
+  EXPECT_LT(ratio, 0.1);  // issue bound; nominal is ~0.02 (README)
+  EXPECT_LT(testing::json_number(full.summary, "estimate_rmse_n"), 0.2);  // documented bound
+
+  // Same numbers as the in-process loop: the LCM layer changes nothing.
+  SystemConfig c;
+  c.plant_sim.duration_s = kSeconds;
+  c.controller.mode = "full";
+  const auto in_process = tools::run_closed_loop(c);
+  EXPECT_NEAR(testing::json_number(full.summary, "rms_f_i_n"), in_process.rms_f_i_n, 1e-8 * in_process.rms_f_i_n);
+  EXPECT_NEAR(testing::json_number(full.summary, "estimate_rmse_n"), in_process.estimate_rmse_n,
+              1e-8 * in_process.estimate_rmse_n);
+}
+
+TEST(LcmLockstep, PlantFailsClearlyWithoutAController) {
+  const std::string dir = ::testing::TempDir();
+  ChildProcess plant(LUCID_PLANT_SIM_EXE,
+                     {"--lcm-url", testing::lcm_url_for_port(17403), "--clock", "lockstep", "--duration", "1",
+                      "--plant_sim.startup_timeout_s", "0.5"},
+                     dir + "/lucid_alone_plant.log");
+  EXPECT_EQ(plant.wait(30.0), 1);
+  EXPECT_NE(plant.output().find("no command answered the first sample"), std::string::npos) << plant.output();
+}
+
+TEST(LcmLockstep, EstimatorStopsCleanlyOnSigint) {
+  const std::string dir = ::testing::TempDir();
+  ChildProcess estimator(LUCID_ESTIMATOR_EXE, {"--lcm-url", testing::lcm_url_for_port(17404)},
+                         dir + "/lucid_sigint_estimator.log");
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  EXPECT_TRUE(estimator.running());
+  EXPECT_EQ(estimator.stop(5.0), 0);
+  EXPECT_NE(estimator.output().find("stopped:"), std::string::npos) << estimator.output();
+}
+
+}  // namespace
+}  // namespace lucid

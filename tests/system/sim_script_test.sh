@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# scripts/sim stops every process it started: at the end of a run, when one process dies
+# (and says which, exiting non-zero), and on SIGINT.
+# Args: SOURCE_DIR BUILD_DIR PORT
+set -u
+src=$1 build=$2 port=$3
+export LUCID_BUILD_DIR=$build
+fail=0
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"; pkill -KILL -f "239.255.76.67:($port|$((port+1))|$((port+2)))" 2>/dev/null' EXIT
+leftovers() { pgrep -f "239.255.76.67:$1" >/dev/null; }
+
+# 1. A normal lockstep run ends by itself with status 0 and leaves nothing behind.
+"$src/scripts/sim" --lockstep --duration 0.5 --port "$port" --no-logger --quiet 2> "$tmp/1.err"
+rc=$?
+[ $rc -eq 0 ] || { echo "FAIL normal run: exit $rc"; cat "$tmp/1.err"; fail=1; }
+sleep 0.2
+leftovers "$port" && { echo "FAIL normal run left processes behind"; fail=1; }
+[ $fail = 0 ] && echo "ok   normal run"
+
+# 2. The estimator dies mid-run: sim names it, stops the others, exits non-zero.
+p2=$((port + 1))
+"$src/scripts/sim" --duration 0 --port "$p2" --no-logger --quiet 2> "$tmp/2.err" &
+sim=$!
+for _ in $(seq 100); do pgrep -f "lucid-estimator.*239.255.76.67:$p2" >/dev/null && break; sleep 0.05; done
+sleep 0.5
+pkill -KILL -f "lucid-estimator.*239.255.76.67:$p2"
+wait $sim
+rc=$?
+if [ $rc -eq 0 ]; then echo "FAIL dying process: sim exited 0"; fail=1; fi
+grep -q "lucid-estimator (pid [0-9]*) exited with status 137" "$tmp/2.err" \
+  || { echo "FAIL dying process not named:"; cat "$tmp/2.err"; fail=1; }
+sleep 0.2
+leftovers "$p2" && { echo "FAIL dying process: others left running"; pgrep -af "239.255.76.67:$p2"; fail=1; }
+echo "ok   dying process reported"
+
+# 3. SIGTERM (what a supervisor sends; a background job in a non-interactive shell ignores
+#    SIGINT, so Ctrl-C itself is the same trap) stops every process.
+p3=$((port + 2))
+"$src/scripts/sim" --duration 0 --port "$p3" --log "$tmp/3.lcmlog" --quiet 2> "$tmp/3.err" &
+sim=$!
+sleep 1.5
+kill -TERM $sim
+for _ in $(seq 150); do kill -0 $sim 2>/dev/null || break; sleep 0.1; done
+if kill -0 $sim 2>/dev/null; then echo "FAIL SIGTERM: sim still running after 15 s"; kill -KILL $sim; fi
+wait $sim
+rc=$?
+[ $rc -eq 130 ] || { echo "FAIL SIGTERM: exit $rc"; cat "$tmp/3.err"; fail=1; }
+sleep 0.2
+leftovers "$p3" && { echo "FAIL SIGTERM: processes left running"; fail=1; }
+[ -s "$tmp/3.lcmlog" ] || { echo "FAIL SIGTERM: no log"; fail=1; }
+echo "ok   SIGTERM stops everything"
+exit $fail
