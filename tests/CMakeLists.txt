@@ -67,3 +67,12 @@ set_tests_properties(system.log_decodes PROPERTIES TIMEOUT 300)
 add_test(NAME system.sim_script
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/sim_script_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17430)
 set_tests_properties(system.sim_script PROPERTIES TIMEOUT 300)
+
+# .clang-format and .clang-tidy are part of the test suite.
+add_test(NAME lint.format COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" format "${CMAKE_BINARY_DIR}")
+add_test(NAME lint.tidy COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}")
+set_tests_properties(lint.tidy PROPERTIES TIMEOUT 900)
+
+add_test(NAME system.spy
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/spy_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17440)
+set_tests_properties(system.spy PROPERTIES TIMEOUT 120)

@@ -9,3 +9,6 @@ target_link_libraries(lucid_closed_loop
 
 add_executable(lucid-closed-loop src/closed_loop_main.cpp)
 target_link_libraries(lucid-closed-loop PRIVATE lucid::closed_loop lucid::build_flags)
+
+add_executable(lucid-lcm-ping src/lcm_ping_main.cpp)
+target_link_libraries(lucid-lcm-ping PRIVATE lucid::common lucid::lcmtypes lucid::build_flags)

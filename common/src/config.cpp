@@ -81,10 +81,10 @@ std::string describe(const Range& r, const std::string& unit) {
   return os.str();
 }
 
-void check_range(double v, const Range& r, const std::string& unit) {
+void check_range(double v, const Range& r) {
   const bool low_ok = r.min_open ? v > r.min : v >= r.min;
   if (!low_ok || v > r.max) {
-    throw ConfigError("value " + format_double(v) + " is out of range, allowed " + describe(r, unit));
+    throw ConfigError("value " + format_double(v) + " is out of range");
   }
 }
 
@@ -108,8 +108,8 @@ std::vector<std::string> split_cli_array(const std::string& text) {
 }  // namespace
 
 std::vector<std::string> all_sections() {
-  return {"robot", "human", "coupling", "actuator", "loop", "sensors", "human_force", "plant_sim", "estimator",
-          "controller"};
+  return {"robot",   "human",       "coupling",  "actuator",  "loop",
+          "sensors", "human_force", "plant_sim", "estimator", "controller"};
 }
 
 std::string default_config_path() { return std::string(LUCID_SOURCE_DIR) + "/config/bench.toml"; }
@@ -120,12 +120,12 @@ void ConfigSchema::add(ConfigEntry entry) {
 }
 
 ConfigSchema::ConfigSchema(SystemConfig& c) {
-  const auto number = [this](const std::string& key, double& target, Range range,
-                             const std::string& unit, const std::string& help) {
+  const auto number = [this](const std::string& key, double& target, Range range, const std::string& unit,
+                             const std::string& help) {
     add({key, unit, help, describe(range, unit),
-         [&target, range, unit](const std::vector<std::string>& in) {
+         [&target, range](const std::vector<std::string>& in) {
            const double v = parse_double(single(in));
-           check_range(v, range, unit);
+           check_range(v, range);
            target = v;
          },
          [&target] { return format_double(target); }});
@@ -136,8 +136,7 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          [&target, min, max](const std::vector<std::string>& in) {
            const int64_t v = parse_int(single(in));
            if (v < min || v > max) {
-             throw ConfigError("value " + std::to_string(v) + " is out of range, allowed [" +
-                               std::to_string(min) + ", " + std::to_string(max) + "]");
+             throw ConfigError("value " + std::to_string(v) + " is out of range");
            }
            target = v;
          },
@@ -148,8 +147,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          [&target](const std::vector<std::string>& in) { target = parse_bool(single(in)); },
          [&target] { return std::string(target ? "true" : "false"); }});
   };
-  const auto choice = [this](const std::string& key, std::string& target,
-                             std::vector<std::string> allowed, const std::string& help) {
+  const auto choice = [this](const std::string& key, std::string& target, const std::vector<std::string>& allowed,
+                             const std::string& help) {
     const std::string allowed_text = "one of: " + join(allowed, ", ");
     add({key, "", help, allowed_text,
          [&target, allowed, allowed_text](const std::vector<std::string>& in) {
@@ -161,16 +160,17 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          },
          [&target] { return "\"" + target + "\""; }});
   };
-  const auto numbers = [this](const std::string& key, std::vector<double>& target, Range range,
-                              const std::string& unit, const std::string& help) {
+  const auto numbers = [this](const std::string& key, std::vector<double>& target, Range range, const std::string& unit,
+                              const std::string& help) {
     add({key, unit, help, "array of up to 16 numbers in " + describe(range, unit),
-         [&target, range, unit](const std::vector<std::string>& in) {
-           if (in.size() > 16) throw ConfigError("array has " + std::to_string(in.size()) + " elements, at most 16 allowed");
+         [&target, range](const std::vector<std::string>& in) {
+           if (in.size() > 16)
+             throw ConfigError("array has " + std::to_string(in.size()) + " elements, at most 16 allowed");
            std::vector<double> out;
            for (std::size_t i = 0; i < in.size(); ++i) {
              try {
                const double v = parse_double(in[i]);
-               check_range(v, range, unit);
+               check_range(v, range);
                out.push_back(v);
              } catch (const ConfigError& e) {
                throw ConfigError("element " + std::to_string(i) + ": " + e.what());
@@ -180,12 +180,13 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          },
          [&target] {
            std::vector<std::string> parts;
+           parts.reserve(target.size());
            for (const double v : target) parts.push_back(format_double(v));
            return "[" + join(parts, ", ") + "]";
          }});
   };
   const auto names = [this](const std::string& key, std::vector<std::string>& target,
-                            std::vector<std::string> allowed, const std::string& help) {
+                            const std::vector<std::string>& allowed, const std::string& help) {
     const std::string allowed_text = "array of distinct names from: " + join(allowed, ", ");
     add({key, "", help, allowed_text,
          [&target, allowed, allowed_text](const std::vector<std::string>& in) {
@@ -193,7 +194,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
              if (std::find(allowed.begin(), allowed.end(), in[i]) == allowed.end()) {
                throw ConfigError("element " + std::to_string(i) + " '" + in[i] + "' is not allowed, " + allowed_text);
              }
-             if (std::find(in.begin(), in.begin() + static_cast<std::ptrdiff_t>(i), in[i]) != in.begin() + static_cast<std::ptrdiff_t>(i)) {
+             if (std::find(in.begin(), in.begin() + static_cast<std::ptrdiff_t>(i), in[i]) !=
+                 in.begin() + static_cast<std::ptrdiff_t>(i)) {
                throw ConfigError("element " + std::to_string(i) + " '" + in[i] + "' appears twice");
              }
            }
@@ -201,55 +203,47 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          },
          [&target] {
            std::vector<std::string> parts;
+           parts.reserve(target.size());
            for (const auto& v : target) parts.push_back("\"" + v + "\"");
            return "[" + join(parts, ", ") + "]";
          }});
   };
-  constexpr double big = 1e6;
+  constexpr double kBig = 1e6;
 
   number("robot.mass_kg", c.robot.mass_kg, {0, 1000, true}, "kg", "robot mass m_r");
   number("robot.viscous_friction_n_s_per_m", c.robot.viscous_friction_n_s_per_m, {0, 1e4}, "N*s/m",
          "viscous friction of the robot cart to ground");
   number("human.mass_kg", c.human.mass_kg, {0, 1000, true}, "kg", "human mass m_h");
-  number("coupling.stiffness_n_per_m", c.coupling.stiffness_n_per_m, {0, 1e7, true}, "N/m",
-         "strap stiffness K");
-  number("coupling.damping_n_s_per_m", c.coupling.damping_n_s_per_m, {0, 1e5}, "N*s/m",
-         "strap damping c");
+  number("coupling.stiffness_n_per_m", c.coupling.stiffness_n_per_m, {0, 1e7, true}, "N/m", "strap stiffness K");
+  number("coupling.damping_n_s_per_m", c.coupling.damping_n_s_per_m, {0, 1e5}, "N*s/m", "strap damping c");
   number("actuator.force_limit_n", c.actuator.force_limit_n, {0, 1e5, true}, "N",
          "actuator force saturation (symmetric)");
   number("actuator.bandwidth_hz", c.actuator.bandwidth_hz, {0, 1e4}, "Hz",
          "2nd-order actuator natural frequency (0 = ideal actuator)");
-  number("actuator.damping_ratio", c.actuator.damping_ratio, {0, 10, true}, "",
-         "2nd-order actuator damping ratio");
+  number("actuator.damping_ratio", c.actuator.damping_ratio, {0, 10, true}, "", "2nd-order actuator damping ratio");
   number("actuator.command_timeout_s", c.actuator.command_timeout_s, {0, 10, true}, "s",
          "no command for this long: the drive applies zero force");
   number("loop.rate_hz", c.loop.rate_hz, {10, 100000}, "Hz", "control tick rate");
   number("sensors.imu_rate_hz", c.sensors.imu_rate_hz, {0, 100000, true}, "Hz", "IMU sample rate");
   number("sensors.encoder_resolution_m", c.sensors.encoder_resolution_m, {0, 0.01}, "m",
          "encoder quantisation step (0 = none)");
-  number("sensors.velocity_noise_m_per_s", c.sensors.velocity_noise_m_per_s, {0, 10}, "m/s",
-         "velocity noise std");
-  number("sensors.acceleration_noise_m_per_s2", c.sensors.acceleration_noise_m_per_s2, {0, 100},
-         "m/s^2", "IMU acceleration noise std");
+  number("sensors.velocity_noise_m_per_s", c.sensors.velocity_noise_m_per_s, {0, 10}, "m/s", "velocity noise std");
+  number("sensors.acceleration_noise_m_per_s2", c.sensors.acceleration_noise_m_per_s2, {0, 100}, "m/s^2",
+         "IMU acceleration noise std");
   number("sensors.force_noise_n", c.sensors.force_noise_n, {0, 1000}, "N", "load cell noise std");
   number("sensors.delay_s", c.sensors.delay_s, {0, 1}, "s", "measurement delay of every channel");
   flag("sensors.load_cell_fitted", c.sensors.load_cell_fitted, "a load cell measures f_i");
-  flag("sensors.human_sensors_fitted", c.sensors.human_sensors_fitted,
-       "human-side encoder and IMU are fitted");
+  flag("sensors.human_sensors_fitted", c.sensors.human_sensors_fitted, "human-side encoder and IMU are fitted");
   number("human_force.offset_n", c.human_force.offset_n, {-1e4, 1e4}, "N", "constant human force");
   numbers("human_force.amplitudes_n", c.human_force.amplitudes_n, {-1e4, 1e4}, "N",
           "amplitudes of the human force sines");
   numbers("human_force.frequencies_hz", c.human_force.frequencies_hz, {0, 1000}, "Hz",
           "frequencies of the human force sines");
-  numbers("human_force.phases_rad", c.human_force.phases_rad, {-100, 100}, "rad",
-          "phases of the human force sines");
-  integer("plant_sim.seed", c.plant_sim.seed, 0, std::numeric_limits<int64_t>::max(),
-          "seed of the sensor-noise RNG");
+  numbers("human_force.phases_rad", c.human_force.phases_rad, {-100, 100}, "rad", "phases of the human force sines");
+  integer("plant_sim.seed", c.plant_sim.seed, 0, std::numeric_limits<int64_t>::max(), "seed of the sensor-noise RNG");
   integer("plant_sim.substeps", c.plant_sim.substeps, 1, 1000, "RK4 sub-steps per tick");
-  number("plant_sim.initial_force_n", c.plant_sim.initial_force_n, {-1e4, 1e4}, "N",
-         "spring preload at t = 0");
-  number("plant_sim.duration_s", c.plant_sim.duration_s, {0, 1e7}, "s",
-         "experiment length (0 = until stopped)");
+  number("plant_sim.initial_force_n", c.plant_sim.initial_force_n, {-1e4, 1e4}, "N", "spring preload at t = 0");
+  number("plant_sim.duration_s", c.plant_sim.duration_s, {0, 1e7}, "s", "experiment length (0 = until stopped)");
   choice("plant_sim.clock", c.plant_sim.clock, {"realtime", "lockstep"},
          "realtime: ticks at loop.rate_hz on the wall clock; lockstep: tick k+1 after command k");
   number("plant_sim.lockstep_timeout_s", c.plant_sim.lockstep_timeout_s, {0, 60, true}, "s",
@@ -257,31 +251,28 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
   number("plant_sim.startup_timeout_s", c.plant_sim.startup_timeout_s, {0, 600}, "s",
          "wait this long for the first command before starting (0 = do not wait)");
   choice("estimator.model", c.estimator.model, {"bench_random_walk"}, "estimator model");
-  names("estimator.measurements", c.estimator.measurements,
-        {"x_r", "xd_r", "xdd_r", "x_h", "xd_h", "xdd_h", "f_i"},
+  names("estimator.measurements", c.estimator.measurements, {"x_r", "xd_r", "xdd_r", "x_h", "xd_h", "xdd_h", "f_i"},
         "measurements the filter may use (when also valid and fresh)");
-  number("estimator.position_std_m", c.estimator.position_std_m, {0, 1, true}, "m",
-         "R: position measurement std");
+  number("estimator.position_std_m", c.estimator.position_std_m, {0, 1, true}, "m", "R: position measurement std");
   number("estimator.velocity_std_m_per_s", c.estimator.velocity_std_m_per_s, {0, 100, true}, "m/s",
          "R: velocity measurement std");
-  number("estimator.acceleration_std_m_per_s2", c.estimator.acceleration_std_m_per_s2,
-         {0, 1000, true}, "m/s^2", "R: acceleration measurement std");
-  number("estimator.force_std_n", c.estimator.force_std_n, {0, 1e4, true}, "N",
-         "R: load cell std");
-  number("estimator.human_force_rate_std_n_per_s", c.estimator.human_force_rate_std_n_per_s,
-         {0, big, true}, "N/sqrt(s)", "Q: random-walk intensity of the human force state");
-  number("estimator.acceleration_process_std_m_per_s2", c.estimator.acceleration_process_std_m_per_s2,
-         {0, big}, "m/s^2/sqrt(s)", "Q: unmodelled acceleration of both masses");
-  number("estimator.initial_force_std_n", c.estimator.initial_force_std_n, {0, big, true}, "N",
+  number("estimator.acceleration_std_m_per_s2", c.estimator.acceleration_std_m_per_s2, {0, 1000, true}, "m/s^2",
+         "R: acceleration measurement std");
+  number("estimator.force_std_n", c.estimator.force_std_n, {0, 1e4, true}, "N", "R: load cell std");
+  number("estimator.human_force_rate_std_n_per_s", c.estimator.human_force_rate_std_n_per_s, {0, kBig, true},
+         "N/sqrt(s)", "Q: random-walk intensity of the human force state");
+  number("estimator.acceleration_process_std_m_per_s2", c.estimator.acceleration_process_std_m_per_s2, {0, kBig},
+         "m/s^2/sqrt(s)", "Q: unmodelled acceleration of both masses");
+  number("estimator.initial_force_std_n", c.estimator.initial_force_std_n, {0, kBig, true}, "N",
          "P0: std of the initial human force");
   number("estimator.stale_after_s", c.estimator.stale_after_s, {0, 10, true}, "s",
          "a sample older than this (sample_utime vs. the previous one) is flagged stale");
   choice("controller.mode", c.controller.mode, {"disabled", "ff", "ff_acc", "full"},
          "disabled: zero force (robot passive); ff; ff_acc; full");
-  number("controller.kp_acc_kg", c.controller.kp_acc_kg, {0, big}, "kg", "K_p,a");
-  number("controller.ki_acc_n_s_per_m", c.controller.ki_acc_n_s_per_m, {0, big}, "N*s/m", "K_i,a");
-  number("controller.kp_force", c.controller.kp_force, {0, big}, "", "K_p,f");
-  number("controller.kd_force_s", c.controller.kd_force_s, {0, big}, "s", "K_d,f");
+  number("controller.kp_acc_kg", c.controller.kp_acc_kg, {0, kBig}, "kg", "K_p,a");
+  number("controller.ki_acc_n_s_per_m", c.controller.ki_acc_n_s_per_m, {0, kBig}, "N*s/m", "K_i,a");
+  number("controller.kp_force", c.controller.kp_force, {0, kBig}, "", "K_p,f");
+  number("controller.kd_force_s", c.controller.kd_force_s, {0, kBig}, "s", "K_d,f");
   number("controller.slew_rate_n_per_s", c.controller.slew_rate_n_per_s, {0, 1e9}, "N/s",
          "slew-rate limit of the command (0 = none)");
   choice("controller.signal_source", c.controller.signal_source, {"estimate", "sensor"},
@@ -306,10 +297,10 @@ void ConfigSchema::apply_text(const std::string& text, const std::string& origin
       for (const auto& e : entries_) {
         if (!section.empty() && e.key.rfind(section, 0) == 0) known.push_back(e.key.substr(section.size()));
       }
-      throw ConfigError(where + "unknown key '" + item.key + "'" +
-                        (known.empty() ? std::string(" (unknown section)")
-                                       : " (known in [" + section.substr(0, section.size() - 1) +
-                                             "]: " + join(known, ", ") + ")"));
+      throw ConfigError(
+          where + "unknown key '" + item.key + "'" +
+          (known.empty() ? std::string(" (unknown section)")
+                         : " (known in [" + section.substr(0, section.size() - 1) + "]: " + join(known, ", ") + ")"));
     }
     try {
       entry->assign(item.values);
@@ -327,15 +318,14 @@ void ConfigSchema::apply_file(const std::string& path) {
   apply_text(text.str(), path);
 }
 
-void ConfigSchema::apply_value(const std::string& key, const std::string& value,
-                               const std::string& origin) {
+void ConfigSchema::apply_value(const std::string& key, const std::string& value, const std::string& origin) {
   const ConfigEntry* entry = find(key);
   if (entry == nullptr) throw ConfigError(origin + ": unknown key '" + key + "'");
   const bool is_array = entry->allowed.rfind("array", 0) == 0;
   try {
     entry->assign(is_array ? split_cli_array(value) : std::vector<std::string>{value});
   } catch (const ConfigError& e) {
-    throw ConfigError(origin + ": " + key + ": " + e.what() + " (allowed: " + entry->allowed + ")");
+    throw ConfigError(origin + " " + value + ": " + e.what() + " (allowed: " + entry->allowed + ")");
   }
 }
 
@@ -358,24 +348,23 @@ void validate(const SystemConfig& c) {
   const auto& hf = c.human_force;
   if (hf.amplitudes_n.size() != hf.frequencies_hz.size() || hf.amplitudes_n.size() != hf.phases_rad.size()) {
     throw ConfigError("human_force: amplitudes_n, frequencies_hz and phases_rad must have the same length (got " +
-                      std::to_string(hf.amplitudes_n.size()) + ", " + std::to_string(hf.frequencies_hz.size()) +
-                      ", " + std::to_string(hf.phases_rad.size()) + ")");
+                      std::to_string(hf.amplitudes_n.size()) + ", " + std::to_string(hf.frequencies_hz.size()) + ", " +
+                      std::to_string(hf.phases_rad.size()) + ")");
   }
   if (c.sensors.imu_rate_hz > c.loop.rate_hz) {
-    throw ConfigError("sensors.imu_rate_hz = " + format_double(c.sensors.imu_rate_hz) +
-                      " exceeds loop.rate_hz = " + format_double(c.loop.rate_hz) +
-                      " (the IMU is sampled by the loop: allowed up to the loop rate)");
+    throw ConfigError("sensors.imu_rate_hz = " + format_double(c.sensors.imu_rate_hz) + " exceeds loop.rate_hz = " +
+                      format_double(c.loop.rate_hz) + " (the IMU is sampled by the loop: allowed up to the loop rate)");
   }
   if (c.actuator.bandwidth_hz * 2.0 * M_PI / (c.loop.rate_hz * static_cast<double>(c.plant_sim.substeps)) > 0.5) {
     throw ConfigError("actuator.bandwidth_hz = " + format_double(c.actuator.bandwidth_hz) +
                       " is too fast for loop.rate_hz * plant_sim.substeps (RK4 step must resolve it: "
                       "increase plant_sim.substeps)");
   }
-  const double coupling_hz = std::sqrt(c.coupling.stiffness_n_per_m / std::min(c.robot.mass_kg, c.human.mass_kg)) / (2.0 * M_PI);
+  const double coupling_hz =
+      std::sqrt(c.coupling.stiffness_n_per_m / std::min(c.robot.mass_kg, c.human.mass_kg)) / (2.0 * M_PI);
   if (coupling_hz * 2.0 * M_PI / (c.loop.rate_hz * static_cast<double>(c.plant_sim.substeps)) > 0.5) {
-    throw ConfigError("coupling.stiffness_n_per_m = " + format_double(c.coupling.stiffness_n_per_m) +
-                      " gives a " + format_double(coupling_hz) +
-                      " Hz mode the RK4 step cannot resolve: increase plant_sim.substeps");
+    throw ConfigError("coupling.stiffness_n_per_m = " + format_double(c.coupling.stiffness_n_per_m) + " gives a " +
+                      format_double(coupling_hz) + " Hz mode the RK4 step cannot resolve: increase plant_sim.substeps");
   }
   if (c.sensors.delay_s * c.loop.rate_hz > 10000.0) {
     throw ConfigError("sensors.delay_s = " + format_double(c.sensors.delay_s) + " is over 10000 ticks");
@@ -390,9 +379,11 @@ CliConfig::CliConfig(CLI::App& app, SystemConfig& config, const std::vector<std:
   for (const auto& entry : schema_.entries()) {
     const std::string section = entry.key.substr(0, entry.key.find('.'));
     if (std::find(cli_sections.begin(), cli_sections.end(), section) == cli_sections.end()) continue;
-    std::string help = entry.help + (entry.unit.empty() ? "" : " [" + entry.unit + "]") +
-                       " (default " + entry.show() + ")";
-    app.add_option("--" + entry.key, overrides_[entry.key], help)->type_name("VALUE")->group("Config (" + section + ")");
+    std::string help =
+        entry.help + (entry.unit.empty() ? "" : " [" + entry.unit + "]") + " (default " + entry.show() + ")";
+    app.add_option("--" + entry.key, overrides_[entry.key], help)
+        ->type_name("VALUE")
+        ->group("Config (" + section + ")");
   }
 }
 

@@ -1,10 +1,10 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/common/process.hpp"
 
-#include <CLI/CLI.hpp>
 #include <spdlog/cfg/env.h>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <csignal>
 #include <cstdio>

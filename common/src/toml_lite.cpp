@@ -40,7 +40,7 @@ bool valid_key(const std::string& key) {
 }
 
 std::string scalar(const std::string& raw, const std::string& origin, int line) {
-  const std::string v = trim(raw);
+  std::string v = trim(raw);
   if (v.empty()) fail(origin, line, "missing value");
   if (v.front() == '"') {
     if (v.size() < 2 || v.back() != '"' || v.find('"', 1) != v.size() - 1) {
@@ -50,8 +50,8 @@ std::string scalar(const std::string& raw, const std::string& origin, int line) 
   }
   // Bare values are numbers or booleans; anything else is a string and needs quotes.
   const bool boolean = v == "true" || v == "false";
-  const bool numeric = std::isdigit(static_cast<unsigned char>(v.front())) || v.front() == '+' ||
-                       v.front() == '-' || v.front() == '.' || v == "inf" || v == "nan";
+  const bool numeric = std::isdigit(static_cast<unsigned char>(v.front())) || v.front() == '+' || v.front() == '-' ||
+                       v.front() == '.' || v == "inf" || v == "nan";
   if ((!boolean && !numeric) || v.find_first_of(" \t\"[]{}=") != std::string::npos) {
     fail(origin, line, "malformed value '" + v + "' (strings need double quotes)");
   }
@@ -88,7 +88,8 @@ std::vector<Item> parse(const std::string& text, const std::string& origin) {
     const std::string key = trim(line.substr(0, eq));
     if (!valid_key(key)) fail(origin, line_no, "invalid key '" + key + "'");
     Item item;
-    item.key = section.empty() ? key : section + "." + key;
+    item.key = section.empty() ? key : section + ".";
+    if (!section.empty()) item.key += key;
     item.line = line_no;
     std::string value = trim(line.substr(eq + 1));
     if (!value.empty() && value.front() == '[') {

@@ -3,16 +3,16 @@
 // actuator_cmd_t on COMMAND, computed by the thesis's transparency law; publishes
 // controller_status_t on CONTROLLER_STATUS.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <array>
-#include <vector>
 #include <fstream>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/controller_status_t.hpp>
 #include <lucid/estimate_t.hpp>
 #include <lucid/sensor_sample_t.hpp>
+#include <vector>
 
 #include "lucid/common/bus.hpp"
 #include "lucid/common/config.hpp"
@@ -46,7 +46,9 @@ ModeSpec mode_from_name(const std::string& name) {
 class ControllerNode {
  public:
   ControllerNode(const lucid::SystemConfig& c, lucid::Bus& bus, const lucid::Channels& channels)
-      : bus_(bus), channels_(channels), mode_(mode_from_name(c.controller.mode)),
+      : bus_(bus),
+        channels_(channels),
+        mode_(mode_from_name(c.controller.mode)),
         gains_{c.robot.mass_kg, c.controller.kp_acc_kg, c.controller.ki_acc_n_s_per_m, c.controller.kp_force,
                c.controller.kd_force_s},
         limits_{c.actuator.force_limit_n, c.controller.slew_rate_n_per_s},
@@ -98,12 +100,13 @@ class ControllerNode {
   }
 
   void log_summary() const {
-    spdlog::info("stopped: {} commands, {} samples ({} lost), {} estimates ({} lost), {} without a sample, "
-                 "{} saturated, {} safe stops; latency p50 {} us p99 {} us max {} us, {} over one period; "
-                 "{} handler errors",
-                 commands_, samples_.received(), samples_.lost(), estimates_.received(), estimates_.lost(), unmatched_,
-                 saturated_, safe_stops_, latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(),
-                 latency_us_.count_above(period_us_), bus_.handler_errors());
+    spdlog::info(
+        "stopped: {} commands, {} samples ({} lost), {} estimates ({} lost), {} without a sample, "
+        "{} saturated, {} safe stops; latency p50 {} us p99 {} us max {} us, {} over one period; "
+        "{} handler errors",
+        commands_, samples_.received(), samples_.lost(), estimates_.received(), estimates_.lost(), unmatched_,
+        saturated_, safe_stops_, latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(),
+        latency_us_.count_above(period_us_), bus_.handler_errors());
   }
 
  private:
@@ -201,8 +204,9 @@ class ControllerNode {
 
 int main(int argc, char** argv) {
   return lucid::run_process("lucid-controller", [&] {
-    CLI::App app{"lucid-controller: transparency controller (feedforward + PI acceleration + PD force feedback).\n"
-                 "Subscribes SENSOR and ESTIMATE, publishes COMMAND and CONTROLLER_STATUS."};
+    CLI::App app{
+        "lucid-controller: transparency controller (feedforward + PI acceleration + PD force feedback).\n"
+        "Subscribes SENSOR and ESTIMATE, publishes COMMAND and CONTROLLER_STATUS."};
     lucid::CommonOptions common;
     lucid::SystemConfig config;
     std::string summary_path;

@@ -7,9 +7,8 @@ namespace lucid::estimator {
 
 uint32_t measurement_bits(const std::vector<std::string>& names) {
   static const std::map<std::string, uint32_t> bits = {
-      {"x_r", sensor_bit::kXr}, {"xd_r", sensor_bit::kXdR}, {"xdd_r", sensor_bit::kXddR},
-      {"x_h", sensor_bit::kXh}, {"xd_h", sensor_bit::kXdH}, {"xdd_h", sensor_bit::kXddH},
-      {"f_i", sensor_bit::kFi}};
+      {"x_r", sensor_bit::kXr},   {"xd_r", sensor_bit::kXdR},   {"xdd_r", sensor_bit::kXddR}, {"x_h", sensor_bit::kXh},
+      {"xd_h", sensor_bit::kXdH}, {"xdd_h", sensor_bit::kXddH}, {"f_i", sensor_bit::kFi}};
   uint32_t out = 0;
   for (const auto& n : names) {
     const auto it = bits.find(n);
@@ -26,8 +25,8 @@ bench::Physical<double> bench_physical(const SystemConfig& c) {
 
 bench::Noise<double> bench_noise(const SystemConfig& c) {
   const auto& e = c.estimator;
-  return {e.position_std_m,         e.velocity_std_m_per_s,           e.acceleration_std_m_per_s2,
-          e.force_std_n,            e.human_force_rate_std_n_per_s,   e.acceleration_process_std_m_per_s2};
+  return {e.position_std_m, e.velocity_std_m_per_s,         e.acceleration_std_m_per_s2,
+          e.force_std_n,    e.human_force_rate_std_n_per_s, e.acceleration_process_std_m_per_s2};
 }
 
 bench::Config<double> bench_config(const SystemConfig& c) {

@@ -3,8 +3,8 @@
 // one estimate_t per sample on ESTIMATE. Duplicated samples (lockstep retries) are answered
 // with the cached estimate and do not touch the filter.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <cmath>
 #include <limits>
@@ -33,12 +33,13 @@ static_assert(lucid::sensor_sample_t::X_R == static_cast<int32_t>(lucid::sensor_
                   lucid::sensor_sample_t::XDD_H == static_cast<int32_t>(lucid::sensor_bit::kXddH) &&
                   lucid::sensor_sample_t::F_I == static_cast<int32_t>(lucid::sensor_bit::kFi),
               "sensor bits of the core and of sensor_sample_t differ");
-static_assert(lucid::estimate_t::STATUS_REJECTED_SAMPLE == static_cast<int32_t>(lucid::estimate_status::kRejectedSample) &&
-                  lucid::estimate_t::STATUS_GATED_OUTLIER == static_cast<int32_t>(lucid::estimate_status::kGatedOutlier) &&
-                  lucid::estimate_t::STATUS_DIVERGED == static_cast<int32_t>(lucid::estimate_status::kDiverged) &&
-                  lucid::estimate_t::STATUS_STALE_INPUT == static_cast<int32_t>(lucid::estimate_status::kStaleInput) &&
-                  lucid::estimate_t::STATUS_NOT_INITIALISED == static_cast<int32_t>(lucid::estimate_status::kNotInitialised),
-              "status bits of the core and of estimate_t differ");
+static_assert(
+    lucid::estimate_t::STATUS_REJECTED_SAMPLE == static_cast<int32_t>(lucid::estimate_status::kRejectedSample) &&
+        lucid::estimate_t::STATUS_GATED_OUTLIER == static_cast<int32_t>(lucid::estimate_status::kGatedOutlier) &&
+        lucid::estimate_t::STATUS_DIVERGED == static_cast<int32_t>(lucid::estimate_status::kDiverged) &&
+        lucid::estimate_t::STATUS_STALE_INPUT == static_cast<int32_t>(lucid::estimate_status::kStaleInput) &&
+        lucid::estimate_t::STATUS_NOT_INITIALISED == static_cast<int32_t>(lucid::estimate_status::kNotInitialised),
+    "status bits of the core and of estimate_t differ");
 static_assert(bench::kStateSize <= 12, "estimate_t.state holds 12 entries");
 
 struct Stats {
@@ -52,7 +53,9 @@ struct Stats {
 class EstimatorNode {
  public:
   EstimatorNode(const lucid::SystemConfig& config, lucid::Bus& bus, const lucid::Channels& channels)
-      : bus_(bus), channels_(channels), estimator_(lucid::estimator::bench_config(config)),
+      : bus_(bus),
+        channels_(channels),
+        estimator_(lucid::estimator::bench_config(config)),
         stale_after_us_(static_cast<int64_t>(config.estimator.stale_after_s * 1e6)) {
     bus_.subscribe<lucid::sensor_sample_t>(channels_.sensor(),
                                            [this](const lucid::sensor_sample_t& s) { on_sample(s); });
@@ -75,11 +78,20 @@ class EstimatorNode {
     if (seen == lucid::SeqTracker::Result::kOutOfOrder) return;  // counted by the tracker
 
     const int64_t elapsed = have_last_ ? s.seq - last_.seq : 1;
-    const Sample<double> in{s.x_r, s.xd_r, s.xdd_r, s.f_r, s.x_h, s.xd_h, s.xdd_h, s.f_i,
-                            static_cast<uint32_t>(s.valid), static_cast<uint32_t>(s.fresh)};
+    const Sample<double> in{s.x_r,
+                            s.xd_r,
+                            s.xdd_r,
+                            s.f_r,
+                            s.x_h,
+                            s.xd_h,
+                            s.xdd_h,
+                            s.f_i,
+                            static_cast<uint32_t>(s.valid),
+                            static_cast<uint32_t>(s.fresh)};
     Output<double> out{};
     estimator_.step(in, out, elapsed);
-    if (have_last_ && s.sample_utime - last_.sample_utime > stale_after_us_) out.status |= lucid::estimate_status::kStaleInput;
+    if (have_last_ && s.sample_utime - last_.sample_utime > stale_after_us_)
+      out.status |= lucid::estimate_status::kStaleInput;
 
     lucid::estimate_t& e = last_;
     e.sample_utime = s.sample_utime;
@@ -125,8 +137,9 @@ class EstimatorNode {
 
 int main(int argc, char** argv) {
   return lucid::run_process("lucid-estimator", [&] {
-    CLI::App app{"lucid-estimator: Kalman filter for the human-robot interaction force.\n"
-                 "Subscribes SENSOR, publishes ESTIMATE (one estimate_t per sample)."};
+    CLI::App app{
+        "lucid-estimator: Kalman filter for the human-robot interaction force.\n"
+        "Subscribes SENSOR, publishes ESTIMATE (one estimate_t per sample)."};
     lucid::CommonOptions common;
     lucid::SystemConfig config;
     lucid::add_common_options(app, common);
@@ -146,10 +159,11 @@ int main(int argc, char** argv) {
 
     const auto& t = node.tracker();
     const auto& st = node.stats();
-    spdlog::info("stopped: {} estimates, {} samples lost (seq gaps), {} duplicates answered, {} out of order, "
-                 "{} rejected, {} stale, {} filter resets, {} handler errors",
-                 st.estimates, t.lost(), st.duplicates_answered, t.out_of_order(), st.rejected, st.stale, st.resets,
-                 bus.handler_errors());
+    spdlog::info(
+        "stopped: {} estimates, {} samples lost (seq gaps), {} duplicates answered, {} out of order, "
+        "{} rejected, {} stale, {} filter resets, {} handler errors",
+        st.estimates, t.lost(), st.duplicates_answered, t.out_of_order(), st.rejected, st.stale, st.resets,
+        bus.handler_errors());
     return 0;
   });
 }

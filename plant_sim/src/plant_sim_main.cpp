@@ -8,9 +8,9 @@
 //                     estimator and controller answer duplicates from their caches.
 // At the end it prints (and with --summary writes as JSON) ground-truth metrics.
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 #include <sys/prctl.h>
+#include <CLI/CLI.hpp>
 
 #include <cmath>
 #include <fstream>
@@ -39,19 +39,22 @@ struct Metrics {
   int64_t estimates_matched = 0;
   double sum_est_err_sq = 0.0;
   double max_abs_est_err = 0.0;
-  int64_t commands_late = 0;       // realtime: the command for the previous sample had not arrived
-  int64_t lockstep_timeouts = 0;   // lockstep: no command within the timeout
-  int64_t retries = 0;             // lockstep: samples re-sent
-  int64_t watchdog_zero_ticks = 0; // ticks the drive applied zero force for want of a command
-  int64_t overruns = 0;            // realtime: a tick started more than one period late
-  int64_t stalls = 0;              // realtime: the simulator was not scheduled for > kStallUs
-  double stalled_s = 0.0;          // total simulated-time pause for stalls, s
+  int64_t commands_late = 0;        // realtime: the command for the previous sample had not arrived
+  int64_t lockstep_timeouts = 0;    // lockstep: no command within the timeout
+  int64_t retries = 0;              // lockstep: samples re-sent
+  int64_t watchdog_zero_ticks = 0;  // ticks the drive applied zero force for want of a command
+  int64_t overruns = 0;             // realtime: a tick started more than one period late
+  int64_t stalls = 0;               // realtime: the simulator was not scheduled for > kStallUs
+  double stalled_s = 0.0;           // total simulated-time pause for stalls, s
 };
 
 class PlantNode {
  public:
   PlantNode(const lucid::SystemConfig& c, lucid::Bus& bus, const lucid::Channels& ch)
-      : config_(c), bus_(bus), channels_(ch), sim_(lucid::plant_sim::simulation_params(c)),
+      : config_(c),
+        bus_(bus),
+        channels_(ch),
+        sim_(lucid::plant_sim::simulation_params(c)),
         truth_f_i_(kTruthRing, std::nan("")),
         timeout_ticks_(std::max<int64_t>(1, std::llround(c.actuator.command_timeout_s * c.loop.rate_hz))) {
     bus_.subscribe<lucid::actuator_cmd_t>(ch.command(), [this](const lucid::actuator_cmd_t& m) { on_command(m); });
@@ -68,9 +71,10 @@ class PlantNode {
     if (!wait_for_command(0, config_.plant_sim.startup_timeout_s, /*retry_s=*/0.05)) {
       if (lucid::stop_requested()) return 0;
       if (config_.plant_sim.startup_timeout_s > 0) {
-        spdlog::error("no command answered the first sample within {} s: are lucid-estimator and "
-                      "lucid-controller running on {} with channel prefix '{}'?",
-                      config_.plant_sim.startup_timeout_s, bus_.url(), channels_.prefix);
+        spdlog::error(
+            "no command answered the first sample within {} s: are lucid-estimator and "
+            "lucid-controller running on {} with channel prefix '{}'?",
+            config_.plant_sim.startup_timeout_s, bus_.url(), channels_.prefix);
         return 1;
       }
     }
@@ -135,11 +139,11 @@ class PlantNode {
         "  \"commands_late\": {},\n  \"lockstep_timeouts\": {},\n  \"lockstep_retries\": {},\n"
         "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {},\n  \"stalls\": {},\n  \"stalled_s\": {}\n}}\n",
         config_.plant_sim.clock, config_.plant_sim.seed, static_cast<int>(last_mode_), m.ticks,
-        num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(std::sqrt(m.sum_f_i_sq / n)),
-        num(m.max_abs_f_i), num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched,
-        m.ticks - m.estimates_matched, m.estimates_matched ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null",
-        num(m.max_abs_est_err), commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts,
-        m.retries, m.watchdog_zero_ticks, m.overruns, m.stalls, num(m.stalled_s));
+        num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(std::sqrt(m.sum_f_i_sq / n)), num(m.max_abs_f_i),
+        num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched, m.ticks - m.estimates_matched,
+        m.estimates_matched ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null", num(m.max_abs_est_err),
+        commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries, m.watchdog_zero_ticks,
+        m.overruns, m.stalls, num(m.stalled_s));
   }
 
  private:
@@ -163,7 +167,8 @@ class PlantNode {
     const double err = e.f_i - truth;
     ++metrics_.estimates_matched;
     metrics_.sum_est_err_sq += std::isfinite(err) ? err * err : 0.0;
-    metrics_.max_abs_est_err = std::max(metrics_.max_abs_est_err, std::isfinite(err) ? std::fabs(err) : std::numeric_limits<double>::infinity());
+    metrics_.max_abs_est_err = std::max(metrics_.max_abs_est_err,
+                                        std::isfinite(err) ? std::fabs(err) : std::numeric_limits<double>::infinity());
   }
 
   // Force the drive applies over the next interval, answering sample `seq`.
@@ -258,14 +263,14 @@ class PlantNode {
 
 int main(int argc, char** argv) {
   return lucid::run_process("lucid-plant-sim", [&] {
-    CLI::App app{"lucid-plant-sim: simulated two-mass bench (plant, human force, sensors, actuator).\n"
-                 "Publishes SENSOR and SIM_TRUTH, applies COMMAND."};
+    CLI::App app{
+        "lucid-plant-sim: simulated two-mass bench (plant, human force, sensors, actuator).\n"
+        "Publishes SENSOR and SIM_TRUTH, applies COMMAND."};
     lucid::CommonOptions common;
     lucid::SystemConfig config;
     std::string summary_path;
     lucid::add_common_options(app, common);
-    lucid::CliConfig cli_config(app, config,
-                                lucid::all_sections());
+    lucid::CliConfig cli_config(app, config, lucid::all_sections());
     app.add_option("--clock", config.plant_sim.clock, "shorthand for --plant_sim.clock")
         ->check(CLI::IsMember({"realtime", "lockstep"}));
     app.add_option("--duration", config.plant_sim.duration_s, "shorthand for --plant_sim.duration_s [s]")
@@ -289,11 +294,12 @@ int main(int argc, char** argv) {
     lucid::Bus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};
     PlantNode node(config, bus, channels);
-    spdlog::info("K = {} N/m, c = {} N*s/m, m_r = {} kg, m_h = {} kg, {} Hz, {} clock, {} s, seed {}; publishing {} and "
-                 "{} on {}",
-                 config.coupling.stiffness_n_per_m, config.coupling.damping_n_s_per_m, config.robot.mass_kg,
-                 config.human.mass_kg, config.loop.rate_hz, config.plant_sim.clock, config.plant_sim.duration_s,
-                 config.plant_sim.seed, channels.sensor(), channels.sim_truth(), bus.url());
+    spdlog::info(
+        "K = {} N/m, c = {} N*s/m, m_r = {} kg, m_h = {} kg, {} Hz, {} clock, {} s, seed {}; publishing {} and "
+        "{} on {}",
+        config.coupling.stiffness_n_per_m, config.coupling.damping_n_s_per_m, config.robot.mass_kg,
+        config.human.mass_kg, config.loop.rate_hz, config.plant_sim.clock, config.plant_sim.duration_s,
+        config.plant_sim.seed, channels.sensor(), channels.sim_truth(), bus.url());
     const int rc = node.run();
     const std::string summary = node.summary_json();
     spdlog::info("summary:\n{}", summary);

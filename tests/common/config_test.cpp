@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/common/config.hpp"
 
-#include <CLI/CLI.hpp>
 #include <gtest/gtest.h>
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <fstream>
@@ -103,8 +103,7 @@ TEST(Config, BadValuesAreErrors) {
   EXPECT_NE(error_of("[robot]\nmass_kg = nan\n").find("not a finite number"), std::string::npos);
   EXPECT_NE(error_of("[plant_sim]\nseed = 1.5\n").find("not an integer"), std::string::npos);
   EXPECT_NE(error_of("[sensors]\nload_cell_fitted = \"yes\"\n").find("not a boolean"), std::string::npos);
-  EXPECT_NE(error_of("[controller]\nmode = \"fast\"\n").find("one of: disabled, ff, ff_acc, full"),
-            std::string::npos);
+  EXPECT_NE(error_of("[controller]\nmode = \"fast\"\n").find("one of: disabled, ff, ff_acc, full"), std::string::npos);
   EXPECT_NE(error_of("[estimator]\nmeasurements = [\"x_r\", \"x_q\"]\n").find("'x_q' is not allowed"),
             std::string::npos);
   EXPECT_NE(error_of("[robot]\nmass_kg\n").find("expected 'key = value'"), std::string::npos);
@@ -137,9 +136,16 @@ TEST(Config, CommandLineOverridesFileInOrder) {
     std::ofstream f(path);
     f << "[robot]\nmass_kg = 30.0\n[coupling]\nstiffness_n_per_m = 5000.0\n";
   }
-  std::vector<std::string> args = {"--human_force.amplitudes_n", "[4, 5]", "--human_force.frequencies_hz",
-                                   "1,2", "--human_force.phases_rad", "0,0", "--robot.mass_kg", "12.5",
-                                   "--config", path};
+  std::vector<std::string> args = {"--human_force.amplitudes_n",
+                                   "[4, 5]",
+                                   "--human_force.frequencies_hz",
+                                   "1,2",
+                                   "--human_force.phases_rad",
+                                   "0,0",
+                                   "--robot.mass_kg",
+                                   "12.5",
+                                   "--config",
+                                   path};
   std::reverse(args.begin(), args.end());  // CLI11 takes them in reverse
   app.parse(args);
   cli.resolve();

@@ -12,8 +12,8 @@ namespace {
 
 const Gains<double> kGains{16.0, 2.0, 300.0, 1.5, 0.08};
 const Limits<double> kWide{1e9, 0.0};
-const Inputs<double> kIn{/*xdd_h=*/1.2, /*xdd_r=*/0.7, /*xd_h=*/0.3, /*xd_r=*/0.25,
-                         /*f_i=*/4.0, /*fd_i=*/-20.0, /*f_des=*/1.0, /*fd_des=*/2.0};
+const Inputs<double> kIn{/*xdd_h=*/1.2, /*xdd_r=*/0.7,  /*xd_h=*/0.3,  /*xd_r=*/0.25,
+                         /*f_i=*/4.0,   /*fd_i=*/-20.0, /*f_des=*/1.0, /*fd_des=*/2.0};
 
 TEST(ControlLaw, FeedforwardIsRobotMassTimesHumanAcceleration) {
   const auto c = compute(kGains, Terms{true, false, false}, kWide, kIn, 0.0, 2e-4);
@@ -82,7 +82,7 @@ TEST(ControlLaw, ClosedLoopPolynomialMatchesEquation27b) {
   const double K = 10000.0, m_r = 16.0;
   const Gains<double> g{m_r, 0.0, 300.0, 1.0, 0.08};
   const double dt = 1e-6;
-  double x = 0.001, v = 0.0;  // robot; human at 0
+  double x = 0.001, v = 0.0;         // robot; human at 0
   for (int k = 0; k < 20000; ++k) {  // 20 ms
     const double f_i = K * x;
     const double xdd = 0.0;  // previous acceleration is not needed with K_pa = 0

@@ -75,8 +75,8 @@ constexpr uint32_t row_mask(std::initializer_list<int> rows) {
 
 TEST(KalmanFilter, BenchCovarianceConvergesToIndependentRiccatiSolution) {
   const auto m = bench_model();
-  const uint32_t mask = row_mask({bench::kRowXr, bench::kRowXdR, bench::kRowXddR, bench::kRowXh,
-                                  bench::kRowXdH, bench::kRowXddH});
+  const uint32_t mask =
+      row_mask({bench::kRowXr, bench::kRowXdR, bench::kRowXddR, bench::kRowXh, bench::kRowXdH, bench::kRowXddH});
   // Reference: P⁺ = P - P Cᵀ (C P Cᵀ + R)⁻¹ C P on the used rows, explicit inverse, iterated.
   Eigen::Matrix<double, 6, 5> c = m.c.topRows<6>();
   Eigen::Matrix<double, 6, 6> r = m.r.topLeftCorner<6, 6>();

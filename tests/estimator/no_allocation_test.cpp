@@ -9,7 +9,7 @@
 #include "lucid/estimator/bench_setup.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 
-extern "C" void* __libc_malloc(std::size_t size);       // NOLINT(bugprone-reserved-identifier)
+extern "C" void* __libc_malloc(std::size_t size);                 // NOLINT(bugprone-reserved-identifier)
 extern "C" void* __libc_calloc(std::size_t n, std::size_t size);  // NOLINT
 extern "C" void* __libc_realloc(void* p, std::size_t size);       // NOLINT
 
@@ -59,9 +59,9 @@ TEST(NoAllocation, HotPathsDoNotAllocate) {
     const auto m = sim.measure();
     estimator::bench::Output<double> out{};
     est.step({m.x_r, m.xd_r, m.xdd_r, m.f_r, m.x_h, m.xd_h, m.xdd_h, m.f_i, m.valid, m.fresh}, out, 1);
-    const auto cmd = controller::compute(gains, controller::Terms{}, limits,
-                                         {out.xdd_h, out.xdd_r, out.xd_h, out.xd_r, out.f_i, out.fd_i, 0.0, 0.0},
-                                         f_r, 2e-4);
+    const auto cmd =
+        controller::compute(gains, controller::Terms{}, limits,
+                            {out.xdd_h, out.xdd_r, out.xd_h, out.xd_r, out.f_i, out.fd_i, 0.0, 0.0}, f_r, 2e-4);
     f_r = cmd.f_r;
     sim.advance(f_r);
   }

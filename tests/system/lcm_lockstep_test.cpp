@@ -5,9 +5,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 #include <thread>
-#include <cstdio>
 
 #include "lucid/common/config.hpp"
 #include "lucid/tools/closed_loop.hpp"
@@ -64,7 +64,7 @@ TEST(LcmLockstep, ThreeProcessesCloseTheLoopTransparentlyAndLoseNothing) {
   }
   const double ratio =
       testing::json_number(full.summary, "rms_f_i_n") / testing::json_number(passive.summary, "rms_f_i_n");
-  EXPECT_LT(ratio, 0.1);  // issue bound; nominal is ~0.02 (README)
+  EXPECT_LT(ratio, 0.1);                                                  // issue bound; nominal is ~0.02 (README)
   EXPECT_LT(testing::json_number(full.summary, "estimate_rmse_n"), 0.2);  // documented bound
 
   // Same numbers as the in-process loop: the LCM layer changes nothing.

@@ -18,8 +18,7 @@ extern char** environ;
 
 namespace lucid::testing {
 
-ChildProcess::ChildProcess(const std::string& exe, const std::vector<std::string>& args,
-                           const std::string& output_file)
+ChildProcess::ChildProcess(const std::string& exe, const std::vector<std::string>& args, const std::string& output_file)
     : output_file_(output_file) {
   std::vector<std::string> all{exe};
   all.insert(all.end(), args.begin(), args.end());

@@ -39,9 +39,9 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
     const auto meas = sim.measure();
     const auto truth = sim.truth();
     estimator::bench::Output<double> e{};
-    est.step({meas.x_r, meas.xd_r, meas.xdd_r, meas.f_r, meas.x_h, meas.xd_h, meas.xdd_h, meas.f_i, meas.valid,
-              meas.fresh},
-             e);
+    est.step(
+        {meas.x_r, meas.xd_r, meas.xdd_r, meas.f_r, meas.x_h, meas.xd_h, meas.xdd_h, meas.f_i, meas.valid, meas.fresh},
+        e);
     controller::Inputs<double> in{};
     if (estimate_signals) {
       in = {e.xdd_h, e.xdd_r, e.xd_h, e.xd_r, e.f_i, e.fd_i, 0.0, 0.0};

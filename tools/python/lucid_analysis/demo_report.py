@@ -49,8 +49,8 @@ def _plot(passive_log, controlled_log, out_png, rate_hz):
     sigma = np.sqrt(np.maximum(est["var_f_i"][ie], 0.0))
     axes[1].fill_between(t, est["f_i"][ie] - 2 * sigma, est["f_i"][ie] + 2 * sigma, color="C1", alpha=0.3,
                          lw=0, label="estimate ± 2σ")
-    axes[1].plot(t, ct["f_i"][it], color="k", lw=0.8, label="true $f_i$")
-    axes[1].plot(t, est["f_i"][ie], color="C1", lw=0.8, label="estimated $\\hat f_i$")
+    axes[1].plot(t, est["f_i"][ie], color="C1", lw=0.6, alpha=0.8, label="estimated $\\hat f_i$")
+    axes[1].plot(t, ct["f_i"][it], color="k", lw=1.2, label="true $f_i$")
     axes[1].set_ylabel("$f_i$ [N]")
     axes[1].set_title("Kalman-filter estimate vs. truth (controlled run, no load cell)")
     axes[1].legend(loc="upper right")

@@ -58,14 +58,14 @@ struct LoopParams {
 
 /// Sensors of the bench (what the plant simulator emulates).
 struct SensorParams {
-  double imu_rate_hz = 400.0;                   ///< IMU output rate, Hz (accelerations)
-  double encoder_resolution_m = 1e-6;           ///< position quantisation step, m
-  double velocity_noise_m_per_s = 1e-3;         ///< velocity noise std, m/s
-  double acceleration_noise_m_per_s2 = 0.05;    ///< IMU noise std, m/s^2
-  double force_noise_n = 0.5;                   ///< load cell noise std, N
-  double delay_s = 0.0;                         ///< measurement delay of every channel, s
-  bool load_cell_fitted = true;                 ///< the bench has a load cell in the coupling
-  bool human_sensors_fitted = true;             ///< x_h, xd_h, xdd_h are measured
+  double imu_rate_hz = 400.0;                 ///< IMU output rate, Hz (accelerations)
+  double encoder_resolution_m = 1e-6;         ///< position quantisation step, m
+  double velocity_noise_m_per_s = 1e-3;       ///< velocity noise std, m/s
+  double acceleration_noise_m_per_s2 = 0.05;  ///< IMU noise std, m/s^2
+  double force_noise_n = 0.5;                 ///< load cell noise std, N
+  double delay_s = 0.0;                       ///< measurement delay of every channel, s
+  bool load_cell_fitted = true;               ///< the bench has a load cell in the coupling
+  bool human_sensors_fitted = true;           ///< x_h, xd_h, xdd_h are measured
 };
 
 /// Human force profile f_h(t) = offset + sum_k a_k sin(2 pi f_k t + phi_k).
@@ -78,13 +78,13 @@ struct HumanForceParams {
 
 /// Plant simulator process.
 struct PlantSimParams {
-  int64_t seed = 1;                     ///< RNG seed of the sensor noise
-  int64_t substeps = 4;                 ///< RK4 sub-steps per tick
-  double initial_force_n = 0.0;         ///< spring preload at t = 0, N
-  double duration_s = 10.0;             ///< experiment length, s (0 = until stopped)
-  std::string clock = "realtime";       ///< "realtime" or "lockstep"
-  double lockstep_timeout_s = 0.5;      ///< lockstep: wait this long for a command, s
-  double startup_timeout_s = 20.0;      ///< wait this long for the first command, s (0 = no wait)
+  int64_t seed = 1;                 ///< RNG seed of the sensor noise
+  int64_t substeps = 4;             ///< RK4 sub-steps per tick
+  double initial_force_n = 0.0;     ///< spring preload at t = 0, N
+  double duration_s = 10.0;         ///< experiment length, s (0 = until stopped)
+  std::string clock = "realtime";   ///< "realtime" or "lockstep"
+  double lockstep_timeout_s = 0.5;  ///< lockstep: wait this long for a command, s
+  double startup_timeout_s = 20.0;  ///< wait this long for the first command, s (0 = no wait)
 };
 
 /// Estimator process (bench model with a random-walk human force state).
@@ -93,26 +93,26 @@ struct EstimatorParams {
   /// Measurements the filter may use (names of sensor_sample_t fields); a row is used only
   /// when the sample also marks it valid and fresh.
   std::vector<std::string> measurements{"x_r", "xd_r", "xdd_r", "x_h", "xd_h", "xdd_h"};
-  double position_std_m = 1e-6;              ///< R: position measurement std, m
-  double velocity_std_m_per_s = 1e-3;        ///< R: velocity measurement std, m/s
-  double acceleration_std_m_per_s2 = 0.05;   ///< R: acceleration measurement std, m/s^2
-  double force_std_n = 0.5;                  ///< R: load cell std, N
-  double human_force_rate_std_n_per_s = 50.0;  ///< Q: random-walk intensity of f_h, N/sqrt(s)
+  double position_std_m = 1e-6;                     ///< R: position measurement std, m
+  double velocity_std_m_per_s = 1e-3;               ///< R: velocity measurement std, m/s
+  double acceleration_std_m_per_s2 = 0.05;          ///< R: acceleration measurement std, m/s^2
+  double force_std_n = 0.5;                         ///< R: load cell std, N
+  double human_force_rate_std_n_per_s = 50.0;       ///< Q: random-walk intensity of f_h, N/sqrt(s)
   double acceleration_process_std_m_per_s2 = 0.02;  ///< Q: unmodelled acceleration, m/s^2 per sqrt(s)
-  double initial_force_std_n = 50.0;          ///< P0: std of the initial human force, N
-  double stale_after_s = 0.002;               ///< input older than this is flagged stale, s
+  double initial_force_std_n = 50.0;                ///< P0: std of the initial human force, N
+  double stale_after_s = 0.002;                     ///< input older than this is flagged stale, s
 };
 
 /// Controller process (thesis §2.2: FF + PI acceleration + PD force feedback).
 struct ControllerParams {
-  std::string mode = "full";        ///< "disabled" (passive), "ff", "ff_acc" or "full"
-  double kp_acc_kg = 0.0;           ///< K_p,a, N/(m/s^2)
-  double ki_acc_n_s_per_m = 300.0;  ///< K_i,a, N/(m/s)
-  double kp_force = 1.0;            ///< K_p,f, N/N
-  double kd_force_s = 0.08;         ///< K_d,f, N/(N/s)
-  double slew_rate_n_per_s = 0.0;   ///< |df_r/dt| limit, N/s (0 = none)
+  std::string mode = "full";               ///< "disabled" (passive), "ff", "ff_acc" or "full"
+  double kp_acc_kg = 0.0;                  ///< K_p,a, N/(m/s^2)
+  double ki_acc_n_s_per_m = 300.0;         ///< K_i,a, N/(m/s)
+  double kp_force = 1.0;                   ///< K_p,f, N/N
+  double kd_force_s = 0.08;                ///< K_d,f, N/(N/s)
+  double slew_rate_n_per_s = 0.0;          ///< |df_r/dt| limit, N/s (0 = none)
   std::string signal_source = "estimate";  ///< accelerations/velocities: "estimate" or "sensor"
-  double status_rate_hz = 10.0;     ///< controller_status_t rate, Hz
+  double status_rate_hz = 10.0;            ///< controller_status_t rate, Hz
 };
 
 /// Everything, in one struct; sections map to [robot], [human], ... in the TOML file.

@@ -37,7 +37,8 @@ class MicrosHistogram {
   }
   [[nodiscard]] int64_t count_above(int64_t us) const {
     int64_t n = 0;
-    for (std::size_t i = static_cast<std::size_t>(std::max<int64_t>(us + 1, 0)); i < counts_.size(); ++i) n += counts_[i];
+    for (std::size_t i = static_cast<std::size_t>(std::max<int64_t>(us + 1, 0)); i < counts_.size(); ++i)
+      n += counts_[i];
     return n;
   }
 

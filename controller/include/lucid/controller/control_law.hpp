@@ -36,16 +36,16 @@ struct Terms {
 
 template <typename Scalar>
 struct Limits {
-  Scalar force_limit_n;         ///< |f_r| <= this, N
-  Scalar slew_rate_n_per_s;     ///< |df_r/dt| <= this, N/s; <= 0 disables
+  Scalar force_limit_n;      ///< |f_r| <= this, N
+  Scalar slew_rate_n_per_s;  ///< |df_r/dt| <= this, N/s; <= 0 disables
 };
 
 template <typename Scalar>
 struct Inputs {
-  Scalar xdd_h, xdd_r;  ///< m/s^2
-  Scalar xd_h, xd_r;    ///< m/s
-  Scalar f_i, fd_i;     ///< estimated interaction force N and its rate N/s
-  Scalar f_des, fd_des; ///< desired interaction force N and rate N/s (0 for transparency)
+  Scalar xdd_h, xdd_r;   ///< m/s^2
+  Scalar xd_h, xd_r;     ///< m/s
+  Scalar f_i, fd_i;      ///< estimated interaction force N and its rate N/s
+  Scalar f_des, fd_des;  ///< desired interaction force N and rate N/s (0 for transparency)
 };
 
 namespace flag {
@@ -63,9 +63,8 @@ struct Command {
 /// One evaluation. `previous_f_r` and `dt_s` feed the slew limit. Any non-finite input gives
 /// zero force with kSafeStop (fail safe).
 template <typename Scalar>
-[[nodiscard]] Command<Scalar> compute(const Gains<Scalar>& g, const Terms& terms,
-                                      const Limits<Scalar>& limits, const Inputs<Scalar>& in,
-                                      Scalar previous_f_r, Scalar dt_s) {
+[[nodiscard]] Command<Scalar> compute(const Gains<Scalar>& g, const Terms& terms, const Limits<Scalar>& limits,
+                                      const Inputs<Scalar>& in, Scalar previous_f_r, Scalar dt_s) {
   Command<Scalar> c{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), 0U};
   const bool finite = std::isfinite(in.xdd_h) && std::isfinite(in.xdd_r) && std::isfinite(in.xd_h) &&
                       std::isfinite(in.xd_r) && std::isfinite(in.f_i) && std::isfinite(in.fd_i) &&

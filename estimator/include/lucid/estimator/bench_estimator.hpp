@@ -47,7 +47,7 @@ template <typename Scalar>
 struct Config {
   Physical<Scalar> physical;
   Model<Scalar> model;
-  uint32_t use_bits;  ///< sensor_bit::* the filter may use
+  uint32_t use_bits;                    ///< sensor_bit::* the filter may use
   Scalar initial_position_std_m;        ///< P0 for unmeasured positions
   Scalar initial_velocity_std_m_per_s;  ///< P0 for velocities
   Scalar initial_force_std_n;           ///< P0 for f_h
@@ -61,9 +61,7 @@ class Estimator {
  public:
   using Filter = KalmanFilter<Scalar, kStateSize, kInputSize, kRowCount>;
 
-  explicit Estimator(const Config<Scalar>& config) : config_(config) {
-    fi_row_ = interaction_row(config_.physical);
-  }
+  explicit Estimator(const Config<Scalar>& config) : config_(config) { fi_row_ = interaction_row(config_.physical); }
 
   [[nodiscard]] bool initialised() const { return initialised_; }
   [[nodiscard]] const Filter& filter() const { return filter_; }
@@ -77,19 +75,17 @@ class Estimator {
     out.nis_dof = 0;
     const Scalar z_values[kRowCount] = {s.x_r, s.xd_r, s.xdd_r, s.x_h, s.xd_h, s.xdd_h, s.f_i};
     const Scalar row_limit[kRowCount] = {
-        config_.limits.position_m,           config_.limits.velocity_m_per_s,
-        config_.limits.acceleration_m_per_s2, config_.limits.position_m,
-        config_.limits.velocity_m_per_s,     config_.limits.acceleration_m_per_s2,
+        config_.limits.position_m, config_.limits.velocity_m_per_s, config_.limits.acceleration_m_per_s2,
+        config_.limits.position_m, config_.limits.velocity_m_per_s, config_.limits.acceleration_m_per_s2,
         config_.limits.force_n};
-    constexpr uint32_t row_bit[kRowCount] = {sensor_bit::kXr,  sensor_bit::kXdR,  sensor_bit::kXddR,
-                                             sensor_bit::kXh,  sensor_bit::kXdH,  sensor_bit::kXddH,
-                                             sensor_bit::kFi};
+    constexpr uint32_t kRowBit[kRowCount] = {sensor_bit::kXr,  sensor_bit::kXdR,  sensor_bit::kXddR, sensor_bit::kXh,
+                                             sensor_bit::kXdH, sensor_bit::kXddH, sensor_bit::kFi};
     typename Filter::Measurement z;
     uint32_t mask = 0;
     const uint32_t wanted = s.valid & s.fresh & config_.use_bits;
     for (int j = 0; j < kRowCount; ++j) {
       z(j) = Scalar(0);
-      if ((wanted & row_bit[j]) == 0U) continue;
+      if ((wanted & kRowBit[j]) == 0U) continue;
       if (!plausible(z_values[j], row_limit[j])) {
         out.status |= estimate_status::kRejectedSample;
         continue;

@@ -64,8 +64,8 @@ class SensorModel {
 
     Measured m{};
     m.valid = valid_;
-    m.fresh = sensor_bit::kXr | sensor_bit::kXdR | sensor_bit::kFr | sensor_bit::kXh |
-              sensor_bit::kXdH | sensor_bit::kFi;
+    m.fresh =
+        sensor_bit::kXr | sensor_bit::kXdR | sensor_bit::kFr | sensor_bit::kXh | sensor_bit::kXdH | sensor_bit::kFi;
     m.x_r = quantise(t.x_r);
     m.xd_r = t.xd_r + vn_r;
     m.f_r = t.f_r;

@@ -23,12 +23,12 @@ struct SimulationParams {
 };
 
 struct TickTruth {
-  int64_t seq;
-  double t_s;
-  PlantState state;
-  PlantOutputs out;
-  double f_h;
-  double f_cmd;  ///< command in effect over the previous interval (after saturation)
+  int64_t seq = 0;
+  double t_s = 0.0;
+  PlantState state{};
+  PlantOutputs out{};
+  double f_h = 0.0;
+  double f_cmd = 0.0;  ///< command in effect over the previous interval (after saturation)
 };
 
 class Simulation {
@@ -56,8 +56,8 @@ class Simulation {
   /// Sensor reading at t_k; call once per tick, before advance().
   [[nodiscard]] Measured measure() {
     const TickTruth t = truth();
-    return sensors_.measure({t.state.x_r, t.state.xd_r, t.out.xdd_r, t.out.f_r, t.state.x_h,
-                             t.state.xd_h, t.out.xdd_h, t.out.f_i});
+    return sensors_.measure(
+        {t.state.x_r, t.state.xd_r, t.out.xdd_r, t.out.f_r, t.state.x_h, t.state.xd_h, t.out.xdd_h, t.out.f_i});
   }
 
   /// Integrates to t_k+1 with f_cmd (saturated by the actuator) and moves to tick k+1.

@@ -38,10 +38,10 @@ struct PlantState {
 
 /// Derived quantities at one instant.
 struct PlantOutputs {
-  double f_i;      ///< interaction force, N
-  double f_r;      ///< force the actuator applies, N
-  double xdd_r;    ///< m/s^2
-  double xdd_h;    ///< m/s^2
+  double f_i;    ///< interaction force, N
+  double f_r;    ///< force the actuator applies, N
+  double xdd_r;  ///< m/s^2
+  double xdd_h;  ///< m/s^2
 };
 
 class TwoMassPlant {
@@ -52,9 +52,7 @@ class TwoMassPlant {
   [[nodiscard]] bool ideal_actuator() const { return p_.actuator_bandwidth_hz <= 0.0; }
 
   /// Command after saturation.
-  [[nodiscard]] double saturate(double f_cmd) const {
-    return std::clamp(f_cmd, -p_.force_limit_n, p_.force_limit_n);
-  }
+  [[nodiscard]] double saturate(double f_cmd) const { return std::clamp(f_cmd, -p_.force_limit_n, p_.force_limit_n); }
 
   [[nodiscard]] PlantOutputs outputs(const PlantState& s, double f_cmd, double f_h) const {
     PlantOutputs o{};
@@ -82,8 +80,7 @@ class TwoMassPlant {
 
   /// One RK4 step of h seconds; f_cmd is held, f_h is a function of time evaluated at t, t+h/2, t+h.
   template <typename HumanForce>
-  [[nodiscard]] PlantState rk4(const PlantState& s, double t, double h, double f_cmd,
-                               const HumanForce& f_h) const {
+  [[nodiscard]] PlantState rk4(const PlantState& s, double t, double h, double f_cmd, const HumanForce& f_h) const {
     const double fh0 = f_h(t);
     const double fh1 = f_h(t + 0.5 * h);
     const double fh2 = f_h(t + h);
@@ -121,8 +118,8 @@ class TwoMassPlant {
 
  private:
   static PlantState axpy(const PlantState& s, double a, const PlantState& d) {
-    return {s.x_r + a * d.x_r, s.xd_r + a * d.xd_r, s.x_h + a * d.x_h,
-            s.xd_h + a * d.xd_h, s.f_a + a * d.f_a,  s.fd_a + a * d.fd_a};
+    return {s.x_r + a * d.x_r,   s.xd_r + a * d.xd_r, s.x_h + a * d.x_h,
+            s.xd_h + a * d.xd_h, s.f_a + a * d.f_a,   s.fd_a + a * d.fd_a};
   }
   PlantParams p_;
 };
@@ -132,8 +129,8 @@ class SumOfSines {
  public:
   static constexpr std::size_t kMaxTerms = 16;
   SumOfSines() = default;
-  SumOfSines(double offset_n, const double* amplitudes_n, const double* frequencies_hz,
-             const double* phases_rad, std::size_t count)
+  SumOfSines(double offset_n, const double* amplitudes_n, const double* frequencies_hz, const double* phases_rad,
+             std::size_t count)
       : offset_n_(offset_n), count_(std::min(count, kMaxTerms)) {
     for (std::size_t i = 0; i < count_; ++i) {
       amplitude_[i] = amplitudes_n[i];

@@ -19,7 +19,7 @@ struct ClosedLoopMetrics {
   double rms_f_h_n = 0.0;
   double estimate_rmse_n = 0.0;
   double estimate_max_abs_error_n = 0.0;
-  double rms_f_r_step_n = 0.0;  ///< RMS of f_r[k] - f_r[k-1]: command roughness (vibration), N
+  double rms_f_r_step_n = 0.0;    ///< RMS of f_r[k] - f_r[k-1]: command roughness (vibration), N
   double rms_f_fb_force_n = 0.0;  ///< RMS of the force-feedback term, N
   int64_t saturated = 0;
   int64_t safe_stops = 0;
