@@ -12,3 +12,8 @@ target_link_libraries(lucid-closed-loop PRIVATE lucid::closed_loop lucid::build_
 
 add_executable(lucid-lcm-ping src/lcm_ping_main.cpp)
 target_link_libraries(lucid-lcm-ping PRIVATE lucid::common lucid::lcmtypes lucid::build_flags)
+
+# LD_PRELOAD shim that sizes lcm-logger's subscription queue (see the source).
+add_library(lucid_lcm_queue_shim SHARED shim/lcm_queue_shim.c)
+target_link_libraries(lucid_lcm_queue_shim PRIVATE PkgConfig::LCM ${CMAKE_DL_LIBS})
+set_target_properties(lucid_lcm_queue_shim PROPERTIES OUTPUT_NAME lucid_lcm_queue_shim)

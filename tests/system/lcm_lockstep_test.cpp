@@ -26,12 +26,14 @@ struct RunOutput {
   int controller_rc;
 };
 
-RunOutput run_lockstep(int port, const std::string& mode, double duration_s, const std::string& tag) {
+RunOutput run_lockstep(int port, const std::string& mode, double duration_s, const std::string& tag,
+                       const std::string& prefix = "") {
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(port);
   const std::string summary = dir + "/lucid_" + tag + "_summary.json";
   std::remove(summary.c_str());
-  const std::vector<std::string> common = {"--lcm-url", url, "--controller.mode", mode, "--log-level", "warn"};
+  std::vector<std::string> common = {"--lcm-url", url, "--controller.mode", mode, "--log-level", "warn"};
+  if (!prefix.empty()) common.insert(common.end(), {"--channel-prefix", prefix});
   ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_" + tag + "_estimator.log");
   ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_" + tag + "_controller.log");
   std::vector<std::string> plant_args = common;
@@ -75,6 +77,20 @@ TEST(LcmLockstep, ThreeProcessesCloseTheLoopTransparentlyAndLoseNothing) {
   EXPECT_NEAR(testing::json_number(full.summary, "rms_f_i_n"), in_process.rms_f_i_n, 1e-8 * in_process.rms_f_i_n);
   EXPECT_NEAR(testing::json_number(full.summary, "estimate_rmse_n"), in_process.estimate_rmse_n,
               1e-8 * in_process.estimate_rmse_n);
+}
+
+TEST(LcmLockstep, SameSeedGivesIdenticalNumbersAndPrefixesSeparateProcessSets) {
+  // Two runs with one seed, the second on prefixed channels (only a process set that honours
+  // --channel-prefix everywhere can close its loop): the physics numbers are identical.
+  const auto a = run_lockstep(17405, "full", 1.0, "det_a");
+  const auto b = run_lockstep(17406, "full", 1.0, "det_b", "BENCH2_");
+  ASSERT_EQ(a.plant_rc, 0) << a.plant_log;
+  ASSERT_EQ(b.plant_rc, 0) << b.plant_log;
+  for (const char* key : {"ticks", "rms_f_i_n", "max_abs_f_i_n", "estimate_rmse_n", "estimate_max_abs_error_n",
+                          "commands_received", "estimates_matched"}) {
+    EXPECT_EQ(testing::json_number(a.summary, key), testing::json_number(b.summary, key)) << key;
+  }
+  EXPECT_GT(testing::json_number(a.summary, "estimates_matched"), 4999);
 }
 
 TEST(LcmLockstep, PlantFailsClearlyWithoutAController) {

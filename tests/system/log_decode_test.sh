@@ -28,12 +28,15 @@ for event in lcm.EventLog(sys.argv[1], "r"):
 print("python decoded:", counts)
 for channel in ("SENSOR", "ESTIMATE", "COMMAND", "SIM_TRUTH", "CONTROLLER_STATUS"):
     assert counts.get(channel, 0) > 0, f"no {channel} events"
-# 1 s at 5 kHz: lcm-logger 1.3.1 may drop a few events (30-deep queue), nothing more.
-assert counts["SENSOR"] >= 4950, counts
+# 1 s at 5 kHz: with the queue shim lcm-logger records every event (the startup handshake may
+# add duplicates of sample 0).
+assert counts["SENSOR"] >= 5000, counts
 
 log = load_log(sys.argv[1])
 s, e, t = log["SENSOR"], log["ESTIMATE"], log["SIM_TRUTH"]
-assert s["seq"][0] == 0 and s["seq"][-1] == 4999, (s["seq"][0], s["seq"][-1])
+for name in ("SENSOR", "SIM_TRUTH", "ESTIMATE", "COMMAND"):
+    seq = log[name]["seq"]
+    assert len(seq) == 5000 and seq[0] == 0 and seq[-1] == 4999, (name, len(seq), seq[0], seq[-1])
 assert (s["valid"] & lucid.sensor_sample_t.X_R).all()
 common = sorted(set(e["seq"]) & set(t["seq"]))
 import numpy as np

@@ -50,9 +50,8 @@ int main(int argc, char** argv) {
     }
     stop = true;
     echo.join();
-    std::printf("pings=%lld lost=%lld rtt_us_p50=%.0f rtt_us_p99=%.0f rtt_us_max=%lld\n",
-                static_cast<long long>(count), static_cast<long long>(lost), rtt.quantile(0.5), rtt.quantile(0.99),
-                static_cast<long long>(rtt.max()));
+    std::printf("pings=%lld lost=%lld rtt_us_p50=%.0f rtt_us_p99=%.0f rtt_us_max=%lld\n", static_cast<long long>(count),
+                static_cast<long long>(lost), rtt.quantile(0.5), rtt.quantile(0.99), static_cast<long long>(rtt.max()));
     return lost == 0 ? 0 : 1;
   });
 }
