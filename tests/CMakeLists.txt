@@ -41,6 +41,12 @@ lucid_gtest(closed_loop_test
   SOURCES tools/closed_loop_test.cpp
   LIBS lucid::closed_loop lucid::plant_sim_setup)
 
+lucid_gtest(tools_test
+  SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp testing/process.cpp
+  LIBS lucid::csv lucid::plant_sim_setup
+  DEFINITIONS LUCID_EXE="$<TARGET_FILE:lucid>" LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(tools_test lucid)
+
 # Launches the real processes over LCM.
 lucid_gtest(system_test
   SOURCES system/lcm_lockstep_test.cpp testing/process.cpp

@@ -17,3 +17,12 @@ target_link_libraries(lucid-lcm-ping PRIVATE lucid::common lucid::lcmtypes lucid
 add_library(lucid_lcm_queue_shim SHARED shim/lcm_queue_shim.c)
 target_link_libraries(lucid_lcm_queue_shim PRIVATE PkgConfig::LCM ${CMAKE_DL_LIBS})
 set_target_properties(lucid_lcm_queue_shim PROPERTIES OUTPUT_NAME lucid_lcm_queue_shim)
+
+# Offline tools: `lucid calibrate`, `lucid estimate`.
+add_library(lucid_csv STATIC src/csv.cpp)
+add_library(lucid::csv ALIAS lucid_csv)
+target_include_directories(lucid_csv PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(lucid_csv PUBLIC lucid::common PRIVATE lucid::build_flags)
+
+add_executable(lucid src/lucid_main.cpp)
+target_link_libraries(lucid PRIVATE lucid::csv lucid::estimator lucid::common lucid::build_flags)

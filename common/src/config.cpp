@@ -108,8 +108,8 @@ std::vector<std::string> split_cli_array(const std::string& text) {
 }  // namespace
 
 std::vector<std::string> all_sections() {
-  return {"robot",   "human",       "coupling",  "actuator",  "loop",
-          "sensors", "human_force", "plant_sim", "estimator", "controller"};
+  return {"robot",       "human",     "coupling",  "actuator",   "loop",       "sensors",
+          "human_force", "plant_sim", "estimator", "controller", "calibration"};
 }
 
 std::string default_config_path() { return std::string(LUCID_SOURCE_DIR) + "/config/bench.toml"; }
@@ -250,7 +250,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "lockstep: wait this long for a command before counting a timeout");
   number("plant_sim.startup_timeout_s", c.plant_sim.startup_timeout_s, {0, 600}, "s",
          "wait this long for the first command before starting (0 = do not wait)");
-  choice("estimator.model", c.estimator.model, {"bench_random_walk"}, "estimator model");
+  choice("estimator.model", c.estimator.model, {"bench_random_walk", "agnostic"},
+         "bench_random_walk: two-mass model; agnostic: f_i as a state on the calibrated robot dynamics");
   names("estimator.measurements", c.estimator.measurements, {"x_r", "xd_r", "xdd_r", "x_h", "xd_h", "xdd_h", "f_i"},
         "measurements the filter may use (when also valid and fresh)");
   number("estimator.position_std_m", c.estimator.position_std_m, {0, 1, true}, "m", "R: position measurement std");
@@ -269,6 +270,29 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "a sample older than this (sample_utime vs. the previous one) is flagged stale");
   choice("controller.mode", c.controller.mode, {"disabled", "ff", "ff_acc", "full"},
          "disabled: zero force (robot passive); ff; ff_acc; full");
+  auto& cal = c.calibration;
+  number("calibration.effective_mass_kg", cal.effective_mass_kg, {0, 1000, true}, "kg", "fitted effective robot mass");
+  number("calibration.viscous_n_s_per_m", cal.viscous_n_s_per_m, {-1e5, 1e5}, "N*s/m", "fitted viscous friction");
+  number("calibration.coulomb_n", cal.coulomb_n, {-1e4, 1e4}, "N", "fitted Coulomb friction");
+  number("calibration.coulomb_velocity_m_per_s", cal.coulomb_velocity_m_per_s, {0, 10, true}, "m/s",
+         "velocity scale of the smooth Coulomb term");
+  number("calibration.force_offset_n", cal.force_offset_n, {-1e5, 1e5}, "N", "fitted f_r / f_i sensor offset");
+  number("calibration.position_std_m", cal.position_std_m, {0, 1, true}, "m", "R: position");
+  number("calibration.velocity_std_m_per_s", cal.velocity_std_m_per_s, {0, 100, true}, "m/s", "R: velocity");
+  number("calibration.acceleration_std_m_per_s2", cal.acceleration_std_m_per_s2, {0, 1e4, true}, "m/s^2",
+         "R: acceleration (dynamics residual / mass)");
+  number("calibration.acceleration_process_std_m_per_s2", cal.acceleration_process_std_m_per_s2, {0, 1e4},
+         "m/s^2/sqrt(s)", "Q: unmodelled acceleration");
+  number("calibration.force_jerk_std", cal.force_jerk_std, {0, 1e9, true}, "N/s^2/sqrt(Hz)",
+         "Q: random walk of the interaction-force rate");
+  flag("calibration.strap_enabled", cal.strap_enabled, "use the fitted strap model as a pseudo-measurement");
+  number("calibration.strap_stiffness_n_per_m", cal.strap_stiffness_n_per_m, {-1e7, 1e7}, "N/m", "fitted strap K");
+  number("calibration.strap_damping_n_s_per_m", cal.strap_damping_n_s_per_m, {-1e6, 1e6}, "N*s/m", "fitted strap c");
+  number("calibration.strap_offset_n", cal.strap_offset_n, {-1e6, 1e6}, "N", "fitted strap offset");
+  number("calibration.strap_std_n", cal.strap_std_n, {0, 1e5, true}, "N", "strap fit residual");
+  number("calibration.fit_residual_rms_n", cal.fit_residual_rms_n, {0, 1e6}, "N", "report: dynamics fit residual");
+  integer("calibration.fit_samples", cal.fit_samples, 0, std::numeric_limits<int64_t>::max(),
+          "report: samples used by the fit");
   number("controller.kp_acc_kg", c.controller.kp_acc_kg, {0, kBig}, "kg", "K_p,a");
   number("controller.ki_acc_n_s_per_m", c.controller.ki_acc_n_s_per_m, {0, kBig}, "N*s/m", "K_i,a");
   number("controller.kp_force", c.controller.kp_force, {0, kBig}, "", "K_p,f");

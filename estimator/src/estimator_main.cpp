@@ -146,6 +146,11 @@ int main(int argc, char** argv) {
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
+    if (config.estimator.model != "bench_random_walk") {
+      throw lucid::ConfigError("estimator.model = \"" + config.estimator.model +
+                               "\": lucid-estimator runs \"bench_random_walk\" so far; the calibrated \"agnostic\" "
+                               "model runs offline in `lucid estimate`");
+    }
     lucid::setup_logging("estimator", common.log_level);
     lucid::install_stop_signals();
 

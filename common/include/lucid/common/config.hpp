@@ -103,6 +103,27 @@ struct EstimatorParams {
   double stale_after_s = 0.002;                     ///< input older than this is flagged stale, s
 };
 
+/// Robot dynamics and noise fitted by `lucid calibrate` (attachment-agnostic model).
+struct CalibrationParams {
+  double effective_mass_kg = 16.0;                 ///< m of m xdd_r = f_r - f_i - b xd_r - F_c s_c - f_0, kg
+  double viscous_n_s_per_m = 0.0;                  ///< b, N·s/m
+  double coulomb_n = 0.0;                          ///< F_c, N
+  double coulomb_velocity_m_per_s = 0.01;          ///< v_c of s_c = tanh(xd_r / v_c), m/s
+  double force_offset_n = 0.0;                     ///< f_0: offset between the f_r and f_i sensors, N
+  double position_std_m = 1e-5;                    ///< R, m
+  double velocity_std_m_per_s = 0.01;              ///< R, m/s
+  double acceleration_std_m_per_s2 = 0.5;          ///< R: fit residual / m, m/s^2
+  double acceleration_process_std_m_per_s2 = 1.0;  ///< Q, (m/s^2)/sqrt(Hz)
+  double force_jerk_std = 1e4;                     ///< Q of the f_i rate random walk, N/s^2/sqrt(Hz)
+  bool strap_enabled = false;                      ///< use the fitted strap as a pseudo-measurement
+  double strap_stiffness_n_per_m = 10000.0;        ///< fitted K, N/m
+  double strap_damping_n_s_per_m = 0.0;            ///< fitted c, N·s/m
+  double strap_offset_n = 0.0;                     ///< fitted offset (encoder and load-cell zero), N
+  double strap_std_n = 10.0;                       ///< residual of the strap fit, N
+  double fit_residual_rms_n = 0.0;                 ///< report: RMS residual of the dynamics fit, N
+  int64_t fit_samples = 0;                         ///< report: samples used by the fit
+};
+
 /// Controller process (thesis §2.2: FF + PI acceleration + PD force feedback).
 struct ControllerParams {
   std::string mode = "full";               ///< "disabled" (passive), "ff", "ff_acc" or "full"
@@ -127,6 +148,7 @@ struct SystemConfig {
   PlantSimParams plant_sim;
   EstimatorParams estimator;
   ControllerParams controller;
+  CalibrationParams calibration;
 };
 
 /// One configurable value: its key, unit, help and how to parse and check it.

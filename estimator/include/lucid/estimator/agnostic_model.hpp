@@ -1,0 +1,205 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Attachment-agnostic model (issue "Estimator" 3c): the interaction force is a state of its
+// own (integrated random walk), tied to the robot's calibrated dynamics. No strap model is
+// needed, so an unknown or nonlinear strap no longer dominates the error (thesis §3.3).
+//
+//   state x = [x_r, xd_r, f_i, fd_i]      (m, m/s, N, N/s)
+//   input u = [f_r, s_c, 1]               s_c = tanh(xd_r / v_c): smooth Coulomb direction
+//   m xdd_r = f_r - f_i - b xd_r - F_c s_c - f_0      (f_0: offset between f_r and f_i sensors)
+//   d fd_i/dt = w_f                        (force jerk noise)
+//   z = [x_r, xd_r, xdd_r, f_spring] = C x + D u
+// f_spring is an optional pseudo-measurement of f_i from a calibrated strap model.
+
+#include <Eigen/Core>
+#include <cmath>
+
+#include "lucid/estimator/discretize.hpp"
+#include "lucid/estimator/kalman_filter.hpp"
+
+namespace lucid::estimator::agnostic {
+
+enum State : int { kXr = 0, kXdR, kFi, kFdI, kStateSize };
+enum InputIndex : int { kInFr = 0, kInCoulomb, kInOne, kInputSize };
+enum Row : int { kRowXr = 0, kRowXdR, kRowXddR, kRowSpring, kRowCount };
+
+template <typename Scalar>
+struct Dynamics {
+  Scalar mass_kg;                   ///< effective robot mass m, kg
+  Scalar viscous_n_s_per_m;         ///< b, N·s/m
+  Scalar coulomb_n;                 ///< F_c, N
+  Scalar coulomb_velocity_m_per_s;  ///< v_c of tanh(xd_r / v_c), m/s
+  Scalar force_offset_n;            ///< f_0, N
+};
+
+template <typename Scalar>
+struct Noise {
+  Scalar position_std_m;
+  Scalar velocity_std_m_per_s;
+  Scalar acceleration_std_m_per_s2;
+  Scalar spring_std_n;                       ///< std of the strap pseudo-measurement, N
+  Scalar acceleration_process_std_m_per_s2;  ///< (m/s^2)/sqrt(Hz)
+  Scalar force_jerk_std;                     ///< N/s^2/sqrt(Hz) of the f_i random walk's rate
+};
+
+template <typename Scalar>
+using Model = LinearModel<Scalar, kStateSize, kInputSize, kRowCount>;
+
+/// Smooth Coulomb direction input.
+template <typename Scalar>
+[[nodiscard]] Scalar coulomb_direction(Scalar xd_r, const Dynamics<Scalar>& d) {
+  return std::tanh(xd_r / d.coulomb_velocity_m_per_s);
+}
+
+template <typename Scalar>
+[[nodiscard]] Model<Scalar> discrete(const Dynamics<Scalar>& p, const Noise<Scalar>& n, Scalar dt_s) {
+  Eigen::Matrix<Scalar, kStateSize, kStateSize> a = Eigen::Matrix<Scalar, kStateSize, kStateSize>::Zero();
+  Eigen::Matrix<Scalar, kStateSize, kInputSize> b = Eigen::Matrix<Scalar, kStateSize, kInputSize>::Zero();
+  a(kXr, kXdR) = Scalar(1);
+  a(kXdR, kXdR) = -p.viscous_n_s_per_m / p.mass_kg;
+  a(kXdR, kFi) = Scalar(-1) / p.mass_kg;
+  a(kFi, kFdI) = Scalar(1);
+  b(kXdR, kInFr) = Scalar(1) / p.mass_kg;
+  b(kXdR, kInCoulomb) = -p.coulomb_n / p.mass_kg;
+  b(kXdR, kInOne) = -p.force_offset_n / p.mass_kg;
+  Eigen::Matrix<Scalar, kStateSize, kStateSize> q = Eigen::Matrix<Scalar, kStateSize, kStateSize>::Zero();
+  q(kXdR, kXdR) = n.acceleration_process_std_m_per_s2 * n.acceleration_process_std_m_per_s2;
+  q(kFdI, kFdI) = n.force_jerk_std * n.force_jerk_std;
+  const auto sys = discretize<Scalar, kStateSize, kInputSize>(a, b, q, dt_s);
+  Model<Scalar> m;
+  m.a = sys.a;
+  m.b = sys.b;
+  m.q = sys.q;
+  m.c.setZero();
+  m.d.setZero();
+  m.c(kRowXr, kXr) = Scalar(1);
+  m.c(kRowXdR, kXdR) = Scalar(1);
+  m.c.row(kRowXddR) = a.row(kXdR);  // the acceleration row with its input feed-through
+  m.d.row(kRowXddR) = b.row(kXdR);
+  m.c(kRowSpring, kFi) = Scalar(1);
+  m.r.setZero();
+  m.r(kRowXr, kRowXr) = n.position_std_m * n.position_std_m;
+  m.r(kRowXdR, kRowXdR) = n.velocity_std_m_per_s * n.velocity_std_m_per_s;
+  m.r(kRowXddR, kRowXddR) = n.acceleration_std_m_per_s2 * n.acceleration_std_m_per_s2;
+  m.r(kRowSpring, kRowSpring) = n.spring_std_n * n.spring_std_n;
+  return m;
+}
+
+/// Strap pseudo-measurement f_spring = K (x_r - x_h) + c (xd_r - xd_h) + offset.
+template <typename Scalar>
+struct Strap {
+  bool enabled;
+  Scalar stiffness_n_per_m;
+  Scalar damping_n_s_per_m;
+  Scalar offset_n;
+};
+
+/// One sample: the fields an exoskeleton or bench provides (NaN = not available).
+template <typename Scalar>
+struct Sample {
+  Scalar x_r, xd_r, xdd_r, f_r, x_h, xd_h;
+};
+
+template <typename Scalar>
+struct Output {
+  Scalar f_i, fd_i, var_f_i;
+  Eigen::Matrix<Scalar, kStateSize, 1> state;
+  Eigen::Matrix<Scalar, kStateSize, 1> var_state;
+  Scalar nis;
+  int nis_dof;
+  bool rejected;  ///< a non-finite or implausible value was dropped
+};
+
+template <typename Scalar>
+struct Config {
+  Dynamics<Scalar> dynamics;
+  Model<Scalar> model;
+  Strap<Scalar> strap;
+  Scalar initial_force_std_n;
+};
+
+/// Per-sample step. No heap, no I/O.
+template <typename Scalar>
+class Estimator {
+ public:
+  using Filter = KalmanFilter<Scalar, kStateSize, kInputSize, kRowCount>;
+  explicit Estimator(const Config<Scalar>& c) : c_(c) {}
+
+  void step(const Sample<Scalar>& s, Output<Scalar>& out) {
+    out.rejected = false;
+    out.nis = Scalar(0);
+    out.nis_dof = 0;
+    const auto ok = [](Scalar v, Scalar lim) { return std::isfinite(v) && std::fabs(v) <= lim; };
+    typename Filter::Measurement z = Filter::Measurement::Zero();
+    uint32_t mask = 0;
+    const auto use = [&](int row, Scalar v, Scalar lim) {
+      if (std::isnan(v)) return;  // not available
+      if (!ok(v, lim)) {
+        out.rejected = true;
+        return;
+      }
+      z(row) = v;
+      mask |= 1U << static_cast<unsigned>(row);
+    };
+    use(kRowXr, s.x_r, Scalar(100));
+    use(kRowXdR, s.xd_r, Scalar(20));
+    use(kRowXddR, s.xdd_r, Scalar(500));
+    if (c_.strap.enabled) {
+      const Scalar spring = c_.strap.stiffness_n_per_m * (s.x_r - s.x_h) +
+                            c_.strap.damping_n_s_per_m * (s.xd_r - s.xd_h) + c_.strap.offset_n;
+      use(kRowSpring, spring, Scalar(20000));
+    }
+    Scalar f_r = s.f_r;
+    if (!ok(f_r, Scalar(20000))) {
+      out.rejected = true;
+      f_r = last_f_r_;
+      mask = 0;
+    }
+    last_f_r_ = f_r;
+    const Scalar v_for_coulomb = initialised_ ? filter_.state()(kXdR) : (std::isfinite(s.xd_r) ? s.xd_r : Scalar(0));
+    typename Filter::Input u;
+    u(kInFr) = f_r;
+    u(kInCoulomb) = coulomb_direction(v_for_coulomb, c_.dynamics);
+    u(kInOne) = Scalar(1);
+    if (!initialised_) {
+      if ((mask & (1U << kRowXr)) == 0U) {
+        write(out);
+        return;
+      }
+      typename Filter::State x0 = Filter::State::Zero();
+      x0(kXr) = z(kRowXr);
+      x0(kXdR) = (mask & (1U << kRowXdR)) ? z(kRowXdR) : Scalar(0);
+      typename Filter::Covariance p0 = Filter::Covariance::Zero();
+      p0(kXr, kXr) = c_.model.r(kRowXr, kRowXr);
+      p0(kXdR, kXdR) = Scalar(0.01);
+      p0(kFi, kFi) = c_.initial_force_std_n * c_.initial_force_std_n;
+      p0(kFdI, kFdI) = Scalar(100) * c_.initial_force_std_n * c_.initial_force_std_n;
+      filter_.reset(x0, p0);
+      initialised_ = true;
+    } else {
+      filter_.predict(c_.model, u);
+    }
+    const auto r = filter_.update(c_.model, z, u, mask);
+    out.nis = r.nis;
+    out.nis_dof = r.dof;
+    if (!filter_.healthy(Scalar(1e12))) initialised_ = false;  // restart on the next sample
+    write(out);
+  }
+
+  [[nodiscard]] bool initialised() const { return initialised_; }
+
+ private:
+  void write(Output<Scalar>& out) const {
+    out.state = filter_.state();
+    out.var_state = filter_.covariance().diagonal();
+    out.f_i = out.state(kFi);
+    out.fd_i = out.state(kFdI);
+    out.var_f_i = out.var_state(kFi);
+  }
+  Config<Scalar> c_;
+  Filter filter_;
+  bool initialised_ = false;
+  Scalar last_f_r_ = Scalar(0);
+};
+
+}  // namespace lucid::estimator::agnostic

@@ -1,0 +1,33 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Numeric CSV tables with a header row, read by column name. Bad rows (wrong field count,
+// non-numeric cells, time not increasing) are skipped and reported with their line numbers;
+// a missing required column is an error naming it. Setup-time code (throws).
+
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace lucid::tools {
+
+struct CsvTable {
+  std::vector<std::string> columns;
+  std::vector<std::vector<double>> data;  ///< data[column][row]
+  std::vector<std::size_t> lines;         ///< source line of each row (1-based)
+  std::size_t skipped = 0;
+  std::vector<std::string> problems;  ///< the first few skipped rows, as "file:line: why"
+
+  [[nodiscard]] std::size_t rows() const { return lines.size(); }
+  /// Index of the first of `names` present (aliases, e.g. {"xd_r", "v_r"}), or -1.
+  [[nodiscard]] int find(const std::vector<std::string>& names) const;
+  /// Like find, but throws lucid::ConfigError naming the column and the file's columns.
+  [[nodiscard]] std::size_t require(const std::vector<std::string>& names, const std::string& origin) const;
+};
+
+/// Reads `path`. If `time_column` is set, rows whose time does not increase are skipped.
+[[nodiscard]] CsvTable read_csv(const std::string& path, const std::string& time_column = "t");
+
+/// Writes `table` (all columns) with 9 significant digits.
+void write_csv(const std::string& path, const CsvTable& table);
+
+}  // namespace lucid::tools

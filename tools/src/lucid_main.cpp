@@ -1,0 +1,269 @@
+// SPDX-License-Identifier: MIT
+// lucid: offline tools on recordings.
+//   lucid calibrate FILE... -o CAL.toml [--train-fraction F] [--strap]
+//       fits the attachment-agnostic model's robot dynamics (effective mass, viscous and
+//       Coulomb friction, force offset) from recordings with a load cell, reports the fit,
+//       and writes a TOML fragment that `lucid estimate` (and --config) loads.
+//   lucid estimate FILE --calibration CAL.toml -o OUT.csv
+//       runs the estimator core over a CSV (columns by header name; IC2D names accepted)
+//       faster than real time; OUT.csv keeps every input column and adds f_i_est, var_f_i.
+
+#include <CLI/CLI.hpp>
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <fstream>
+
+#include "lucid/common/config.hpp"
+#include "lucid/common/process.hpp"
+#include "lucid/estimator/agnostic_model.hpp"
+#include "lucid/tools/csv.hpp"
+
+namespace {
+
+namespace agn = lucid::estimator::agnostic;
+using lucid::ConfigError;
+using lucid::tools::CsvTable;
+
+// Column names: lucid's own first, then the IC2D dataset's.
+const std::vector<std::string> kTime{"t"};
+const std::vector<std::string> kXr{"x_r"};
+const std::vector<std::string> kXdR{"xd_r", "v_r"};
+const std::vector<std::string> kXddR{"xdd_r", "a_r"};
+const std::vector<std::string> kFr{"f_r"};
+const std::vector<std::string> kXh{"x_h"};
+const std::vector<std::string> kXdH{"xd_h", "v_h"};
+const std::vector<std::string> kFi{"f_i", "f_int"};
+
+void report_skipped(const CsvTable& t, const std::string& path) {
+  if (t.skipped == 0) return;
+  std::fprintf(stderr, "lucid: %s: skipped %zu bad rows, e.g.:\n", path.c_str(), t.skipped);
+  for (const auto& p : t.problems) std::fprintf(stderr, "  %s\n", p.c_str());
+}
+
+struct Fit {
+  Eigen::VectorXd coef;
+  double residual_rms = 0.0;
+  double r_squared = 0.0;
+  std::size_t samples = 0;
+};
+
+Fit least_squares(const Eigen::MatrixXd& a, const Eigen::VectorXd& y) {
+  Fit f;
+  f.coef = a.colPivHouseholderQr().solve(y);
+  const Eigen::VectorXd r = y - a * f.coef;
+  f.samples = static_cast<std::size_t>(y.size());
+  f.residual_rms = std::sqrt(r.squaredNorm() / static_cast<double>(y.size()));
+  const double mean = y.mean();
+  const double total = (y.array() - mean).square().sum();
+  f.r_squared = total > 0 ? 1.0 - r.squaredNorm() / total : 0.0;
+  return f;
+}
+
+int calibrate(const std::vector<std::string>& files, const std::string& out_path, double train_fraction, bool strap,
+              double coulomb_velocity) {
+  std::vector<CsvTable> tables;
+  std::size_t total = 0;
+  for (const auto& f : files) {
+    tables.push_back(lucid::tools::read_csv(f));
+    report_skipped(tables.back(), f);
+    for (const auto* names : {&kTime, &kXr, &kXdR, &kXddR, &kFr, &kFi}) (void)tables.back().require(*names, f);
+    if (strap) {
+      for (const auto* names : {&kXh, &kXdH}) (void)tables.back().require(*names, f);
+    }
+    total += static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(tables.back().rows())));
+  }
+  if (total < 100) throw ConfigError("calibrate: only " + std::to_string(total) + " rows to fit (need at least 100)");
+  // Robot dynamics: f_r - f_i = m xdd_r + b xd_r + F_c tanh(xd_r / v_c) + f_0.
+  Eigen::MatrixXd a(static_cast<Eigen::Index>(total), 4);
+  Eigen::VectorXd y(static_cast<Eigen::Index>(total));
+  Eigen::MatrixXd sa(static_cast<Eigen::Index>(total), 3);
+  Eigen::VectorXd sy(static_cast<Eigen::Index>(total));
+  Eigen::Index row = 0;
+  std::printf("lucid calibrate: attachment-agnostic model, first %.0f %% of each file\n", 100 * train_fraction);
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    const auto& t = tables[fi];
+    const auto n = static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(t.rows())));
+    const auto& v = t.data[t.require(kXdR, files[fi])];
+    const auto& acc = t.data[t.require(kXddR, files[fi])];
+    const auto& fr = t.data[t.require(kFr, files[fi])];
+    const auto& fint = t.data[t.require(kFi, files[fi])];
+    const auto& xr = t.data[t.require(kXr, files[fi])];
+    const Eigen::Index first = row;
+    for (std::size_t k = 0; k < n; ++k, ++row) {
+      a.row(row) << acc[k], v[k], std::tanh(v[k] / coulomb_velocity), 1.0;
+      y(row) = fr[k] - fint[k];
+      if (strap) {
+        const auto& xh = t.data[t.require(kXh, files[fi])];
+        const auto& vh = t.data[t.require(kXdH, files[fi])];
+        sa.row(row) << xr[k] - xh[k], v[k] - vh[k], 1.0;
+        sy(row) = fint[k];
+      }
+    }
+    const Fit own = least_squares(a.middleRows(first, row - first), y.segment(first, row - first));
+    std::printf("  %-40s %7zu rows: m %7.3f kg  b %8.2f N*s/m  F_c %6.2f N  f_0 %7.2f N  residual %.3f N\n",
+                files[fi].c_str(), n, own.coef(0), own.coef(1), own.coef(2), own.coef(3), own.residual_rms);
+  }
+  const Fit fit = least_squares(a, y);
+  std::printf("  joint fit over %zu rows: m %.4f kg, b %.3f N*s/m, F_c %.3f N, f_0 %.3f N; residual %.3f N, R^2 %.4f\n",
+              fit.samples, fit.coef(0), fit.coef(1), fit.coef(2), fit.coef(3), fit.residual_rms, fit.r_squared);
+  if (!(fit.coef(0) > 0.0)) {
+    throw ConfigError("calibrate: the fit gave a non-positive mass (" + std::to_string(fit.coef(0)) +
+                      " kg): the recording does not excite the robot's dynamics");
+  }
+  if (tables.size() > 1) {
+    std::printf(
+        "  note: force offsets usually differ between runs; per-file calibration (one file) fits each run's own\n");
+  }
+
+  lucid::SystemConfig c;
+  lucid::ConfigSchema schema(c);
+  c.estimator.model = "agnostic";
+  auto& cal = c.calibration;
+  cal.effective_mass_kg = fit.coef(0);
+  cal.viscous_n_s_per_m = fit.coef(1);
+  cal.coulomb_n = fit.coef(2);
+  cal.force_offset_n = fit.coef(3);
+  cal.coulomb_velocity_m_per_s = coulomb_velocity;
+  cal.acceleration_std_m_per_s2 = fit.residual_rms / fit.coef(0);
+  cal.fit_residual_rms_n = fit.residual_rms;
+  cal.fit_samples = static_cast<int64_t>(fit.samples);
+  cal.force_jerk_std = 1e4;
+  cal.strap_enabled = strap;
+  if (strap) {
+    const Fit s = least_squares(sa, sy);
+    cal.strap_stiffness_n_per_m = s.coef(0);
+    cal.strap_damping_n_s_per_m = s.coef(1);
+    cal.strap_offset_n = s.coef(2);
+    cal.strap_std_n = std::max(s.residual_rms, 1e-3);
+    std::printf("  strap fit: K %.1f N/m, c %.2f N*s/m, offset %.2f N; residual %.3f N, R^2 %.4f\n", s.coef(0),
+                s.coef(1), s.coef(2), s.residual_rms, s.r_squared);
+  }
+  std::ofstream out(out_path);
+  if (!out) throw ConfigError("calibrate: cannot write '" + out_path + "'");
+  const std::time_t now = std::time(nullptr);
+  char date[32];
+  std::strftime(date, sizeof date, "%Y-%m-%d %H:%M:%S", std::gmtime(&now));
+  out << "# lucid calibration, written by `lucid calibrate` at " << date << " UTC\n# from:";
+  for (const auto& f : files) out << " " << f;
+  out << "\n# train fraction " << train_fraction << "; load with `lucid estimate --calibration` or --config\n\n";
+  out << "[estimator]\nmodel = \"agnostic\"\n\n[calibration]\n";
+  for (const auto& e : schema.entries()) {
+    if (e.key.rfind("calibration.", 0) == 0) out << e.key.substr(12) << " = " << e.show() << "\n";
+  }
+  if (!out) throw ConfigError("calibrate: error writing '" + out_path + "'");
+  std::printf("  wrote %s\n", out_path.c_str());
+  return 0;
+}
+
+int estimate(const std::string& path, const std::vector<std::string>& calibration_files, const std::string& out_path) {
+  lucid::SystemConfig c;
+  lucid::ConfigSchema schema(c);
+  std::ifstream probe(lucid::default_config_path());
+  if (probe) schema.apply_file(lucid::default_config_path());
+  for (const auto& f : calibration_files) schema.apply_file(f);
+  lucid::validate(c);
+  if (c.estimator.model != "agnostic") {
+    throw ConfigError("estimate: estimator.model = \"" + c.estimator.model +
+                      "\": offline estimation runs the calibrated \"agnostic\" model (write one with lucid calibrate)");
+  }
+  CsvTable t = lucid::tools::read_csv(path);
+  report_skipped(t, path);
+  const auto& time = t.data[t.require(kTime, path)];
+  const auto& xr = t.data[t.require(kXr, path)];
+  const auto& fr = t.data[t.require(kFr, path)];
+  const int iv = t.find(kXdR), ia = t.find(kXddR), ixh = t.find(kXh), ivh = t.find(kXdH);
+  if (c.calibration.strap_enabled) {
+    (void)t.require(kXh, path);
+    (void)t.require(kXdH, path);
+  }
+  if (t.rows() < 2) throw ConfigError("estimate: " + path + " has fewer than 2 valid rows");
+  std::vector<double> dts;
+  dts.reserve(t.rows() - 1);
+  for (std::size_t k = 1; k < t.rows(); ++k) dts.push_back(time[k] - time[k - 1]);
+  std::nth_element(dts.begin(), dts.begin() + static_cast<std::ptrdiff_t>(dts.size() / 2), dts.end());
+  const double dt = dts[dts.size() / 2];
+
+  const auto& cal = c.calibration;
+  agn::Config<double> cfg{};
+  cfg.dynamics = {cal.effective_mass_kg, cal.viscous_n_s_per_m, cal.coulomb_n, cal.coulomb_velocity_m_per_s,
+                  cal.force_offset_n};
+  const agn::Noise<double> noise{cal.position_std_m,
+                                 cal.velocity_std_m_per_s,
+                                 cal.acceleration_std_m_per_s2,
+                                 cal.strap_std_n,
+                                 cal.acceleration_process_std_m_per_s2,
+                                 cal.force_jerk_std};
+  cfg.model = agn::discrete<double>(cfg.dynamics, noise, dt);
+  cfg.strap = {cal.strap_enabled, cal.strap_stiffness_n_per_m, cal.strap_damping_n_s_per_m, cal.strap_offset_n};
+  cfg.initial_force_std_n = 100.0;
+  agn::Estimator<double> est(cfg);
+
+  const double nan = std::nan("");
+  std::vector<double> f_est(t.rows()), var(t.rows());
+  std::size_t rejected = 0;
+  const auto start = std::chrono::steady_clock::now();
+  for (std::size_t k = 0; k < t.rows(); ++k) {
+    const auto col = [&](int i) { return i >= 0 ? t.data[static_cast<std::size_t>(i)][k] : nan; };
+    agn::Output<double> out{};
+    est.step({xr[k], col(iv), col(ia), fr[k], col(ixh), col(ivh)}, out);
+    f_est[k] = est.initialised() ? out.f_i : nan;
+    var[k] = est.initialised() ? out.var_f_i : nan;
+    if (out.rejected) ++rejected;
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  t.columns.emplace_back("f_i_est");
+  t.data.push_back(std::move(f_est));
+  t.columns.emplace_back("var_f_i");
+  t.data.push_back(std::move(var));
+  lucid::tools::write_csv(out_path, t);
+  std::printf(
+      "lucid estimate: %zu rows (dt %.6g s), %zu with rejected values, %.0f rows/s (%.0fx real time); wrote %s\n",
+      t.rows(), dt, rejected, static_cast<double>(t.rows()) / seconds, static_cast<double>(t.rows()) * dt / seconds,
+      out_path.c_str());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  return lucid::run_process("lucid", [&] {
+    CLI::App app{"lucid: offline tools for recordings (calibrate, estimate)."};
+    app.require_subcommand(1);
+    std::vector<std::string> cal_files;
+    std::string cal_out;
+    double fraction = 1.0;
+    double coulomb_velocity = 0.01;
+    bool strap = false;
+    auto* cal = app.add_subcommand("calibrate", "fit the robot dynamics from recordings with a load cell (f_i/f_int)");
+    cal->add_option("files", cal_files, "CSV recordings (t, x_r, xd_r|v_r, xdd_r|a_r, f_r, f_i|f_int)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    cal->add_option("-o,--output", cal_out, "calibration TOML to write")->required();
+    cal->add_option("--train-fraction", fraction, "fit on the first fraction of each file's rows")
+        ->check(CLI::Range(0.01, 1.0))
+        ->capture_default_str();
+    cal->add_option("--coulomb-velocity", coulomb_velocity, "v_c of tanh(xd_r / v_c) [m/s]")
+        ->check(CLI::Range(1e-5, 1.0))
+        ->capture_default_str();
+    cal->add_flag("--strap", strap, "also fit a linear strap (needs x_h, xd_h|v_h) and use it as a pseudo-measurement");
+
+    std::string est_file, est_out;
+    std::vector<std::string> est_cal;
+    auto* est = app.add_subcommand("estimate", "run the calibrated estimator over a CSV recording");
+    est->add_option("file", est_file, "CSV recording (t, x_r, xd_r|v_r, xdd_r|a_r, f_r)")
+        ->required()
+        ->check(CLI::ExistingFile);
+    est->add_option("--calibration", est_cal, "calibration TOML(s) from lucid calibrate")
+        ->required()
+        ->check(CLI::ExistingFile);
+    est->add_option("-o,--output", est_out, "CSV to write (inputs + f_i_est, var_f_i)")->required();
+    lucid::parse_command_line(app, argc, argv);
+    if (cal->parsed()) return calibrate(cal_files, cal_out, fraction, strap, coulomb_velocity);
+    return estimate(est_file, est_cal, est_out);
+  });
+}
