@@ -35,6 +35,7 @@ add_subdirectory(plant_sim)
 add_subdirectory(estimator)
 add_subdirectory(controller)
 add_subdirectory(tools)
+add_subdirectory(firmware)
 
 if(BUILD_TESTING)
   enable_testing()

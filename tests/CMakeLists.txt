@@ -82,3 +82,10 @@ set_tests_properties(lint.tidy PROPERTIES TIMEOUT 900)
 add_test(NAME system.spy
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/spy_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17440)
 set_tests_properties(system.spy PROPERTIES TIMEOUT 120)
+
+# The estimator core cross-compiled for the Cortex-M4F, run under QEMU, equals the host float
+# build bit for bit (and the double build within 0.05 N); prints instructions per step.
+add_test(NAME firmware.qemu_bit_exact
+  COMMAND bash "${PROJECT_SOURCE_DIR}/firmware/run_check.sh" "${LUCID_FW_ELF}"
+          $<TARGET_FILE:lucid-fw-check-host-float> $<TARGET_FILE:lucid-fw-check-host-double>)
+set_tests_properties(firmware.qemu_bit_exact PROPERTIES TIMEOUT 300)

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Runs the firmware check under QEMU (STM32F405, semihosting, -icount shift=0 so SysTick counts
+# instructions) and compares it with the host builds: float bit for bit, double within a
+# stated tolerance. Args: FW_ELF HOST_FLOAT HOST_DOUBLE
+set -u
+elf=$1 host_float=$2 host_double=$3
+[ -n "$elf" ] && [ -f "$elf" ] || { echo "FAIL: no firmware ELF '$elf' (arm-none-eabi-g++ missing? run scripts/setup)"; exit 1; }
+command -v qemu-system-arm >/dev/null || { echo "FAIL: qemu-system-arm missing (run scripts/setup)"; exit 1; }
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+timeout 120 qemu-system-arm -M netduinoplus2 -display none -monitor none -serial none \
+  -chardev file,id=sh0,path="$tmp/target.out" -semihosting-config enable=on,target=native,chardev=sh0 \
+  -icount shift=0 -kernel "$elf" < /dev/null
+rc=$?
+[ $rc -eq 0 ] || { echo "FAIL: firmware exited with $rc under QEMU (3 = fault)"; cat "$tmp/target.out"; exit 1; }
+"$host_float" > "$tmp/host_float.out" || { echo "FAIL: host float build failed"; exit 1; }
+"$host_double" > "$tmp/host_double.out" || { echo "FAIL: host double build failed"; exit 1; }
+grep -v '^#' "$tmp/target.out" > "$tmp/target.cmp"
+grep -v '^value' "$tmp/host_float.out" > "$tmp/host.cmp"
+lines=$(grep -c '^f_i ' "$tmp/target.cmp")
+[ "$lines" -eq 1000 ] || { echo "FAIL: target printed $lines of 1000 samples"; head "$tmp/target.out"; exit 1; }
+if ! diff <(sed 's/, float$//' "$tmp/target.cmp") <(sed 's/, float$//' "$tmp/host.cmp") > "$tmp/diff"; then
+  echo "FAIL: Cortex-M4F and host float estimates differ:"; head -20 "$tmp/diff"; exit 1
+fi
+echo "target == host float, bit for bit: 10000 steps, $(grep checksum "$tmp/target.cmp"), $(grep rejected "$tmp/target.cmp") rejected samples"
+grep '^#' "$tmp/target.out" | sed 's/^# /target: /'
+# float vs double: max |f_i,float - f_i,double| over all steps, bound 0.05 N (float carries ~1e-5
+# relative error on A = I + O(dt); the estimate is O(30 N)).
+paste <(grep '^value' "$tmp/host_float.out") <(grep '^value' "$tmp/host_double.out") | awk '
+  { d = $3 - $6; if (d < 0) d = -d; if (d > max) { max = d; at = $2 } n++ }
+  END { printf "float vs double: max |difference| %.3g N at step %d over %d steps (bound 0.05 N)\n", max, at, n;
+        exit (n == 10000 && max < 0.05) ? 0 : 1 }' || { echo "FAIL: float and double differ by more than 0.05 N"; exit 1; }

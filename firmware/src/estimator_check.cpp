@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: MIT
+// The firmware check: the bench estimator core (the same header-only code as lucid-estimator)
+// over a fixed 10 000-step input. Built for the Cortex-M4F (float, run under QEMU) and for the
+// host (float and double) from this one source. Prints every 10th f_i as raw bits and an FNV-1a
+// checksum over all of them; the target also prints instructions per step. No printf: only
+// integer formatting, so no heap and no float formatting on the target.
+
+#include <cstdint>
+#include <cstring>
+#include <new>
+
+#include "lucid/estimator/bench_estimator.hpp"
+#include "platform.hpp"
+#ifndef LUCID_FW_TARGET
+#include <cstdio>
+#endif
+
+#ifndef LUCID_FW_SCALAR
+#error "define LUCID_FW_SCALAR (float or double)"
+#endif
+using fw_real = LUCID_FW_SCALAR;
+#include "fw_input.hpp"
+
+namespace {
+
+namespace bench = lucid::estimator::bench;
+
+void write_hex(uint64_t v, int digits) {
+  char buf[17];
+  for (int i = digits - 1; i >= 0; --i) {
+    buf[i] = "0123456789abcdef"[v & 0xFU];
+    v >>= 4U;
+  }
+  buf[digits] = '\0';
+  fw::write(buf);
+}
+
+void write_dec(uint64_t v) {
+  char buf[21];
+  int i = 20;
+  buf[i] = '\0';
+  do {
+    buf[--i] = static_cast<char>('0' + v % 10U);
+    v /= 10U;
+  } while (v != 0U);
+  fw::write(buf + i);
+}
+
+uint64_t bits_of(fw_real v) {
+  if constexpr (sizeof(fw_real) == 4) {
+    uint32_t b;
+    std::memcpy(&b, &v, 4);
+    return b;
+  } else {
+    uint64_t b;
+    std::memcpy(&b, &v, 8);
+    return b;
+  }
+}
+
+bench::Config<fw_real> make_config() {
+  bench::Config<fw_real> c{};
+  c.physical = {fw_input::kPhysical[0], fw_input::kPhysical[1], fw_input::kPhysical[2], fw_input::kPhysical[3],
+                fw_input::kPhysical[4]};
+  for (int i = 0; i < bench::kStateSize; ++i) {
+    for (int j = 0; j < bench::kStateSize; ++j) {
+      c.model.a(i, j) = fw_input::kA[i * bench::kStateSize + j];
+      c.model.q(i, j) = fw_input::kQ[i * bench::kStateSize + j];
+    }
+    c.model.b(i, 0) = fw_input::kB[i];
+  }
+  for (int i = 0; i < bench::kRowCount; ++i) {
+    for (int j = 0; j < bench::kStateSize; ++j) c.model.c(i, j) = fw_input::kC[i * bench::kStateSize + j];
+    for (int j = 0; j < bench::kRowCount; ++j) c.model.r(i, j) = fw_input::kR[i * bench::kRowCount + j];
+    c.model.d(i, 0) = fw_input::kD[i];
+  }
+  c.use_bits = fw_input::kUseBits;
+  c.initial_position_std_m = fw_input::kInitial[0];
+  c.initial_velocity_std_m_per_s = fw_input::kInitial[1];
+  c.initial_force_std_n = fw_input::kInitial[2];
+  c.nis_gate = fw_real(0);
+  c.max_prediction_ticks = 11;
+  c.limits = bench::Limits<fw_real>{};
+  return c;
+}
+
+// Static storage: the estimator lives in .bss, not on the 128 KiB stack.
+bench::Estimator<fw_real>* g_estimator = nullptr;
+alignas(bench::Estimator<fw_real>) unsigned char g_storage[sizeof(bench::Estimator<fw_real>)];
+
+}  // namespace
+
+int main() {
+  g_estimator = new (g_storage) bench::Estimator<fw_real>(make_config());
+  uint64_t checksum = 0xcbf29ce484222325ULL;  // FNV-1a 64
+  uint64_t cycles = 0;
+  uint32_t rejected = 0;
+  const bool counted = fw::counter_available();
+  fw::write(sizeof(fw_real) == 4 ? "lucid firmware check: bench estimator, float\n"
+                                 : "lucid firmware check: bench estimator, double\n");
+  for (int k = 0; k < fw_input::kSteps; ++k) {
+    const bench::Sample<fw_real> s{fw_input::kXr[k],    fw_input::kXdR[k],  fw_input::kXddR[k], fw_input::kFr[k],
+                                   fw_input::kXh[k],    fw_input::kXdH[k],  fw_input::kXddH[k], fw_input::kFi[k],
+                                   fw_input::kValid[k], fw_input::kFresh[k]};
+    bench::Output<fw_real> out{};
+    if (counted) fw::counter_start();
+    g_estimator->step(s, out, 1);
+    if (counted) cycles += fw::counter_read();
+    if (out.status & lucid::estimate_status::kRejectedSample) ++rejected;
+    const uint64_t b = bits_of(out.f_i);
+    for (unsigned i = 0; i < sizeof(fw_real); ++i) {
+      checksum ^= (b >> (8U * i)) & 0xFFU;
+      checksum *= 0x100000001b3ULL;
+    }
+#ifndef LUCID_FW_TARGET
+    // Host only: decimal values for the float-vs-double comparison (not part of the bit check).
+    std::printf("value %d %.17g\n", k, static_cast<double>(out.f_i));
+#endif
+    if (k % 10 == 0) {
+      fw::write("f_i ");
+      write_dec(static_cast<uint64_t>(k));
+      fw::write(" ");
+      write_hex(b, 2 * static_cast<int>(sizeof(fw_real)));
+      fw::write("\n");
+    }
+  }
+  fw::write("rejected ");
+  write_dec(rejected);
+  fw::write("\nchecksum ");
+  write_hex(checksum, 16);
+  fw::write("\n");
+  if (counted) {
+    fw::write("# instructions_per_step ");
+    write_dec(cycles / static_cast<uint64_t>(fw_input::kSteps));
+    fw::write("\n");
+  }
+  return 0;
+}
