@@ -390,6 +390,11 @@ void validate(const SystemConfig& c) {
     throw ConfigError("coupling.stiffness_n_per_m = " + format_double(c.coupling.stiffness_n_per_m) + " gives a " +
                       format_double(coupling_hz) + " Hz mode the RK4 step cannot resolve: increase plant_sim.substeps");
   }
+  if (c.estimator.model == "agnostic" && c.controller.signal_source == "estimate") {
+    throw ConfigError(
+        "controller.signal_source = \"estimate\" needs estimator.model = \"bench_random_walk\": the \"agnostic\" "
+        "model does not estimate the human's motion (allowed with \"agnostic\": signal_source = \"sensor\")");
+  }
   if (c.sensors.delay_s * c.loop.rate_hz > 10000.0) {
     throw ConfigError("sensors.delay_s = " + format_double(c.sensors.delay_s) + " is over 10000 ticks");
   }

@@ -10,19 +10,128 @@
 #include <limits>
 #include <lucid/estimate_t.hpp>
 #include <lucid/sensor_sample_t.hpp>
+#include <memory>
 
 #include "lucid/common/bus.hpp"
 #include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/seq_tracker.hpp"
+#include "lucid/estimator/agnostic_model.hpp"
 #include "lucid/estimator/bench_setup.hpp"
 
 namespace {
 
-using lucid::estimator::bench::Estimator;
-using lucid::estimator::bench::Output;
-using lucid::estimator::bench::Sample;
 namespace bench = lucid::estimator::bench;
+namespace agn = lucid::estimator::agnostic;
+
+/// What the node needs of a model: one step per sample, writing the estimate's fields.
+class SampleEstimator {
+ public:
+  virtual ~SampleEstimator() = default;
+  virtual void step(const lucid::sensor_sample_t& s, int64_t elapsed_ticks, lucid::estimate_t& e) = 0;
+  [[nodiscard]] virtual int64_t resets() const = 0;
+};
+
+template <typename Vector>
+void write_state(const Vector& state, const Vector& var, int n, lucid::estimate_t& e) {
+  e.state_len = static_cast<int8_t>(n);
+  for (int i = 0; i < 12; ++i) {
+    e.state[i] = i < n ? state(i) : 0.0;
+    e.var_state[i] = i < n ? var(i) : 0.0;
+  }
+}
+
+class BenchAdapter final : public SampleEstimator {
+ public:
+  explicit BenchAdapter(const lucid::SystemConfig& c) : est_(lucid::estimator::bench_config(c)) {}
+  void step(const lucid::sensor_sample_t& s, int64_t elapsed_ticks, lucid::estimate_t& e) override {
+    const bench::Sample<double> in{s.x_r,
+                                   s.xd_r,
+                                   s.xdd_r,
+                                   s.f_r,
+                                   s.x_h,
+                                   s.xd_h,
+                                   s.xdd_h,
+                                   s.f_i,
+                                   static_cast<uint32_t>(s.valid),
+                                   static_cast<uint32_t>(s.fresh)};
+    bench::Output<double> out{};
+    est_.step(in, out, elapsed_ticks);
+    e.f_i = out.f_i;
+    e.fd_i = out.fd_i;
+    e.f_h = out.f_h;
+    e.var_f_i = out.var_f_i;
+    e.xd_r = out.xd_r;
+    e.xdd_r = out.xdd_r;
+    e.xd_h = out.xd_h;
+    e.xdd_h = out.xdd_h;
+    e.model = lucid::estimate_t::MODEL_BENCH_RANDOM_WALK;
+    write_state(out.state, out.var_state, bench::kStateSize, e);
+    e.nis = out.nis;
+    e.nis_dof = static_cast<int8_t>(out.nis_dof);
+    e.status = static_cast<int32_t>(out.status);
+  }
+  [[nodiscard]] int64_t resets() const override { return est_.resets(); }
+
+ private:
+  bench::Estimator<double> est_;
+};
+
+agn::Config<double> agnostic_config(const lucid::SystemConfig& c) {
+  const auto& cal = c.calibration;
+  agn::Config<double> cfg{};
+  cfg.dynamics = {cal.effective_mass_kg, cal.viscous_n_s_per_m, cal.coulomb_n, cal.coulomb_velocity_m_per_s,
+                  cal.force_offset_n};
+  const agn::Noise<double> noise{cal.position_std_m,
+                                 cal.velocity_std_m_per_s,
+                                 cal.acceleration_std_m_per_s2,
+                                 cal.strap_std_n,
+                                 cal.acceleration_process_std_m_per_s2,
+                                 cal.force_jerk_std};
+  cfg.model = agn::discrete<double>(cfg.dynamics, noise, 1.0 / c.loop.rate_hz);
+  cfg.strap = {cal.strap_enabled, cal.strap_stiffness_n_per_m, cal.strap_damping_n_s_per_m, cal.strap_offset_n};
+  cfg.initial_force_std_n = c.estimator.initial_force_std_n;
+  return cfg;
+}
+
+class AgnosticAdapter final : public SampleEstimator {
+ public:
+  explicit AgnosticAdapter(const lucid::SystemConfig& c) : cfg_(agnostic_config(c)), est_(cfg_) {}
+  void step(const lucid::sensor_sample_t& s, int64_t /*elapsed_ticks*/, lucid::estimate_t& e) override {
+    const double nan = std::nan("");
+    const auto usable = [&](int32_t bit, double v) { return (s.valid & s.fresh & bit) ? v : nan; };
+    const agn::Sample<double> in{
+        usable(lucid::sensor_sample_t::X_R, s.x_r),     usable(lucid::sensor_sample_t::XD_R, s.xd_r),
+        usable(lucid::sensor_sample_t::XDD_R, s.xdd_r), (s.valid & lucid::sensor_sample_t::F_R) ? s.f_r : 0.0,
+        usable(lucid::sensor_sample_t::X_H, s.x_h),     usable(lucid::sensor_sample_t::XD_H, s.xd_h)};
+    agn::Output<double> out{};
+    est_.step(in, out);
+    e.f_i = out.f_i;
+    e.fd_i = out.fd_i;
+    e.f_h = nan;
+    e.var_f_i = out.var_f_i;
+    e.xd_r = out.state(agn::kXdR);
+    e.xdd_r = nan;
+    e.xd_h = nan;
+    e.xdd_h = nan;
+    e.model = lucid::estimate_t::MODEL_AGNOSTIC;
+    write_state(out.state, out.var_state, agn::kStateSize, e);
+    e.nis = out.nis;
+    e.nis_dof = static_cast<int8_t>(out.nis_dof);
+    e.status = (out.rejected ? lucid::estimate_t::STATUS_REJECTED_SAMPLE : 0) |
+               (est_.initialised() ? 0 : lucid::estimate_t::STATUS_NOT_INITIALISED);
+  }
+  [[nodiscard]] int64_t resets() const override { return 0; }
+
+ private:
+  agn::Config<double> cfg_;
+  agn::Estimator<double> est_;
+};
+
+std::unique_ptr<SampleEstimator> make_estimator(const lucid::SystemConfig& c) {
+  if (c.estimator.model == "agnostic") return std::make_unique<AgnosticAdapter>(c);
+  return std::make_unique<BenchAdapter>(c);
+}
 
 static_assert(lucid::sensor_sample_t::X_R == static_cast<int32_t>(lucid::sensor_bit::kXr) &&
                   lucid::sensor_sample_t::XD_R == static_cast<int32_t>(lucid::sensor_bit::kXdR) &&
@@ -40,7 +149,7 @@ static_assert(
         lucid::estimate_t::STATUS_STALE_INPUT == static_cast<int32_t>(lucid::estimate_status::kStaleInput) &&
         lucid::estimate_t::STATUS_NOT_INITIALISED == static_cast<int32_t>(lucid::estimate_status::kNotInitialised),
     "status bits of the core and of estimate_t differ");
-static_assert(bench::kStateSize <= 12, "estimate_t.state holds 12 entries");
+static_assert(bench::kStateSize <= 12 && agn::kStateSize <= 12, "estimate_t.state holds 12 entries");
 
 struct Stats {
   int64_t estimates = 0;
@@ -55,7 +164,7 @@ class EstimatorNode {
   EstimatorNode(const lucid::SystemConfig& config, lucid::Bus& bus, const lucid::Channels& channels)
       : bus_(bus),
         channels_(channels),
-        estimator_(lucid::estimator::bench_config(config)),
+        estimator_(make_estimator(config)),
         stale_after_us_(static_cast<int64_t>(config.estimator.stale_after_s * 1e6)) {
     bus_.subscribe<lucid::sensor_sample_t>(channels_.sensor(),
                                            [this](const lucid::sensor_sample_t& s) { on_sample(s); });
@@ -78,54 +187,27 @@ class EstimatorNode {
     if (seen == lucid::SeqTracker::Result::kOutOfOrder) return;  // counted by the tracker
 
     const int64_t elapsed = have_last_ ? s.seq - last_.seq : 1;
-    const Sample<double> in{s.x_r,
-                            s.xd_r,
-                            s.xdd_r,
-                            s.f_r,
-                            s.x_h,
-                            s.xd_h,
-                            s.xdd_h,
-                            s.f_i,
-                            static_cast<uint32_t>(s.valid),
-                            static_cast<uint32_t>(s.fresh)};
-    Output<double> out{};
-    estimator_.step(in, out, elapsed);
-    if (have_last_ && s.sample_utime - last_.sample_utime > stale_after_us_)
-      out.status |= lucid::estimate_status::kStaleInput;
-
+    const int64_t previous_sample_utime = last_.sample_utime;
     lucid::estimate_t& e = last_;
+    estimator_->step(s, elapsed, e);
+    if (have_last_ && s.sample_utime - previous_sample_utime > stale_after_us_) {
+      e.status |= lucid::estimate_t::STATUS_STALE_INPUT;
+    }
     e.sample_utime = s.sample_utime;
     e.seq = s.seq;
-    e.f_i = out.f_i;
-    e.fd_i = out.fd_i;
-    e.f_h = out.f_h;
-    e.var_f_i = out.var_f_i;
-    e.xd_r = out.xd_r;
-    e.xdd_r = out.xdd_r;
-    e.xd_h = out.xd_h;
-    e.xdd_h = out.xdd_h;
-    e.model = lucid::estimate_t::MODEL_BENCH_RANDOM_WALK;
-    e.state_len = static_cast<int8_t>(bench::kStateSize);
-    for (int i = 0; i < 12; ++i) {
-      e.state[i] = i < bench::kStateSize ? out.state(i) : 0.0;
-      e.var_state[i] = i < bench::kStateSize ? out.var_state(i) : 0.0;
-    }
-    e.nis = out.nis;
-    e.nis_dof = static_cast<int8_t>(out.nis_dof);
-    e.status = static_cast<int32_t>(out.status);
     e.utime = lucid::wall_utime();
     have_last_ = true;
     bus_.publish(channels_.estimate(), e);
 
     ++stats_.estimates;
-    if (out.status & lucid::estimate_status::kRejectedSample) ++stats_.rejected;
-    if (out.status & lucid::estimate_status::kStaleInput) ++stats_.stale;
-    stats_.resets = estimator_.resets();
+    if (e.status & lucid::estimate_t::STATUS_REJECTED_SAMPLE) ++stats_.rejected;
+    if (e.status & lucid::estimate_t::STATUS_STALE_INPUT) ++stats_.stale;
+    stats_.resets = estimator_->resets();
   }
 
   lucid::Bus& bus_;
   lucid::Channels channels_;
-  Estimator<double> estimator_;
+  std::unique_ptr<SampleEstimator> estimator_;
   int64_t stale_after_us_;
   lucid::SeqTracker tracker_;
   lucid::estimate_t last_{};
@@ -146,11 +228,6 @@ int main(int argc, char** argv) {
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
-    if (config.estimator.model != "bench_random_walk") {
-      throw lucid::ConfigError("estimator.model = \"" + config.estimator.model +
-                               "\": lucid-estimator runs \"bench_random_walk\" so far; the calibrated \"agnostic\" "
-                               "model runs offline in `lucid estimate`");
-    }
     lucid::setup_logging("estimator", common.log_level);
     lucid::install_stop_signals();
 

@@ -27,13 +27,14 @@ struct RunOutput {
 };
 
 RunOutput run_lockstep(int port, const std::string& mode, double duration_s, const std::string& tag,
-                       const std::string& prefix = "") {
+                       const std::string& prefix = "", const std::vector<std::string>& extra = {}) {
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(port);
   const std::string summary = dir + "/lucid_" + tag + "_summary.json";
   std::remove(summary.c_str());
   std::vector<std::string> common = {"--lcm-url", url, "--controller.mode", mode, "--log-level", "warn"};
   if (!prefix.empty()) common.insert(common.end(), {"--channel-prefix", prefix});
+  common.insert(common.end(), extra.begin(), extra.end());
   ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_" + tag + "_estimator.log");
   ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_" + tag + "_controller.log");
   std::vector<std::string> plant_args = common;
@@ -91,6 +92,20 @@ TEST(LcmLockstep, SameSeedGivesIdenticalNumbersAndPrefixesSeparateProcessSets) {
     EXPECT_EQ(testing::json_number(a.summary, key), testing::json_number(b.summary, key)) << key;
   }
   EXPECT_GT(testing::json_number(a.summary, "estimates_matched"), 4999);
+}
+
+TEST(LcmLockstep, AttachmentAgnosticEstimatorClosesTheLoopWithoutAStrapModel) {
+  // The live estimator selects the model by config; the agnostic model knows only the robot.
+  const std::vector<std::string> agnostic = {"--estimator.model", "agnostic", "--controller.signal_source", "sensor"};
+  const auto passive = run_lockstep(17407, "disabled", 2.0, "agn_passive", "", agnostic);
+  const auto full = run_lockstep(17408, "full", 2.0, "agn_full", "", agnostic);
+  ASSERT_EQ(full.plant_rc, 0) << full.plant_log;
+  ASSERT_EQ(passive.plant_rc, 0) << passive.plant_log;
+  EXPECT_EQ(testing::json_number(full.summary, "estimates_missing"), 0);
+  const double ratio =
+      testing::json_number(full.summary, "rms_f_i_n") / testing::json_number(passive.summary, "rms_f_i_n");
+  EXPECT_LT(ratio, 0.1);
+  EXPECT_LT(testing::json_number(full.summary, "estimate_rmse_n"), 1.5);
 }
 
 TEST(LcmLockstep, PlantFailsClearlyWithoutAController) {
