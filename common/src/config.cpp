@@ -268,6 +268,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "P0: std of the initial human force");
   number("estimator.stale_after_s", c.estimator.stale_after_s, {0, 10, true}, "s",
          "a sample older than this (sample_utime vs. the previous one) is flagged stale");
+  number("estimator.measurement_delay_s", c.estimator.measurement_delay_s, {0, 0.1}, "s",
+         "known delay of every measurement: the estimate is predicted ahead by it");
   choice("controller.mode", c.controller.mode, {"disabled", "ff", "ff_acc", "full"},
          "disabled: zero force (robot passive); ff; ff_acc; full");
   auto& cal = c.calibration;
@@ -285,6 +287,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "m/s^2/sqrt(s)", "Q: unmodelled acceleration");
   number("calibration.force_jerk_std", cal.force_jerk_std, {0, 1e9, true}, "N/s^2/sqrt(Hz)",
          "Q: random walk of the interaction-force rate");
+  number("calibration.output_lead_s", cal.output_lead_s, {0, 0.1}, "s",
+         "fitted lag of the robot signals behind the force: the estimate is predicted ahead by it");
   flag("calibration.strap_enabled", cal.strap_enabled, "use the fitted strap model as a pseudo-measurement");
   number("calibration.strap_stiffness_n_per_m", cal.strap_stiffness_n_per_m, {-1e7, 1e7}, "N/m", "fitted strap K");
   number("calibration.strap_damping_n_s_per_m", cal.strap_damping_n_s_per_m, {-1e6, 1e6}, "N*s/m", "fitted strap c");

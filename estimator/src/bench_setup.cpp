@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/estimator/bench_setup.hpp"
 
+#include <cmath>
 #include <map>
 
 namespace lucid::estimator {
@@ -42,6 +43,7 @@ bench::Config<double> bench_config(const SystemConfig& c) {
   out.initial_force_std_n = c.estimator.initial_force_std_n;
   out.nis_gate = 0.0;
   out.max_prediction_ticks = static_cast<int>(c.estimator.stale_after_s * c.loop.rate_hz) + 1;
+  out.output_lead_ticks = static_cast<int>(std::lround(c.estimator.measurement_delay_s * c.loop.rate_hz));
   out.limits = bench::Limits<double>{};
   return out;
 }

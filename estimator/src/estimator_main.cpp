@@ -91,6 +91,7 @@ agn::Config<double> agnostic_config(const lucid::SystemConfig& c) {
   cfg.model = agn::discrete<double>(cfg.dynamics, noise, 1.0 / c.loop.rate_hz);
   cfg.strap = {cal.strap_enabled, cal.strap_stiffness_n_per_m, cal.strap_damping_n_s_per_m, cal.strap_offset_n};
   cfg.initial_force_std_n = c.estimator.initial_force_std_n;
+  cfg.output_lead_steps = static_cast<int>(std::lround(cal.output_lead_s * c.loop.rate_hz));
   return cfg;
 }
 

@@ -80,6 +80,7 @@ bench::Config<fw_real> make_config() {
   c.initial_force_std_n = fw_input::kInitial[2];
   c.nis_gate = fw_real(0);
   c.max_prediction_ticks = 11;
+  c.output_lead_ticks = 0;
   c.limits = bench::Limits<fw_real>{};
   return c;
 }

@@ -202,3 +202,20 @@ TEST_F(BadInput, DivergenceResetsWithinOneSample) {
 
 }  // namespace
 }  // namespace lucid::estimator
+
+namespace lucid::estimator {
+namespace {
+
+TEST(BenchEstimator, KnownMeasurementDelayIsCompensated) {
+  // All channels arrive 2 ms late; predicting the output ahead by the known delay removes
+  // most of the lag error (open loop: the robot force is a known slow sine).
+  SystemConfig c;
+  c.sensors.delay_s = 0.002;
+  const auto lagging = run(c, 6.0);
+  c.estimator.measurement_delay_s = 0.002;
+  const auto compensated = run(c, 6.0);
+  EXPECT_LT(compensated.rmse_n, 0.7 * lagging.rmse_n) << lagging.rmse_n << " -> " << compensated.rmse_n;
+}
+
+}  // namespace
+}  // namespace lucid::estimator

@@ -20,6 +20,7 @@ leftovers "$port" && { echo "FAIL normal run left processes behind"; fail=1; }
 [ $fail = 0 ] && echo "ok   normal run"
 
 # 2. The estimator dies mid-run: sim names it, stops the others, exits non-zero.
+before=$fail
 p2=$((port + 1))
 "$src/scripts/sim" --duration 0 --port "$p2" --no-logger --quiet 2> "$tmp/2.err" &
 sim=$!
@@ -33,10 +34,11 @@ grep -q "lucid-estimator (pid [0-9]*) exited with status 137" "$tmp/2.err" \
   || { echo "FAIL dying process not named:"; cat "$tmp/2.err"; fail=1; }
 sleep 0.2
 leftovers "$p2" && { echo "FAIL dying process: others left running"; pgrep -af "239.255.76.67:$p2"; fail=1; }
-echo "ok   dying process reported"
+[ $fail = "$before" ] && echo "ok   dying process reported"
 
 # 3. SIGTERM (what a supervisor sends; a background job in a non-interactive shell ignores
 #    SIGINT, so Ctrl-C itself is the same trap) stops every process.
+before=$fail
 p3=$((port + 2))
 "$src/scripts/sim" --duration 0 --port "$p3" --log "$tmp/3.lcmlog" --quiet 2> "$tmp/3.err" &
 sim=$!
@@ -50,5 +52,5 @@ rc=$?
 sleep 0.2
 leftovers "$p3" && { echo "FAIL SIGTERM: processes left running"; fail=1; }
 [ -s "$tmp/3.lcmlog" ] || { echo "FAIL SIGTERM: no log"; fail=1; }
-echo "ok   SIGTERM stops everything"
+[ $fail = "$before" ] && echo "ok   SIGTERM stops everything"
 exit $fail

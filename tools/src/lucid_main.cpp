@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <ctime>
 #include <fstream>
+#include <limits>
 
 #include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
@@ -62,6 +63,71 @@ Fit least_squares(const Eigen::MatrixXd& a, const Eigen::VectorXd& y) {
   const double total = (y.array() - mean).square().sum();
   f.r_squared = total > 0 ? 1.0 - r.squaredNorm() / total : 0.0;
   return f;
+}
+
+struct RunResult {
+  std::vector<double> f_i_est;
+  std::vector<double> var_f_i;
+  double dt_s = 0.0;
+  std::size_t rejected = 0;
+};
+
+// The calibrated attachment-agnostic estimator over a table (no load cell used).
+RunResult run_agnostic(const CsvTable& t, const lucid::SystemConfig& c, const std::string& path) {
+  const auto& time = t.data[t.require(kTime, path)];
+  const auto& xr = t.data[t.require(kXr, path)];
+  const auto& fr = t.data[t.require(kFr, path)];
+  const int iv = t.find(kXdR), ia = t.find(kXddR), ixh = t.find(kXh), ivh = t.find(kXdH);
+  if (c.calibration.strap_enabled) {
+    (void)t.require(kXh, path);
+    (void)t.require(kXdH, path);
+  }
+  if (t.rows() < 2) throw ConfigError("estimate: " + path + " has fewer than 2 valid rows");
+  std::vector<double> dts;
+  dts.reserve(t.rows() - 1);
+  for (std::size_t k = 1; k < t.rows(); ++k) dts.push_back(time[k] - time[k - 1]);
+  std::nth_element(dts.begin(), dts.begin() + static_cast<std::ptrdiff_t>(dts.size() / 2), dts.end());
+  RunResult r;
+  r.dt_s = dts[dts.size() / 2];
+
+  const auto& cal = c.calibration;
+  agn::Config<double> cfg{};
+  cfg.dynamics = {cal.effective_mass_kg, cal.viscous_n_s_per_m, cal.coulomb_n, cal.coulomb_velocity_m_per_s,
+                  cal.force_offset_n};
+  const agn::Noise<double> noise{cal.position_std_m,
+                                 cal.velocity_std_m_per_s,
+                                 cal.acceleration_std_m_per_s2,
+                                 cal.strap_std_n,
+                                 cal.acceleration_process_std_m_per_s2,
+                                 cal.force_jerk_std};
+  cfg.model = agn::discrete<double>(cfg.dynamics, noise, r.dt_s);
+  cfg.strap = {cal.strap_enabled, cal.strap_stiffness_n_per_m, cal.strap_damping_n_s_per_m, cal.strap_offset_n};
+  cfg.initial_force_std_n = 100.0;
+  cfg.output_lead_steps = static_cast<int>(std::lround(cal.output_lead_s / r.dt_s));
+  agn::Estimator<double> est(cfg);
+  const double nan = std::nan("");
+  r.f_i_est.resize(t.rows());
+  r.var_f_i.resize(t.rows());
+  for (std::size_t k = 0; k < t.rows(); ++k) {
+    const auto col = [&](int i) { return i >= 0 ? t.data[static_cast<std::size_t>(i)][k] : nan; };
+    agn::Output<double> out{};
+    est.step({xr[k], col(iv), col(ia), fr[k], col(ixh), col(ivh)}, out);
+    r.f_i_est[k] = est.initialised() ? out.f_i : nan;
+    r.var_f_i[k] = est.initialised() ? out.var_f_i : nan;
+    if (out.rejected) ++r.rejected;
+  }
+  return r;
+}
+
+lucid::SystemConfig load_config(const std::vector<std::string>& files) {
+  lucid::SystemConfig c;
+  lucid::ConfigSchema schema(c);
+  std::ifstream probe(lucid::default_config_path());
+  if (probe) schema.apply_file(lucid::default_config_path());
+  for (const auto& f : files) schema.apply_file(f);
+  if (c.estimator.model == "agnostic") c.controller.signal_source = "sensor";  // offline: no controller
+  lucid::validate(c);
+  return c;
 }
 
 int calibrate(const std::vector<std::string>& files, const std::string& out_path, double train_fraction, bool strap,
@@ -143,6 +209,43 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
     std::printf("  strap fit: K %.1f N/m, c %.2f N*s/m, offset %.2f N; residual %.3f N, R^2 %.4f\n", s.coef(0),
                 s.coef(1), s.coef(2), s.residual_rms, s.r_squared);
   }
+  // The robot-side signals may lag the load cell (filters, transport): fit the lead that
+  // predicts the estimate ahead, on the training rows only.
+  {
+    lucid::SystemConfig trial = c;
+    trial.controller.signal_source = "sensor";
+    double best_sse = std::numeric_limits<double>::infinity();
+    double best_lead = 0.0;
+    std::printf("  output lead (robot signals behind the force), RMSE on the training rows:");
+    for (int step = 0; step <= 10; ++step) {
+      double sse = 0.0;
+      std::size_t count = 0;
+      double dt = 0.0;
+      for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+        const auto& t = tables[fi];
+        dt = 0.0;
+        const auto& time = t.data[t.require(kTime, files[fi])];
+        dt = (time.back() - time.front()) / static_cast<double>(t.rows() - 1);
+        trial.calibration.output_lead_s = step * dt;
+        const RunResult r = run_agnostic(t, trial, files[fi]);
+        const auto& fint = t.data[t.require(kFi, files[fi])];
+        const auto n = static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(t.rows())));
+        for (std::size_t k = n / 10; k < n; ++k) {  // skip the first 10 %: convergence
+          if (!std::isfinite(r.f_i_est[k])) continue;
+          sse += (r.f_i_est[k] - fint[k]) * (r.f_i_est[k] - fint[k]);
+          ++count;
+        }
+      }
+      const double rmse = std::sqrt(sse / static_cast<double>(std::max<std::size_t>(count, 1)));
+      std::printf(" %d:%.3f", step, rmse);
+      if (sse < best_sse) {
+        best_sse = sse;
+        best_lead = step * dt;
+      }
+    }
+    cal.output_lead_s = best_lead;
+    std::printf("\n  chosen output lead %.4f s\n", best_lead);
+  }
   std::ofstream out(out_path);
   if (!out) throw ConfigError("calibrate: cannot write '" + out_path + "'");
   const std::time_t now = std::time(nullptr);
@@ -161,70 +264,25 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
 }
 
 int estimate(const std::string& path, const std::vector<std::string>& calibration_files, const std::string& out_path) {
-  lucid::SystemConfig c;
-  lucid::ConfigSchema schema(c);
-  std::ifstream probe(lucid::default_config_path());
-  if (probe) schema.apply_file(lucid::default_config_path());
-  for (const auto& f : calibration_files) schema.apply_file(f);
-  lucid::validate(c);
+  const lucid::SystemConfig c = load_config(calibration_files);
   if (c.estimator.model != "agnostic") {
     throw ConfigError("estimate: estimator.model = \"" + c.estimator.model +
                       "\": offline estimation runs the calibrated \"agnostic\" model (write one with lucid calibrate)");
   }
   CsvTable t = lucid::tools::read_csv(path);
   report_skipped(t, path);
-  const auto& time = t.data[t.require(kTime, path)];
-  const auto& xr = t.data[t.require(kXr, path)];
-  const auto& fr = t.data[t.require(kFr, path)];
-  const int iv = t.find(kXdR), ia = t.find(kXddR), ixh = t.find(kXh), ivh = t.find(kXdH);
-  if (c.calibration.strap_enabled) {
-    (void)t.require(kXh, path);
-    (void)t.require(kXdH, path);
-  }
-  if (t.rows() < 2) throw ConfigError("estimate: " + path + " has fewer than 2 valid rows");
-  std::vector<double> dts;
-  dts.reserve(t.rows() - 1);
-  for (std::size_t k = 1; k < t.rows(); ++k) dts.push_back(time[k] - time[k - 1]);
-  std::nth_element(dts.begin(), dts.begin() + static_cast<std::ptrdiff_t>(dts.size() / 2), dts.end());
-  const double dt = dts[dts.size() / 2];
-
-  const auto& cal = c.calibration;
-  agn::Config<double> cfg{};
-  cfg.dynamics = {cal.effective_mass_kg, cal.viscous_n_s_per_m, cal.coulomb_n, cal.coulomb_velocity_m_per_s,
-                  cal.force_offset_n};
-  const agn::Noise<double> noise{cal.position_std_m,
-                                 cal.velocity_std_m_per_s,
-                                 cal.acceleration_std_m_per_s2,
-                                 cal.strap_std_n,
-                                 cal.acceleration_process_std_m_per_s2,
-                                 cal.force_jerk_std};
-  cfg.model = agn::discrete<double>(cfg.dynamics, noise, dt);
-  cfg.strap = {cal.strap_enabled, cal.strap_stiffness_n_per_m, cal.strap_damping_n_s_per_m, cal.strap_offset_n};
-  cfg.initial_force_std_n = 100.0;
-  agn::Estimator<double> est(cfg);
-
-  const double nan = std::nan("");
-  std::vector<double> f_est(t.rows()), var(t.rows());
-  std::size_t rejected = 0;
   const auto start = std::chrono::steady_clock::now();
-  for (std::size_t k = 0; k < t.rows(); ++k) {
-    const auto col = [&](int i) { return i >= 0 ? t.data[static_cast<std::size_t>(i)][k] : nan; };
-    agn::Output<double> out{};
-    est.step({xr[k], col(iv), col(ia), fr[k], col(ixh), col(ivh)}, out);
-    f_est[k] = est.initialised() ? out.f_i : nan;
-    var[k] = est.initialised() ? out.var_f_i : nan;
-    if (out.rejected) ++rejected;
-  }
+  RunResult r = run_agnostic(t, c, path);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   t.columns.emplace_back("f_i_est");
-  t.data.push_back(std::move(f_est));
+  t.data.push_back(std::move(r.f_i_est));
   t.columns.emplace_back("var_f_i");
-  t.data.push_back(std::move(var));
+  t.data.push_back(std::move(r.var_f_i));
   lucid::tools::write_csv(out_path, t);
   std::printf(
       "lucid estimate: %zu rows (dt %.6g s), %zu with rejected values, %.0f rows/s (%.0fx real time); wrote %s\n",
-      t.rows(), dt, rejected, static_cast<double>(t.rows()) / seconds, static_cast<double>(t.rows()) * dt / seconds,
-      out_path.c_str());
+      t.rows(), r.dt_s, r.rejected, static_cast<double>(t.rows()) / seconds,
+      static_cast<double>(t.rows()) * r.dt_s / seconds, out_path.c_str());
   return 0;
 }
 

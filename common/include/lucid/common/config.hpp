@@ -101,6 +101,7 @@ struct EstimatorParams {
   double acceleration_process_std_m_per_s2 = 0.02;  ///< Q: unmodelled acceleration, m/s^2 per sqrt(s)
   double initial_force_std_n = 50.0;                ///< P0: std of the initial human force, N
   double stale_after_s = 0.002;                     ///< input older than this is flagged stale, s
+  double measurement_delay_s = 0.0;                 ///< known delay of the measurements: compensated, s
 };
 
 /// Robot dynamics and noise fitted by `lucid calibrate` (attachment-agnostic model).
@@ -115,6 +116,7 @@ struct CalibrationParams {
   double acceleration_std_m_per_s2 = 0.5;          ///< R: fit residual / m, m/s^2
   double acceleration_process_std_m_per_s2 = 1.0;  ///< Q, (m/s^2)/sqrt(Hz)
   double force_jerk_std = 1e4;                     ///< Q of the f_i rate random walk, N/s^2/sqrt(Hz)
+  double output_lead_s = 0.0;                      ///< the robot signals lag the force by this: predicted ahead, s
   bool strap_enabled = false;                      ///< use the fitted strap as a pseudo-measurement
   double strap_stiffness_n_per_m = 10000.0;        ///< fitted K, N/m
   double strap_damping_n_s_per_m = 0.0;            ///< fitted c, N·s/m

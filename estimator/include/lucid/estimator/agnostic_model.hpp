@@ -116,6 +116,7 @@ struct Config {
   Model<Scalar> model;
   Strap<Scalar> strap;
   Scalar initial_force_std_n;
+  int output_lead_steps;  ///< the robot signals lag the force: the output is predicted this far ahead
 };
 
 /// Per-sample step. No heap, no I/O.
@@ -156,6 +157,7 @@ class Estimator {
       mask = 0;
     }
     last_f_r_ = f_r;
+    last_u_ready_ = true;
     const Scalar v_for_coulomb = initialised_ ? filter_.state()(kXdR) : (std::isfinite(s.xd_r) ? s.xd_r : Scalar(0));
     typename Filter::Input u;
     u(kInFr) = f_r;
@@ -183,6 +185,7 @@ class Estimator {
     out.nis = r.nis;
     out.nis_dof = r.dof;
     if (!filter_.healthy(Scalar(1e12))) initialised_ = false;  // restart on the next sample
+    last_u_ = u;
     write(out);
   }
 
@@ -190,7 +193,11 @@ class Estimator {
 
  private:
   void write(Output<Scalar>& out) const {
-    out.state = filter_.state();
+    typename Filter::State x = filter_.state();
+    if (last_u_ready_) {
+      for (int i = 0; i < c_.output_lead_steps; ++i) x = c_.model.a * x + c_.model.b * last_u_;
+    }
+    out.state = x;
     out.var_state = filter_.covariance().diagonal();
     out.f_i = out.state(kFi);
     out.fd_i = out.state(kFdI);
@@ -200,6 +207,8 @@ class Estimator {
   Filter filter_;
   bool initialised_ = false;
   Scalar last_f_r_ = Scalar(0);
+  typename Filter::Input last_u_ = Filter::Input::Zero();
+  bool last_u_ready_ = false;
 };
 
 }  // namespace lucid::estimator::agnostic

@@ -53,6 +53,7 @@ struct Config {
   Scalar initial_force_std_n;           ///< P0 for f_h
   Scalar nis_gate;                      ///< <= 0: no gating
   int max_prediction_ticks;             ///< a gap longer than this restarts the filter
+  int output_lead_ticks;                ///< known measurement delay: the output is predicted this far ahead
   Limits<Scalar> limits;
 };
 
@@ -171,7 +172,10 @@ class Estimator {
   }
 
   void write_output(const typename Filter::Input& u, Output<Scalar>& out) const {
-    const auto& x = filter_.state();
+    // Measurements arrive output_lead_ticks late: the filter state refers to then; the output
+    // is predicted to now with the latest input (the filter itself stays consistent).
+    typename Filter::State x = filter_.state();
+    for (int i = 0; i < config_.output_lead_ticks; ++i) x = config_.model.a * x + config_.model.b * u;
     const auto& p = filter_.covariance();
     const auto& phys = config_.physical;
     out.state = x;
