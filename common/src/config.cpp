@@ -268,6 +268,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "P0: std of the initial human force");
   number("estimator.stale_after_s", c.estimator.stale_after_s, {0, 10, true}, "s",
          "a sample older than this (sample_utime vs. the previous one) is flagged stale");
+  number("estimator.nis_gate_probability", c.estimator.nis_gate_probability, {0, 0.5}, "",
+         "outlier gate: an update whose NIS has a tail probability below this is rejected (0 = off)");
   number("estimator.measurement_delay_s", c.estimator.measurement_delay_s, {0, 0.1}, "s",
          "known delay of every measurement: the estimate is predicted ahead by it");
   choice("controller.mode", c.controller.mode, {"disabled", "ff", "ff_acc", "full"},

@@ -219,3 +219,51 @@ TEST(BenchEstimator, KnownMeasurementDelayIsCompensated) {
 
 }  // namespace
 }  // namespace lucid::estimator
+
+namespace lucid::estimator {
+namespace {
+
+TEST(BenchEstimator, ChiSquareQuantileMatchesTables) {
+  // Tabulated chi-square quantiles (e.g. NIST/SEMATECH): p = 0.999 for 2, 4 and 6 dof.
+  EXPECT_NEAR(chi_square_quantile(2, 0.999), 13.816, 1e-3);
+  EXPECT_NEAR(chi_square_quantile(4, 0.999), 18.467, 1e-3);
+  EXPECT_NEAR(chi_square_quantile(6, 0.999), 22.458, 1e-3);
+  EXPECT_NEAR(chi_square_quantile(1, 0.95), 3.841, 1e-3);
+  EXPECT_NEAR(chi_square_quantile(2, 0.95), -2.0 * std::log(0.05), 1e-9);  // closed form for 2 dof
+}
+
+TEST(BenchEstimator, NisGateRejectsAPlausibleOutlier) {
+  // A 5 mm jump of the human encoder is plausible (passes the range check) but inconsistent
+  // with the model: gated, it leaves the estimate alone; ungated, it corrupts it.
+  SystemConfig c;
+  plant_sim::Simulation sim(plant_sim::simulation_params(c));
+  SystemConfig gated_cfg = c;
+  gated_cfg.estimator.nis_gate_probability = 1e-6;
+  Estimator<double> gated(bench_config(gated_cfg));
+  Estimator<double> open(bench_config(c));
+  double gated_err = 0.0, open_err = 0.0;
+  bool flagged = false;
+  for (int k = 0; k < 3000; ++k) {
+    auto m = sim.measure();
+    const double truth = sim.truth().out.f_i;
+    if (k == 2000) m.x_h += 0.005;
+    Output<double> og{}, oo{};
+    gated.step(to_sample(m), og);
+    open.step(to_sample(m), oo);
+    if (k == 2000) {
+      flagged = (og.status & estimate_status::kGatedOutlier) != 0U;
+      EXPECT_FALSE(oo.status & estimate_status::kGatedOutlier);
+    }
+    if (k >= 2000 && k < 2010) {
+      gated_err = std::max(gated_err, std::fabs(og.f_i - truth));
+      open_err = std::max(open_err, std::fabs(oo.f_i - truth));
+    }
+    sim.advance(0.0);
+  }
+  EXPECT_TRUE(flagged);
+  EXPECT_LT(gated_err, 1.0);
+  EXPECT_GT(open_err, 5.0);
+}
+
+}  // namespace
+}  // namespace lucid::estimator

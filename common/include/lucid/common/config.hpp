@@ -101,6 +101,7 @@ struct EstimatorParams {
   double acceleration_process_std_m_per_s2 = 0.02;  ///< Q: unmodelled acceleration, m/s^2 per sqrt(s)
   double initial_force_std_n = 50.0;                ///< P0: std of the initial human force, N
   double stale_after_s = 0.002;                     ///< input older than this is flagged stale, s
+  double nis_gate_probability = 0.0;                ///< reject updates with NIS beyond this tail probability (0 = off)
   double measurement_delay_s = 0.0;                 ///< known delay of the measurements: compensated, s
 };
 

@@ -47,13 +47,14 @@ template <typename Scalar>
 struct Config {
   Physical<Scalar> physical;
   Model<Scalar> model;
-  uint32_t use_bits;                    ///< sensor_bit::* the filter may use
-  Scalar initial_position_std_m;        ///< P0 for unmeasured positions
-  Scalar initial_velocity_std_m_per_s;  ///< P0 for velocities
-  Scalar initial_force_std_n;           ///< P0 for f_h
-  Scalar nis_gate;                      ///< <= 0: no gating
-  int max_prediction_ticks;             ///< a gap longer than this restarts the filter
-  int output_lead_ticks;                ///< known measurement delay: the output is predicted this far ahead
+  uint32_t use_bits;                      ///< sensor_bit::* the filter may use
+  Scalar initial_position_std_m;          ///< P0 for unmeasured positions
+  Scalar initial_velocity_std_m_per_s;    ///< P0 for velocities
+  Scalar initial_force_std_n;             ///< P0 for f_h
+  Scalar nis_gate;                        ///< unused (kept for layout); see nis_gate_by_dof
+  Scalar nis_gate_by_dof[kRowCount + 1];  ///< NIS threshold per number of rows; <= 0: no gating
+  int max_prediction_ticks;               ///< a gap longer than this restarts the filter
+  int output_lead_ticks;                  ///< known measurement delay: the output is predicted this far ahead
   Limits<Scalar> limits;
 };
 
@@ -122,7 +123,9 @@ class Estimator {
     } else {
       for (int64_t i = 1; i < elapsed_ticks; ++i) filter_.predict(config_.model, u);
       filter_.predict(config_.model, u);
-      const auto r = filter_.update(config_.model, z, u, mask, config_.nis_gate);
+      int rows = 0;
+      for (uint32_t m = mask; m != 0U; m >>= 1U) rows += static_cast<int>(m & 1U);
+      const auto r = filter_.update(config_.model, z, u, mask, config_.nis_gate_by_dof[rows]);
       out.nis = r.nis;
       out.nis_dof = r.dof;
       if (r.status == UpdateStatus::kGated) out.status |= estimate_status::kGatedOutlier;

@@ -7,6 +7,9 @@
 
 namespace lucid::estimator {
 
+/// Quantile of the chi-square distribution with `dof` degrees of freedom (series + bisection).
+[[nodiscard]] double chi_square_quantile(int dof, double probability);
+
 /// sensor_bit::* set for the names in EstimatorParams::measurements.
 [[nodiscard]] uint32_t measurement_bits(const std::vector<std::string>& names);
 
