@@ -25,4 +25,4 @@ target_include_directories(lucid_csv PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include
 target_link_libraries(lucid_csv PUBLIC lucid::common PRIVATE lucid::build_flags)
 
 add_executable(lucid src/lucid_main.cpp)
-target_link_libraries(lucid PRIVATE lucid::csv lucid::estimator lucid::common lucid::build_flags)
+target_link_libraries(lucid PRIVATE lucid::csv lucid::estimator_setup lucid::common lucid::build_flags)

@@ -120,50 +120,55 @@ void ConfigSchema::add(ConfigEntry entry) {
 }
 
 ConfigSchema::ConfigSchema(SystemConfig& c) {
-  const auto number = [this](const std::string& key, double& target, Range range, const std::string& unit,
+  const auto number = [this](const std::string& key, double& target_ref, Range range, const std::string& unit,
                              const std::string& help) {
+    auto* const target = &target_ref;  // inner lambdas keep the pointer, not the reference
     add({key, unit, help, describe(range, unit),
-         [&target, range](const std::vector<std::string>& in) {
+         [target, range](const std::vector<std::string>& in) {
            const double v = parse_double(single(in));
            check_range(v, range);
-           target = v;
+           *target = v;
          },
-         [&target] { return format_double(target); }});
+         [target] { return format_double(*target); }});
   };
-  const auto integer = [this](const std::string& key, int64_t& target, int64_t min, int64_t max,
+  const auto integer = [this](const std::string& key, int64_t& target_ref, int64_t min, int64_t max,
                               const std::string& help) {
+    auto* const target = &target_ref;  // inner lambdas keep the pointer, not the reference
     add({key, "", help, "integer in [" + std::to_string(min) + ", " + std::to_string(max) + "]",
-         [&target, min, max](const std::vector<std::string>& in) {
+         [target, min, max](const std::vector<std::string>& in) {
            const int64_t v = parse_int(single(in));
            if (v < min || v > max) {
              throw ConfigError("value " + std::to_string(v) + " is out of range");
            }
-           target = v;
+           *target = v;
          },
-         [&target] { return std::to_string(target); }});
+         [target] { return std::to_string(*target); }});
   };
-  const auto flag = [this](const std::string& key, bool& target, const std::string& help) {
+  const auto flag = [this](const std::string& key, bool& target_ref, const std::string& help) {
+    auto* const target = &target_ref;  // inner lambdas keep the pointer, not the reference
     add({key, "", help, "true or false",
-         [&target](const std::vector<std::string>& in) { target = parse_bool(single(in)); },
-         [&target] { return std::string(target ? "true" : "false"); }});
+         [target](const std::vector<std::string>& in) { *target = parse_bool(single(in)); },
+         [target] { return std::string(*target ? "true" : "false"); }});
   };
-  const auto choice = [this](const std::string& key, std::string& target, const std::vector<std::string>& allowed,
+  const auto choice = [this](const std::string& key, std::string& target_ref, const std::vector<std::string>& allowed,
                              const std::string& help) {
     const std::string allowed_text = "one of: " + join(allowed, ", ");
+    auto* const target = &target_ref;  // inner lambdas keep the pointer, not the reference
     add({key, "", help, allowed_text,
-         [&target, allowed, allowed_text](const std::vector<std::string>& in) {
+         [target, allowed, allowed_text](const std::vector<std::string>& in) {
            const std::string& v = single(in);
            if (std::find(allowed.begin(), allowed.end(), v) == allowed.end()) {
              throw ConfigError("'" + v + "' is not allowed, " + allowed_text);
            }
-           target = v;
+           *target = v;
          },
-         [&target] { return "\"" + target + "\""; }});
+         [target] { return "\"" + *target + "\""; }});
   };
-  const auto numbers = [this](const std::string& key, std::vector<double>& target, Range range, const std::string& unit,
-                              const std::string& help) {
+  const auto numbers = [this](const std::string& key, std::vector<double>& target_ref, Range range,
+                              const std::string& unit, const std::string& help) {
+    auto* const target = &target_ref;  // inner lambdas keep the pointer, not the reference
     add({key, unit, help, "array of up to 16 numbers in " + describe(range, unit),
-         [&target, range](const std::vector<std::string>& in) {
+         [target, range](const std::vector<std::string>& in) {
            if (in.size() > 16)
              throw ConfigError("array has " + std::to_string(in.size()) + " elements, at most 16 allowed");
            std::vector<double> out;
@@ -176,20 +181,21 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
                throw ConfigError("element " + std::to_string(i) + ": " + e.what());
              }
            }
-           target = out;
+           *target = out;
          },
-         [&target] {
+         [target] {
            std::vector<std::string> parts;
-           parts.reserve(target.size());
-           for (const double v : target) parts.push_back(format_double(v));
+           parts.reserve(target->size());
+           for (const double v : *target) parts.push_back(format_double(v));
            return "[" + join(parts, ", ") + "]";
          }});
   };
-  const auto names = [this](const std::string& key, std::vector<std::string>& target,
+  const auto names = [this](const std::string& key, std::vector<std::string>& target_ref,
                             const std::vector<std::string>& allowed, const std::string& help) {
     const std::string allowed_text = "array of distinct names from: " + join(allowed, ", ");
+    auto* const target = &target_ref;  // inner lambdas keep the pointer, not the reference
     add({key, "", help, allowed_text,
-         [&target, allowed, allowed_text](const std::vector<std::string>& in) {
+         [target, allowed, allowed_text](const std::vector<std::string>& in) {
            for (std::size_t i = 0; i < in.size(); ++i) {
              if (std::find(allowed.begin(), allowed.end(), in[i]) == allowed.end()) {
                throw ConfigError("element " + std::to_string(i) + " '" + in[i] + "' is not allowed, " + allowed_text);
@@ -199,12 +205,12 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
                throw ConfigError("element " + std::to_string(i) + " '" + in[i] + "' appears twice");
              }
            }
-           target = in;
+           *target = in;
          },
-         [&target] {
+         [target] {
            std::vector<std::string> parts;
-           parts.reserve(target.size());
-           for (const auto& v : target) parts.push_back("\"" + v + "\"");
+           parts.reserve(target->size());
+           for (const auto& v : *target) parts.push_back("\"" + v + "\"");
            return "[" + join(parts, ", ") + "]";
          }});
   };

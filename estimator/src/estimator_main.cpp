@@ -16,7 +16,7 @@
 #include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/seq_tracker.hpp"
-#include "lucid/estimator/agnostic_model.hpp"
+#include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/estimator/bench_setup.hpp"
 
 namespace {
@@ -77,27 +77,10 @@ class BenchAdapter final : public SampleEstimator {
   bench::Estimator<double> est_;
 };
 
-agn::Config<double> agnostic_config(const lucid::SystemConfig& c) {
-  const auto& cal = c.calibration;
-  agn::Config<double> cfg{};
-  cfg.dynamics = {cal.effective_mass_kg, cal.viscous_n_s_per_m, cal.coulomb_n, cal.coulomb_velocity_m_per_s,
-                  cal.force_offset_n};
-  const agn::Noise<double> noise{cal.position_std_m,
-                                 cal.velocity_std_m_per_s,
-                                 cal.acceleration_std_m_per_s2,
-                                 cal.strap_std_n,
-                                 cal.acceleration_process_std_m_per_s2,
-                                 cal.force_jerk_std};
-  cfg.model = agn::discrete<double>(cfg.dynamics, noise, 1.0 / c.loop.rate_hz);
-  cfg.strap = {cal.strap_enabled, cal.strap_stiffness_n_per_m, cal.strap_damping_n_s_per_m, cal.strap_offset_n};
-  cfg.initial_force_std_n = c.estimator.initial_force_std_n;
-  cfg.output_lead_steps = static_cast<int>(std::lround(cal.output_lead_s * c.loop.rate_hz));
-  return cfg;
-}
-
 class AgnosticAdapter final : public SampleEstimator {
  public:
-  explicit AgnosticAdapter(const lucid::SystemConfig& c) : cfg_(agnostic_config(c)), est_(cfg_) {}
+  explicit AgnosticAdapter(const lucid::SystemConfig& c)
+      : cfg_(lucid::estimator::agnostic_config(c, 1.0 / c.loop.rate_hz)), est_(cfg_) {}
   void step(const lucid::sensor_sample_t& s, int64_t /*elapsed_ticks*/, lucid::estimate_t& e) override {
     const double nan = std::nan("");
     const auto usable = [&](int32_t bit, double v) { return (s.valid & s.fresh & bit) ? v : nan; };

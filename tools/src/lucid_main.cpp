@@ -21,7 +21,7 @@
 
 #include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
-#include "lucid/estimator/agnostic_model.hpp"
+#include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/tools/csv.hpp"
 
 namespace {
@@ -90,20 +90,8 @@ RunResult run_agnostic(const CsvTable& t, const lucid::SystemConfig& c, const st
   RunResult r;
   r.dt_s = dts[dts.size() / 2];
 
-  const auto& cal = c.calibration;
-  agn::Config<double> cfg{};
-  cfg.dynamics = {cal.effective_mass_kg, cal.viscous_n_s_per_m, cal.coulomb_n, cal.coulomb_velocity_m_per_s,
-                  cal.force_offset_n};
-  const agn::Noise<double> noise{cal.position_std_m,
-                                 cal.velocity_std_m_per_s,
-                                 cal.acceleration_std_m_per_s2,
-                                 cal.strap_std_n,
-                                 cal.acceleration_process_std_m_per_s2,
-                                 cal.force_jerk_std};
-  cfg.model = agn::discrete<double>(cfg.dynamics, noise, r.dt_s);
-  cfg.strap = {cal.strap_enabled, cal.strap_stiffness_n_per_m, cal.strap_damping_n_s_per_m, cal.strap_offset_n};
-  cfg.initial_force_std_n = 100.0;
-  cfg.output_lead_steps = static_cast<int>(std::lround(cal.output_lead_s / r.dt_s));
+  agn::Config<double> cfg = lucid::estimator::agnostic_config(c, r.dt_s);
+  cfg.initial_force_std_n = 100.0;  // offline: start from a wide prior
   agn::Estimator<double> est(cfg);
   const double nan = std::nan("");
   r.f_i_est.resize(t.rows());
