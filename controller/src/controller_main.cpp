@@ -113,6 +113,14 @@ class ControllerNode {
   static constexpr std::size_t kRing = 8192;  // 1.6 s of samples: an estimator backlog still matches
 
   void on_sample(const lucid::sensor_sample_t& s) {
+    if (s.seq == 0 && samples_.started() && samples_.last() > 0) {
+      // The sample source restarted: a new stream, so forget the old one's seqs.
+      samples_ = lucid::SeqTracker{};
+      estimates_ = lucid::SeqTracker{};
+      pending_valid_ = false;
+      last_cmd_ = lucid::actuator_cmd_t{};
+      commands_ = 0;
+    }
     const auto r = samples_.observe(s.seq);
     if (r == lucid::SeqTracker::Result::kDuplicate || r == lucid::SeqTracker::Result::kOutOfOrder) return;
     ring_[static_cast<std::size_t>(s.seq) % kRing] = s;
@@ -125,6 +133,7 @@ class ControllerNode {
 
   void on_estimate(const lucid::estimate_t& e) {
     const int64_t arrival_us = lucid::monotonic_us();
+    if (e.seq == 0 && estimates_.started() && estimates_.last() > 0) estimates_ = lucid::SeqTracker{};
     const auto r = estimates_.observe(e.seq);
     if (r == lucid::SeqTracker::Result::kDuplicate) {
       if (commands_ > 0 && last_cmd_.seq == e.seq) {  // a lockstep retry: same answer again

@@ -30,6 +30,8 @@ class SampleEstimator {
   virtual ~SampleEstimator() = default;
   virtual void step(const lucid::sensor_sample_t& s, int64_t elapsed_ticks, lucid::estimate_t& e) = 0;
   [[nodiscard]] virtual int64_t resets() const = 0;
+  /// Forgets everything (a new sample stream started); no heap.
+  virtual void restart() = 0;
 };
 
 template <typename Vector>
@@ -43,7 +45,8 @@ void write_state(const Vector& state, const Vector& var, int n, lucid::estimate_
 
 class BenchAdapter final : public SampleEstimator {
  public:
-  explicit BenchAdapter(const lucid::SystemConfig& c) : est_(lucid::estimator::bench_config(c)) {}
+  explicit BenchAdapter(const lucid::SystemConfig& c) : config_(lucid::estimator::bench_config(c)), est_(config_) {}
+  void restart() override { est_ = bench::Estimator<double>(config_); }
   void step(const lucid::sensor_sample_t& s, int64_t elapsed_ticks, lucid::estimate_t& e) override {
     const bench::Sample<double> in{s.x_r,
                                    s.xd_r,
@@ -74,6 +77,7 @@ class BenchAdapter final : public SampleEstimator {
   [[nodiscard]] int64_t resets() const override { return est_.resets(); }
 
  private:
+  bench::Config<double> config_;
   bench::Estimator<double> est_;
 };
 
@@ -106,6 +110,7 @@ class AgnosticAdapter final : public SampleEstimator {
                (est_.initialised() ? 0 : lucid::estimate_t::STATUS_NOT_INITIALISED);
   }
   [[nodiscard]] int64_t resets() const override { return 0; }
+  void restart() override { est_ = agn::Estimator<double>(cfg_); }
 
  private:
   agn::Config<double> cfg_;
@@ -141,6 +146,7 @@ struct Stats {
   int64_t rejected = 0;
   int64_t resets = 0;
   int64_t stale = 0;
+  int64_t stream_restarts = 0;
 };
 
 class EstimatorNode {
@@ -159,6 +165,14 @@ class EstimatorNode {
 
  private:
   void on_sample(const lucid::sensor_sample_t& s) {
+    if (s.seq == 0 && tracker_.started() && tracker_.last() > 0) {
+      // The sample source restarted (a new plant-sim or bridge): start a new stream.
+      ++stats_.stream_restarts;
+      tracker_ = lucid::SeqTracker{};
+      estimator_->restart();
+      have_last_ = false;
+      last_ = lucid::estimate_t{};
+    }
     const auto seen = tracker_.observe(s.seq);
     if (seen == lucid::SeqTracker::Result::kDuplicate) {
       if (have_last_ && last_.seq == s.seq) {
@@ -227,9 +241,10 @@ int main(int argc, char** argv) {
     const auto& st = node.stats();
     spdlog::info(
         "stopped: {} estimates, {} samples lost (seq gaps), {} duplicates answered, {} out of order, "
-        "{} rejected, {} stale, {} filter resets, {} handler errors",
+        "{} rejected, {} stale, {} filter resets, {} stream restarts (seq counts are since the last), "
+        "{} handler errors",
         st.estimates, t.lost(), st.duplicates_answered, t.out_of_order(), st.rejected, st.stale, st.resets,
-        bus.handler_errors());
+        st.stream_restarts, bus.handler_errors());
     return 0;
   });
 }

@@ -108,6 +108,29 @@ TEST(LcmLockstep, AttachmentAgnosticEstimatorClosesTheLoopWithoutAStrapModel) {
   EXPECT_LT(testing::json_number(full.summary, "estimate_rmse_n"), 1.5);
 }
 
+TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {
+  // A new plant-sim (seq starts at 0 again) must not be ignored as "out of order".
+  const std::string dir = ::testing::TempDir();
+  const std::string url = testing::lcm_url_for_port(17409);
+  const std::vector<std::string> common = {"--lcm-url", url, "--log-level", "warn"};
+  ChildProcess estimator(LUCID_ESTIMATOR_EXE, {"--lcm-url", url}, dir + "/lucid_restart_estimator.log");
+  ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_restart_controller.log");
+  for (int run = 0; run < 2; ++run) {
+    const std::string summary = dir + "/lucid_restart_" + std::to_string(run) + ".json";
+    std::vector<std::string> args = common;
+    args.insert(args.end(), {"--clock", "lockstep", "--duration", "0.5", "--summary", summary,
+                             "--plant_sim.startup_timeout_s", "10"});
+    ChildProcess plant(LUCID_PLANT_SIM_EXE, args, dir + "/lucid_restart_plant_" + std::to_string(run) + ".log");
+    ASSERT_EQ(plant.wait(60.0), 0) << "run " << run << ": " << plant.output();
+    const std::string json = testing::read_file(summary);
+    EXPECT_EQ(testing::json_number(json, "estimates_missing"), 0) << run;
+    EXPECT_EQ(testing::json_number(json, "lockstep_timeouts"), 0) << run;
+  }
+  EXPECT_EQ(estimator.stop(10.0), 0);
+  EXPECT_NE(estimator.output().find("1 stream restarts"), std::string::npos) << estimator.output();
+  EXPECT_EQ(controller.stop(10.0), 0);
+}
+
 TEST(LcmLockstep, PlantFailsClearlyWithoutAController) {
   const std::string dir = ::testing::TempDir();
   ChildProcess plant(LUCID_PLANT_SIM_EXE,
