@@ -65,7 +65,6 @@ bench::Config<double> bench_config(const SystemConfig& c) {
   out.initial_position_std_m = 0.01;
   out.initial_velocity_std_m_per_s = 0.1;
   out.initial_force_std_n = c.estimator.initial_force_std_n;
-  out.nis_gate = 0.0;
   for (int dof = 0; dof <= bench::kRowCount; ++dof) {
     out.nis_gate_by_dof[dof] = c.estimator.nis_gate_probability > 0.0 && dof > 0
                                    ? chi_square_quantile(dof, 1.0 - c.estimator.nis_gate_probability)

@@ -78,7 +78,6 @@ bench::Config<fw_real> make_config() {
   c.initial_position_std_m = fw_input::kInitial[0];
   c.initial_velocity_std_m_per_s = fw_input::kInitial[1];
   c.initial_force_std_n = fw_input::kInitial[2];
-  c.nis_gate = fw_real(0);
   for (auto& g : c.nis_gate_by_dof) g = fw_real(0);
   c.max_prediction_ticks = 11;
   c.output_lead_ticks = 0;

@@ -211,7 +211,6 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
       double dt = 0.0;
       for (std::size_t fi = 0; fi < tables.size(); ++fi) {
         const auto& t = tables[fi];
-        dt = 0.0;
         const auto& time = t.data[t.require(kTime, files[fi])];
         dt = (time.back() - time.front()) / static_cast<double>(t.rows() - 1);
         trial.calibration.output_lead_s = step * dt;

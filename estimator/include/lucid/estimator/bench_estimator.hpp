@@ -51,7 +51,6 @@ struct Config {
   Scalar initial_position_std_m;          ///< P0 for unmeasured positions
   Scalar initial_velocity_std_m_per_s;    ///< P0 for velocities
   Scalar initial_force_std_n;             ///< P0 for f_h
-  Scalar nis_gate;                        ///< unused (kept for layout); see nis_gate_by_dof
   Scalar nis_gate_by_dof[kRowCount + 1];  ///< NIS threshold per number of rows; <= 0: no gating
   int max_prediction_ticks;               ///< a gap longer than this restarts the filter
   int output_lead_ticks;                  ///< known measurement delay: the output is predicted this far ahead
