@@ -89,3 +89,8 @@ add_test(NAME firmware.qemu_bit_exact
   COMMAND bash "${PROJECT_SOURCE_DIR}/firmware/run_check.sh" "${LUCID_FW_ELF}"
           $<TARGET_FILE:lucid-fw-check-host-float> $<TARGET_FILE:lucid-fw-check-host-double>)
 set_tests_properties(firmware.qemu_bit_exact PROPERTIES TIMEOUT 300)
+
+# README command 1: scripts/demo --lockstep end to end.
+add_test(NAME system.demo
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17490)
+set_tests_properties(system.demo PROPERTIES TIMEOUT 300)

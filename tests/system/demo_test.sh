@@ -1,0 +1,30 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# README command 1 end to end: scripts/demo --lockstep (setup check, build, passive and
+# controlled runs as separate processes with lcm-logger, summary, plots). Args: SOURCE_DIR BUILD_DIR PORT
+set -u
+src=$1 build=$2 port=$3
+export LUCID_BUILD_DIR=$build
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"; pkill -KILL -f "239.255.76.67:$port" 2>/dev/null' EXIT
+fail=0
+"$src/scripts/demo" --lockstep --duration 1 --port "$port" --out "$tmp/run" > "$tmp/out.txt" 2>&1
+rc=$?
+cat "$tmp/out.txt"
+[ $rc -eq 0 ] || { echo "FAIL: scripts/demo exited with $rc"; exit 1; }
+for pattern in "RMS interaction force" "transparency ratio" "estimator RMSE vs truth" "lost samples" \
+               "logs: $tmp/run/controlled.lcmlog" "plot: $tmp/run/demo.png"; do
+  grep -qF -- "$pattern" "$tmp/out.txt" || { echo "FAIL: summary lacks '$pattern'"; fail=1; }
+done
+[ -s "$tmp/run/demo.png" ] || { echo "FAIL: no plot"; fail=1; }
+[ -s "$tmp/run/passive.lcmlog" ] && [ -s "$tmp/run/controlled.lcmlog" ] || { echo "FAIL: logs missing"; fail=1; }
+"$src/.venv/bin/python" - "$tmp/run/summary.json" <<'PY' || fail=1
+import json, sys
+s = json.load(open(sys.argv[1]))
+ratio, lost = s["transparency_ratio"], s["lost"]
+assert 0 < ratio < 0.1, f"transparency ratio {ratio}"
+assert lost["estimates_missing"] == 0 and lost["command_seq_gaps"] == 0 and lost["lockstep_timeouts"] == 0, lost
+assert s["controlled"]["ticks"] == 5000 and s["passive"]["ticks"] == 5000, (s["controlled"]["ticks"], s["passive"]["ticks"])
+print(f"demo summary: ratio {ratio:.4f}, nothing lost")
+PY
+exit $fail
