@@ -1,8 +1,14 @@
 # SPDX-License-Identifier: MIT
-# Portable control-law core: header-only, no heap (also built for the Cortex-M4F).
+# Portable core (control law, supervisor): header-only, no heap (also built for the Cortex-M4F).
 add_library(lucid_controller INTERFACE)
 add_library(lucid::controller ALIAS lucid_controller)
 target_include_directories(lucid_controller INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
 
+# Host side: stability analysis, tuning and wiring from lucid's config.
+add_library(lucid_controller_setup STATIC src/stability.cpp src/setup.cpp)
+add_library(lucid::controller_setup ALIAS lucid_controller_setup)
+target_link_libraries(lucid_controller_setup PUBLIC lucid::controller lucid::estimator lucid::common
+                      PRIVATE lucid::build_flags)
+
 add_executable(lucid-controller src/controller_main.cpp)
-target_link_libraries(lucid-controller PRIVATE lucid::controller lucid::common lucid::lcmtypes lucid::build_flags)
+target_link_libraries(lucid-controller PRIVATE lucid::controller_setup lucid::common lucid::lcmtypes lucid::build_flags)

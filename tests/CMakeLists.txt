@@ -34,8 +34,8 @@ lucid_gtest(plant_sim_test
   LIBS lucid::plant_sim_setup)
 
 lucid_gtest(controller_test
-  SOURCES controller/control_law_test.cpp
-  LIBS lucid::controller)
+  SOURCES controller/control_law_test.cpp controller/supervisor_test.cpp controller/stability_test.cpp
+  LIBS lucid::controller_setup lucid::plant_sim_setup)
 
 lucid_gtest(closed_loop_test
   SOURCES tools/closed_loop_test.cpp

@@ -305,7 +305,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
   number("calibration.fit_residual_rms_n", cal.fit_residual_rms_n, {0, 1e6}, "N", "report: dynamics fit residual");
   integer("calibration.fit_samples", cal.fit_samples, 0, std::numeric_limits<int64_t>::max(),
           "report: samples used by the fit");
-  number("controller.kp_acc_kg", c.controller.kp_acc_kg, {0, kBig}, "kg", "K_p,a");
+  number("controller.kp_acc_kg", c.controller.kp_acc_kg, {-kBig, kBig}, "kg",
+         "K_p,a (may be negative: critical damping with K_p,f > 0 needs m_r + K_p,a < m_r)");
   number("controller.ki_acc_n_s_per_m", c.controller.ki_acc_n_s_per_m, {0, kBig}, "N*s/m", "K_i,a");
   number("controller.kp_force", c.controller.kp_force, {0, kBig}, "", "K_p,f");
   number("controller.kd_force_s", c.controller.kd_force_s, {0, kBig}, "s", "K_d,f");
@@ -315,6 +316,22 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "where xd/xdd of both masses come from: the estimator's state or the raw sensors");
   number("controller.status_rate_hz", c.controller.status_rate_hz, {0, 1000, true}, "Hz",
          "rate of controller_status_t");
+  flag("controller.autostart", c.controller.autostart,
+       "arm and run in controller.mode as soon as the inputs are healthy (simulation); false: wait for requests");
+  number("controller.mode_ramp_s", c.controller.mode_ramp_s, {1e-4, 10}, "s",
+         "bumpless: a control term fades in or out over this when the mode changes");
+  number("controller.fault_ramp_s", c.controller.fault_ramp_s, {1e-4, 1}, "s",
+         "on a fault the command ramps linearly to zero within this");
+  number("controller.max_sample_age_s", c.controller.max_sample_age_s, {0, 10}, "s",
+         "a sensor sample older than this on arrival is a fault (0 = not checked: lockstep)");
+  integer("controller.max_seq_gap", c.controller.max_seq_gap, 0, 1000000,
+          "more sensor samples missing in a row than this is a fault");
+  integer("controller.max_estimate_age_ticks", c.controller.max_estimate_age_ticks, 0, 1000000,
+          "an estimate more ticks behind the sample than this is stale");
+  number("controller.estimate_wait_s", c.controller.estimate_wait_s, {0, 60}, "s",
+         "a sample waits this long for its estimate before the controller answers without it");
+  choice("controller.on_estimate_loss", c.controller.on_estimate_loss, {"degrade", "stop"},
+         "stale or diverged estimate: degrade (drop force feedback, FF+acc on the sensors) or stop (fault)");
 }
 
 const ConfigEntry* ConfigSchema::find(const std::string& key) const {
@@ -424,6 +441,7 @@ CliConfig::CliConfig(CLI::App& app, SystemConfig& config, const std::vector<std:
         entry.help + (entry.unit.empty() ? "" : " [" + entry.unit + "]") + " (default " + entry.show() + ")";
     app.add_option("--" + entry.key, overrides_[entry.key], help)
         ->type_name("VALUE")
+        ->multi_option_policy(CLI::MultiOptionPolicy::TakeLast)  // scripts set defaults, users override
         ->group("Config (" + section + ")");
   }
 }

@@ -60,23 +60,33 @@ struct Command {
   uint32_t flags;
 };
 
-/// One evaluation. `previous_f_r` and `dt_s` feed the slew limit. Any non-finite input gives
-/// zero force with kSafeStop (fail safe).
+/// The three unlimited terms of the law for one input (no selection, no limits).
 template <typename Scalar>
-[[nodiscard]] Command<Scalar> compute(const Gains<Scalar>& g, const Terms& terms, const Limits<Scalar>& limits,
-                                      const Inputs<Scalar>& in, Scalar previous_f_r, Scalar dt_s) {
-  Command<Scalar> c{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), 0U};
-  const bool finite = std::isfinite(in.xdd_h) && std::isfinite(in.xdd_r) && std::isfinite(in.xd_h) &&
-                      std::isfinite(in.xd_r) && std::isfinite(in.f_i) && std::isfinite(in.fd_i) &&
-                      std::isfinite(in.f_des) && std::isfinite(in.fd_des) && std::isfinite(previous_f_r);
-  if (!finite) {
-    c.flags = flag::kSafeStop;
-    return c;
+struct TermValues {
+  Scalar f_ff, f_fb_acc, f_fb_force;
+};
+
+template <typename Scalar>
+[[nodiscard]] bool all_finite(const Inputs<Scalar>& in) {
+  return std::isfinite(in.xdd_h) && std::isfinite(in.xdd_r) && std::isfinite(in.xd_h) && std::isfinite(in.xd_r) &&
+         std::isfinite(in.f_i) && std::isfinite(in.fd_i) && std::isfinite(in.f_des) && std::isfinite(in.fd_des);
+}
+
+template <typename Scalar>
+[[nodiscard]] TermValues<Scalar> term_values(const Gains<Scalar>& g, const Inputs<Scalar>& in) {
+  return {g.robot_mass_kg * in.xdd_h, g.kp_acc_kg * (in.xdd_h - in.xdd_r) + g.ki_acc_n_s_per_m * (in.xd_h - in.xd_r),
+          g.kp_force * (in.f_des - in.f_i) + g.kd_force_s * (in.fd_des - in.fd_i)};
+}
+
+/// Sums already weighted terms and applies the slew and force limits. Non-finite terms or
+/// `previous_f_r` give zero force with kSafeStop.
+template <typename Scalar>
+[[nodiscard]] Command<Scalar> limit(const TermValues<Scalar>& t, const Limits<Scalar>& limits, Scalar previous_f_r,
+                                    Scalar dt_s) {
+  Command<Scalar> c{Scalar(0), t.f_ff, t.f_fb_acc, t.f_fb_force, t.f_ff + t.f_fb_acc + t.f_fb_force, 0U};
+  if (!std::isfinite(c.f_unlimited) || !std::isfinite(previous_f_r)) {
+    return Command<Scalar>{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), flag::kSafeStop};
   }
-  if (terms.feedforward) c.f_ff = g.robot_mass_kg * in.xdd_h;
-  if (terms.acceleration) c.f_fb_acc = g.kp_acc_kg * (in.xdd_h - in.xdd_r) + g.ki_acc_n_s_per_m * (in.xd_h - in.xd_r);
-  if (terms.force) c.f_fb_force = g.kp_force * (in.f_des - in.f_i) + g.kd_force_s * (in.fd_des - in.fd_i);
-  c.f_unlimited = c.f_ff + c.f_fb_acc + c.f_fb_force;
   Scalar f = c.f_unlimited;
   if (limits.slew_rate_n_per_s > Scalar(0)) {
     const Scalar step = limits.slew_rate_n_per_s * dt_s;
@@ -87,10 +97,20 @@ template <typename Scalar>
   const Scalar clipped = std::clamp(f, -limits.force_limit_n, limits.force_limit_n);
   if (clipped != f) c.flags |= flag::kSaturated;
   c.f_r = clipped;
-  if (!std::isfinite(c.f_r)) {
-    c = Command<Scalar>{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), flag::kSafeStop};
-  }
   return c;
+}
+
+/// One evaluation. `previous_f_r` and `dt_s` feed the slew limit. Any non-finite input gives
+/// zero force with kSafeStop (fail safe).
+template <typename Scalar>
+[[nodiscard]] Command<Scalar> compute(const Gains<Scalar>& g, const Terms& terms, const Limits<Scalar>& limits,
+                                      const Inputs<Scalar>& in, Scalar previous_f_r, Scalar dt_s) {
+  if (!all_finite(in)) return Command<Scalar>{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), flag::kSafeStop};
+  TermValues<Scalar> t = term_values(g, in);
+  if (!terms.feedforward) t.f_ff = Scalar(0);
+  if (!terms.acceleration) t.f_fb_acc = Scalar(0);
+  if (!terms.force) t.f_fb_force = Scalar(0);
+  return limit(t, limits, previous_f_r, dt_s);
 }
 
 }  // namespace lucid::controller

@@ -1,0 +1,429 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The controller supervisor: an explicit state machine around the control law, pure (no heap,
+// no exceptions, no I/O, no clock; templated on scalar so it also builds for the MCU).
+//
+//   DISABLED --arm--> ARMED --run(mode)--> RUNNING{FF, FF_ACC, FULL} --disarm--> DISABLED
+//       any --(NaN, stale sample, seq gap, estimate loss with stop)--> FAULT (latched)
+//   FAULT --reset--> DISABLED
+//
+// Every tick: step(TickInput) -> TickOutput (command + mode + the reason of a transition, set
+// only on the tick it happens so callers log it once). Requests: request(RequestIn) ->
+// RequestOut (accepted, or the refusal reason); the state changes only through these two.
+//
+// Bumpless: each term of the law has a weight in [0, 1] that moves towards its mode's target
+// at 1/mode_ramp_s, so arming, mode changes and disarming never step the force. A fault
+// ramps the last command linearly to zero within fault_ramp_s, whatever the inputs; a
+// non-finite input gives zero force at once. A lost or diverged estimate either drops the
+// force feedback (held, faded out; FF+acc continue on the raw sensors: "degraded") or stops,
+// by config. Leaving a degraded or faulted state takes a request.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "lucid/controller/control_law.hpp"
+
+namespace lucid::controller {
+
+/// Values equal actuator_cmd_t.MODE_* (checked where the message is built).
+enum class Mode : int8_t { kDisabled = 0, kArmed = 1, kFF = 2, kFFAcc = 3, kFull = 4, kFault = 5 };
+
+[[nodiscard]] constexpr bool is_running(Mode m) { return m == Mode::kFF || m == Mode::kFFAcc || m == Mode::kFull; }
+
+/// Bit of a mode in a stable-modes mask.
+[[nodiscard]] constexpr uint32_t mode_bit(Mode m) { return 1U << static_cast<uint32_t>(m); }
+
+/// Arming needs the gains stable in both modes that use them.
+constexpr uint32_t kArmNeedsStable = mode_bit(Mode::kFFAcc) | mode_bit(Mode::kFull);
+
+/// What the caller knows of the estimate answering this tick.
+enum class EstimateHealth : uint8_t {
+  kOk = 0,
+  kStale,     ///< none for this sample, or older than allowed
+  kDiverged,  ///< the estimator reported divergence, a reset or no initialisation
+};
+
+enum class OnEstimateLoss : uint8_t { kDegrade = 0, kStop };
+
+/// Latched fault bits (equal controller_status_t.FAULT_*).
+namespace fault {
+constexpr uint32_t kNanInput = 1U;
+constexpr uint32_t kEstimate = 2U;   ///< estimate lost or diverged with on_estimate_loss = stop
+constexpr uint32_t kSampleStale = 4U;
+constexpr uint32_t kSeqGap = 8U;
+}  // namespace fault
+
+/// Why the mode (or the degraded flag) changed.
+enum class Reason : uint8_t {
+  kNone = 0,
+  kRequest,           ///< an accepted request
+  kAutostart,         ///< config autostart, inputs healthy
+  kNanInput,          ///< a non-finite input: zero force at once
+  kSampleStale,       ///< the sensor sample was older than max_sample_age_s
+  kSeqGap,            ///< more sensor samples were missing than max_seq_gap
+  kEstimateStale,     ///< no estimate within the allowed age
+  kEstimateDiverged,  ///< the estimator reported divergence
+};
+
+/// Why a request was refused.
+enum class Refusal : uint8_t {
+  kNone = 0,
+  kFaultLatched,      ///< in FAULT: reset first
+  kNotFaulted,        ///< reset requested without a fault
+  kNotArmed,          ///< run requested while disabled: arm first
+  kAlreadyArmed,      ///< arm requested while armed or running
+  kUnstableGains,     ///< the gains fail the closed-loop stability check
+  kNoSample,          ///< no sensor sample yet
+  kSampleStale,       ///< the last sensor sample was stale, had a seq gap or a NaN
+  kEstimateUnhealthy, ///< the mode needs the estimate and it is stale or diverged
+  kSessionBusy,       ///< another session owns the controller
+  kBadMode,           ///< run needs FF, FF_ACC or FULL
+  kBadValue,          ///< a non-finite or out-of-range value, or session id 0
+  kRunning,           ///< gains change only when not running
+};
+
+[[nodiscard]] constexpr const char* to_string(Mode m) {
+  switch (m) {
+    case Mode::kDisabled: return "DISABLED";
+    case Mode::kArmed: return "ARMED";
+    case Mode::kFF: return "FF";
+    case Mode::kFFAcc: return "FF_ACC";
+    case Mode::kFull: return "FULL";
+    case Mode::kFault: return "FAULT";
+  }
+  return "?";
+}
+
+[[nodiscard]] constexpr const char* to_string(Reason r) {
+  switch (r) {
+    case Reason::kNone: return "none";
+    case Reason::kRequest: return "request";
+    case Reason::kAutostart: return "autostart: inputs healthy";
+    case Reason::kNanInput: return "non-finite input: zero force";
+    case Reason::kSampleStale: return "sensor sample older than the limit";
+    case Reason::kSeqGap: return "sensor samples missing beyond the limit";
+    case Reason::kEstimateStale: return "estimate stale";
+    case Reason::kEstimateDiverged: return "estimator diverged";
+  }
+  return "?";
+}
+
+[[nodiscard]] constexpr const char* to_string(Refusal r) {
+  switch (r) {
+    case Refusal::kNone: return "accepted";
+    case Refusal::kFaultLatched: return "fault latched: reset first";
+    case Refusal::kNotFaulted: return "no fault to reset";
+    case Refusal::kNotArmed: return "not armed: arm first";
+    case Refusal::kAlreadyArmed: return "already armed or running";
+    case Refusal::kUnstableGains: return "gains fail the closed-loop stability check";
+    case Refusal::kNoSample: return "no sensor sample yet";
+    case Refusal::kSampleStale: return "sensor input stale, gapped or non-finite";
+    case Refusal::kEstimateUnhealthy: return "the mode needs the estimate, and it is stale or diverged";
+    case Refusal::kSessionBusy: return "another session owns the controller";
+    case Refusal::kBadMode: return "mode must be FF, FF_ACC or FULL";
+    case Refusal::kBadValue: return "value non-finite or out of range, or session id 0";
+    case Refusal::kRunning: return "gains change only when not running";
+  }
+  return "?";
+}
+
+enum class RequestKind : uint8_t { kArm = 1, kRun, kDisarm, kResetFault, kSetGains, kSetForceTarget };
+
+template <typename Scalar>
+struct SupervisorConfig {
+  Gains<Scalar> gains;
+  uint32_t stable_modes;      ///< mode_bit()s of the modes the caller verified stable with `gains`
+  Limits<Scalar> limits;
+  Scalar dt_s;                ///< loop period, s
+  Scalar mode_ramp_s;         ///< a term fades in or out over this, s (> 0)
+  Scalar fault_ramp_s;        ///< a fault ramps the command to zero within this, s (> 0)
+  Scalar max_sample_age_s;    ///< older samples fault; <= 0: not checked (lockstep)
+  int64_t max_seq_gap;        ///< more missing samples than this fault
+  OnEstimateLoss on_estimate_loss;
+  bool estimate_signals;      ///< accelerations/velocities come from the estimate
+  Mode autostart;             ///< kFF/kFFAcc/kFull: arm and run once inputs are healthy; else none
+};
+
+template <typename Scalar>
+struct TickInput {
+  Inputs<Scalar> estimate_inputs;  ///< law inputs per signal source; f_des/fd_des are ignored
+  Inputs<Scalar> sensor_inputs;    ///< raw sensor signals (for the degraded mode); f_i unused
+  bool sensor_signals_fitted;      ///< the sample carries xdd_h, xdd_r, xd_h, xd_r
+  Scalar sample_age_s;             ///< receive time - sample time, s
+  int64_t seq_gap;                 ///< samples missing just before this one
+  EstimateHealth estimate;
+};
+
+template <typename Scalar>
+struct TickOutput {
+  Command<Scalar> command;
+  Mode mode;
+  bool degraded;
+  bool ramping;        ///< a term weight or the fault ramp is between its ends
+  Reason transition;   ///< kNone unless mode or degraded changed on this tick
+  Mode previous_mode;  ///< mode before this tick
+};
+
+template <typename Scalar>
+struct RequestIn {
+  RequestKind kind;
+  int64_t session;
+  Mode mode;             ///< kRun
+  Gains<Scalar> gains;   ///< kSetGains
+  uint32_t stable_modes;  ///< kSetGains: the caller's verdict per mode
+  Scalar f_des_n;        ///< kSetForceTarget
+};
+
+struct RequestOut {
+  bool accepted;
+  Refusal refusal;
+};
+
+namespace flag {
+constexpr uint32_t kDegraded = 8U;
+constexpr uint32_t kRamping = 16U;
+}  // namespace flag
+
+template <typename Scalar>
+class Supervisor {
+ public:
+  explicit Supervisor(const SupervisorConfig<Scalar>& c) : c_(c), autostart_pending_(is_running(c.autostart)) {}
+
+  [[nodiscard]] Mode mode() const { return mode_; }
+  [[nodiscard]] bool degraded() const { return degraded_; }
+  [[nodiscard]] uint32_t faults() const { return faults_; }
+  [[nodiscard]] int64_t owner_session() const { return owner_; }
+  [[nodiscard]] const Gains<Scalar>& gains() const { return c_.gains; }
+  [[nodiscard]] Scalar force_target_n() const { return f_des_target_; }
+  [[nodiscard]] const SupervisorConfig<Scalar>& config() const { return c_; }
+
+  [[nodiscard]] RequestOut request(const RequestIn<Scalar>& r) {
+    if (r.session == 0) return refuse(Refusal::kBadValue);
+    if (owner_ != 0 && r.session != owner_ && r.kind != RequestKind::kResetFault) return refuse(Refusal::kSessionBusy);
+    switch (r.kind) {
+      case RequestKind::kArm:
+        if (mode_ == Mode::kFault) return refuse(Refusal::kFaultLatched);
+        if (mode_ != Mode::kDisabled) return refuse(Refusal::kAlreadyArmed);
+        if (const Refusal why = arm_check(Mode::kArmed); why != Refusal::kNone) return refuse(why);
+        autostart_pending_ = false;
+        owner_ = r.session;
+        set_mode(Mode::kArmed, Reason::kRequest);
+        return accept();
+      case RequestKind::kRun:
+        if (!is_running(r.mode)) return refuse(Refusal::kBadMode);
+        if (mode_ == Mode::kFault) return refuse(Refusal::kFaultLatched);
+        if (mode_ == Mode::kDisabled) return refuse(Refusal::kNotArmed);
+        if (const Refusal why = arm_check(r.mode); why != Refusal::kNone) return refuse(why);
+        degraded_ = false;
+        set_mode(r.mode, Reason::kRequest);
+        return accept();
+      case RequestKind::kDisarm:
+        if (mode_ == Mode::kFault) return refuse(Refusal::kFaultLatched);
+        autostart_pending_ = false;
+        degraded_ = false;
+        owner_ = 0;
+        set_mode(Mode::kDisabled, Reason::kRequest);
+        return accept();
+      case RequestKind::kResetFault:
+        if (mode_ != Mode::kFault) return refuse(Refusal::kNotFaulted);
+        faults_ = 0U;
+        owner_ = 0;
+        degraded_ = false;
+        set_mode(Mode::kDisabled, Reason::kRequest);
+        return accept();
+      case RequestKind::kSetGains:
+        if (is_running(mode_)) return refuse(Refusal::kRunning);
+        if (!(std::isfinite(r.gains.robot_mass_kg) && std::isfinite(r.gains.kp_acc_kg) &&
+              std::isfinite(r.gains.ki_acc_n_s_per_m) && std::isfinite(r.gains.kp_force) &&
+              std::isfinite(r.gains.kd_force_s))) {
+          return refuse(Refusal::kBadValue);
+        }
+        if ((r.stable_modes & kArmNeedsStable) != kArmNeedsStable) return refuse(Refusal::kUnstableGains);
+        c_.gains = r.gains;
+        c_.stable_modes = r.stable_modes;
+        return accept();
+      case RequestKind::kSetForceTarget:
+        if (mode_ == Mode::kFault) return refuse(Refusal::kFaultLatched);
+        if (!std::isfinite(r.f_des_n) || std::fabs(r.f_des_n) > c_.limits.force_limit_n) {
+          return refuse(Refusal::kBadValue);
+        }
+        f_des_target_ = r.f_des_n;
+        return accept();
+    }
+    return refuse(Refusal::kBadValue);
+  }
+
+  [[nodiscard]] TickOutput<Scalar> step(const TickInput<Scalar>& in) {
+    TickOutput<Scalar> out{};
+    out.previous_mode = reported_mode_;
+    have_sample_ = true;
+    last_ = in;
+
+    // Safety checks first: they act in every mode; FAULT stays latched.
+    const bool nan = !inputs_finite(in);
+    const bool stale = c_.max_sample_age_s > Scalar(0) && in.sample_age_s > c_.max_sample_age_s;
+    const bool gap = in.seq_gap > c_.max_seq_gap;
+    if (nan) {
+      enter_fault(fault::kNanInput, Reason::kNanInput, /*ramp=*/false);
+    } else if (stale) {
+      enter_fault(fault::kSampleStale, Reason::kSampleStale, true);
+    } else if (gap) {
+      enter_fault(fault::kSeqGap, Reason::kSeqGap, true);
+    }
+
+    // The estimate: needed by the force feedback, and by every term when signals come from it.
+    if (is_running(mode_) && in.estimate != EstimateHealth::kOk && needs_estimate(mode_) && !degraded_) {
+      const Reason why = in.estimate == EstimateHealth::kStale ? Reason::kEstimateStale : Reason::kEstimateDiverged;
+      if (c_.on_estimate_loss == OnEstimateLoss::kDegrade && in.sensor_signals_fitted) {
+        degraded_ = true;
+        held_force_n_ = w_force_ * last_force_term_n_;  // the force-feedback part now applied
+        held_weight_ = Scalar(1);
+        w_force_ = Scalar(0);
+        if (mode_ == Mode::kFull) mode_ = Mode::kFFAcc;
+        reason_ = why;
+      } else {
+        enter_fault(fault::kEstimate, why, true);
+      }
+    }
+
+    // Autostart: one shot, only from DISABLED with healthy inputs.
+    if (autostart_pending_ && mode_ == Mode::kDisabled && arm_check(c_.autostart) == Refusal::kNone) {
+      autostart_pending_ = false;
+      set_mode(c_.autostart, Reason::kAutostart);
+    }
+
+    if (mode_ == Mode::kFault) {
+      // Counted in ticks, so the ramp ends exactly on the tick fault_ramp_s allows.
+      const auto ramp_ticks = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(c_.fault_ramp_s / c_.dt_s - 1e-6)));
+      fault_ticks_ = std::min(fault_ticks_ + 1, ramp_ticks);
+      const Scalar left = Scalar(ramp_ticks - fault_ticks_) / Scalar(ramp_ticks);
+      const Scalar f = fault_from_n_ * left;
+      out.command = Command<Scalar>{f, Scalar(0), Scalar(0), Scalar(0), f, flag::kSafeStop};
+      out.ramping = f != Scalar(0);
+      if (out.ramping) out.command.flags |= flag::kRamping;
+      w_ff_ = w_acc_ = w_force_ = held_weight_ = Scalar(0);
+      last_force_term_n_ = Scalar(0);
+      f_prev_ = f;
+    } else {
+      advance_weights();
+      advance_force_target();
+      const Inputs<Scalar>& src = degraded_ && c_.estimate_signals ? in.sensor_inputs : in.estimate_inputs;
+      Inputs<Scalar> law_in = src;
+      law_in.f_i = in.estimate_inputs.f_i;
+      law_in.fd_i = in.estimate_inputs.fd_i;
+      law_in.f_des = f_des_;
+      law_in.fd_des = fd_des_;
+      const TermValues<Scalar> t = term_values(c_.gains, law_in);
+      if (!degraded_) last_force_term_n_ = t.f_fb_force;
+      const Scalar force_part = held_weight_ * held_force_n_ + (degraded_ ? Scalar(0) : w_force_ * t.f_fb_force);
+      out.command = limit(TermValues<Scalar>{w_ff_ * t.f_ff, w_acc_ * t.f_fb_acc, force_part}, c_.limits, f_prev_,
+                          c_.dt_s);
+      out.ramping = ramping();
+      if (out.ramping) out.command.flags |= flag::kRamping;
+      if (degraded_) out.command.flags |= flag::kDegraded;
+      f_prev_ = out.command.f_r;
+    }
+    out.mode = mode_;
+    out.degraded = degraded_;
+    out.transition = mode_ != reported_mode_ || degraded_ != reported_degraded_ ? reason_ : Reason::kNone;
+    reported_mode_ = mode_;
+    reported_degraded_ = degraded_;
+    return out;
+  }
+
+ private:
+  [[nodiscard]] static RequestOut accept() { return {true, Refusal::kNone}; }
+  [[nodiscard]] static RequestOut refuse(Refusal why) { return {false, why}; }
+
+  [[nodiscard]] bool needs_estimate(Mode m) const { return m == Mode::kFull || (is_running(m) && c_.estimate_signals); }
+
+  [[nodiscard]] static bool inputs_finite(const TickInput<Scalar>& in) {
+    const Inputs<Scalar>& e = in.estimate_inputs;
+    const Inputs<Scalar>& s = in.sensor_inputs;
+    return std::isfinite(e.xdd_h) && std::isfinite(e.xdd_r) && std::isfinite(e.xd_h) && std::isfinite(e.xd_r) &&
+           std::isfinite(e.f_i) && std::isfinite(e.fd_i) &&
+           (!in.sensor_signals_fitted || (std::isfinite(s.xdd_h) && std::isfinite(s.xdd_r) &&
+                                          std::isfinite(s.xd_h) && std::isfinite(s.xd_r))) &&
+           std::isfinite(in.sample_age_s);
+  }
+
+  /// Conditions for arming into (or running in) mode `m`.
+  [[nodiscard]] Refusal arm_check(Mode m) const {
+    const uint32_t needed = m == Mode::kArmed ? kArmNeedsStable : mode_bit(m);
+    if ((c_.stable_modes & needed) != needed) return Refusal::kUnstableGains;
+    if (!have_sample_) return Refusal::kNoSample;
+    const bool stale = c_.max_sample_age_s > Scalar(0) && last_.sample_age_s > c_.max_sample_age_s;
+    if (stale || last_.seq_gap > c_.max_seq_gap || !inputs_finite(last_)) return Refusal::kSampleStale;
+    if (m != Mode::kArmed && needs_estimate(m) && last_.estimate != EstimateHealth::kOk) {
+      return Refusal::kEstimateUnhealthy;
+    }
+    return Refusal::kNone;
+  }
+
+  void set_mode(Mode m, Reason why) {
+    mode_ = m;
+    reason_ = why;
+  }
+
+  void enter_fault(uint32_t bit, Reason why, bool ramp) {
+    faults_ |= bit;
+    autostart_pending_ = false;
+    if (mode_ != Mode::kFault) {
+      fault_from_n_ = ramp ? f_prev_ : Scalar(0);
+      fault_ticks_ = 0;
+    } else if (!ramp) {
+      fault_from_n_ = Scalar(0);
+    }
+    if (mode_ != Mode::kFault) reason_ = why;
+    mode_ = Mode::kFault;
+    degraded_ = false;
+  }
+
+  static void toward(Scalar& w, Scalar target, Scalar step) {
+    w = w < target ? std::min(target, w + step) : std::max(target, w - step);
+  }
+
+  void advance_weights() {
+    const Scalar step = c_.dt_s / c_.mode_ramp_s;
+    const bool run = is_running(mode_);
+    toward(w_ff_, run ? Scalar(1) : Scalar(0), step);
+    toward(w_acc_, run && mode_ != Mode::kFF ? Scalar(1) : Scalar(0), step);
+    toward(w_force_, mode_ == Mode::kFull ? Scalar(1) : Scalar(0), step);
+    toward(held_weight_, Scalar(0), step);  // a held force-feedback part fades out
+  }
+
+  void advance_force_target() {
+    const Scalar step = c_.limits.force_limit_n * c_.dt_s / c_.mode_ramp_s;
+    const Scalar before = f_des_;
+    toward(f_des_, f_des_target_, step);
+    fd_des_ = (f_des_ - before) / c_.dt_s;
+  }
+
+  [[nodiscard]] bool ramping() const {
+    const auto mid = [](Scalar w) { return w > Scalar(0) && w < Scalar(1); };
+    return mid(w_ff_) || mid(w_acc_) || mid(w_force_) || held_weight_ > Scalar(0) || f_des_ != f_des_target_;
+  }
+
+  SupervisorConfig<Scalar> c_;
+  Mode mode_ = Mode::kDisabled;
+  bool degraded_ = false;
+  bool autostart_pending_;
+  bool have_sample_ = false;
+  uint32_t faults_ = 0U;
+  int64_t owner_ = 0;
+  TickInput<Scalar> last_{};
+  Scalar w_ff_ = Scalar(0), w_acc_ = Scalar(0), w_force_ = Scalar(0);
+  Scalar held_weight_ = Scalar(0);
+  Scalar held_force_n_ = Scalar(0);
+  Scalar last_force_term_n_ = Scalar(0);
+  Scalar f_prev_ = Scalar(0);
+  Scalar fault_from_n_ = Scalar(0);
+  int64_t fault_ticks_ = 0;
+  Scalar f_des_ = Scalar(0), fd_des_ = Scalar(0), f_des_target_ = Scalar(0);
+  Reason reason_ = Reason::kNone;
+  Mode reported_mode_ = Mode::kDisabled;
+  bool reported_degraded_ = false;
+};
+
+}  // namespace lucid::controller
