@@ -5,7 +5,7 @@ add_library(lucid::closed_loop ALIAS lucid_closed_loop)
 target_include_directories(lucid_closed_loop PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_closed_loop
   PUBLIC lucid::common
-  PRIVATE lucid::estimator_setup lucid::plant_sim_setup lucid::controller lucid::build_flags)
+  PRIVATE lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup lucid::build_flags)
 
 add_executable(lucid-closed-loop src/closed_loop_main.cpp)
 target_link_libraries(lucid-closed-loop PRIVATE lucid::closed_loop lucid::build_flags)
@@ -24,5 +24,6 @@ add_library(lucid::csv ALIAS lucid_csv)
 target_include_directories(lucid_csv PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_csv PUBLIC lucid::common PRIVATE lucid::build_flags)
 
-add_executable(lucid src/lucid_main.cpp)
-target_link_libraries(lucid PRIVATE lucid::csv lucid::estimator_setup lucid::common lucid::build_flags)
+add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp)
+target_link_libraries(lucid PRIVATE lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
+                      lucid::lcmtypes lucid::build_flags)

@@ -250,6 +250,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
   integer("plant_sim.substeps", c.plant_sim.substeps, 1, 1000, "RK4 sub-steps per tick");
   number("plant_sim.initial_force_n", c.plant_sim.initial_force_n, {-1e4, 1e4}, "N", "spring preload at t = 0");
   number("plant_sim.duration_s", c.plant_sim.duration_s, {0, 1e7}, "s", "experiment length (0 = until stopped)");
+  number("plant_sim.metrics_start_s", c.plant_sim.metrics_start_s, {0, 1e7}, "s",
+         "the force and estimate metrics start here (skipping the controller's ramp-in)");
   choice("plant_sim.clock", c.plant_sim.clock, {"realtime", "lockstep"},
          "realtime: ticks at loop.rate_hz on the wall clock; lockstep: tick k+1 after command k");
   number("plant_sim.lockstep_timeout_s", c.plant_sim.lockstep_timeout_s, {0, 60, true}, "s",

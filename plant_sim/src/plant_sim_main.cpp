@@ -33,10 +33,12 @@ using lucid::plant_sim::Simulation;
 
 struct Metrics {
   int64_t ticks = 0;
+  int64_t metric_ticks = 0;  // ticks at or after plant_sim.metrics_start_s: the force metrics cover these
   double sum_f_i_sq = 0.0;
   double sum_f_h_sq = 0.0;
   double max_abs_f_i = 0.0;
   int64_t estimates_matched = 0;
+  int64_t estimates_scored = 0;  // matched and at or after metrics_start_s
   double sum_est_err_sq = 0.0;
   double max_abs_est_err = 0.0;
   int64_t commands_late = 0;        // realtime: the command for the previous sample had not arrived
@@ -128,20 +130,20 @@ class PlantNode {
 
   [[nodiscard]] std::string summary_json() const {
     const auto& m = metrics_;
-    const double n = static_cast<double>(std::max<int64_t>(m.ticks, 1));
-    const double ne = static_cast<double>(std::max<int64_t>(m.estimates_matched, 1));
+    const double n = static_cast<double>(std::max<int64_t>(m.metric_ticks, 1));
+    const double ne = static_cast<double>(std::max<int64_t>(m.estimates_scored, 1));
     const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : std::string("null"); };
     return fmt::format(
         "{{\n  \"clock\": \"{}\",\n  \"seed\": {},\n  \"controller_mode_seen\": {},\n  \"ticks\": {},\n"
-        "  \"duration_s\": {},\n  \"rms_f_i_n\": {},\n  \"max_abs_f_i_n\": {},\n  \"rms_f_h_n\": {},\n"
+        "  \"duration_s\": {},\n  \"metrics_start_s\": {},\n  \"rms_f_i_n\": {},\n  \"max_abs_f_i_n\": {},\n  \"rms_f_h_n\": {},\n"
         "  \"estimates_matched\": {},\n  \"estimates_missing\": {},\n  \"estimate_rmse_n\": {},\n"
         "  \"estimate_max_abs_error_n\": {},\n  \"commands_received\": {},\n  \"command_seq_gaps\": {},\n"
         "  \"commands_late\": {},\n  \"lockstep_timeouts\": {},\n  \"lockstep_retries\": {},\n"
         "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {},\n  \"stalls\": {},\n  \"stalled_s\": {}\n}}\n",
         config_.plant_sim.clock, config_.plant_sim.seed, static_cast<int>(last_mode_), m.ticks,
-        num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(std::sqrt(m.sum_f_i_sq / n)), num(m.max_abs_f_i),
+        num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(config_.plant_sim.metrics_start_s), num(std::sqrt(m.sum_f_i_sq / n)), num(m.max_abs_f_i),
         num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched, m.ticks - m.estimates_matched,
-        m.estimates_matched ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null", num(m.max_abs_est_err),
+        m.estimates_scored ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null", num(m.max_abs_est_err),
         commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries, m.watchdog_zero_ticks,
         m.overruns, m.stalls, num(m.stalled_s));
   }
@@ -166,6 +168,8 @@ class PlantNode {
     if (!std::isfinite(truth)) return;
     const double err = e.f_i - truth;
     ++metrics_.estimates_matched;
+    if (static_cast<double>(e.seq) / config_.loop.rate_hz < config_.plant_sim.metrics_start_s) return;
+    ++metrics_.estimates_scored;
     metrics_.sum_est_err_sq += std::isfinite(err) ? err * err : 0.0;
     metrics_.max_abs_est_err = std::max(metrics_.max_abs_est_err,
                                         std::isfinite(err) ? std::fabs(err) : std::numeric_limits<double>::infinity());
@@ -232,9 +236,12 @@ class PlantNode {
     tr.commands_late = metrics_.commands_late + metrics_.lockstep_timeouts;
     truth_f_i_[static_cast<std::size_t>(t.seq) % kTruthRing] = t.out.f_i;
     ++metrics_.ticks;
-    metrics_.sum_f_i_sq += t.out.f_i * t.out.f_i;
-    metrics_.sum_f_h_sq += t.f_h * t.f_h;
-    metrics_.max_abs_f_i = std::max(metrics_.max_abs_f_i, std::fabs(t.out.f_i));
+    if (t.t_s >= config_.plant_sim.metrics_start_s) {
+      ++metrics_.metric_ticks;
+      metrics_.sum_f_i_sq += t.out.f_i * t.out.f_i;
+      metrics_.sum_f_h_sq += t.f_h * t.f_h;
+      metrics_.max_abs_f_i = std::max(metrics_.max_abs_f_i, std::fabs(t.out.f_i));
+    }
     bus_.publish(channels_.sensor(), s);
     bus_.publish(channels_.sim_truth(), tr);
   }

@@ -32,7 +32,12 @@ RunOutput run_lockstep(int port, const std::string& mode, double duration_s, con
   const std::string url = testing::lcm_url_for_port(port);
   const std::string summary = dir + "/lucid_" + tag + "_summary.json";
   std::remove(summary.c_str());
-  std::vector<std::string> common = {"--lcm-url", url, "--controller.mode", mode, "--log-level", "warn"};
+  std::vector<std::string> common = {"--lcm-url",          url,    "--controller.mode",
+                                     mode,                 "--log-level",
+                                     "warn",               "--controller.autostart",
+                                     "true",               "--controller.max_sample_age_s",
+                                     "0",                  "--controller.estimate_wait_s",
+                                     "0.25"};
   if (!prefix.empty()) common.insert(common.end(), {"--channel-prefix", prefix});
   common.insert(common.end(), extra.begin(), extra.end());
   ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_" + tag + "_estimator.log");
@@ -112,7 +117,9 @@ TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {
   // A new plant-sim (seq starts at 0 again) must not be ignored as "out of order".
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(17409);
-  const std::vector<std::string> common = {"--lcm-url", url, "--log-level", "warn"};
+  const std::vector<std::string> common = {"--lcm-url", url, "--log-level", "warn", "--controller.autostart", "true",
+                                           "--controller.max_sample_age_s", "0", "--controller.estimate_wait_s",
+                                           "0.25"};
   ChildProcess estimator(LUCID_ESTIMATOR_EXE, {"--lcm-url", url}, dir + "/lucid_restart_estimator.log");
   ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_restart_controller.log");
   for (int run = 0; run < 2; ++run) {
@@ -125,10 +132,12 @@ TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {
     const std::string json = testing::read_file(summary);
     EXPECT_EQ(testing::json_number(json, "estimates_missing"), 0) << run;
     EXPECT_EQ(testing::json_number(json, "lockstep_timeouts"), 0) << run;
+    EXPECT_EQ(testing::json_number(json, "controller_mode_seen"), 4) << run;  // FULL again after the restart
   }
   EXPECT_EQ(estimator.stop(10.0), 0);
   EXPECT_NE(estimator.output().find("1 stream restarts"), std::string::npos) << estimator.output();
   EXPECT_EQ(controller.stop(10.0), 0);
+  EXPECT_NE(controller.output().find("new stream, supervisor reset"), std::string::npos) << controller.output();
 }
 
 TEST(LcmLockstep, PlantFailsClearlyWithoutAController) {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
-# scripts/spy starts a working lcm-spy (under Xvfb) that loads all five lucid types while a run
+# scripts/spy starts a working lcm-spy (under Xvfb) that loads every lucid type (one per lcmtypes/*.lcm) while a run
 # publishes, and no exception is thrown. Args: SOURCE_DIR BUILD_DIR PORT
 set -u
 src=$1 build=$2 port=$3
@@ -13,6 +13,7 @@ timeout 8 xvfb-run -a "$src/scripts/spy" --port "$port" > "$out" 2>&1
 rc=$?
 cat "$out"
 [ $rc -eq 124 ] || { echo "FAIL: lcm-spy exited by itself with $rc (it should run until stopped)"; exit 1; }
-grep -q "Found 5 LCM types" "$out" || { echo "FAIL: lcm-spy did not load the 5 lucid types"; exit 1; }
+types=$(ls "$src"/lcmtypes/*.lcm | wc -l)
+grep -q "Found $types LCM types" "$out" || { echo "FAIL: lcm-spy did not load the $types lucid types"; exit 1; }
 if grep -qi "exception" "$out"; then echo "FAIL: exception in lcm-spy"; exit 1; fi
 echo "lcm-spy runs with the lucid types"

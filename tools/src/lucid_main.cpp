@@ -20,6 +20,7 @@
 #include <limits>
 
 #include "lucid/common/config.hpp"
+#include "commands.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/tools/csv.hpp"
@@ -277,8 +278,10 @@ int estimate(const std::string& path, const std::vector<std::string>& calibratio
 
 int main(int argc, char** argv) {
   return lucid::run_process("lucid", [&] {
-    CLI::App app{"lucid: offline tools for recordings (calibrate, estimate)."};
+    CLI::App app{"lucid: tools for recordings (calibrate, estimate) and the controller (tune, request)."};
     app.require_subcommand(1);
+    const lucid::tools::Subcommand tune = lucid::tools::add_tune_command(app);
+    const lucid::tools::Subcommand request = lucid::tools::add_request_command(app);
     std::vector<std::string> cal_files;
     std::string cal_out;
     double fraction = 1.0;
@@ -308,6 +311,8 @@ int main(int argc, char** argv) {
         ->check(CLI::ExistingFile);
     est->add_option("-o,--output", est_out, "CSV to write (inputs + f_i_est, var_f_i)")->required();
     lucid::parse_command_line(app, argc, argv);
+    if (tune.app->parsed()) return tune.run();
+    if (request.app->parsed()) return request.run();
     if (cal->parsed()) return calibrate(cal_files, cal_out, fraction, strap, coulomb_velocity);
     return estimate(est_file, est_cal, est_out);
   });

@@ -23,6 +23,7 @@ struct Channels {
   [[nodiscard]] std::string command() const { return prefix + "COMMAND"; }
   [[nodiscard]] std::string sim_truth() const { return prefix + "SIM_TRUTH"; }
   [[nodiscard]] std::string controller_status() const { return prefix + "CONTROLLER_STATUS"; }
+  [[nodiscard]] std::string controller_request() const { return prefix + "CONTROLLER_REQUEST"; }
 };
 
 /// For udpm:// URLs without recv_buf_size, adds one large enough for 5 kHz bursts.

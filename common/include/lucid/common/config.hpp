@@ -82,6 +82,7 @@ struct PlantSimParams {
   int64_t substeps = 4;             ///< RK4 sub-steps per tick
   double initial_force_n = 0.0;     ///< spring preload at t = 0, N
   double duration_s = 10.0;         ///< experiment length, s (0 = until stopped)
+  double metrics_start_s = 0.5;     ///< force metrics skip the start (controller ramp-in), s
   std::string clock = "realtime";   ///< "realtime" or "lockstep"
   double lockstep_timeout_s = 0.5;  ///< lockstep: wait this long for a command, s
   double startup_timeout_s = 20.0;  ///< wait this long for the first command, s (0 = no wait)

@@ -12,6 +12,7 @@
 
 namespace lucid::tools {
 
+/// Force and estimate metrics cover t >= plant_sim.metrics_start_s (as lucid-plant-sim's do).
 struct ClosedLoopMetrics {
   int64_t ticks = 0;
   double rms_f_i_n = 0.0;
@@ -34,6 +35,8 @@ struct TickRecord {
   double f_h;      ///< human force, N
   double f_r;      ///< command, N
   double x_r, x_h;
+  int mode;        ///< controller Mode (actuator_cmd_t.MODE_*)
+  uint32_t flags;  ///< command flags
 };
 
 /// Runs config.plant_sim.duration_s with the controller in config.controller.mode; calls

@@ -1,0 +1,22 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Subcommands of the `lucid` CLI that live in their own files. Each adds itself to the parent
+// app and returns its subcommand and what to run when it was given.
+
+#include <CLI/CLI.hpp>
+#include <functional>
+
+namespace lucid::tools {
+
+struct Subcommand {
+  CLI::App* app;
+  std::function<int()> run;
+};
+
+/// `lucid tune`: critically damped gains (thesis eq. 2.8) and stability verdicts.
+Subcommand add_tune_command(CLI::App& parent);
+
+/// `lucid request`: sends a controller_request_t and waits for the supervisor's answer.
+Subcommand add_request_command(CLI::App& parent);
+
+}  // namespace lucid::tools
