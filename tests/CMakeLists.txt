@@ -49,14 +49,15 @@ add_dependencies(tools_test lucid)
 
 # Launches the real processes over LCM.
 lucid_gtest(system_test
-  SOURCES system/lcm_lockstep_test.cpp testing/process.cpp
-  LIBS lucid::closed_loop lucid::common
+  SOURCES system/lcm_lockstep_test.cpp system/controller_fault_test.cpp testing/process.cpp
+  LIBS lucid::closed_loop lucid::common lucid::lcmtypes
   DEFINITIONS
+    LUCID_EXE="$<TARGET_FILE:lucid>"
     LUCID_PLANT_SIM_EXE="$<TARGET_FILE:lucid-plant-sim>"
     LUCID_ESTIMATOR_EXE="$<TARGET_FILE:lucid-estimator>"
     LUCID_CONTROLLER_EXE="$<TARGET_FILE:lucid-controller>"
     LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(system_test lucid-plant-sim lucid-estimator lucid-controller)
+add_dependencies(system_test lucid lucid-plant-sim lucid-estimator lucid-controller)
 
 # Command-line behaviour of every process: --help, bad options, bad config values.
 add_test(NAME cli.errors

@@ -63,6 +63,10 @@ int ChildProcess::wait(double timeout_s) {
   return -2;
 }
 
+void ChildProcess::signal(int sig) const {
+  if (pid_ > 0 && !exited_) ::kill(pid_, sig);
+}
+
 int ChildProcess::stop(double timeout_s) {
   if (running()) kill(pid_, SIGINT);
   return wait(timeout_s);

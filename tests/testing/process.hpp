@@ -22,6 +22,8 @@ class ChildProcess {
   /// SIGINT, then wait(timeout_s).
   int stop(double timeout_s);
   [[nodiscard]] bool running();
+  /// Sends `sig` (e.g. SIGSTOP, SIGCONT) to the process.
+  void signal(int sig) const;
   [[nodiscard]] std::string output() const;
 
  private:

@@ -1,0 +1,165 @@
+// SPDX-License-Identifier: MIT
+// Issue "Controller", point 7, over LCM with the real processes: stop the estimator mid-run and
+// the controller ramps to zero force within fault_ramp_s and reports why; resume it and the
+// controller stays at zero until a reset, arm and run request (sent with `lucid request`).
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <lucid/actuator_cmd_t.hpp>
+#include <lucid/controller_status_t.hpp>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "lucid/common/bus.hpp"
+#include "testing/process.hpp"
+
+namespace lucid {
+namespace {
+
+using testing::ChildProcess;
+
+/// Listens to COMMAND and CONTROLLER_STATUS on its own thread.
+class Listener {
+ public:
+  explicit Listener(const std::string& url) : bus_(url) {
+    bus_.subscribe<actuator_cmd_t>("COMMAND", [this](const actuator_cmd_t& c) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      commands_[c.seq] = c;
+      last_ = c;
+    });
+    bus_.subscribe<controller_status_t>("CONTROLLER_STATUS", [this](const controller_status_t& s) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      status_ = s;
+    });
+    thread_ = std::thread([this] {
+      while (!stop_) bus_.handle_for(20000);
+    });
+  }
+  ~Listener() {
+    stop_ = true;
+    thread_.join();
+  }
+  actuator_cmd_t last() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return last_;
+  }
+  controller_status_t status() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return status_;
+  }
+  std::map<int64_t, actuator_cmd_t> commands() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return commands_;
+  }
+  /// Waits until `pred(last command)` holds; false after `timeout_s`.
+  template <class Pred>
+  bool wait_for(Pred pred, double timeout_s) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+    while (std::chrono::steady_clock::now() < end) {
+      if (pred(last())) return true;
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    return false;
+  }
+
+ private:
+  Bus bus_;
+  std::mutex mutex_;
+  std::map<int64_t, actuator_cmd_t> commands_;
+  actuator_cmd_t last_{};
+  controller_status_t status_{};
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+int lucid_request(const std::string& url, const std::vector<std::string>& words, const std::string& session,
+                  std::string* output) {
+  std::vector<std::string> args = {"request"};
+  args.insert(args.end(), words.begin(), words.end());
+  args.insert(args.end(), {"--lcm-url", url, "--session", session, "--timeout", "10"});
+  ChildProcess p(LUCID_EXE, args, ::testing::TempDir() + "/lucid_fault_request.log");
+  const int rc = p.wait(30.0);
+  *output = p.output();
+  return rc;
+}
+
+TEST(ControllerFault, StoppedEstimatorRampsToZeroWithinTheBoundAndReArmsOnlyOnRequest) {
+  const std::string dir = ::testing::TempDir();
+  const std::string url = testing::lcm_url_for_port(17460);
+  const std::vector<std::string> common = {"--lcm-url", url, "--log-level", "info", "--controller.autostart", "true",
+                                           "--controller.max_sample_age_s", "0", "--controller.estimate_wait_s",
+                                           "0.25", "--controller.on_estimate_loss", "stop"};
+  Listener listen(url);
+  ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_fault_estimator.log");
+  ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_fault_controller.log");
+  std::vector<std::string> plant_args = common;
+  plant_args.insert(plant_args.end(), {"--clock", "lockstep", "--duration", "0", "--plant_sim.startup_timeout_s", "30"});
+  ChildProcess plant(LUCID_PLANT_SIM_EXE, plant_args, dir + "/lucid_fault_plant.log");
+
+  // Running in FULL with real force for a while.
+  ASSERT_TRUE(listen.wait_for([](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && c.seq > 3000; },
+                              60.0))
+      << controller.output();
+  estimator.signal(SIGSTOP);
+  ASSERT_TRUE(listen.wait_for([](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FAULT; }, 30.0))
+      << controller.output();
+  constexpr int64_t kRampTicks = 100;  // fault_ramp_s 0.02 s at 5 kHz
+  const int64_t after = listen.last().seq + 2 * kRampTicks;
+  ASSERT_TRUE(listen.wait_for([&](const actuator_cmd_t& c) { return c.seq > after; }, 30.0));
+  const auto cmds = listen.commands();
+  int64_t first_fault = -1;
+  double at_fault = 0.0, previous = 0.0;
+  for (const auto& [seq, c] : cmds) {
+    if (first_fault < 0 && c.mode == actuator_cmd_t::MODE_FAULT) {
+      first_fault = seq;
+      at_fault = std::fabs(previous);
+    }
+    if (first_fault >= 0) {
+      EXPECT_EQ(c.mode, actuator_cmd_t::MODE_FAULT) << seq;
+      EXPECT_LE(std::fabs(c.f_r), std::fabs(previous) + 1e-12) << "the ramp only goes down, seq " << seq;
+      if (seq >= first_fault + kRampTicks - 1) {
+        EXPECT_EQ(c.f_r, 0.0) << "zero within the bound, seq " << seq;
+      }
+      EXPECT_TRUE(c.flags & actuator_cmd_t::FLAG_SAFE_STOP);
+    }
+    previous = c.f_r;
+  }
+  ASSERT_GE(first_fault, 0);
+  EXPECT_GT(at_fault, 0.0);  // it was pushing when the fault came: the ramp had work to do
+  const auto st = listen.status();
+  EXPECT_EQ(st.mode, actuator_cmd_t::MODE_FAULT);
+  EXPECT_TRUE(st.faults & controller_status_t::FAULT_ESTIMATE);
+  EXPECT_EQ(st.transition_text, "estimate stale");
+  EXPECT_NE(controller.output().find("FULL -> FAULT: estimate stale"), std::string::npos) << controller.output();
+
+  // Resume: the estimator catches up, the controller stays latched at zero force.
+  estimator.signal(SIGCONT);
+  const int64_t resumed = listen.last().seq;
+  ASSERT_TRUE(listen.wait_for([&](const actuator_cmd_t& c) { return c.seq > resumed + 3000; }, 60.0));
+  EXPECT_EQ(listen.last().mode, actuator_cmd_t::MODE_FAULT);
+  EXPECT_EQ(listen.last().f_r, 0.0);
+
+  // Only requests re-arm it: run before reset is refused, then reset, arm, run.
+  std::string out;
+  EXPECT_EQ(lucid_request(url, {"run", "full"}, "11", &out), 1) << out;
+  EXPECT_NE(out.find("fault latched"), std::string::npos) << out;
+  EXPECT_EQ(lucid_request(url, {"reset"}, "11", &out), 0) << out;
+  EXPECT_EQ(lucid_request(url, {"arm"}, "11", &out), 0) << out;
+  EXPECT_EQ(lucid_request(url, {"arm"}, "12", &out), 1) << out;  // another session
+  EXPECT_NE(out.find("another session"), std::string::npos) << out;
+  EXPECT_EQ(lucid_request(url, {"run", "full"}, "11", &out), 0) << out;
+  EXPECT_TRUE(listen.wait_for(
+      [](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && std::fabs(c.f_r) > 1.0; }, 30.0));
+  EXPECT_EQ(lucid_request(url, {"disarm"}, "11", &out), 0) << out;
+
+  EXPECT_EQ(plant.stop(10.0), 0) << plant.output();
+  EXPECT_EQ(estimator.stop(10.0), 0);
+  EXPECT_EQ(controller.stop(10.0), 0) << controller.output();
+}
+
+}  // namespace
+}  // namespace lucid
