@@ -219,6 +219,10 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
   number("robot.mass_kg", c.robot.mass_kg, {0, 1000, true}, "kg", "robot mass m_r");
   number("robot.viscous_friction_n_s_per_m", c.robot.viscous_friction_n_s_per_m, {0, 1e4}, "N*s/m",
          "viscous friction of the robot cart to ground");
+  number("robot.coulomb_friction_n", c.robot.coulomb_friction_n, {0, 1e4}, "N",
+         "plant-sim: Coulomb friction F_c tanh(xd_r / v_c) of the robot cart (0 = none)");
+  number("robot.coulomb_velocity_m_per_s", c.robot.coulomb_velocity_m_per_s, {1e-7, 1}, "m/s",
+         "plant-sim: v_c of the Coulomb friction");
   number("human.mass_kg", c.human.mass_kg, {0, 1000, true}, "kg", "human mass m_h");
   number("coupling.stiffness_n_per_m", c.coupling.stiffness_n_per_m, {0, 1e7, true}, "N/m", "strap stiffness K");
   number("coupling.damping_n_s_per_m", c.coupling.damping_n_s_per_m, {0, 1e5}, "N*s/m", "strap damping c");
@@ -405,6 +409,17 @@ void validate(const SystemConfig& c) {
     throw ConfigError("human_force: amplitudes_n, frequencies_hz and phases_rad must have the same length (got " +
                       std::to_string(hf.amplitudes_n.size()) + ", " + std::to_string(hf.frequencies_hz.size()) + ", " +
                       std::to_string(hf.phases_rad.size()) + ")");
+  }
+  if (c.robot.coulomb_friction_n > 0.0) {
+    // Near xd_r = 0 the friction is a damper of F_c / v_c: RK4 needs its step below ~2 m_r v_c / F_c.
+    const double tau_s = c.robot.mass_kg * c.robot.coulomb_velocity_m_per_s / c.robot.coulomb_friction_n;
+    const double step_s = 1.0 / (c.loop.rate_hz * static_cast<double>(c.plant_sim.substeps));
+    if (step_s > 2.0 * tau_s) {
+      throw ConfigError("robot.coulomb_friction_n = " + format_double(c.robot.coulomb_friction_n) +
+                        " with coulomb_velocity_m_per_s = " + format_double(c.robot.coulomb_velocity_m_per_s) +
+                        " needs an RK4 step under " + format_double(2.0 * tau_s) + " s: set plant_sim.substeps >= " +
+                        std::to_string(static_cast<int64_t>(std::ceil(1.0 / (c.loop.rate_hz * 2.0 * tau_s)))));
+    }
   }
   if (c.sensors.imu_rate_hz > c.loop.rate_hz) {
     throw ConfigError("sensors.imu_rate_hz = " + format_double(c.sensors.imu_rate_hz) + " exceeds loop.rate_hz = " +

@@ -10,6 +10,8 @@ SimulationParams simulation_params(const SystemConfig& c) {
   p.plant.stiffness_n_per_m = c.coupling.stiffness_n_per_m;
   p.plant.damping_n_s_per_m = c.coupling.damping_n_s_per_m;
   p.plant.robot_friction_n_s_per_m = c.robot.viscous_friction_n_s_per_m;
+  p.plant.robot_coulomb_n = c.robot.coulomb_friction_n;
+  p.plant.robot_coulomb_velocity_m_per_s = c.robot.coulomb_velocity_m_per_s;
   p.plant.force_limit_n = c.actuator.force_limit_n;
   p.plant.actuator_bandwidth_hz = c.actuator.bandwidth_hz;
   p.plant.actuator_damping_ratio = c.actuator.damping_ratio;

@@ -30,6 +30,8 @@ class ConfigError : public std::runtime_error {
 struct RobotParams {
   double mass_kg = 16.0;                    ///< m_r, kg
   double viscous_friction_n_s_per_m = 0.0;  ///< b_r, viscous friction to ground, N·s/m
+  double coulomb_friction_n = 0.0;          ///< F_c of F_c tanh(xd_r / v_c), plant only, N
+  double coulomb_velocity_m_per_s = 1e-4;   ///< v_c, m/s
 };
 
 /// Human-side mass (thesis §2.1, m_h).
@@ -133,8 +135,8 @@ struct ControllerParams {
   std::string mode = "full";               ///< "disabled" (passive), "ff", "ff_acc" or "full"
   double kp_acc_kg = 0.0;                  ///< K_p,a, N/(m/s^2)
   double ki_acc_n_s_per_m = 300.0;         ///< K_i,a, N/(m/s)
-  double kp_force = 1.0;                   ///< K_p,f, N/N
-  double kd_force_s = 0.08;                ///< K_d,f, N/(N/s)
+  double kp_force = 8.0;                   ///< K_p,f, N/N
+  double kd_force_s = 0.01;                ///< K_d,f, N/(N/s)
   double slew_rate_n_per_s = 0.0;          ///< |df_r/dt| limit, N/s (0 = none)
   std::string signal_source = "estimate";  ///< accelerations/velocities: "estimate" or "sensor"
   double status_rate_hz = 10.0;            ///< controller_status_t rate, Hz

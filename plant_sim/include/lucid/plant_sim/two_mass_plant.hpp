@@ -4,7 +4,7 @@
 // saturation, integrated with fixed-step RK4. Pure and allocation-free; header-only.
 //
 //   f_i       = K (x_r - x_h) + c (xd_r - xd_h)
-//   m_r xdd_r = f_a - f_i - b_r xd_r
+//   m_r xdd_r = f_a - f_i - b_r xd_r - F_c tanh(xd_r / v_c)   (smooth Coulomb friction; F_c = 0: none)
 //   m_h xdd_h = f_h + f_i
 //   actuator:  f_a'' = w^2 (sat(f_cmd) - f_a) - 2 zeta w f_a'   (bandwidth w; ideal: f_a = sat(f_cmd))
 
@@ -21,6 +21,8 @@ struct PlantParams {
   double stiffness_n_per_m = 10000.0;
   double damping_n_s_per_m = 175.0;
   double robot_friction_n_s_per_m = 0.0;
+  double robot_coulomb_n = 0.0;               ///< F_c; with a small v_c it holds the robot like stiction
+  double robot_coulomb_velocity_m_per_s = 1e-4;  ///< v_c (the step needs h << m_r v_c / F_c)
   double force_limit_n = 250.0;
   double actuator_bandwidth_hz = 0.0;  ///< 0: ideal actuator
   double actuator_damping_ratio = 0.7;
@@ -58,7 +60,9 @@ class TwoMassPlant {
     PlantOutputs o{};
     o.f_i = p_.stiffness_n_per_m * (s.x_r - s.x_h) + p_.damping_n_s_per_m * (s.xd_r - s.xd_h);
     o.f_r = ideal_actuator() ? saturate(f_cmd) : s.f_a;
-    o.xdd_r = (o.f_r - o.f_i - p_.robot_friction_n_s_per_m * s.xd_r) / p_.robot_mass_kg;
+    const double coulomb =
+        p_.robot_coulomb_n > 0.0 ? p_.robot_coulomb_n * std::tanh(s.xd_r / p_.robot_coulomb_velocity_m_per_s) : 0.0;
+    o.xdd_r = (o.f_r - o.f_i - p_.robot_friction_n_s_per_m * s.xd_r - coulomb) / p_.robot_mass_kg;
     o.xdd_h = (f_h + o.f_i) / p_.human_mass_kg;
     return o;
   }
