@@ -38,8 +38,8 @@ lucid_gtest(controller_test
   LIBS lucid::controller_setup lucid::plant_sim_setup)
 
 lucid_gtest(closed_loop_test
-  SOURCES tools/closed_loop_test.cpp
-  LIBS lucid::closed_loop lucid::plant_sim_setup)
+  SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp
+  LIBS lucid::closed_loop lucid::plant_sim_setup lucid::controller_setup)
 
 lucid_gtest(tools_test
   SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp testing/process.cpp
