@@ -27,3 +27,7 @@ target_link_libraries(lucid_csv PUBLIC lucid::common PRIVATE lucid::build_flags)
 add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp)
 target_link_libraries(lucid PRIVATE lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
+
+# scripts/bench transparency
+add_executable(lucid-transparency src/transparency_main.cpp)
+target_link_libraries(lucid-transparency PRIVATE lucid::closed_loop lucid::common lucid::build_flags)
