@@ -3,6 +3,7 @@
 add_library(lucid_controller INTERFACE)
 add_library(lucid::controller ALIAS lucid_controller)
 target_include_directories(lucid_controller INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_link_libraries(lucid_controller INTERFACE lucid::estimator)  # sensor_bits.hpp
 
 # Host side: stability analysis, tuning and wiring from lucid's config.
 add_library(lucid_controller_setup STATIC src/stability.cpp src/setup.cpp)

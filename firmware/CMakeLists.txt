@@ -1,10 +1,11 @@
 # SPDX-License-Identifier: MIT
-# The firmware check: the estimator core cross-compiled for the Cortex-M4F (STM32F405), run
+# The firmware check: the estimator and controller cores cross-compiled for the Cortex-M4F (STM32F405), run
 # under QEMU, compared bit for bit with the host float build of the same source.
 
 # Fixed input and the host-discretised model, generated into the build tree.
 add_executable(lucid-fw-make-input src/make_input.cpp)
-target_link_libraries(lucid-fw-make-input PRIVATE lucid::estimator_setup lucid::plant_sim_setup lucid::build_flags)
+target_link_libraries(lucid-fw-make-input PRIVATE lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup
+                      lucid::build_flags)
 set(fw_gen "${CMAKE_CURRENT_BINARY_DIR}/gen")
 add_custom_command(
   OUTPUT "${fw_gen}/fw_input.hpp"
@@ -26,7 +27,7 @@ foreach(scalar float double)
   target_compile_definitions(lucid-fw-check-host-${scalar} PRIVATE LUCID_FW_SCALAR=${scalar} EIGEN_DONT_VECTORIZE
                                                                     EIGEN_NO_DEBUG)
   target_compile_options(lucid-fw-check-host-${scalar} PRIVATE ${LUCID_FW_EXACT_FLAGS})
-  target_link_libraries(lucid-fw-check-host-${scalar} PRIVATE lucid::estimator)
+  target_link_libraries(lucid-fw-check-host-${scalar} PRIVATE lucid::estimator lucid::controller)
 endforeach()
 
 find_program(LUCID_ARM_GXX arm-none-eabi-g++)
@@ -42,6 +43,7 @@ if(LUCID_ARM_GXX)
             -Wall -Wextra -Wdouble-promotion -Werror
             -DLUCID_FW_TARGET -DLUCID_FW_SCALAR=float -DEIGEN_NO_MALLOC -DEIGEN_NO_DEBUG -DEIGEN_NO_IO
             -I "${CMAKE_CURRENT_SOURCE_DIR}/src" -I "${fw_gen}" -I "${PROJECT_SOURCE_DIR}/estimator/include"
+            -I "${PROJECT_SOURCE_DIR}/controller/include"
             -isystem "${eigen_include}"
             ${fw_sources} -T "${CMAKE_CURRENT_SOURCE_DIR}/src/stm32f405.ld"
             -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections
@@ -52,6 +54,8 @@ if(LUCID_ARM_GXX)
             "${PROJECT_SOURCE_DIR}/estimator/include/lucid/estimator/bench_estimator.hpp"
             "${PROJECT_SOURCE_DIR}/estimator/include/lucid/estimator/kalman_filter.hpp"
             "${PROJECT_SOURCE_DIR}/estimator/include/lucid/estimator/bench_model.hpp"
+            "${PROJECT_SOURCE_DIR}/controller/include/lucid/controller/control_law.hpp"
+            "${PROJECT_SOURCE_DIR}/controller/include/lucid/controller/supervisor.hpp"
     WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}"
     COMMENT "arm-none-eabi-g++: firmware check for the Cortex-M4F"
     VERBATIM)

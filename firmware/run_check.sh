@@ -23,11 +23,17 @@ lines=$(grep -c '^f_i ' "$tmp/target.cmp")
 if ! diff <(sed 's/, float$//' "$tmp/target.cmp") <(sed 's/, float$//' "$tmp/host.cmp") > "$tmp/diff"; then
   echo "FAIL: Cortex-M4F and host float estimates differ:"; head -20 "$tmp/diff"; exit 1
 fi
-echo "target == host float, bit for bit: 10000 steps, $(grep checksum "$tmp/target.cmp"), $(grep rejected "$tmp/target.cmp") rejected samples"
+sup=$(grep '^supervisor:' "$tmp/target.cmp")
+# The supervisor ran FULL, faulted on the injected Inf at step 7000 until the requests at 7500
+# re-armed it (3 accepted): the fault lasted exactly 500 ticks.
+[[ "$sup" == *" fault 500 requests accepted 3" ]] || { echo "FAIL: supervisor did not fault and re-arm as scripted: $sup"; exit 1; }
+echo "target == host float, bit for bit: 10000 steps, $(grep checksum "$tmp/target.cmp"), $(grep rejected "$tmp/target.cmp") rejected samples, $sup"
 grep '^#' "$tmp/target.out" | sed 's/^# /target: /'
 # float vs double: max |f_i,float - f_i,double| over all steps, bound 0.05 N (float carries ~1e-5
 # relative error on A = I + O(dt); the estimate is O(30 N)).
+# f_r: the force feedback multiplies the estimate's error by K_p,f = 8, bound 0.5 N.
 paste <(grep '^value' "$tmp/host_float.out") <(grep '^value' "$tmp/host_double.out") | awk '
-  { d = $3 - $6; if (d < 0) d = -d; if (d > max) { max = d; at = $2 } n++ }
-  END { printf "float vs double: max |difference| %.3g N at step %d over %d steps (bound 0.05 N)\n", max, at, n;
-        exit (n == 10000 && max < 0.05) ? 0 : 1 }' || { echo "FAIL: float and double differ by more than 0.05 N"; exit 1; }
+  { d = $3 - $7; if (d < 0) d = -d; if (d > max) { max = d; at = $2 }
+    e = $4 - $8; if (e < 0) e = -e; if (e > maxr) { maxr = e; atr = $2 } n++ }
+  END { printf "float vs double: f_i max |difference| %.3g N at step %d (bound 0.05 N), f_r %.3g N at step %d (bound 0.5 N), %d steps\n", max, at, maxr, atr, n;
+        exit (n == 10000 && max < 0.05 && maxr < 0.5) ? 0 : 1 }' || { echo "FAIL: float and double differ beyond the bounds"; exit 1; }

@@ -2,7 +2,6 @@
 #include "lucid/controller/setup.hpp"
 
 #include "lucid/controller/stability.hpp"
-#include "lucid/estimator/sensor_bits.hpp"
 
 namespace lucid::controller {
 
@@ -41,14 +40,6 @@ SupervisorConfig<double> supervisor_config(const SystemConfig& c) {
           c.controller.on_estimate_loss == "stop" ? OnEstimateLoss::kStop : OnEstimateLoss::kDegrade,
           c.controller.signal_source == "estimate",
           c.controller.autostart ? mode : Mode::kDisabled};
-}
-
-EstimateHealth estimate_health(uint32_t status, int64_t age_ticks, int64_t max_age_ticks) {
-  if (age_ticks < 0 || age_ticks > max_age_ticks) return EstimateHealth::kStale;
-  if (status & (lucid::estimate_status::kDiverged | lucid::estimate_status::kNotInitialised)) {
-    return EstimateHealth::kDiverged;
-  }
-  return EstimateHealth::kOk;
 }
 
 }  // namespace lucid::controller

@@ -1,14 +1,17 @@
 // SPDX-License-Identifier: MIT
-// The firmware check: the bench estimator core (the same header-only code as lucid-estimator)
-// over a fixed 10 000-step input. Built for the Cortex-M4F (float, run under QEMU) and for the
-// host (float and double) from this one source. Prints every 10th f_i as raw bits and an FNV-1a
-// checksum over all of them; the target also prints instructions per step. No printf: only
-// integer formatting, so no heap and no float formatting on the target.
+// The firmware check: the bench estimator and the controller supervisor + control law (the same
+// header-only code as lucid-estimator and lucid-controller) over a fixed 10 000-step input.
+// Built for the Cortex-M4F (float, run under QEMU) and for the host (float and double) from
+// this one source. The supervisor autostarts in FULL, faults on the injected Inf (step 7000)
+// and is re-armed by requests at step 7500. Prints every 10th f_i and f_r as raw bits and an
+// FNV-1a checksum over all of them; the target also prints instructions per step. No printf:
+// only integer formatting, so no heap and no float formatting on the target.
 
 #include <cstdint>
 #include <cstring>
 #include <new>
 
+#include "lucid/controller/supervisor.hpp"
 #include "lucid/estimator/bench_estimator.hpp"
 #include "platform.hpp"
 #ifndef LUCID_FW_TARGET
@@ -24,6 +27,9 @@ using fw_real = LUCID_FW_SCALAR;
 namespace {
 
 namespace bench = lucid::estimator::bench;
+namespace ctl = lucid::controller;
+
+constexpr int kRearmStep = 7500;
 
 void write_hex(uint64_t v, int digits) {
   char buf[17];
@@ -85,20 +91,49 @@ bench::Config<fw_real> make_config() {
   return c;
 }
 
+ctl::SupervisorConfig<fw_real> make_supervisor_config() {
+  using fw_input::kGains;
+  return {ctl::Gains<fw_real>{kGains[0], kGains[1], kGains[2], kGains[3], kGains[4]},
+          fw_input::kStableModes,
+          ctl::Limits<fw_real>{fw_input::kLimits[0], fw_input::kLimits[1]},
+          fw_input::kTimes[0],
+          fw_input::kTimes[1],
+          fw_input::kTimes[2],
+          fw_real(0),
+          fw_input::kMaxSeqGap,
+          ctl::OnEstimateLoss::kDegrade,
+          true,
+          ctl::Mode::kFull};
+}
+
+ctl::RequestIn<fw_real> request(ctl::RequestKind kind) {
+  return {kind, 1, ctl::Mode::kFull, ctl::Gains<fw_real>{}, 0U, fw_real(0)};
+}
+
+void hash(uint64_t& checksum, uint64_t b) {
+  for (unsigned i = 0; i < sizeof(fw_real); ++i) {
+    checksum ^= (b >> (8U * i)) & 0xFFU;
+    checksum *= 0x100000001b3ULL;
+  }
+}
+
 // Static storage: the estimator lives in .bss, not on the 128 KiB stack.
 bench::Estimator<fw_real>* g_estimator = nullptr;
 alignas(bench::Estimator<fw_real>) unsigned char g_storage[sizeof(bench::Estimator<fw_real>)];
+ctl::Supervisor<fw_real>* g_supervisor = nullptr;
+alignas(ctl::Supervisor<fw_real>) unsigned char g_supervisor_storage[sizeof(ctl::Supervisor<fw_real>)];
 
 }  // namespace
 
 int main() {
   g_estimator = new (g_storage) bench::Estimator<fw_real>(make_config());
+  g_supervisor = new (g_supervisor_storage) ctl::Supervisor<fw_real>(make_supervisor_config());
   uint64_t checksum = 0xcbf29ce484222325ULL;  // FNV-1a 64
-  uint64_t cycles = 0;
-  uint32_t rejected = 0;
+  uint64_t cycles = 0, controller_cycles = 0;
+  uint32_t rejected = 0, fault_ticks = 0, full_ticks = 0, accepted = 0;
   const bool counted = fw::counter_available();
-  fw::write(sizeof(fw_real) == 4 ? "lucid firmware check: bench estimator, float\n"
-                                 : "lucid firmware check: bench estimator, double\n");
+  fw::write(sizeof(fw_real) == 4 ? "lucid firmware check: bench estimator + supervisor, float\n"
+                                 : "lucid firmware check: bench estimator + supervisor, double\n");
   for (int k = 0; k < fw_input::kSteps; ++k) {
     const bench::Sample<fw_real> s{fw_input::kXr[k],    fw_input::kXdR[k],  fw_input::kXddR[k], fw_input::kFr[k],
                                    fw_input::kXh[k],    fw_input::kXdH[k],  fw_input::kXddH[k], fw_input::kFi[k],
@@ -108,32 +143,58 @@ int main() {
     g_estimator->step(s, out, 1);
     if (counted) cycles += fw::counter_read();
     if (out.status & lucid::estimate_status::kRejectedSample) ++rejected;
-    const uint64_t b = bits_of(out.f_i);
-    for (unsigned i = 0; i < sizeof(fw_real); ++i) {
-      checksum ^= (b >> (8U * i)) & 0xFFU;
-      checksum *= 0x100000001b3ULL;
+    if (k == kRearmStep) {  // the operator resets the fault and re-arms
+      for (const auto kind : {ctl::RequestKind::kResetFault, ctl::RequestKind::kArm, ctl::RequestKind::kRun}) {
+        accepted += g_supervisor->request(request(kind)).accepted ? 1U : 0U;
+      }
     }
+    ctl::TickInput<fw_real> in{};
+    in.estimate_inputs = {out.xdd_h, out.xdd_r, out.xd_h, out.xd_r, out.f_i, out.fd_i, fw_real(0), fw_real(0)};
+    in.sensor_inputs = {s.xdd_h, s.xdd_r, s.xd_h, s.xd_r, fw_real(0), fw_real(0), fw_real(0), fw_real(0)};
+    in.sensor_signals_fitted = true;
+    in.sample_age_s = fw_real(0);
+    in.seq_gap = 0;
+    in.estimate = ctl::estimate_health(out.status, 0, 2);
+    if (counted) fw::counter_start();
+    const ctl::TickOutput<fw_real> cmd = g_supervisor->step(in);
+    if (counted) controller_cycles += fw::counter_read();
+    fault_ticks += cmd.mode == ctl::Mode::kFault ? 1U : 0U;
+    full_ticks += cmd.mode == ctl::Mode::kFull ? 1U : 0U;
+    const uint64_t b = bits_of(out.f_i);
+    const uint64_t fb = bits_of(cmd.command.f_r);
+    hash(checksum, b);
+    hash(checksum, fb);
 #ifndef LUCID_FW_TARGET
     // Host only: decimal values for the float-vs-double comparison (not part of the bit check).
-    std::printf("value %d %.17g\n", k, static_cast<double>(out.f_i));
+    std::printf("value %d %.17g %.17g\n", k, static_cast<double>(out.f_i), static_cast<double>(cmd.command.f_r));
 #endif
     if (k % 10 == 0) {
       fw::write("f_i ");
       write_dec(static_cast<uint64_t>(k));
       fw::write(" ");
       write_hex(b, 2 * static_cast<int>(sizeof(fw_real)));
+      fw::write(" f_r ");
+      write_hex(fb, 2 * static_cast<int>(sizeof(fw_real)));
       fw::write("\n");
     }
   }
   fw::write("rejected ");
   write_dec(rejected);
+  fw::write("\nsupervisor: full ");
+  write_dec(full_ticks);
+  fw::write(" fault ");
+  write_dec(fault_ticks);
+  fw::write(" requests accepted ");
+  write_dec(accepted);
   fw::write("\nchecksum ");
   write_hex(checksum, 16);
   fw::write("\n");
   if (counted) {
     fw::write("# instructions_per_step ");
     write_dec(cycles / static_cast<uint64_t>(fw_input::kSteps));
-    fw::write("\n");
+    fw::write(" estimator, ");
+    write_dec(controller_cycles / static_cast<uint64_t>(fw_input::kSteps));
+    fw::write(" supervisor + control law\n");
   }
   return 0;
 }

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <limits>
 
+#include "lucid/controller/setup.hpp"
 #include "lucid/estimator/bench_setup.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 
@@ -55,6 +56,24 @@ int main(int argc, char** argv) {
   std::fprintf(f, "fw_real(%s),", num(cfg.initial_velocity_std_m_per_s));
   std::fprintf(f, "fw_real(%s)};\n", num(cfg.initial_force_std_n));
   std::fprintf(f, "constexpr uint32_t kUseBits = %uU;\n", cfg.use_bits);
+  // The supervisor of the default config, autostarting in FULL (stable_modes from the host's
+  // stability analysis).
+  lucid::SystemConfig sup_cfg = c;
+  sup_cfg.controller.autostart = true;
+  sup_cfg.controller.max_sample_age_s = 0.0;
+  const auto sup = lucid::controller::supervisor_config(sup_cfg);
+  std::fprintf(f, "constexpr fw_real kGains[] = {fw_real(%s),", num(sup.gains.robot_mass_kg));
+  std::fprintf(f, "fw_real(%s),", num(sup.gains.kp_acc_kg));
+  std::fprintf(f, "fw_real(%s),", num(sup.gains.ki_acc_n_s_per_m));
+  std::fprintf(f, "fw_real(%s),", num(sup.gains.kp_force));
+  std::fprintf(f, "fw_real(%s)};\n", num(sup.gains.kd_force_s));
+  std::fprintf(f, "constexpr fw_real kLimits[] = {fw_real(%s),", num(sup.limits.force_limit_n));
+  std::fprintf(f, "fw_real(%s)};\n", num(sup.limits.slew_rate_n_per_s));
+  std::fprintf(f, "constexpr fw_real kTimes[] = {fw_real(%s),", num(sup.dt_s));
+  std::fprintf(f, "fw_real(%s),", num(sup.mode_ramp_s));
+  std::fprintf(f, "fw_real(%s)};\n", num(sup.fault_ramp_s));
+  std::fprintf(f, "constexpr uint32_t kStableModes = %uU;\n", sup.stable_modes);
+  std::fprintf(f, "constexpr int64_t kMaxSeqGap = %lld;\n", static_cast<long long>(sup.max_seq_gap));
 
   lucid::plant_sim::Simulation sim(lucid::plant_sim::simulation_params(c));
   constexpr int kSteps = 10000;

@@ -21,9 +21,4 @@ namespace lucid::controller {
 /// The supervisor of config `c` (autostart in controller.mode when controller.autostart).
 [[nodiscard]] SupervisorConfig<double> supervisor_config(const SystemConfig& c);
 
-/// The estimate's health from its status bits (estimator::estimate_status) and its age: a
-/// diverged or uninitialised filter is kDiverged; one older than `max_age_ticks` is kStale.
-/// A rejected or gated measurement still leaves a valid prediction: kOk.
-[[nodiscard]] EstimateHealth estimate_health(uint32_t status, int64_t age_ticks, int64_t max_age_ticks);
-
 }  // namespace lucid::controller

@@ -23,6 +23,7 @@
 #include <cstdint>
 
 #include "lucid/controller/control_law.hpp"
+#include "lucid/estimator/sensor_bits.hpp"
 
 namespace lucid::controller {
 
@@ -45,6 +46,15 @@ enum class EstimateHealth : uint8_t {
 };
 
 enum class OnEstimateLoss : uint8_t { kDegrade = 0, kStop };
+
+/// The estimate's health from its status bits (lucid::estimate_status) and its age: a diverged
+/// or uninitialised filter is kDiverged; one more than `max_age_ticks` behind (or none: age < 0)
+/// is kStale. A rejected or gated measurement still leaves a valid prediction: kOk.
+[[nodiscard]] constexpr EstimateHealth estimate_health(uint32_t status, int64_t age_ticks, int64_t max_age_ticks) {
+  if (age_ticks < 0 || age_ticks > max_age_ticks) return EstimateHealth::kStale;
+  if (status & (estimate_status::kDiverged | estimate_status::kNotInitialised)) return EstimateHealth::kDiverged;
+  return EstimateHealth::kOk;
+}
 
 /// Latched fault bits (equal controller_status_t.FAULT_*).
 namespace fault {
@@ -188,7 +198,11 @@ constexpr uint32_t kRamping = 16U;
 template <typename Scalar>
 class Supervisor {
  public:
-  explicit Supervisor(const SupervisorConfig<Scalar>& c) : c_(c), autostart_pending_(is_running(c.autostart)) {}
+  explicit Supervisor(const SupervisorConfig<Scalar>& c)
+      : c_(c),
+        autostart_pending_(is_running(c.autostart)),
+        // Counted in ticks, so the fault ramp ends exactly on the tick fault_ramp_s allows.
+        fault_ramp_ticks_(std::max<int64_t>(1, static_cast<int64_t>(std::ceil(c.fault_ramp_s / c.dt_s - Scalar(1e-3))))) {}
 
   [[nodiscard]] Mode mode() const { return mode_; }
   [[nodiscard]] bool degraded() const { return degraded_; }
@@ -294,10 +308,8 @@ class Supervisor {
     }
 
     if (mode_ == Mode::kFault) {
-      // Counted in ticks, so the ramp ends exactly on the tick fault_ramp_s allows.
-      const auto ramp_ticks = std::max<int64_t>(1, static_cast<int64_t>(std::ceil(c_.fault_ramp_s / c_.dt_s - 1e-6)));
-      fault_ticks_ = std::min(fault_ticks_ + 1, ramp_ticks);
-      const Scalar left = Scalar(ramp_ticks - fault_ticks_) / Scalar(ramp_ticks);
+      fault_ticks_ = std::min(fault_ticks_ + 1, fault_ramp_ticks_);
+      const Scalar left = Scalar(fault_ramp_ticks_ - fault_ticks_) / Scalar(fault_ramp_ticks_);
       const Scalar f = fault_from_n_ * left;
       out.command = Command<Scalar>{f, Scalar(0), Scalar(0), Scalar(0), f, flag::kSafeStop};
       out.ramping = f != Scalar(0);
@@ -419,6 +431,7 @@ class Supervisor {
   Scalar last_force_term_n_ = Scalar(0);
   Scalar f_prev_ = Scalar(0);
   Scalar fault_from_n_ = Scalar(0);
+  int64_t fault_ramp_ticks_;
   int64_t fault_ticks_ = 0;
   Scalar f_des_ = Scalar(0), fd_des_ = Scalar(0), f_des_target_ = Scalar(0);
   Reason reason_ = Reason::kNone;
