@@ -6,6 +6,7 @@
 #include <cstdlib>
 
 #include "lucid/controller/control_law.hpp"
+#include "lucid/controller/supervisor.hpp"
 #include "lucid/estimator/bench_setup.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 
@@ -52,6 +53,10 @@ TEST(NoAllocation, HotPathsDoNotAllocate) {
   estimator::bench::Estimator<double> est(estimator::bench_config(c));
   const controller::Gains<double> gains{16.0, 0.0, 300.0, 1.0, 0.08};
   const controller::Limits<double> limits{250.0, 1e5};
+  controller::Supervisor<double> supervisor({gains, controller::mode_bit(controller::Mode::kFFAcc) |
+                                                        controller::mode_bit(controller::Mode::kFull),
+                                             limits, 2e-4, 0.05, 0.02, 0.0, 5, controller::OnEstimateLoss::kDegrade,
+                                             true, controller::Mode::kFull});
   double f_r = 0.0;
   g_allocations = 0;
   g_counting = true;
@@ -62,7 +67,21 @@ TEST(NoAllocation, HotPathsDoNotAllocate) {
     const auto cmd =
         controller::compute(gains, controller::Terms{}, limits,
                             {out.xdd_h, out.xdd_r, out.xd_h, out.xd_r, out.f_i, out.fd_i, 0.0, 0.0}, f_r, 2e-4);
-    f_r = cmd.f_r;
+    controller::TickInput<double> in{};
+    in.estimate_inputs = {out.xdd_h, out.xdd_r, out.xd_h, out.xd_r, out.f_i, out.fd_i, 0.0, 0.0};
+    in.sensor_inputs = {m.xdd_h, m.xdd_r, m.xd_h, m.xd_r, 0.0, 0.0, 0.0, 0.0};
+    in.sensor_signals_fitted = true;
+    // Every supervisor path: running, a lost estimate (degraded), a fault, requests.
+    in.estimate = k > 1000 && k < 1200 ? controller::EstimateHealth::kStale : controller::EstimateHealth::kOk;
+    in.seq_gap = k == 1500 ? 100 : 0;
+    if (k == 1700) {
+      for (const auto kind : {controller::RequestKind::kResetFault, controller::RequestKind::kArm,
+                              controller::RequestKind::kRun}) {
+        (void)supervisor.request({kind, 1, controller::Mode::kFull, gains, 0U, 0.0});
+      }
+    }
+    const auto sup = supervisor.step(in);
+    f_r = k % 2 == 0 ? cmd.f_r : sup.command.f_r;
     sim.advance(f_r);
   }
   g_counting = false;
