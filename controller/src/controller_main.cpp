@@ -145,9 +145,9 @@ class ControllerNode {
         "  \"deadline_misses\": {},\n  \"period_us\": {}\n}}\n",
         static_cast<int>(supervisor_->mode()), supervisor_->faults(), supervisor_->degraded() ? 1 : 0, transitions_,
         commands_, samples_.received(), samples_.lost(), estimates_.received(), estimates_.lost(), no_estimate_,
-        degraded_ticks_, fault_ticks_, saturated_, fault_ticks_, compute_us_.quantile(0.5),
-        compute_us_.quantile(0.99), compute_us_.max(), latency_us_.quantile(0.5), latency_us_.quantile(0.99),
-        latency_us_.max(), latency_us_.count_above(period_us_), period_us_);
+        degraded_ticks_, fault_ticks_, saturated_, fault_ticks_, compute_us_.quantile(0.5), compute_us_.quantile(0.99),
+        compute_us_.max(), latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(),
+        latency_us_.count_above(period_us_), period_us_);
   }
 
   void log_summary() const {
@@ -157,8 +157,8 @@ class ControllerNode {
         "us, {} over one period; {} handler errors",
         ctl::to_string(supervisor_->mode()), commands_, samples_.received(), samples_.lost(), estimates_.received(),
         estimates_.lost(), no_estimate_, degraded_ticks_, fault_ticks_, saturated_, transitions_,
-        latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(),
-        latency_us_.count_above(period_us_), bus_.handler_errors());
+        latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(), latency_us_.count_above(period_us_),
+        bus_.handler_errors());
   }
 
  private:
@@ -204,10 +204,11 @@ class ControllerNode {
     stored.sample = s;
     stored.arrival_wall_us = lucid::wall_utime();
     stored.seq_gap = samples_.lost() - lost_before;
-    if (have_estimate_ && est_ring_[slot(s.seq)].seq == s.seq && estimates_.last() >= s.seq) {
-      answer(stored, arrival_us);  // its estimate came first
-    } else if (estimate_lost_ || wait_us_ == 0) {
-      answer(stored, arrival_us);  // do not wait for an estimator that is not answering
+    const bool estimate_came_first =
+        have_estimate_ && est_ring_[slot(s.seq)].seq == s.seq && estimates_.last() >= s.seq;
+    // Answer now if its estimate came first, or if the estimator is not answering (do not wait).
+    if (estimate_came_first || estimate_lost_ || wait_us_ == 0) {
+      answer(stored, arrival_us);
     } else {
       pending_ = true;
       pending_seq_ = s.seq;
@@ -252,8 +253,8 @@ class ControllerNode {
       }
       const ctl::Mode before = supervisor_->mode();
       out = supervisor_->request(in);
-      spdlog::info("request {} (kind {}) from session {}: {}{}", r.request_id, static_cast<int>(r.kind),
-                   r.session_id, out.accepted ? "accepted" : "refused: ", out.accepted ? "" : ctl::to_string(out.refusal));
+      spdlog::info("request {} (kind {}) from session {}: {}{}", r.request_id, static_cast<int>(r.kind), r.session_id,
+                   out.accepted ? "accepted" : "refused: ", out.accepted ? "" : ctl::to_string(out.refusal));
       if (out.accepted && supervisor_->mode() != before) {
         note_transition(before, supervisor_->mode(), supervisor_->degraded(), ctl::Reason::kRequest);
       }
@@ -413,10 +414,11 @@ int main(int argc, char** argv) {
     lucid::Bus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};
     ControllerNode node(config, bus, channels);
-    spdlog::info("m_r = {} kg, K_pa = {}, K_ia = {}, K_pf = {}, K_df = {} s, limit {} N, signals from {}; stable in: {}",
-                 config.robot.mass_kg, config.controller.kp_acc_kg, config.controller.ki_acc_n_s_per_m,
-                 config.controller.kp_force, config.controller.kd_force_s, config.actuator.force_limit_n,
-                 config.controller.signal_source, modes_text(node.stable_modes()));
+    spdlog::info(
+        "m_r = {} kg, K_pa = {}, K_ia = {}, K_pf = {}, K_df = {} s, limit {} N, signals from {}; stable in: {}",
+        config.robot.mass_kg, config.controller.kp_acc_kg, config.controller.ki_acc_n_s_per_m,
+        config.controller.kp_force, config.controller.kd_force_s, config.actuator.force_limit_n,
+        config.controller.signal_source, modes_text(node.stable_modes()));
     if (config.controller.autostart) {
       spdlog::info("autostart: {} as soon as the inputs are healthy", config.controller.mode);
     } else {

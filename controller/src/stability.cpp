@@ -41,8 +41,8 @@ LawRows law_rows(const LoopModel& m, int nz) {
   const Row edd = xdd_r - xdd_h;
   const Row ed(0.0, 1.0, 0.0);
   const Row fd_i = k * ed + c * edd;
-  const Row v = g.robot_mass_kg * xdd_h + g.kp_acc_kg * (xdd_h - xdd_r) - g.ki_acc_n_s_per_m * ed -
-                g.kp_force * f_i - g.kd_force_s * fd_i;
+  const Row v = g.robot_mass_kg * xdd_h + g.kp_acc_kg * (xdd_h - xdd_r) - g.ki_acc_n_s_per_m * ed - g.kp_force * f_i -
+                g.kd_force_s * fd_i;
   LawRows out{Eigen::RowVectorXd::Zero(nz), 0.0};
   out.gz(0) = v(0);
   out.gz(1) = v(1);
@@ -148,9 +148,9 @@ DiscreteLoop discrete_loop(const LoopModel& m) {
   } else {
     const double w = 2.0 * M_PI * m.actuator_bandwidth_hz;
     Eigen::Matrix4d a;
-    a << 0.0, 1.0, 0.0, 0.0,                                   //
-        -k * inv, -c * inv, 1.0 / mr, 0.0,                     //
-        0.0, 0.0, 0.0, 1.0,                                    //
+    a << 0.0, 1.0, 0.0, 0.0,                                    //
+        -k * inv, -c * inv, 1.0 / mr, 0.0,                      //
+        0.0, 0.0, 0.0, 1.0,                                     //
         0.0, 0.0, -w * w, -2.0 * m.actuator_damping_ratio * w;  //
     const Eigen::Vector4d b(0.0, 0.0, 0.0, w * w);
     zoh<5>(a, b, m.dt_s, ad, bd);
@@ -168,7 +168,7 @@ DiscreteLoop discrete_loop(const LoopModel& m) {
     l.a.block(u_prev + 1, 0, 1, nz) = law.gz;  // s_1' = v[k]
     l.a(u_prev + 1, u_prev) = law.ga;
     for (int i = 1; i < d; ++i) l.a(u_prev + 1 + i, u_prev + i) = 1.0;  // s_i' = s_{i-1}
-    l.c(0, n - 1) = 1.0;                                                  // u[k] = v[k - d]
+    l.c(0, n - 1) = 1.0;                                                // u[k] = v[k - d]
   }
   return l;
 }

@@ -135,17 +135,18 @@ class PlantNode {
     const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : std::string("null"); };
     return fmt::format(
         "{{\n  \"clock\": \"{}\",\n  \"seed\": {},\n  \"controller_mode_seen\": {},\n  \"ticks\": {},\n"
-        "  \"duration_s\": {},\n  \"metrics_start_s\": {},\n  \"rms_f_i_n\": {},\n  \"max_abs_f_i_n\": {},\n  \"rms_f_h_n\": {},\n"
+        "  \"duration_s\": {},\n  \"metrics_start_s\": {},\n  \"rms_f_i_n\": {},\n  \"max_abs_f_i_n\": {},\n  "
+        "\"rms_f_h_n\": {},\n"
         "  \"estimates_matched\": {},\n  \"estimates_missing\": {},\n  \"estimate_rmse_n\": {},\n"
         "  \"estimate_max_abs_error_n\": {},\n  \"commands_received\": {},\n  \"command_seq_gaps\": {},\n"
         "  \"commands_late\": {},\n  \"lockstep_timeouts\": {},\n  \"lockstep_retries\": {},\n"
         "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {},\n  \"stalls\": {},\n  \"stalled_s\": {}\n}}\n",
         config_.plant_sim.clock, config_.plant_sim.seed, static_cast<int>(last_mode_), m.ticks,
-        num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(config_.plant_sim.metrics_start_s), num(std::sqrt(m.sum_f_i_sq / n)), num(m.max_abs_f_i),
-        num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched, m.ticks - m.estimates_matched,
-        m.estimates_scored ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null", num(m.max_abs_est_err),
-        commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries, m.watchdog_zero_ticks,
-        m.overruns, m.stalls, num(m.stalled_s));
+        num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(config_.plant_sim.metrics_start_s),
+        num(std::sqrt(m.sum_f_i_sq / n)), num(m.max_abs_f_i), num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched,
+        m.ticks - m.estimates_matched, m.estimates_scored ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null",
+        num(m.max_abs_est_err), commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries,
+        m.watchdog_zero_ticks, m.overruns, m.stalls, num(m.stalled_s));
   }
 
  private:

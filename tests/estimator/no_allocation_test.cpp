@@ -53,10 +53,9 @@ TEST(NoAllocation, HotPathsDoNotAllocate) {
   estimator::bench::Estimator<double> est(estimator::bench_config(c));
   const controller::Gains<double> gains{16.0, 0.0, 300.0, 1.0, 0.08};
   const controller::Limits<double> limits{250.0, 1e5};
-  controller::Supervisor<double> supervisor({gains, controller::mode_bit(controller::Mode::kFFAcc) |
-                                                        controller::mode_bit(controller::Mode::kFull),
-                                             limits, 2e-4, 0.05, 0.02, 0.0, 5, controller::OnEstimateLoss::kDegrade,
-                                             true, controller::Mode::kFull});
+  controller::Supervisor<double> supervisor(
+      {gains, controller::mode_bit(controller::Mode::kFFAcc) | controller::mode_bit(controller::Mode::kFull), limits,
+       2e-4, 0.05, 0.02, 0.0, 5, controller::OnEstimateLoss::kDegrade, true, controller::Mode::kFull});
   double f_r = 0.0;
   g_allocations = 0;
   g_counting = true;
@@ -75,8 +74,8 @@ TEST(NoAllocation, HotPathsDoNotAllocate) {
     in.estimate = k > 1000 && k < 1200 ? controller::EstimateHealth::kStale : controller::EstimateHealth::kOk;
     in.seq_gap = k == 1500 ? 100 : 0;
     if (k == 1700) {
-      for (const auto kind : {controller::RequestKind::kResetFault, controller::RequestKind::kArm,
-                              controller::RequestKind::kRun}) {
+      for (const auto kind :
+           {controller::RequestKind::kResetFault, controller::RequestKind::kArm, controller::RequestKind::kRun}) {
         (void)supervisor.request({kind, 1, controller::Mode::kFull, gains, 0U, 0.0});
       }
     }

@@ -32,11 +32,17 @@ RunOutput run_lockstep(int port, const std::string& mode, double duration_s, con
   const std::string url = testing::lcm_url_for_port(port);
   const std::string summary = dir + "/lucid_" + tag + "_summary.json";
   std::remove(summary.c_str());
-  std::vector<std::string> common = {"--lcm-url",          url,    "--controller.mode",
-                                     mode,                 "--log-level",
-                                     "warn",               "--controller.autostart",
-                                     "true",               "--controller.max_sample_age_s",
-                                     "0",                  "--controller.estimate_wait_s",
+  std::vector<std::string> common = {"--lcm-url",
+                                     url,
+                                     "--controller.mode",
+                                     mode,
+                                     "--log-level",
+                                     "warn",
+                                     "--controller.autostart",
+                                     "true",
+                                     "--controller.max_sample_age_s",
+                                     "0",
+                                     "--controller.estimate_wait_s",
                                      "0.25"};
   if (!prefix.empty()) common.insert(common.end(), {"--channel-prefix", prefix});
   common.insert(common.end(), extra.begin(), extra.end());
@@ -117,8 +123,15 @@ TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {
   // A new plant-sim (seq starts at 0 again) must not be ignored as "out of order".
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(17409);
-  const std::vector<std::string> common = {"--lcm-url", url, "--log-level", "warn", "--controller.autostart", "true",
-                                           "--controller.max_sample_age_s", "0", "--controller.estimate_wait_s",
+  const std::vector<std::string> common = {"--lcm-url",
+                                           url,
+                                           "--log-level",
+                                           "warn",
+                                           "--controller.autostart",
+                                           "true",
+                                           "--controller.max_sample_age_s",
+                                           "0",
+                                           "--controller.estimate_wait_s",
                                            "0.25"};
   ChildProcess estimator(LUCID_ESTIMATOR_EXE, {"--lcm-url", url}, dir + "/lucid_restart_estimator.log");
   ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_restart_controller.log");

@@ -97,8 +97,8 @@ StepResponse step_response(const std::vector<TickRecord>& tr) {
 TEST(ThesisClosedLoop, FullControllerRemovesThePreloadQuicklyWithTheTunedGains) {
   // The configured (tuned) gains, and the thesis's eq. 2.8 tuning from K_pf = 1.
   SystemConfig tuned = preload("full", 1.5);
-  const auto eq28 = controller::tune_critically_damped(tuned.robot.mass_kg, tuned.coupling.stiffness_n_per_m,
-                                                       "kp_force", 1.0);
+  const auto eq28 =
+      controller::tune_critically_damped(tuned.robot.mass_kg, tuned.coupling.stiffness_n_per_m, "kp_force", 1.0);
   ASSERT_TRUE(eq28.error.empty());
   SystemConfig thesis = tuned;
   thesis.controller.kp_acc_kg = eq28.gains.kp_acc_kg;

@@ -19,8 +19,8 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
   autostart.controller.autostart = true;
   controller::Supervisor<double> supervisor(controller::supervisor_config(autostart));
   const bool estimate_signals = c.controller.signal_source == "estimate";
-  constexpr uint32_t kHumanAndRobotSignals = sensor_bit::kXddH | sensor_bit::kXddR |
-                                             sensor_bit::kXdH | sensor_bit::kXdR;
+  constexpr uint32_t kHumanAndRobotSignals =
+      sensor_bit::kXddH | sensor_bit::kXddR | sensor_bit::kXdH | sensor_bit::kXdR;
   const auto total = static_cast<int64_t>(std::llround(c.plant_sim.duration_s * c.loop.rate_hz));
 
   ClosedLoopMetrics m;
@@ -37,10 +37,10 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
         e);
     controller::TickInput<double> in{};
     in.sensor_inputs = {meas.xdd_h, meas.xdd_r, meas.xd_h, meas.xd_r, 0.0, 0.0, 0.0, 0.0};
-    in.estimate_inputs = estimate_signals ? controller::Inputs<double>{e.xdd_h, e.xdd_r, e.xd_h, e.xd_r, e.f_i,
-                                                                       e.fd_i, 0.0, 0.0}
-                                          : controller::Inputs<double>{meas.xdd_h, meas.xdd_r, meas.xd_h, meas.xd_r,
-                                                                       e.f_i, e.fd_i, 0.0, 0.0};
+    in.estimate_inputs =
+        estimate_signals
+            ? controller::Inputs<double>{e.xdd_h, e.xdd_r, e.xd_h, e.xd_r, e.f_i, e.fd_i, 0.0, 0.0}
+            : controller::Inputs<double>{meas.xdd_h, meas.xdd_r, meas.xd_h, meas.xd_r, e.f_i, e.fd_i, 0.0, 0.0};
     in.sensor_signals_fitted = (meas.valid & kHumanAndRobotSignals) == kHumanAndRobotSignals;
     in.estimate = controller::estimate_health(e.status, 0, c.controller.max_estimate_age_ticks);
     const controller::TickOutput<double> out = supervisor.step(in);

@@ -19,8 +19,8 @@
 #include <fstream>
 #include <limits>
 
-#include "lucid/common/config.hpp"
 #include "commands.hpp"
+#include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/tools/csv.hpp"

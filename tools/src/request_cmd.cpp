@@ -44,7 +44,7 @@ int64_t default_session() {
   gethostname(host, sizeof host - 1);
   const char* user = std::getenv("USER");
   const std::string who = std::string(user != nullptr ? user : "?") + "@" + host;
-  const auto h = static_cast<int64_t>(std::hash<std::string>{}(who) & 0x7fffffffffffLL);
+  const auto h = static_cast<int64_t>(std::hash<std::string>{}(who)&0x7fffffffffffLL);
   return h == 0 ? 1 : h;
 }
 
@@ -56,8 +56,8 @@ int8_t mode_code(const std::string& name) {
 }
 
 const char* mode_name(int8_t m) {
-  static const char* const kNames[] = {"DISABLED", "ARMED", "FF", "FF_ACC", "FULL", "FAULT"};
-  return m >= 0 && m <= 5 ? kNames[m] : "?";
+  static const char* const names[] = {"DISABLED", "ARMED", "FF", "FF_ACC", "FULL", "FAULT"};
+  return m >= 0 && m <= 5 ? names[m] : "?";
 }
 
 int run_request(RequestOptions& o) {
@@ -121,10 +121,9 @@ int run_request(RequestOptions& o) {
                  a.c_str(), channels.controller_status().c_str(), o.timeout_s, o.common.lcm_url.c_str());
     return 3;
   }
-  std::printf("%s (session %lld): %s%s; controller %s%s, faults %d\n", a.c_str(),
-              static_cast<long long>(r.session_id), answer.accepted ? "accepted" : "REFUSED: ",
-              answer.accepted ? "" : answer.refusal_text.c_str(), mode_name(answer.mode),
-              answer.degraded ? " (degraded)" : "", answer.faults);
+  std::printf("%s (session %lld): %s%s; controller %s%s, faults %d\n", a.c_str(), static_cast<long long>(r.session_id),
+              answer.accepted ? "accepted" : "REFUSED: ", answer.accepted ? "" : answer.refusal_text.c_str(),
+              mode_name(answer.mode), answer.degraded ? " (degraded)" : "", answer.faults);
   return answer.accepted ? 0 : 1;
 }
 

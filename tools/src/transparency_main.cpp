@@ -43,7 +43,8 @@ struct Cell {
 
 int main(int argc, char** argv) {
   return lucid::run_process("lucid-transparency", [&] {
-    CLI::App app{"lucid-transparency: transparency ratio per condition and controller mode (scripts/bench transparency)"};
+    CLI::App app{
+        "lucid-transparency: transparency ratio per condition and controller mode (scripts/bench transparency)"};
     SystemConfig base;
     lucid::CliConfig cli(app, base, lucid::all_sections());
     int seeds = 3;
@@ -57,19 +58,23 @@ int main(int argc, char** argv) {
     const std::vector<Condition> conditions = {
         {"ideal", "ideal actuator, no delay", [](SystemConfig&) {}},
         {"bench", "bench: 100 Hz actuator, 1 ms delay, +-250 N", bench},
-        {"actuator30", "bench + 30 Hz actuator (Fig. 3.22)", [](SystemConfig& c) {
+        {"actuator30", "bench + 30 Hz actuator (Fig. 3.22)",
+         [](SystemConfig& c) {
            bench(c);
            c.actuator.bandwidth_hz = 30.0;
          }},
-        {"delay10", "bench + 10 ms delay (Fig. 3.26)", [](SystemConfig& c) {
+        {"delay10", "bench + 10 ms delay (Fig. 3.26)",
+         [](SystemConfig& c) {
            bench(c);
            c.sensors.delay_s = 0.010;
          }},
-        {"heavy", "bench + m_r = 160 kg (saturation, Fig. 3.23)", [](SystemConfig& c) {
+        {"heavy", "bench + m_r = 160 kg (saturation, Fig. 3.23)",
+         [](SystemConfig& c) {
            bench(c);
            c.robot.mass_kg = 160.0;
          }},
-        {"thesis_gains", "bench, gains K_pf 1, K_df 0.08 (before tuning)", [](SystemConfig& c) {
+        {"thesis_gains", "bench, gains K_pf 1, K_df 0.08 (before tuning)",
+         [](SystemConfig& c) {
            bench(c);
            c.controller.kp_force = 1.0;
            c.controller.kd_force_s = 0.08;
@@ -102,9 +107,11 @@ int main(int argc, char** argv) {
     std::vector<std::vector<Cell>> cells(conditions.size(), std::vector<Cell>(modes.size()));
     std::vector<double> passive(conditions.size() * static_cast<std::size_t>(seeds + 1), 0.0);
     std::vector<lucid::tools::ClosedLoopMetrics> metrics;
+    metrics.reserve(results.size());
     for (auto& r : results) metrics.push_back(r.get());
     for (std::size_t k = 0; k < jobs.size(); ++k) {
-      if (jobs[k].mode < 0) passive[jobs[k].condition * static_cast<std::size_t>(seeds + 1) + jobs[k].seed] = metrics[k].rms_f_i_n;
+      if (jobs[k].mode < 0)
+        passive[jobs[k].condition * static_cast<std::size_t>(seeds + 1) + jobs[k].seed] = metrics[k].rms_f_i_n;
     }
     for (std::size_t k = 0; k < jobs.size(); ++k) {
       const auto& j = jobs[k];
@@ -116,11 +123,12 @@ int main(int argc, char** argv) {
       cell.saturated += metrics[k].saturated;
     }
 
-    std::printf("transparency ratio = RMS f_i controlled / RMS f_i passive (same human force and seed),\n"
-                "estimated force in the loop, IMU %g Hz with noise, mean of seeds 1..%d, %g s each (from %g s):\n\n",
-                base.sensors.imu_rate_hz, seeds, base.plant_sim.duration_s, base.plant_sim.metrics_start_s);
-    std::printf("| %-48s | %8s | %8s | %8s | %12s | %10s |\n", "condition", "FF", "FF+acc", "full",
-                "est. RMSE N", "saturated");
+    std::printf(
+        "transparency ratio = RMS f_i controlled / RMS f_i passive (same human force and seed),\n"
+        "estimated force in the loop, IMU %g Hz with noise, mean of seeds 1..%d, %g s each (from %g s):\n\n",
+        base.sensors.imu_rate_hz, seeds, base.plant_sim.duration_s, base.plant_sim.metrics_start_s);
+    std::printf("| %-48s | %8s | %8s | %8s | %12s | %10s |\n", "condition", "FF", "FF+acc", "full", "est. RMSE N",
+                "saturated");
     std::printf("|%s|%s|%s|%s|%s|%s|\n", std::string(50, '-').c_str(), std::string(10, '-').c_str(),
                 std::string(10, '-').c_str(), std::string(10, '-').c_str(), std::string(14, '-').c_str(),
                 std::string(12, '-').c_str());

@@ -24,11 +24,11 @@ struct TuneOptions {
 std::string margin_text(const controller::DiscreteVerdict& v) {
   char buf[256];
   if (!v.stable) return v.reason;
-  std::snprintf(buf, sizeof buf, "rho %.6f, gain margin %s, phase margin %.1f deg at %.1f Hz, delay margin %s",
-                v.spectral_radius,
-                std::isfinite(v.gain_margin) ? (std::to_string(v.gain_margin).substr(0, 5) + "x").c_str() : "> 1000x",
-                v.phase_margin_deg, v.crossover_hz,
-                v.delay_margin_ticks >= 256 ? ">= 256 ticks" : (std::to_string(v.delay_margin_ticks) + " ticks").c_str());
+  std::snprintf(
+      buf, sizeof buf, "rho %.6f, gain margin %s, phase margin %.1f deg at %.1f Hz, delay margin %s", v.spectral_radius,
+      std::isfinite(v.gain_margin) ? (std::to_string(v.gain_margin).substr(0, 5) + "x").c_str() : "> 1000x",
+      v.phase_margin_deg, v.crossover_hz,
+      v.delay_margin_ticks >= 256 ? ">= 256 ticks" : (std::to_string(v.delay_margin_ticks) + " ticks").c_str());
   return buf;
 }
 
@@ -71,8 +71,8 @@ int run_tune(TuneOptions& o) {
                 cont.roots[1].real(), cont.roots[1].imag(), cont.natural_hz, cont.damping_ratio);
   }
   std::printf("\n");
-  const double one_tick = -(c.controller.kp_acc_kg + c.coupling.damping_n_s_per_m * c.controller.kd_force_s) /
-                          c.robot.mass_kg;
+  const double one_tick =
+      -(c.controller.kp_acc_kg + c.coupling.damping_n_s_per_m * c.controller.kd_force_s) / c.robot.mass_kg;
   std::printf("one-tick loop through the sampled acceleration: pole near %.3f (|.| < 1 needed)\n", one_tick);
   std::printf("discrete closed loop: dt %g s, delay %d ticks, actuator %s:\n", model.dt_s, model.delay_ticks,
               c.actuator.bandwidth_hz > 0 ? (std::to_string(c.actuator.bandwidth_hz) + " Hz").c_str() : "ideal");
@@ -104,9 +104,9 @@ Subcommand add_tune_command(CLI::App& parent) {
       "controller gains and stability: critically damped gains from one free gain (thesis eq. 2.8), the\n"
       "continuous verdict (eq. 2.7b, Routh-Hurwitz) and the discrete closed loop per mode (sample period,\n"
       "sensors.delay_s, actuator) with gain, phase and delay margins. Exit 1 if anything is unstable.");
-  o->cli = std::make_unique<CliConfig>(*app, o->config, std::vector<std::string>{"robot", "human", "coupling",
-                                                                                  "actuator", "loop", "sensors",
-                                                                                  "controller"});
+  o->cli = std::make_unique<CliConfig>(
+      *app, o->config,
+      std::vector<std::string>{"robot", "human", "coupling", "actuator", "loop", "sensors", "controller"});
   app->add_option("--free", o->free,
                   "NAME=VALUE: tune from this gain (kp_force, kd_force_s, kp_acc_kg or ki_acc_n_s_per_m); "
                   "without it, check the configured gains");

@@ -132,21 +132,21 @@ struct CalibrationParams {
 
 /// Controller process (thesis §2.2: FF + PI acceleration + PD force feedback).
 struct ControllerParams {
-  std::string mode = "full";               ///< "disabled" (passive), "ff", "ff_acc" or "full"
-  double kp_acc_kg = 0.0;                  ///< K_p,a, N/(m/s^2)
-  double ki_acc_n_s_per_m = 300.0;         ///< K_i,a, N/(m/s)
-  double kp_force = 8.0;                   ///< K_p,f, N/N
-  double kd_force_s = 0.01;                ///< K_d,f, N/(N/s)
-  double slew_rate_n_per_s = 0.0;          ///< |df_r/dt| limit, N/s (0 = none)
-  std::string signal_source = "estimate";  ///< accelerations/velocities: "estimate" or "sensor"
-  double status_rate_hz = 10.0;            ///< controller_status_t rate, Hz
-  bool autostart = false;                  ///< arm and run in `mode` once inputs are healthy (simulation)
-  double mode_ramp_s = 0.05;               ///< bumpless fade of a term on a mode change, s
-  double fault_ramp_s = 0.02;              ///< a fault ramps the command to zero within this, s
-  double max_sample_age_s = 0.001;         ///< older samples fault, s (0 = off, lockstep)
-  int64_t max_seq_gap = 5;                 ///< more missing samples in a row fault
-  int64_t max_estimate_age_ticks = 2;      ///< an estimate this many ticks behind the sample is still used
-  double estimate_wait_s = 0.001;          ///< a sample waits this long for its estimate, s
+  std::string mode = "full";                 ///< "disabled" (passive), "ff", "ff_acc" or "full"
+  double kp_acc_kg = 0.0;                    ///< K_p,a, N/(m/s^2)
+  double ki_acc_n_s_per_m = 300.0;           ///< K_i,a, N/(m/s)
+  double kp_force = 8.0;                     ///< K_p,f, N/N
+  double kd_force_s = 0.01;                  ///< K_d,f, N/(N/s)
+  double slew_rate_n_per_s = 0.0;            ///< |df_r/dt| limit, N/s (0 = none)
+  std::string signal_source = "estimate";    ///< accelerations/velocities: "estimate" or "sensor"
+  double status_rate_hz = 10.0;              ///< controller_status_t rate, Hz
+  bool autostart = false;                    ///< arm and run in `mode` once inputs are healthy (simulation)
+  double mode_ramp_s = 0.05;                 ///< bumpless fade of a term on a mode change, s
+  double fault_ramp_s = 0.02;                ///< a fault ramps the command to zero within this, s
+  double max_sample_age_s = 0.001;           ///< older samples fault, s (0 = off, lockstep)
+  int64_t max_seq_gap = 5;                   ///< more missing samples in a row fault
+  int64_t max_estimate_age_ticks = 2;        ///< an estimate this many ticks behind the sample is still used
+  double estimate_wait_s = 0.001;            ///< a sample waits this long for its estimate, s
   std::string on_estimate_loss = "degrade";  ///< "degrade" (FF+acc on sensors) or "stop"
 };
 

@@ -29,10 +29,10 @@
 namespace lucid::controller {
 
 struct LoopModel {
-  double robot_mass_kg = 16.0;       ///< plant m_r
-  double human_mass_kg = 8.9;        ///< m_h
-  double stiffness_n_per_m = 1e4;    ///< K
-  double damping_n_s_per_m = 175.0;  ///< c
+  double robot_mass_kg = 16.0;                       ///< plant m_r
+  double human_mass_kg = 8.9;                        ///< m_h
+  double stiffness_n_per_m = 1e4;                    ///< K
+  double damping_n_s_per_m = 175.0;                  ///< c
   Gains<double> gains{16.0, 0.0, 300.0, 1.0, 0.08};  ///< gains.robot_mass_kg is m_ff
   Terms terms{};
   double dt_s = 2e-4;
@@ -66,11 +66,11 @@ struct DiscreteLoop {
 struct DiscreteVerdict {
   bool stable = false;
   double spectral_radius = 0;
-  double gain_margin = 0;        ///< loop-gain factor (> 1) at which it turns unstable; inf if none up to 1e3
-  double phase_margin_deg = 0;   ///< at the loop's unit-gain crossing(s); 180 if it never crosses
-  double crossover_hz = 0;       ///< the crossing that sets the phase margin (0 if none)
-  int delay_margin_ticks = 0;    ///< extra ticks of delay it tolerates (-1 if unstable; searched up to 256)
-  std::string reason;            ///< why not stable, empty if stable
+  double gain_margin = 0;       ///< loop-gain factor (> 1) at which it turns unstable; inf if none up to 1e3
+  double phase_margin_deg = 0;  ///< at the loop's unit-gain crossing(s); 180 if it never crosses
+  double crossover_hz = 0;      ///< the crossing that sets the phase margin (0 if none)
+  int delay_margin_ticks = 0;   ///< extra ticks of delay it tolerates (-1 if unstable; searched up to 256)
+  std::string reason;           ///< why not stable, empty if stable
 };
 
 [[nodiscard]] DiscreteVerdict discrete_verdict(const LoopModel& m);

@@ -59,7 +59,7 @@ enum class OnEstimateLoss : uint8_t { kDegrade = 0, kStop };
 /// Latched fault bits (equal controller_status_t.FAULT_*).
 namespace fault {
 constexpr uint32_t kNanInput = 1U;
-constexpr uint32_t kEstimate = 2U;   ///< estimate lost or diverged with on_estimate_loss = stop
+constexpr uint32_t kEstimate = 2U;  ///< estimate lost or diverged with on_estimate_loss = stop
 constexpr uint32_t kSampleStale = 4U;
 constexpr uint32_t kSeqGap = 8U;
 }  // namespace fault
@@ -79,61 +79,88 @@ enum class Reason : uint8_t {
 /// Why a request was refused.
 enum class Refusal : uint8_t {
   kNone = 0,
-  kFaultLatched,      ///< in FAULT: reset first
-  kNotFaulted,        ///< reset requested without a fault
-  kNotArmed,          ///< run requested while disabled: arm first
-  kAlreadyArmed,      ///< arm requested while armed or running
-  kUnstableGains,     ///< the gains fail the closed-loop stability check
-  kNoSample,          ///< no sensor sample yet
-  kSampleStale,       ///< the last sensor sample was stale, had a seq gap or a NaN
-  kEstimateUnhealthy, ///< the mode needs the estimate and it is stale or diverged
-  kSessionBusy,       ///< another session owns the controller
-  kBadMode,           ///< run needs FF, FF_ACC or FULL
-  kBadValue,          ///< a non-finite or out-of-range value, or session id 0
-  kRunning,           ///< gains change only when not running
+  kFaultLatched,       ///< in FAULT: reset first
+  kNotFaulted,         ///< reset requested without a fault
+  kNotArmed,           ///< run requested while disabled: arm first
+  kAlreadyArmed,       ///< arm requested while armed or running
+  kUnstableGains,      ///< the gains fail the closed-loop stability check
+  kNoSample,           ///< no sensor sample yet
+  kSampleStale,        ///< the last sensor sample was stale, had a seq gap or a NaN
+  kEstimateUnhealthy,  ///< the mode needs the estimate and it is stale or diverged
+  kSessionBusy,        ///< another session owns the controller
+  kBadMode,            ///< run needs FF, FF_ACC or FULL
+  kBadValue,           ///< a non-finite or out-of-range value, or session id 0
+  kRunning,            ///< gains change only when not running
 };
 
 [[nodiscard]] constexpr const char* to_string(Mode m) {
   switch (m) {
-    case Mode::kDisabled: return "DISABLED";
-    case Mode::kArmed: return "ARMED";
-    case Mode::kFF: return "FF";
-    case Mode::kFFAcc: return "FF_ACC";
-    case Mode::kFull: return "FULL";
-    case Mode::kFault: return "FAULT";
+    case Mode::kDisabled:
+      return "DISABLED";
+    case Mode::kArmed:
+      return "ARMED";
+    case Mode::kFF:
+      return "FF";
+    case Mode::kFFAcc:
+      return "FF_ACC";
+    case Mode::kFull:
+      return "FULL";
+    case Mode::kFault:
+      return "FAULT";
   }
   return "?";
 }
 
 [[nodiscard]] constexpr const char* to_string(Reason r) {
   switch (r) {
-    case Reason::kNone: return "none";
-    case Reason::kRequest: return "request";
-    case Reason::kAutostart: return "autostart: inputs healthy";
-    case Reason::kNanInput: return "non-finite input: zero force";
-    case Reason::kSampleStale: return "sensor sample older than the limit";
-    case Reason::kSeqGap: return "sensor samples missing beyond the limit";
-    case Reason::kEstimateStale: return "estimate stale";
-    case Reason::kEstimateDiverged: return "estimator diverged";
+    case Reason::kNone:
+      return "none";
+    case Reason::kRequest:
+      return "request";
+    case Reason::kAutostart:
+      return "autostart: inputs healthy";
+    case Reason::kNanInput:
+      return "non-finite input: zero force";
+    case Reason::kSampleStale:
+      return "sensor sample older than the limit";
+    case Reason::kSeqGap:
+      return "sensor samples missing beyond the limit";
+    case Reason::kEstimateStale:
+      return "estimate stale";
+    case Reason::kEstimateDiverged:
+      return "estimator diverged";
   }
   return "?";
 }
 
 [[nodiscard]] constexpr const char* to_string(Refusal r) {
   switch (r) {
-    case Refusal::kNone: return "accepted";
-    case Refusal::kFaultLatched: return "fault latched: reset first";
-    case Refusal::kNotFaulted: return "no fault to reset";
-    case Refusal::kNotArmed: return "not armed: arm first";
-    case Refusal::kAlreadyArmed: return "already armed or running";
-    case Refusal::kUnstableGains: return "gains fail the closed-loop stability check";
-    case Refusal::kNoSample: return "no sensor sample yet";
-    case Refusal::kSampleStale: return "sensor input stale, gapped or non-finite";
-    case Refusal::kEstimateUnhealthy: return "the mode needs the estimate, and it is stale or diverged";
-    case Refusal::kSessionBusy: return "another session owns the controller";
-    case Refusal::kBadMode: return "mode must be FF, FF_ACC or FULL";
-    case Refusal::kBadValue: return "value non-finite or out of range, or session id 0";
-    case Refusal::kRunning: return "gains change only when not running";
+    case Refusal::kNone:
+      return "accepted";
+    case Refusal::kFaultLatched:
+      return "fault latched: reset first";
+    case Refusal::kNotFaulted:
+      return "no fault to reset";
+    case Refusal::kNotArmed:
+      return "not armed: arm first";
+    case Refusal::kAlreadyArmed:
+      return "already armed or running";
+    case Refusal::kUnstableGains:
+      return "gains fail the closed-loop stability check";
+    case Refusal::kNoSample:
+      return "no sensor sample yet";
+    case Refusal::kSampleStale:
+      return "sensor input stale, gapped or non-finite";
+    case Refusal::kEstimateUnhealthy:
+      return "the mode needs the estimate, and it is stale or diverged";
+    case Refusal::kSessionBusy:
+      return "another session owns the controller";
+    case Refusal::kBadMode:
+      return "mode must be FF, FF_ACC or FULL";
+    case Refusal::kBadValue:
+      return "value non-finite or out of range, or session id 0";
+    case Refusal::kRunning:
+      return "gains change only when not running";
   }
   return "?";
 }
@@ -143,16 +170,16 @@ enum class RequestKind : uint8_t { kArm = 1, kRun, kDisarm, kResetFault, kSetGai
 template <typename Scalar>
 struct SupervisorConfig {
   Gains<Scalar> gains;
-  uint32_t stable_modes;      ///< mode_bit()s of the modes the caller verified stable with `gains`
+  uint32_t stable_modes;  ///< mode_bit()s of the modes the caller verified stable with `gains`
   Limits<Scalar> limits;
-  Scalar dt_s;                ///< loop period, s
-  Scalar mode_ramp_s;         ///< a term fades in or out over this, s (> 0)
-  Scalar fault_ramp_s;        ///< a fault ramps the command to zero within this, s (> 0)
-  Scalar max_sample_age_s;    ///< older samples fault; <= 0: not checked (lockstep)
-  int64_t max_seq_gap;        ///< more missing samples than this fault
+  Scalar dt_s;              ///< loop period, s
+  Scalar mode_ramp_s;       ///< a term fades in or out over this, s (> 0)
+  Scalar fault_ramp_s;      ///< a fault ramps the command to zero within this, s (> 0)
+  Scalar max_sample_age_s;  ///< older samples fault; <= 0: not checked (lockstep)
+  int64_t max_seq_gap;      ///< more missing samples than this fault
   OnEstimateLoss on_estimate_loss;
-  bool estimate_signals;      ///< accelerations/velocities come from the estimate
-  Mode autostart;             ///< kFF/kFFAcc/kFull: arm and run once inputs are healthy; else none
+  bool estimate_signals;  ///< accelerations/velocities come from the estimate
+  Mode autostart;         ///< kFF/kFFAcc/kFull: arm and run once inputs are healthy; else none
 };
 
 template <typename Scalar>
@@ -179,10 +206,10 @@ template <typename Scalar>
 struct RequestIn {
   RequestKind kind;
   int64_t session;
-  Mode mode;             ///< kRun
-  Gains<Scalar> gains;   ///< kSetGains
+  Mode mode;              ///< kRun
+  Gains<Scalar> gains;    ///< kSetGains
   uint32_t stable_modes;  ///< kSetGains: the caller's verdict per mode
-  Scalar f_des_n;        ///< kSetForceTarget
+  Scalar f_des_n;         ///< kSetForceTarget
 };
 
 struct RequestOut {
@@ -202,7 +229,8 @@ class Supervisor {
       : c_(c),
         autostart_pending_(is_running(c.autostart)),
         // Counted in ticks, so the fault ramp ends exactly on the tick fault_ramp_s allows.
-        fault_ramp_ticks_(std::max<int64_t>(1, static_cast<int64_t>(std::ceil(c.fault_ramp_s / c.dt_s - Scalar(1e-3))))) {}
+        fault_ramp_ticks_(
+            std::max<int64_t>(1, static_cast<int64_t>(std::ceil(c.fault_ramp_s / c.dt_s - Scalar(1e-3))))) {}
 
   [[nodiscard]] Mode mode() const { return mode_; }
   [[nodiscard]] bool degraded() const { return degraded_; }
@@ -329,8 +357,8 @@ class Supervisor {
       const TermValues<Scalar> t = term_values(c_.gains, law_in);
       if (!degraded_) last_force_term_n_ = t.f_fb_force;
       const Scalar force_part = held_weight_ * held_force_n_ + (degraded_ ? Scalar(0) : w_force_ * t.f_fb_force);
-      out.command = limit(TermValues<Scalar>{w_ff_ * t.f_ff, w_acc_ * t.f_fb_acc, force_part}, c_.limits, f_prev_,
-                          c_.dt_s);
+      out.command =
+          limit(TermValues<Scalar>{w_ff_ * t.f_ff, w_acc_ * t.f_fb_acc, force_part}, c_.limits, f_prev_, c_.dt_s);
       out.ramping = ramping();
       if (out.ramping) out.command.flags |= flag::kRamping;
       if (degraded_) out.command.flags |= flag::kDegraded;
@@ -355,8 +383,8 @@ class Supervisor {
     const Inputs<Scalar>& s = in.sensor_inputs;
     return std::isfinite(e.xdd_h) && std::isfinite(e.xdd_r) && std::isfinite(e.xd_h) && std::isfinite(e.xd_r) &&
            std::isfinite(e.f_i) && std::isfinite(e.fd_i) &&
-           (!in.sensor_signals_fitted || (std::isfinite(s.xdd_h) && std::isfinite(s.xdd_r) &&
-                                          std::isfinite(s.xd_h) && std::isfinite(s.xd_r))) &&
+           (!in.sensor_signals_fitted ||
+            (std::isfinite(s.xdd_h) && std::isfinite(s.xdd_r) && std::isfinite(s.xd_h) && std::isfinite(s.xd_r))) &&
            std::isfinite(in.sample_age_s);
   }
 

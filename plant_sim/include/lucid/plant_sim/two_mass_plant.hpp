@@ -21,7 +21,7 @@ struct PlantParams {
   double stiffness_n_per_m = 10000.0;
   double damping_n_s_per_m = 175.0;
   double robot_friction_n_s_per_m = 0.0;
-  double robot_coulomb_n = 0.0;               ///< F_c; with a small v_c it holds the robot like stiction
+  double robot_coulomb_n = 0.0;                  ///< F_c; with a small v_c it holds the robot like stiction
   double robot_coulomb_velocity_m_per_s = 1e-4;  ///< v_c (the step needs h << m_r v_c / F_c)
   double force_limit_n = 250.0;
   double actuator_bandwidth_hz = 0.0;  ///< 0: ideal actuator
