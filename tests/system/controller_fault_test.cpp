@@ -173,3 +173,56 @@ TEST(ControllerFault, StoppedEstimatorRampsToZeroWithinTheBoundAndReArmsOnlyOnRe
 
 }  // namespace
 }  // namespace lucid
+
+namespace lucid {
+namespace {
+
+TEST(ControllerFault, StoppedEstimatorDegradesToFeedforwardAndAccelerationWhenConfigured) {
+  const std::string dir = ::testing::TempDir();
+  const std::string url = testing::lcm_url_for_port(17461);
+  const std::vector<std::string> common = {"--lcm-url", url, "--log-level", "info", "--controller.autostart", "true",
+                                           "--controller.max_sample_age_s", "0", "--controller.estimate_wait_s",
+                                           "0.25", "--controller.on_estimate_loss", "degrade"};
+  Listener listen(url);
+  ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_degrade_estimator.log");
+  ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_degrade_controller.log");
+  std::vector<std::string> plant_args = common;
+  plant_args.insert(plant_args.end(), {"--clock", "lockstep", "--duration", "0", "--plant_sim.startup_timeout_s", "30"});
+  ChildProcess plant(LUCID_PLANT_SIM_EXE, plant_args, dir + "/lucid_degrade_plant.log");
+  ASSERT_TRUE(listen.wait_for([](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && c.seq > 3000; },
+                              60.0))
+      << controller.output();
+  estimator.signal(SIGSTOP);
+  ASSERT_TRUE(listen.wait_for([](const actuator_cmd_t& c) { return (c.flags & actuator_cmd_t::FLAG_DEGRADED) != 0; },
+                              30.0))
+      << controller.output();
+  const int64_t from = listen.last().seq;
+  ASSERT_TRUE(listen.wait_for([&](const actuator_cmd_t& c) { return c.seq > from + 2000; }, 30.0));
+  // FF + acc keep working on the raw sensors: the robot still follows the human.
+  double sum_sq = 0.0;
+  int n = 0;
+  for (const auto& [seq, c] : listen.commands()) {
+    if (seq <= from + 500) continue;  // after the force-feedback fade
+    EXPECT_EQ(c.mode, actuator_cmd_t::MODE_FF_ACC) << seq;
+    EXPECT_TRUE(c.flags & actuator_cmd_t::FLAG_DEGRADED) << seq;
+    EXPECT_TRUE(c.flags & actuator_cmd_t::FLAG_NO_ESTIMATE) << seq;
+    EXPECT_EQ(c.f_fb_force, 0.0) << seq;
+    sum_sq += c.f_r * c.f_r;
+    ++n;
+  }
+  ASSERT_GT(n, 1000);
+  EXPECT_GT(std::sqrt(sum_sq / n), 5.0) << "degraded, not stopped";
+  const auto st = listen.status();
+  EXPECT_TRUE(st.degraded);
+  EXPECT_EQ(st.faults, 0);
+  EXPECT_EQ(st.transition_text, "estimate stale");
+  estimator.signal(SIGCONT);
+  EXPECT_EQ(plant.stop(10.0), 0) << plant.output();
+  EXPECT_EQ(estimator.stop(10.0), 0);
+  EXPECT_EQ(controller.stop(10.0), 0) << controller.output();
+  EXPECT_NE(controller.output().find("FULL -> FF_ACC (degraded): estimate stale"), std::string::npos)
+      << controller.output();
+}
+
+}  // namespace
+}  // namespace lucid
