@@ -68,6 +68,25 @@ TEST(Supervisor, StartsDisabledAtZeroForceAndArmsOnlyWithAFreshSample) {
   EXPECT_EQ(run_ticks(s, healthy(), 100).command.f_r, 0.0);  // armed: still zero force
 }
 
+TEST(Supervisor, BadInputsWhileDisabledDoNotLatchAFaultButBlockArming) {
+  Supervisor<double> s(config());
+  auto stale = healthy();
+  stale.sample_age_s = 0.5;
+  const auto out = s.step(stale);
+  EXPECT_EQ(out.mode, Mode::kDisabled);
+  EXPECT_EQ(out.command.f_r, 0.0);
+  EXPECT_EQ(s.request(req(RequestKind::kArm)).refusal, Refusal::kSampleStale);
+  auto nan = healthy();
+  nan.estimate_inputs.f_i = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(s.step(nan).command.f_r, 0.0);
+  EXPECT_EQ(s.mode(), Mode::kDisabled);
+  EXPECT_EQ(s.request(req(RequestKind::kArm)).refusal, Refusal::kSampleStale);
+  (void)s.step(healthy());
+  EXPECT_TRUE(s.request(req(RequestKind::kArm)).accepted);
+  // Armed (zero force, but engaged): a stale sample now latches a fault.
+  EXPECT_EQ(s.step(stale).mode, Mode::kFault);
+}
+
 TEST(Supervisor, RefusesWithTheReason) {
   Supervisor<double> s(config());
   (void)s.step(healthy());

@@ -302,11 +302,14 @@ class Supervisor {
     have_sample_ = true;
     last_ = in;
 
-    // Safety checks first: they act in every mode; FAULT stays latched.
+    // Safety checks first. They latch a fault only while the supervisor is engaged (armed,
+    // running or still fading out): DISABLED at zero force just refuses to arm on bad inputs.
     const bool nan = !inputs_finite(in);
     const bool stale = c_.max_sample_age_s > Scalar(0) && in.sample_age_s > c_.max_sample_age_s;
     const bool gap = in.seq_gap > c_.max_seq_gap;
-    if (nan) {
+    if (!engaged()) {
+      // nothing to stop
+    } else if (nan) {
       enter_fault(fault::kNanInput, Reason::kNanInput, /*ramp=*/false);
     } else if (stale) {
       enter_fault(fault::kSampleStale, Reason::kSampleStale, true);
@@ -348,6 +351,12 @@ class Supervisor {
     } else {
       advance_weights();
       advance_force_target();
+      if (!engaged()) {  // DISABLED and faded out: zero force, whatever the inputs
+        out.command = Command<Scalar>{Scalar(0), Scalar(0), Scalar(0), Scalar(0), Scalar(0), 0U};
+        f_prev_ = Scalar(0);
+        last_force_term_n_ = Scalar(0);
+        return report(out);
+      }
       const Inputs<Scalar>& src = degraded_ && c_.estimate_signals ? in.sensor_inputs : in.estimate_inputs;
       Inputs<Scalar> law_in = src;
       law_in.f_i = in.estimate_inputs.f_i;
@@ -364,6 +373,12 @@ class Supervisor {
       if (degraded_) out.command.flags |= flag::kDegraded;
       f_prev_ = out.command.f_r;
     }
+    return report(out);
+  }
+
+ private:
+  /// Fills mode, degraded and the transition (reported once, on the tick it happens).
+  [[nodiscard]] TickOutput<Scalar> report(TickOutput<Scalar>& out) {
     out.mode = mode_;
     out.degraded = degraded_;
     out.transition = mode_ != reported_mode_ || degraded_ != reported_degraded_ ? reason_ : Reason::kNone;
@@ -372,7 +387,6 @@ class Supervisor {
     return out;
   }
 
- private:
   [[nodiscard]] static RequestOut accept() { return {true, Refusal::kNone}; }
   [[nodiscard]] static RequestOut refuse(Refusal why) { return {false, why}; }
 
@@ -438,6 +452,12 @@ class Supervisor {
     const Scalar before = f_des_;
     toward(f_des_, f_des_target_, step);
     fd_des_ = (f_des_ - before) / c_.dt_s;
+  }
+
+  /// Armed, running, or a term still fading out after a disarm.
+  [[nodiscard]] bool engaged() const {
+    return mode_ != Mode::kDisabled || w_ff_ > Scalar(0) || w_acc_ > Scalar(0) || w_force_ > Scalar(0) ||
+           held_weight_ > Scalar(0);
   }
 
   [[nodiscard]] bool ramping() const {
