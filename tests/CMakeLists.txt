@@ -42,7 +42,7 @@ lucid_gtest(closed_loop_test
   LIBS lucid::closed_loop lucid::plant_sim_setup lucid::controller_setup)
 
 lucid_gtest(tools_test
-  SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp testing/process.cpp
+  SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp tools/controller_cli_test.cpp testing/process.cpp
   LIBS lucid::csv lucid::plant_sim_setup
   DEFINITIONS LUCID_EXE="$<TARGET_FILE:lucid>" LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(tools_test lucid)

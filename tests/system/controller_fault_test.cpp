@@ -180,21 +180,31 @@ namespace {
 TEST(ControllerFault, StoppedEstimatorDegradesToFeedforwardAndAccelerationWhenConfigured) {
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(17461);
-  const std::vector<std::string> common = {"--lcm-url", url, "--log-level", "info", "--controller.autostart", "true",
-                                           "--controller.max_sample_age_s", "0", "--controller.estimate_wait_s",
-                                           "0.25", "--controller.on_estimate_loss", "degrade"};
+  const std::vector<std::string> common = {"--lcm-url",
+                                           url,
+                                           "--log-level",
+                                           "info",
+                                           "--controller.autostart",
+                                           "true",
+                                           "--controller.max_sample_age_s",
+                                           "0",
+                                           "--controller.estimate_wait_s",
+                                           "0.25",
+                                           "--controller.on_estimate_loss",
+                                           "degrade"};
   Listener listen(url);
   ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_degrade_estimator.log");
   ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_degrade_controller.log");
   std::vector<std::string> plant_args = common;
-  plant_args.insert(plant_args.end(), {"--clock", "lockstep", "--duration", "0", "--plant_sim.startup_timeout_s", "30"});
+  plant_args.insert(plant_args.end(),
+                    {"--clock", "lockstep", "--duration", "0", "--plant_sim.startup_timeout_s", "30"});
   ChildProcess plant(LUCID_PLANT_SIM_EXE, plant_args, dir + "/lucid_degrade_plant.log");
-  ASSERT_TRUE(listen.wait_for([](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && c.seq > 3000; },
-                              60.0))
+  ASSERT_TRUE(listen.wait_for(
+      [](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && c.seq > 3000; }, 60.0))
       << controller.output();
   estimator.signal(SIGSTOP);
-  ASSERT_TRUE(listen.wait_for([](const actuator_cmd_t& c) { return (c.flags & actuator_cmd_t::FLAG_DEGRADED) != 0; },
-                              30.0))
+  ASSERT_TRUE(
+      listen.wait_for([](const actuator_cmd_t& c) { return (c.flags & actuator_cmd_t::FLAG_DEGRADED) != 0; }, 30.0))
       << controller.output();
   const int64_t from = listen.last().seq;
   ASSERT_TRUE(listen.wait_for([&](const actuator_cmd_t& c) { return c.seq > from + 2000; }, 30.0));
