@@ -93,6 +93,11 @@ TEST(Supervisor, RefusesWithTheReason) {
   EXPECT_EQ(s.request(req(RequestKind::kRun, Mode::kFull)).refusal, Refusal::kNotArmed);
   EXPECT_EQ(s.request(req(RequestKind::kArm, Mode::kDisabled, 0)).refusal, Refusal::kBadValue);
   EXPECT_EQ(s.request(req(RequestKind::kResetFault)).refusal, Refusal::kNotFaulted);
+  auto diverged_first = healthy();
+  diverged_first.estimate = EstimateHealth::kDiverged;
+  (void)s.step(diverged_first);
+  EXPECT_EQ(s.request(req(RequestKind::kArm)).refusal, Refusal::kEstimateUnhealthy);
+  (void)s.step(healthy());
   ASSERT_TRUE(s.request(req(RequestKind::kArm)).accepted);
   EXPECT_EQ(s.request(req(RequestKind::kArm)).refusal, Refusal::kAlreadyArmed);
   EXPECT_EQ(s.request(req(RequestKind::kRun, Mode::kArmed)).refusal, Refusal::kBadMode);
@@ -108,6 +113,22 @@ TEST(Supervisor, RefusesWithTheReason) {
   // With signals from the estimate, FF needs it too.
   EXPECT_EQ(s.request(req(RequestKind::kRun, Mode::kFF)).refusal, Refusal::kEstimateUnhealthy);
   EXPECT_EQ(s.mode(), Mode::kArmed);
+}
+
+TEST(Supervisor, WithSensorSignalsFeedforwardRunsWithoutAnEstimator) {
+  auto c = config();
+  c.estimate_signals = false;
+  Supervisor<double> s(c);
+  auto none = healthy();
+  none.estimate = EstimateHealth::kStale;  // no estimator at all
+  (void)s.step(none);
+  ASSERT_TRUE(s.request(req(RequestKind::kArm)).accepted);
+  EXPECT_EQ(s.request(req(RequestKind::kRun, Mode::kFull)).refusal, Refusal::kEstimateUnhealthy);
+  ASSERT_TRUE(s.request(req(RequestKind::kRun, Mode::kFFAcc)).accepted);
+  const auto out = run_ticks(s, none, 2 * kRampTicks);
+  EXPECT_EQ(out.mode, Mode::kFFAcc);
+  EXPECT_FALSE(out.degraded);
+  EXPECT_NEAR(out.command.f_r, 16.0 * 1.0 + 300.0 * 0.1, 1e-9);  // estimate_inputs carry the sensor signals here
 }
 
 TEST(Supervisor, RefusesToArmWithUnstableGains) {

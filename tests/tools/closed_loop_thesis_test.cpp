@@ -105,10 +105,15 @@ TEST(ThesisClosedLoop, FullControllerRemovesThePreloadQuicklyWithTheTunedGains) 
   thesis.controller.ki_acc_n_s_per_m = eq28.gains.ki_acc_n_s_per_m;
   thesis.controller.kp_force = eq28.gains.kp_force;
   thesis.controller.kd_force_s = eq28.gains.kd_force_s;
-  for (const auto* c : {&tuned, &thesis}) {
+  // The undamped strap of the FF ringing case above: the full controller removes that too, with
+  // eq. 2.8's gains (the defaults count on the bench strap's damping: with c = 0 their
+  // zeta is 0.17, and `lucid tune` says so).
+  SystemConfig undamped = thesis;
+  undamped.coupling.damping_n_s_per_m = 0.0;
+  for (const auto* c : {&tuned, &thesis, &undamped}) {
     const auto s = step_response(trajectory(*c));
-    EXPECT_LT(s.settling_s, 0.5) << "K_pf " << c->controller.kp_force;
-    EXPECT_LT(s.overshoot, 0.15) << "K_pf " << c->controller.kp_force;
+    EXPECT_LT(s.settling_s, 0.5) << "K_pf " << c->controller.kp_force << ", c " << c->coupling.damping_n_s_per_m;
+    EXPECT_LT(s.overshoot, 0.15) << "K_pf " << c->controller.kp_force << ", c " << c->coupling.damping_n_s_per_m;
   }
   // Feedforward alone does not settle at all (the case above, now with the strap's damping it
   // still rings well past 0.5 s).

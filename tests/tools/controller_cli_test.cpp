@@ -47,8 +47,7 @@ TEST(TuneCli, WritesCriticallyDampedGainsThatLoadBack) {
   const std::string path = ::testing::TempDir() + "/lucid_tuned.toml";
   const auto r = tune({"--free", "kp_force=1", "-o", path});
   ASSERT_EQ(r.rc, 0) << r.out;
-  EXPECT_NE(r.out.find("K_pa = -8 kg, K_ia = 565.685 N*s/m, K_pf = 1, K_df = 0.113137 s"), std::string::npos)
-      << r.out;
+  EXPECT_NE(r.out.find("K_pa = -8 kg, K_ia = 565.685 N*s/m, K_pf = 1, K_df = 0.113137 s"), std::string::npos) << r.out;
   const auto back = tune({"--config", LUCID_SOURCE_DIR "/config/bench.toml", "--config", path});
   EXPECT_EQ(back.rc, 0) << back.out;
   EXPECT_NE(back.out.find("K_pa = -8 kg, K_ia = 565.685 N*s/m, K_pf = 1, K_df = 0.113137 s"), std::string::npos)

@@ -409,9 +409,11 @@ class Supervisor {
     if (!have_sample_) return Refusal::kNoSample;
     const bool stale = c_.max_sample_age_s > Scalar(0) && last_.sample_age_s > c_.max_sample_age_s;
     if (stale || last_.seq_gap > c_.max_seq_gap || !inputs_finite(last_)) return Refusal::kSampleStale;
-    if (m != Mode::kArmed && needs_estimate(m) && last_.estimate != EstimateHealth::kOk) {
-      return Refusal::kEstimateUnhealthy;
-    }
+    // A diverged estimator blocks arming; a missing one only blocks the modes that need it
+    // (FF and FF_ACC on the raw sensors may run without an estimator).
+    if (last_.estimate == EstimateHealth::kDiverged) return Refusal::kEstimateUnhealthy;
+    const bool wants_estimate = m == Mode::kArmed ? c_.estimate_signals : needs_estimate(m);
+    if (wants_estimate && last_.estimate != EstimateHealth::kOk) return Refusal::kEstimateUnhealthy;
     return Refusal::kNone;
   }
 
