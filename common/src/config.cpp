@@ -226,6 +226,10 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
   number("human.mass_kg", c.human.mass_kg, {0, 1000, true}, "kg", "human mass m_h");
   number("coupling.stiffness_n_per_m", c.coupling.stiffness_n_per_m, {0, 1e7, true}, "N/m", "strap stiffness K");
   number("coupling.damping_n_s_per_m", c.coupling.damping_n_s_per_m, {0, 1e5}, "N*s/m", "strap damping c");
+  choice("coupling.spring", c.coupling.spring, {"linear", "cubic", "quintic", "log"},
+         "strap shape g(u): K u, K u0 (u/u0)^3, K u0 (u/u0)^5, K u0 sign(u) ln(1 + |u|/u0)");
+  number("coupling.spring_reference_m", c.coupling.spring_reference_m, {1e-6, 1}, "m",
+         "u0 of the nonlinear strap shapes (where they give K u0)");
   number("actuator.force_limit_n", c.actuator.force_limit_n, {0, 1e5, true}, "N",
          "actuator force saturation (symmetric)");
   number("actuator.bandwidth_hz", c.actuator.bandwidth_hz, {0, 1e4}, "Hz",
@@ -262,8 +266,11 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "lockstep: wait this long for a command before counting a timeout");
   number("plant_sim.startup_timeout_s", c.plant_sim.startup_timeout_s, {0, 600}, "s",
          "wait this long for the first command before starting (0 = do not wait)");
-  choice("estimator.model", c.estimator.model, {"bench_random_walk", "agnostic"},
-         "bench_random_walk: two-mass model; agnostic: f_i as a state on the calibrated robot dynamics");
+  choice("estimator.model", c.estimator.model,
+         {"bench_random_walk", "agnostic", "bench_human_model", "adaptive", "nonlinear"},
+         "bench_random_walk: two-mass model; agnostic: f_i as a state on the calibrated robot dynamics; "
+         "bench_human_model: two-mass EKF with the human-force model; adaptive: stiffness, damping and "
+         "offset as states; nonlinear: estimator.spring_model's strap, adaptive");
   names("estimator.measurements", c.estimator.measurements, {"x_r", "xd_r", "xdd_r", "x_h", "xd_h", "xdd_h", "f_i"},
         "measurements the filter may use (when also valid and fresh)");
   number("estimator.position_std_m", c.estimator.position_std_m, {0, 1, true}, "m", "R: position measurement std");
@@ -284,6 +291,30 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "outlier gate: an update whose NIS has a tail probability below this is rejected (0 = off)");
   number("estimator.measurement_delay_s", c.estimator.measurement_delay_s, {0, 0.1}, "s",
          "known delay of every measurement: the estimate is predicted ahead by it");
+  choice("estimator.spring_model", c.estimator.spring_model, {"linear", "cubic", "quintic", "log"},
+         "the strap shape the \"nonlinear\" model assumes (u0 = coupling.spring_reference_m)");
+  number("estimator.stiffness_scale_rate_std", c.estimator.stiffness_scale_rate_std, {0, 100}, "1/sqrt(s)",
+         "Q: random walk of the stiffness scale (EKF models)");
+  number("estimator.damping_rate_std_n_s_per_m", c.estimator.damping_rate_std_n_s_per_m, {0, 1e6}, "N*s/m/sqrt(s)",
+         "Q: random walk of the strap damping (EKF models)");
+  number("estimator.offset_rate_std_n", c.estimator.offset_rate_std_n, {0, 1e6}, "N/sqrt(s)",
+         "Q: random walk of the force offset (EKF models)");
+  number("estimator.initial_scale_std", c.estimator.initial_scale_std, {0, 100}, "", "P0 of the stiffness scale");
+  number("estimator.initial_damping_std_n_s_per_m", c.estimator.initial_damping_std_n_s_per_m, {0, 1e6}, "N*s/m",
+         "P0 of the strap damping");
+  number("estimator.initial_offset_std_n", c.estimator.initial_offset_std_n, {0, 1e6}, "N", "P0 of the force offset");
+  flag("estimator.human_model", c.estimator.human_model,
+       "adaptive/nonlinear: also use the human-force model row (always on in bench_human_model)");
+  number("estimator.human_model_offset_n", c.estimator.human_model_offset_n, {-1e4, 1e4}, "N",
+         "human-force model: offset");
+  numbers("estimator.human_model_amplitudes_n", c.estimator.human_model_amplitudes_n, {-1e4, 1e4}, "N",
+          "human-force model: sine amplitudes (at most 4)");
+  numbers("estimator.human_model_frequencies_hz", c.estimator.human_model_frequencies_hz, {0, 1000}, "Hz",
+          "human-force model: sine frequencies");
+  numbers("estimator.human_model_phases_rad", c.estimator.human_model_phases_rad, {-100, 100}, "rad",
+          "human-force model: sine phases");
+  number("estimator.human_model_std_n", c.estimator.human_model_std_n, {0, 1e6, true}, "N",
+         "R of the human-force model row (small: trust the model)");
   choice("controller.mode", c.controller.mode, {"disabled", "ff", "ff_acc", "full"},
          "disabled: zero force (robot passive); ff; ff_acc; full");
   auto& cal = c.calibration;
@@ -409,6 +440,14 @@ void validate(const SystemConfig& c) {
     throw ConfigError("human_force: amplitudes_n, frequencies_hz and phases_rad must have the same length (got " +
                       std::to_string(hf.amplitudes_n.size()) + ", " + std::to_string(hf.frequencies_hz.size()) + ", " +
                       std::to_string(hf.phases_rad.size()) + ")");
+  }
+  const auto& e = c.estimator;
+  if (e.human_model_amplitudes_n.size() != e.human_model_frequencies_hz.size() ||
+      e.human_model_amplitudes_n.size() != e.human_model_phases_rad.size() || e.human_model_amplitudes_n.size() > 4) {
+    throw ConfigError("estimator.human_model_amplitudes_n, _frequencies_hz and _phases_rad must have the same length, "
+                      "at most 4 (got " + std::to_string(e.human_model_amplitudes_n.size()) + ", " +
+                      std::to_string(e.human_model_frequencies_hz.size()) + ", " +
+                      std::to_string(e.human_model_phases_rad.size()) + ")");
   }
   if (c.robot.coulomb_friction_n > 0.0) {
     // Near xd_r = 0 the friction is a damper of F_c / v_c: RK4 needs its step below ~2 m_r v_c / F_c.

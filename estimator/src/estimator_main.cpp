@@ -18,11 +18,13 @@
 #include "lucid/common/seq_tracker.hpp"
 #include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/estimator/bench_setup.hpp"
+#include "lucid/estimator/ekf_setup.hpp"
 
 namespace {
 
 namespace bench = lucid::estimator::bench;
 namespace agn = lucid::estimator::agnostic;
+namespace ekf = lucid::estimator::ekf;
 
 /// What the node needs of a model: one step per sample, writing the estimate's fields.
 class SampleEstimator {
@@ -117,8 +119,40 @@ class AgnosticAdapter final : public SampleEstimator {
   agn::Estimator<double> est_;
 };
 
+class EkfAdapter final : public SampleEstimator {
+ public:
+  explicit EkfAdapter(const lucid::SystemConfig& c) : config_(lucid::estimator::ekf_config(c)), est_(config_) {}
+  void restart() override { est_ = ekf::Estimator<double>(config_); }
+  void step(const lucid::sensor_sample_t& s, int64_t elapsed_ticks, lucid::estimate_t& e) override {
+    const bench::Sample<double> in{s.x_r,  s.xd_r, s.xdd_r, s.f_r, s.x_h, s.xd_h, s.xdd_h,
+                                   s.f_i, static_cast<uint32_t>(s.valid), static_cast<uint32_t>(s.fresh)};
+    ekf::Output<double> out{};
+    est_.step(in, out, elapsed_ticks);
+    e.f_i = out.f_i;
+    e.fd_i = out.fd_i;
+    e.f_h = out.f_h;
+    e.var_f_i = out.var_f_i;
+    e.xd_r = out.xd_r;
+    e.xdd_r = out.xdd_r;
+    e.xd_h = out.xd_h;
+    e.xdd_h = out.xdd_h;
+    e.model = lucid::estimate_t::MODEL_EKF;
+    const ekf::Estimator<double>::Vec var = est_.filter().covariance().diagonal();
+    write_state(est_.filter().state(), var, ekf::kStateSize, e);
+    e.nis = out.nis;
+    e.nis_dof = static_cast<int8_t>(out.nis_dof);
+    e.status = static_cast<int32_t>(out.status);
+  }
+  [[nodiscard]] int64_t resets() const override { return est_.resets(); }
+
+ private:
+  ekf::Config<double> config_;
+  ekf::Estimator<double> est_;
+};
+
 std::unique_ptr<SampleEstimator> make_estimator(const lucid::SystemConfig& c) {
   if (c.estimator.model == "agnostic") return std::make_unique<AgnosticAdapter>(c);
+  if (lucid::estimator::is_ekf_model(c.estimator.model)) return std::make_unique<EkfAdapter>(c);
   return std::make_unique<BenchAdapter>(c);
 }
 

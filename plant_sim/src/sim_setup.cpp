@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/plant_sim/sim_setup.hpp"
 
+#include "lucid/estimator/spring_names.hpp"
+
 namespace lucid::plant_sim {
 
 SimulationParams simulation_params(const SystemConfig& c) {
@@ -8,6 +10,8 @@ SimulationParams simulation_params(const SystemConfig& c) {
   p.plant.robot_mass_kg = c.robot.mass_kg;
   p.plant.human_mass_kg = c.human.mass_kg;
   p.plant.stiffness_n_per_m = c.coupling.stiffness_n_per_m;
+  p.plant.spring_shape = estimator::spring_shape(c.coupling.spring);
+  p.plant.spring_reference_m = c.coupling.spring_reference_m;
   p.plant.damping_n_s_per_m = c.coupling.damping_n_s_per_m;
   p.plant.robot_friction_n_s_per_m = c.robot.viscous_friction_n_s_per_m;
   p.plant.robot_coulomb_n = c.robot.coulomb_friction_n;

@@ -9,6 +9,8 @@
 //             time: Eigen's matrix-RHS triangular solve pulls in malloc)
 //             x <- x + K ν,  P <- (I - K C) P (I - K C)ᵀ + K R Kᵀ  (Joseph form), symmetrised
 // Rows outside the mask get C row 0, ν 0 and a unit diagonal in S: they contribute nothing.
+// For an EKF: predict_linearised() takes the propagated state and the linearised transition, and
+// update_innovation() the innovation z - h(x) and the Jacobian H; both share the code above.
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
@@ -63,13 +65,28 @@ class KalmanFilter {
     p_ = (p_ + p_.transpose()) * Scalar(0.5);
   }
 
+  /// EKF prediction: the caller propagated the state (`x_next`) and linearised the transition
+  /// (`phi`, discrete process noise `qd`).
+  void predict_linearised(const State& x_next, const Covariance& phi, const Covariance& qd) {
+    x_ = x_next;
+    p_ = phi * p_ * phi.transpose() + qd;
+    p_ = (p_ + p_.transpose()) * Scalar(0.5);
+  }
+
   /// Updates with the rows of `z` selected by `mask`. `nis_gate` <= 0 disables gating.
   [[nodiscard]] UpdateResult update(const Model& m, const Measurement& z, const Input& u, Mask mask,
                                     Scalar nis_gate = Scalar(0)) {
+    return update_innovation(z - m.c * x_ - m.d * u, m.c, m.r, mask, nis_gate);
+  }
+
+  /// Update from an innovation ν = z - h(x) with Jacobian `h` (= C for a linear model).
+  [[nodiscard]] UpdateResult update_innovation(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
+                                               const Eigen::Matrix<Scalar, NZ, NZ>& r_full, Mask mask,
+                                               Scalar nis_gate = Scalar(0)) {
     UpdateResult result;
-    Eigen::Matrix<Scalar, NZ, NX> c = m.c;
-    Eigen::Matrix<Scalar, NZ, NZ> r = m.r;
-    Measurement innovation = z - m.c * x_ - m.d * u;
+    Eigen::Matrix<Scalar, NZ, NX> c = h;
+    Eigen::Matrix<Scalar, NZ, NZ> r = r_full;
+    Measurement innovation = nu;
     for (int j = 0; j < NZ; ++j) {
       if ((mask >> j) & 1U) {
         ++result.dof;

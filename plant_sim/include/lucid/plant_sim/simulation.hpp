@@ -36,8 +36,19 @@ class Simulation {
   explicit Simulation(const SimulationParams& p)
       : p_(p), plant_(p.plant), sensors_(p.sensors), dt_s_(1.0 / p.loop_rate_hz) {
     // Preload: the strap starts stretched by initial_force / K, both masses at rest.
-    state_.x_r = p.initial_force_n / p.plant.stiffness_n_per_m;
+    state_.x_r = deflection_for(p.initial_force_n);
     state_.x_h = 0.0;
+  }
+
+  /// The strap deflection that carries `force` (bisection: every spring shape is monotonic).
+  [[nodiscard]] double deflection_for(double force) const {
+    const auto spring = plant_.spring();
+    double lo = -1.0, hi = 1.0;
+    for (int i = 0; i < 200; ++i) {
+      const double mid = 0.5 * (lo + hi);
+      (spring.force(mid) < force ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
   }
 
   [[nodiscard]] int64_t seq() const { return seq_; }

@@ -3,7 +3,7 @@
 // The two-mass bench of thesis §2.1 with spring and damper, a second-order actuator with
 // saturation, integrated with fixed-step RK4. Pure and allocation-free; header-only.
 //
-//   f_i       = K (x_r - x_h) + c (xd_r - xd_h)
+//   f_i       = g(x_r - x_h) + c (xd_r - xd_h)     (g = K u, or a nonlinear strap: estimator/spring.hpp)
 //   m_r xdd_r = f_a - f_i - b_r xd_r - F_c tanh(xd_r / v_c)   (smooth Coulomb friction; F_c = 0: none)
 //   m_h xdd_h = f_h + f_i
 //   actuator:  f_a'' = w^2 (sat(f_cmd) - f_a) - 2 zeta w f_a'   (bandwidth w; ideal: f_a = sat(f_cmd))
@@ -13,12 +13,16 @@
 #include <cmath>
 #include <cstddef>
 
+#include "lucid/estimator/spring.hpp"
+
 namespace lucid::plant_sim {
 
 struct PlantParams {
   double robot_mass_kg = 16.0;
   double human_mass_kg = 8.9;
   double stiffness_n_per_m = 10000.0;
+  estimator::SpringShape spring_shape = estimator::SpringShape::kLinear;  ///< true strap shape
+  double spring_reference_m = 0.003;                                      ///< u0 of the nonlinear shapes
   double damping_n_s_per_m = 175.0;
   double robot_friction_n_s_per_m = 0.0;
   double robot_coulomb_n = 0.0;                  ///< F_c; with a small v_c it holds the robot like stiction
@@ -58,7 +62,7 @@ class TwoMassPlant {
 
   [[nodiscard]] PlantOutputs outputs(const PlantState& s, double f_cmd, double f_h) const {
     PlantOutputs o{};
-    o.f_i = p_.stiffness_n_per_m * (s.x_r - s.x_h) + p_.damping_n_s_per_m * (s.xd_r - s.xd_h);
+    o.f_i = spring().force(s.x_r - s.x_h) + p_.damping_n_s_per_m * (s.xd_r - s.xd_h);
     o.f_r = ideal_actuator() ? saturate(f_cmd) : s.f_a;
     const double coulomb =
         p_.robot_coulomb_n > 0.0 ? p_.robot_coulomb_n * std::tanh(s.xd_r / p_.robot_coulomb_velocity_m_per_s) : 0.0;
@@ -113,7 +117,11 @@ class TwoMassPlant {
     return x;
   }
 
-  /// Mechanical energy (kinetic + spring), J; constant for c = b_r = 0 and no external force.
+  [[nodiscard]] estimator::Spring<double> spring() const {
+    return {p_.spring_shape, p_.stiffness_n_per_m, p_.spring_reference_m};
+  }
+
+  /// Mechanical energy (kinetic + linear spring), J; constant for c = b_r = 0 and no external force.
   [[nodiscard]] double energy(const PlantState& s) const {
     const double u = s.x_r - s.x_h;
     return 0.5 * p_.robot_mass_kg * s.xd_r * s.xd_r + 0.5 * p_.human_mass_kg * s.xd_h * s.xd_h +
