@@ -6,7 +6,8 @@ target_include_directories(lucid_estimator INTERFACE "${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(lucid_estimator INTERFACE Eigen3::Eigen)
 
 # Host wiring from lucid's config.
-add_library(lucid_estimator_setup STATIC src/bench_setup.cpp src/agnostic_setup.cpp src/ekf_setup.cpp)
+add_library(lucid_estimator_setup STATIC src/bench_setup.cpp src/agnostic_setup.cpp src/ekf_setup.cpp
+                                         src/any_estimator.cpp)
 add_library(lucid::estimator_setup ALIAS lucid_estimator_setup)
 target_link_libraries(lucid_estimator_setup PUBLIC lucid::estimator lucid::common PRIVATE lucid::build_flags)
 

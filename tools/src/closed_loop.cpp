@@ -3,16 +3,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 
 #include "lucid/controller/setup.hpp"
-#include "lucid/estimator/bench_setup.hpp"
+#include "lucid/estimator/any_estimator.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 
 namespace lucid::tools {
 
 ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<void(const TickRecord&)>& observer) {
   plant_sim::Simulation sim(plant_sim::simulation_params(c));
-  estimator::bench::Estimator<double> est(estimator::bench_config(c));
+  const std::unique_ptr<estimator::AnyEstimator> est = estimator::make_estimator(c);
   // A simulation: it starts in controller.mode as soon as the inputs are healthy, exactly as
   // lucid-controller does with controller.autostart = true.
   SystemConfig autostart = c;
@@ -31,10 +32,10 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
   for (int64_t k = 0; k < total; ++k) {
     const auto meas = sim.measure();
     const auto truth = sim.truth();
-    estimator::bench::Output<double> e{};
-    est.step(
-        {meas.x_r, meas.xd_r, meas.xdd_r, meas.f_r, meas.x_h, meas.xd_h, meas.xdd_h, meas.f_i, meas.valid, meas.fresh},
-        e);
+    estimator::AnyOutput e{};
+    est->step({meas.x_r, meas.xd_r, meas.xdd_r, meas.f_r, meas.x_h, meas.xd_h, meas.xdd_h, meas.f_i, meas.valid,
+               meas.fresh},
+              1, e);
     controller::TickInput<double> in{};
     in.sensor_inputs = {meas.xdd_h, meas.xdd_r, meas.xd_h, meas.xd_r, 0.0, 0.0, 0.0, 0.0};
     in.estimate_inputs =

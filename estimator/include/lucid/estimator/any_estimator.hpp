@@ -1,0 +1,50 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// Host side: every estimator model behind one interface, selected by estimator.model. Used by
+// lucid-estimator (live), the in-process tools and the sensitivity study, so all run the same
+// code. The per-sample step allocates nothing; make_estimator() allocates once at setup.
+
+#include <cstdint>
+#include <memory>
+
+#include "lucid/common/config.hpp"
+#include "lucid/estimator/bench_estimator.hpp"
+
+namespace lucid::estimator {
+
+/// Model codes (equal estimate_t.MODEL_*).
+namespace model_code {
+constexpr int8_t kBenchRandomWalk = 1;
+constexpr int8_t kAgnostic = 2;
+constexpr int8_t kEkf = 3;
+}  // namespace model_code
+
+constexpr int kMaxStates = 12;
+
+/// One estimate, whatever the model. NaN where a model does not estimate a quantity.
+struct AnyOutput {
+  double f_i, fd_i, f_h, var_f_i;
+  double xd_r, xdd_r, xd_h, xdd_h;
+  double nis;
+  int nis_dof;
+  uint32_t status;  ///< estimate_status::*
+  int8_t model;     ///< model_code::*
+  int state_len;
+  double state[kMaxStates];
+  double var_state[kMaxStates];
+};
+
+class AnyEstimator {
+ public:
+  virtual ~AnyEstimator() = default;
+  /// One sample taken `elapsed_ticks` after the previous one.
+  virtual void step(const bench::Sample<double>& s, int64_t elapsed_ticks, AnyOutput& out) = 0;
+  [[nodiscard]] virtual int64_t resets() const = 0;
+  /// Forgets everything (a new sample stream started); no heap.
+  virtual void restart() = 0;
+};
+
+/// The model of estimator.model; throws ConfigError for a bad configuration.
+[[nodiscard]] std::unique_ptr<AnyEstimator> make_estimator(const SystemConfig& c);
+
+}  // namespace lucid::estimator

@@ -1,0 +1,96 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/estimator/any_estimator.hpp"
+
+#include <cmath>
+
+#include "lucid/estimator/agnostic_setup.hpp"
+#include "lucid/estimator/bench_setup.hpp"
+#include "lucid/estimator/ekf_setup.hpp"
+
+namespace lucid::estimator {
+
+namespace {
+
+static_assert(bench::kStateSize <= kMaxStates && agnostic::kStateSize <= kMaxStates && ekf::kStateSize <= kMaxStates,
+              "AnyOutput.state holds kMaxStates entries");
+
+template <typename Vector>
+void write_state(const Vector& state, const Vector& var, int n, AnyOutput& out) {
+  out.state_len = n;
+  for (int i = 0; i < kMaxStates; ++i) {
+    out.state[i] = i < n ? state(i) : 0.0;
+    out.var_state[i] = i < n ? var(i) : 0.0;
+  }
+}
+
+class BenchAdapter final : public AnyEstimator {
+ public:
+  explicit BenchAdapter(const SystemConfig& c) : config_(bench_config(c)), est_(config_) {}
+  void restart() override { est_ = bench::Estimator<double>(config_); }
+  void step(const bench::Sample<double>& s, int64_t elapsed_ticks, AnyOutput& out) override {
+    bench::Output<double> o{};
+    est_.step(s, o, elapsed_ticks);
+    out = AnyOutput{o.f_i,  o.fd_i, o.f_h,      o.var_f_i, o.xd_r, o.xdd_r, o.xd_h, o.xdd_h, o.nis,
+                    o.nis_dof, o.status, model_code::kBenchRandomWalk, 0, {}, {}};
+    write_state(o.state, o.var_state, bench::kStateSize, out);
+  }
+  [[nodiscard]] int64_t resets() const override { return est_.resets(); }
+
+ private:
+  bench::Config<double> config_;
+  bench::Estimator<double> est_;
+};
+
+class AgnosticAdapter final : public AnyEstimator {
+ public:
+  explicit AgnosticAdapter(const SystemConfig& c) : cfg_(agnostic_config(c, 1.0 / c.loop.rate_hz)), est_(cfg_) {}
+  void step(const bench::Sample<double>& s, int64_t /*elapsed_ticks*/, AnyOutput& out) override {
+    const double nan = std::nan("");
+    const auto usable = [&](uint32_t bit, double v) { return (s.valid & s.fresh & bit) ? v : nan; };
+    const agnostic::Sample<double> in{usable(sensor_bit::kXr, s.x_r),   usable(sensor_bit::kXdR, s.xd_r),
+                                      usable(sensor_bit::kXddR, s.xdd_r), (s.valid & sensor_bit::kFr) ? s.f_r : 0.0,
+                                      usable(sensor_bit::kXh, s.x_h),   usable(sensor_bit::kXdH, s.xd_h)};
+    agnostic::Output<double> o{};
+    est_.step(in, o);
+    const uint32_t status = (o.rejected ? estimate_status::kRejectedSample : 0U) |
+                            (est_.initialised() ? 0U : estimate_status::kNotInitialised);
+    out = AnyOutput{o.f_i, o.fd_i, nan, o.var_f_i, o.state(agnostic::kXdR), nan, nan, nan, o.nis, o.nis_dof, status,
+                    model_code::kAgnostic, 0, {}, {}};
+    write_state(o.state, o.var_state, agnostic::kStateSize, out);
+  }
+  [[nodiscard]] int64_t resets() const override { return 0; }
+  void restart() override { est_ = agnostic::Estimator<double>(cfg_); }
+
+ private:
+  agnostic::Config<double> cfg_;
+  agnostic::Estimator<double> est_;
+};
+
+class EkfAdapter final : public AnyEstimator {
+ public:
+  explicit EkfAdapter(const SystemConfig& c) : config_(ekf_config(c)), est_(config_) {}
+  void restart() override { est_ = ekf::Estimator<double>(config_); }
+  void step(const bench::Sample<double>& s, int64_t elapsed_ticks, AnyOutput& out) override {
+    ekf::Output<double> o{};
+    est_.step(s, o, elapsed_ticks);
+    out = AnyOutput{o.f_i,  o.fd_i, o.f_h,      o.var_f_i, o.xd_r, o.xdd_r, o.xd_h, o.xdd_h, o.nis,
+                    o.nis_dof, o.status, model_code::kEkf, 0, {}, {}};
+    const ekf::Estimator<double>::Vec var = est_.filter().covariance().diagonal();
+    write_state(est_.filter().state(), var, ekf::kStateSize, out);
+  }
+  [[nodiscard]] int64_t resets() const override { return est_.resets(); }
+
+ private:
+  ekf::Config<double> config_;
+  ekf::Estimator<double> est_;
+};
+
+}  // namespace
+
+std::unique_ptr<AnyEstimator> make_estimator(const SystemConfig& c) {
+  if (c.estimator.model == "agnostic") return std::make_unique<AgnosticAdapter>(c);
+  if (is_ekf_model(c.estimator.model)) return std::make_unique<EkfAdapter>(c);
+  return std::make_unique<BenchAdapter>(c);
+}
+
+}  // namespace lucid::estimator
