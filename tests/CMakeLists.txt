@@ -38,7 +38,7 @@ lucid_gtest(controller_test
   LIBS lucid::controller_setup lucid::plant_sim_setup)
 
 lucid_gtest(closed_loop_test
-  SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp
+  SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp tools/sensitivity_test.cpp
   LIBS lucid::closed_loop lucid::plant_sim_setup lucid::controller_setup)
 
 lucid_gtest(tools_test

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
-# In-process closed loop (tests, benchmarks, sweeps).
-add_library(lucid_closed_loop STATIC src/closed_loop.cpp)
+# In-process closed loop and the estimator sensitivity study (tests, benchmarks, sweeps).
+add_library(lucid_closed_loop STATIC src/closed_loop.cpp src/sensitivity.cpp)
 add_library(lucid::closed_loop ALIAS lucid_closed_loop)
 target_include_directories(lucid_closed_loop PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_closed_loop
@@ -31,3 +31,7 @@ target_link_libraries(lucid PRIVATE lucid::csv lucid::estimator_setup lucid::con
 # scripts/bench transparency
 add_executable(lucid-transparency src/transparency_main.cpp)
 target_link_libraries(lucid-transparency PRIVATE lucid::closed_loop lucid::common lucid::build_flags)
+
+# scripts/bench sensitivity
+add_executable(lucid-sensitivity src/sensitivity_main.cpp)
+target_link_libraries(lucid-sensitivity PRIVATE lucid::closed_loop lucid::common lucid::build_flags)

@@ -444,10 +444,11 @@ void validate(const SystemConfig& c) {
   const auto& e = c.estimator;
   if (e.human_model_amplitudes_n.size() != e.human_model_frequencies_hz.size() ||
       e.human_model_amplitudes_n.size() != e.human_model_phases_rad.size() || e.human_model_amplitudes_n.size() > 4) {
-    throw ConfigError("estimator.human_model_amplitudes_n, _frequencies_hz and _phases_rad must have the same length, "
-                      "at most 4 (got " + std::to_string(e.human_model_amplitudes_n.size()) + ", " +
-                      std::to_string(e.human_model_frequencies_hz.size()) + ", " +
-                      std::to_string(e.human_model_phases_rad.size()) + ")");
+    throw ConfigError(
+        "estimator.human_model_amplitudes_n, _frequencies_hz and _phases_rad must have the same length, "
+        "at most 4 (got " +
+        std::to_string(e.human_model_amplitudes_n.size()) + ", " + std::to_string(e.human_model_frequencies_hz.size()) +
+        ", " + std::to_string(e.human_model_phases_rad.size()) + ")");
   }
   if (c.robot.coulomb_friction_n > 0.0) {
     // Near xd_r = 0 the friction is a damper of F_c / v_c: RK4 needs its step below ~2 m_r v_c / F_c.

@@ -30,8 +30,9 @@ class BenchAdapter final : public AnyEstimator {
   void step(const bench::Sample<double>& s, int64_t elapsed_ticks, AnyOutput& out) override {
     bench::Output<double> o{};
     est_.step(s, o, elapsed_ticks);
-    out = AnyOutput{o.f_i,  o.fd_i, o.f_h,      o.var_f_i, o.xd_r, o.xdd_r, o.xd_h, o.xdd_h, o.nis,
-                    o.nis_dof, o.status, model_code::kBenchRandomWalk, 0, {}, {}};
+    out = AnyOutput{o.f_i,  o.fd_i,  o.f_h, o.var_f_i, o.xd_r,   o.xdd_r,
+                    o.xd_h, o.xdd_h, o.nis, o.nis_dof, o.status, model_code::kBenchRandomWalk,
+                    0,      {},      {}};
     write_state(o.state, o.var_state, bench::kStateSize, out);
   }
   [[nodiscard]] int64_t resets() const override { return est_.resets(); }
@@ -47,15 +48,16 @@ class AgnosticAdapter final : public AnyEstimator {
   void step(const bench::Sample<double>& s, int64_t /*elapsed_ticks*/, AnyOutput& out) override {
     const double nan = std::nan("");
     const auto usable = [&](uint32_t bit, double v) { return (s.valid & s.fresh & bit) ? v : nan; };
-    const agnostic::Sample<double> in{usable(sensor_bit::kXr, s.x_r),   usable(sensor_bit::kXdR, s.xd_r),
+    const agnostic::Sample<double> in{usable(sensor_bit::kXr, s.x_r),     usable(sensor_bit::kXdR, s.xd_r),
                                       usable(sensor_bit::kXddR, s.xdd_r), (s.valid & sensor_bit::kFr) ? s.f_r : 0.0,
-                                      usable(sensor_bit::kXh, s.x_h),   usable(sensor_bit::kXdH, s.xd_h)};
+                                      usable(sensor_bit::kXh, s.x_h),     usable(sensor_bit::kXdH, s.xd_h)};
     agnostic::Output<double> o{};
     est_.step(in, o);
     const uint32_t status = (o.rejected ? estimate_status::kRejectedSample : 0U) |
                             (est_.initialised() ? 0U : estimate_status::kNotInitialised);
-    out = AnyOutput{o.f_i, o.fd_i, nan, o.var_f_i, o.state(agnostic::kXdR), nan, nan, nan, o.nis, o.nis_dof, status,
-                    model_code::kAgnostic, 0, {}, {}};
+    out = AnyOutput{o.f_i, o.fd_i, nan,       o.var_f_i, o.state(agnostic::kXdR), nan, nan,
+                    nan,   o.nis,  o.nis_dof, status,    model_code::kAgnostic,   0,   {},
+                    {}};
     write_state(o.state, o.var_state, agnostic::kStateSize, out);
   }
   [[nodiscard]] int64_t resets() const override { return 0; }
@@ -73,8 +75,8 @@ class EkfAdapter final : public AnyEstimator {
   void step(const bench::Sample<double>& s, int64_t elapsed_ticks, AnyOutput& out) override {
     ekf::Output<double> o{};
     est_.step(s, o, elapsed_ticks);
-    out = AnyOutput{o.f_i,  o.fd_i, o.f_h,      o.var_f_i, o.xd_r, o.xdd_r, o.xd_h, o.xdd_h, o.nis,
-                    o.nis_dof, o.status, model_code::kEkf, 0, {}, {}};
+    out = AnyOutput{o.f_i, o.fd_i,    o.f_h,    o.var_f_i,        o.xd_r, o.xdd_r, o.xd_h, o.xdd_h,
+                    o.nis, o.nis_dof, o.status, model_code::kEkf, 0,      {},      {}};
     const ekf::Estimator<double>::Vec var = est_.filter().covariance().diagonal();
     write_state(est_.filter().state(), var, ekf::kStateSize, out);
   }

@@ -13,7 +13,8 @@ bool is_ekf_model(const std::string& model) {
 ekf::Config<double> ekf_config(const SystemConfig& c) {
   const auto& e = c.estimator;
   if (!is_ekf_model(e.model)) {
-    throw ConfigError("estimator.model = \"" + e.model + "\" is not an EKF model (bench_human_model, adaptive, nonlinear)");
+    throw ConfigError("estimator.model = \"" + e.model +
+                      "\" is not an EKF model (bench_human_model, adaptive, nonlinear)");
   }
   const bench::Config<double> lin = bench_config(c);  // shared: rows, gates, limits, initial stds
   ekf::Config<double> out{};

@@ -27,8 +27,16 @@ using lucid::estimator::AnyOutput;
 
 /// sensor_sample_t -> the cores' sample.
 bench::Sample<double> core_sample(const lucid::sensor_sample_t& s) {
-  return {s.x_r, s.xd_r, s.xdd_r, s.f_r, s.x_h, s.xd_h, s.xdd_h, s.f_i,
-          static_cast<uint32_t>(s.valid), static_cast<uint32_t>(s.fresh)};
+  return {s.x_r,
+          s.xd_r,
+          s.xdd_r,
+          s.f_r,
+          s.x_h,
+          s.xd_h,
+          s.xdd_h,
+          s.f_i,
+          static_cast<uint32_t>(s.valid),
+          static_cast<uint32_t>(s.fresh)};
 }
 
 /// The cores' output -> estimate_t fields (not the header fields).

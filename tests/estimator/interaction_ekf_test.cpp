@@ -25,6 +25,15 @@ SystemConfig with_model(const std::string& model) {
   return c;
 }
 
+/// Slow parameter random walks: for identifying constant strap parameters accurately (the
+/// defaults adapt faster, to follow a nonlinear strap's local tangent).
+SystemConfig identifying(const std::string& model) {
+  SystemConfig c = with_model(model);
+  c.estimator.stiffness_scale_rate_std = 0.1;
+  c.estimator.offset_rate_std_n = 1.0;
+  return c;
+}
+
 TEST(InteractionEkf, JacobiansMatchFiniteDifferences) {
   SystemConfig c = with_model("nonlinear");
   c.estimator.spring_model = "cubic";
@@ -103,7 +112,7 @@ TEST(InteractionEkf, WithNothingAdaptingItIsTheLinearFilter) {
 TEST(InteractionEkf, AdaptiveRecoversAStiffnessTwiceTheNominal) {
   SystemConfig plant;
   plant.coupling.stiffness_n_per_m = 2e4;
-  const auto e = run(plant, with_model("adaptive"));
+  const auto e = run(plant, identifying("adaptive"));
   EXPECT_NEAR(e.last.scale, 2.0, 0.1);
   EXPECT_LT(e.ekf_rmse, 0.5);
   EXPECT_GT(e.linear_rmse, 4.0 * e.ekf_rmse) << "the linear filter is hurt by the stiffness error";
@@ -112,7 +121,7 @@ TEST(InteractionEkf, AdaptiveRecoversAStiffnessTwiceTheNominal) {
 TEST(InteractionEkf, AdaptiveLearnsUnmodelledDampingAndAnOffset) {
   SystemConfig plant;
   plant.coupling.damping_n_s_per_m = 400.0;
-  SystemConfig est = with_model("adaptive");
+  SystemConfig est = identifying("adaptive");
   est.coupling.damping_n_s_per_m = 0.0;  // the model starts without damping
   const auto e = run(plant, est);
   EXPECT_NEAR(e.last.damping_n_s_per_m, 400.0, 60.0);

@@ -33,9 +33,9 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
     const auto meas = sim.measure();
     const auto truth = sim.truth();
     estimator::AnyOutput e{};
-    est->step({meas.x_r, meas.xd_r, meas.xdd_r, meas.f_r, meas.x_h, meas.xd_h, meas.xdd_h, meas.f_i, meas.valid,
-               meas.fresh},
-              1, e);
+    est->step(
+        {meas.x_r, meas.xd_r, meas.xdd_r, meas.f_r, meas.x_h, meas.xd_h, meas.xdd_h, meas.f_i, meas.valid, meas.fresh},
+        1, e);
     controller::TickInput<double> in{};
     in.sensor_inputs = {meas.xdd_h, meas.xdd_r, meas.xd_h, meas.xd_r, 0.0, 0.0, 0.0, 0.0};
     in.estimate_inputs =

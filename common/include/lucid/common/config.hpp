@@ -109,19 +109,19 @@ struct EstimatorParams {
   double nis_gate_probability = 0.0;                ///< reject updates with NIS beyond this tail probability (0 = off)
   double measurement_delay_s = 0.0;                 ///< known delay of the measurements: compensated, s
   // EKF models (bench_human_model, adaptive, nonlinear)
-  std::string spring_model = "linear";        ///< the "nonlinear" model's spring shape
-  double stiffness_scale_rate_std = 0.1;      ///< Q: random walk of the stiffness scale s, 1/sqrt(s)
-  double damping_rate_std_n_s_per_m = 10.0;   ///< Q: random walk of the damping c, N s/m/sqrt(s)
-  double offset_rate_std_n = 1.0;             ///< Q: random walk of the force offset, N/sqrt(s)
-  double initial_scale_std = 0.5;             ///< P0 of s
+  std::string spring_model = "linear";           ///< the "nonlinear" model's spring shape
+  double stiffness_scale_rate_std = 0.5;         ///< Q: random walk of the stiffness scale s, 1/sqrt(s)
+  double damping_rate_std_n_s_per_m = 10.0;      ///< Q: random walk of the damping c, N s/m/sqrt(s)
+  double offset_rate_std_n = 5.0;                ///< Q: random walk of the force offset, N/sqrt(s)
+  double initial_scale_std = 0.5;                ///< P0 of s
   double initial_damping_std_n_s_per_m = 100.0;  ///< P0 of c
-  double initial_offset_std_n = 10.0;         ///< P0 of f_0
-  bool human_model = false;                   ///< also use the human-force model row in adaptive/nonlinear
-  double human_model_offset_n = 0.0;          ///< f_h,model = offset + sum a sin(2 pi f t + phi)
+  double initial_offset_std_n = 10.0;            ///< P0 of f_0
+  bool human_model = false;                      ///< also use the human-force model row in adaptive/nonlinear
+  double human_model_offset_n = 0.0;             ///< f_h,model = offset + sum a sin(2 pi f t + phi)
   std::vector<double> human_model_amplitudes_n{30.0, 12.0, 5.0};
   std::vector<double> human_model_frequencies_hz{0.5, 1.3, 2.9};
   std::vector<double> human_model_phases_rad{M_PI_2, -M_PI_2, M_PI_2};
-  double human_model_std_n = 2.0;             ///< R of the human-force model row, N
+  double human_model_std_n = 2.0;  ///< R of the human-force model row, N
 };
 
 /// Robot dynamics and noise fitted by `lucid calibrate` (attachment-agnostic model).

@@ -57,33 +57,33 @@ struct HumanForceModel {
   }
 };
 using bench::kRowFi;
-using bench::kRowXdH;
-using bench::kRowXdR;
-using bench::kRowXr;
 using bench::kRowXddH;
 using bench::kRowXddR;
+using bench::kRowXdH;
+using bench::kRowXdR;
 using bench::kRowXh;
+using bench::kRowXr;
 
 template <typename Scalar>
 struct Config {
-  Spring<Scalar> spring;            ///< the model's spring shape and nominal K (s = 1)
+  Spring<Scalar> spring;  ///< the model's spring shape and nominal K (s = 1)
   Scalar robot_mass_kg;
   Scalar human_mass_kg;
   Scalar damping_n_s_per_m;         ///< nominal c (initial value of the damping state)
   Scalar robot_friction_n_s_per_m;  ///< b_r
   Scalar dt_s;
-  Scalar acceleration_process_std;  ///< Q: unmodelled acceleration, m/s^2/sqrt(s)
-  Scalar human_force_rate_std;      ///< Q: f_h random walk, N/sqrt(s)
-  Scalar scale_rate_std;            ///< Q: s random walk, 1/sqrt(s) (0: s fixed)
-  Scalar damping_rate_std;          ///< Q: c random walk, N s/m/sqrt(s) (0: c fixed)
-  Scalar offset_rate_std;           ///< Q: f_0 random walk, N/sqrt(s) (0: f_0 fixed)
+  Scalar acceleration_process_std;   ///< Q: unmodelled acceleration, m/s^2/sqrt(s)
+  Scalar human_force_rate_std;       ///< Q: f_h random walk, N/sqrt(s)
+  Scalar scale_rate_std;             ///< Q: s random walk, 1/sqrt(s) (0: s fixed)
+  Scalar damping_rate_std;           ///< Q: c random walk, N s/m/sqrt(s) (0: c fixed)
+  Scalar offset_rate_std;            ///< Q: f_0 random walk, N/sqrt(s) (0: f_0 fixed)
   Scalar row_std[bench::kRowCount];  ///< R: std of each sensor row
   HumanForceModel<Scalar> human_model;
-  uint32_t use_bits;                ///< sensor_bit::* the filter may use
+  uint32_t use_bits;  ///< sensor_bit::* the filter may use
   Scalar initial_position_std_m;
   Scalar initial_velocity_std_m_per_s;
   Scalar initial_force_std_n;
-  Scalar initial_scale_std;         ///< P0 of s (0 with scale_rate_std 0: fixed)
+  Scalar initial_scale_std;  ///< P0 of s (0 with scale_rate_std 0: fixed)
   Scalar initial_damping_std;
   Scalar initial_offset_std;
   Scalar nis_gate_by_dof[kRowCount + 1];
@@ -136,8 +136,8 @@ class Estimator {
     const Scalar row_limit[bench::kRowCount] = {lim.position_m, lim.velocity_m_per_s, lim.acceleration_m_per_s2,
                                                 lim.position_m, lim.velocity_m_per_s, lim.acceleration_m_per_s2,
                                                 lim.force_n};
-    constexpr uint32_t kRowBit[bench::kRowCount] = {sensor_bit::kXr,  sensor_bit::kXdR,  sensor_bit::kXddR,
-                                                    sensor_bit::kXh,  sensor_bit::kXdH,  sensor_bit::kXddH,
+    constexpr uint32_t kRowBit[bench::kRowCount] = {sensor_bit::kXr, sensor_bit::kXdR, sensor_bit::kXddR,
+                                                    sensor_bit::kXh, sensor_bit::kXdH, sensor_bit::kXddH,
                                                     sensor_bit::kFi};
     typename Filter::Measurement z;
     uint32_t mask = 0;
@@ -225,7 +225,6 @@ class Estimator {
     if (!try_initialise(z, mask)) out.status |= estimate_status::kNotInitialised;
   }
 
-
  public:
   /// Continuous dynamics (parameters constant over the tick).
   Vec derivative(const Vec& x, Scalar f_r) const {
@@ -266,8 +265,8 @@ class Estimator {
     const Mat phi = Mat::Identity() + fdt + fdt2 * Scalar(0.5) + fdt2 * fdt * (Scalar(1) / Scalar(6));
     const Mat f = fdt / h;
     const Mat fq = f * qc_;
-    const Mat qd = qc_ * h + (fq + fq.transpose()) * (h * h * Scalar(0.5)) +
-                   f * qc_ * f.transpose() * (h * h * h / Scalar(3));
+    const Mat qd =
+        qc_ * h + (fq + fq.transpose()) * (h * h * Scalar(0.5)) + f * qc_ * f.transpose() * (h * h * h / Scalar(3));
     filter_.predict_linearised(x_next, phi, qd);
   }
 

@@ -30,10 +30,14 @@ struct Spring {
     const Scalar v = u / reference_m;
     const Scalar k_u0 = stiffness_n_per_m * reference_m;
     switch (shape) {
-      case SpringShape::kLinear: return stiffness_n_per_m * u;
-      case SpringShape::kCubic: return k_u0 * v * v * v;
-      case SpringShape::kQuintic: return k_u0 * v * v * v * v * v;
-      case SpringShape::kLog: return k_u0 * (v < Scalar(0) ? -std::log1p(-v) : std::log1p(v));
+      case SpringShape::kLinear:
+        return stiffness_n_per_m * u;
+      case SpringShape::kCubic:
+        return k_u0 * v * v * v;
+      case SpringShape::kQuintic:
+        return k_u0 * v * v * v * v * v;
+      case SpringShape::kLog:
+        return k_u0 * (v < Scalar(0) ? -std::log1p(-v) : std::log1p(v));
     }
     return stiffness_n_per_m * u;
   }
@@ -42,10 +46,14 @@ struct Spring {
   [[nodiscard]] Scalar slope(Scalar u) const {
     const Scalar v = u / reference_m;
     switch (shape) {
-      case SpringShape::kLinear: return stiffness_n_per_m;
-      case SpringShape::kCubic: return Scalar(3) * stiffness_n_per_m * v * v;
-      case SpringShape::kQuintic: return Scalar(5) * stiffness_n_per_m * v * v * v * v;
-      case SpringShape::kLog: return stiffness_n_per_m / (Scalar(1) + std::fabs(v));
+      case SpringShape::kLinear:
+        return stiffness_n_per_m;
+      case SpringShape::kCubic:
+        return Scalar(3) * stiffness_n_per_m * v * v;
+      case SpringShape::kQuintic:
+        return Scalar(5) * stiffness_n_per_m * v * v * v * v;
+      case SpringShape::kLog:
+        return stiffness_n_per_m / (Scalar(1) + std::fabs(v));
     }
     return stiffness_n_per_m;
   }
