@@ -335,6 +335,21 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
   number("calibration.output_lead_s", cal.output_lead_s, {0, 0.1}, "s",
          "fitted lag of the robot signals behind the force: the estimate is predicted ahead by it");
   flag("calibration.strap_enabled", cal.strap_enabled, "use the fitted strap model as a pseudo-measurement");
+  flag("calibration.regression_enabled", cal.regression_enabled,
+       "use the fitted regression of every measured signal as a pseudo-measurement of f_i");
+  flag("calibration.regression_replaces_dynamics", cal.regression_replaces_dynamics,
+       "the regression replaces the acceleration row (it contains the robot dynamics)");
+  numbers("calibration.regression_coefficients", cal.regression_coefficients, {-1e9, 1e9}, "",
+          "regression coefficients, 11 (f_r, xdd_r, xd_r, tanh, 1, p, p^2, p^3, xd_h, xdd_h, x_r - x_h)");
+  number("calibration.regression_position_mean_m", cal.regression_position_mean_m, {-1e3, 1e3}, "m",
+         "position normalisation of the regression: mean");
+  number("calibration.regression_position_scale_m", cal.regression_position_scale_m, {1e-9, 1e3, true}, "m",
+         "position normalisation of the regression: scale");
+  number("calibration.regression_position_min_m", cal.regression_position_min_m, {-1e3, 1e3}, "m",
+         "the regression clamps x_r to the training range: low end");
+  number("calibration.regression_position_max_m", cal.regression_position_max_m, {-1e3, 1e3}, "m",
+         "the regression clamps x_r to the training range: high end");
+  number("calibration.regression_std_n", cal.regression_std_n, {0, 1e5, true}, "N", "residual of the regression fit");
   number("calibration.strap_stiffness_n_per_m", cal.strap_stiffness_n_per_m, {-1e7, 1e7}, "N/m", "fitted strap K");
   number("calibration.strap_damping_n_s_per_m", cal.strap_damping_n_s_per_m, {-1e6, 1e6}, "N*s/m", "fitted strap c");
   number("calibration.strap_offset_n", cal.strap_offset_n, {-1e6, 1e6}, "N", "fitted strap offset");

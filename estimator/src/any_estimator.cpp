@@ -50,7 +50,8 @@ class AgnosticAdapter final : public AnyEstimator {
     const auto usable = [&](uint32_t bit, double v) { return (s.valid & s.fresh & bit) ? v : nan; };
     const agnostic::Sample<double> in{usable(sensor_bit::kXr, s.x_r),     usable(sensor_bit::kXdR, s.xd_r),
                                       usable(sensor_bit::kXddR, s.xdd_r), (s.valid & sensor_bit::kFr) ? s.f_r : 0.0,
-                                      usable(sensor_bit::kXh, s.x_h),     usable(sensor_bit::kXdH, s.xd_h)};
+                                      usable(sensor_bit::kXh, s.x_h),     usable(sensor_bit::kXdH, s.xd_h),
+                                      usable(sensor_bit::kXddH, s.xdd_h)};
     agnostic::Output<double> o{};
     est_.step(in, o);
     const uint32_t status = (o.rejected ? estimate_status::kRejectedSample : 0U) |

@@ -17,7 +17,7 @@ namespace {
 
 constexpr double kFriction = 40.0;  // N·s/m
 
-std::string synthetic_recording(const std::string& name) {
+std::string synthetic_recording(const std::string& name, bool human_acceleration = false) {
   SystemConfig c;
   c.loop.rate_hz = 1000.0;
   c.robot.viscous_friction_n_s_per_m = kFriction;
@@ -27,10 +27,11 @@ std::string synthetic_recording(const std::string& name) {
   plant_sim::Simulation sim(plant_sim::simulation_params(c));
   tools::CsvTable t;
   t.columns = {"t", "x_r", "v_r", "a_r", "x_h", "v_h", "f_r", "f_int"};
+  if (human_acceleration) t.columns.emplace_back("a_h");
   t.data.assign(t.columns.size(), {});
   for (int k = 0; k < 30000; ++k) {
     const auto m = sim.measure();
-    const double values[] = {sim.time_s(), m.x_r, m.xd_r, m.xdd_r, m.x_h, m.xd_h, m.f_r, m.f_i};
+    const double values[] = {sim.time_s(), m.x_r, m.xd_r, m.xdd_r, m.x_h, m.xd_h, m.f_r, m.f_i, m.xdd_h};
     for (std::size_t i = 0; i < t.columns.size(); ++i) t.data[i].push_back(values[i]);
     t.lines.push_back(static_cast<std::size_t>(k) + 2);
     const double s = sim.time_s();
@@ -73,6 +74,46 @@ TEST(LucidCli, CalibrateRecoversTheRobotAndEstimateTracksTheForce) {
   const double rmse = std::sqrt(se / 12000.0), rms = std::sqrt(st / 12000.0);
   EXPECT_LT(rmse, 0.05 * rms) << "RMSE " << rmse << " N, RMS f_i " << rms << " N";
   EXPECT_NE(t.find({"x_h"}), -1);  // inputs are kept next to the estimates
+}
+
+double holdout_rmse(const std::string& out) {
+  const auto t = tools::read_csv(out);
+  const auto& est = t.data[t.require({"f_i_est"}, out)];
+  const auto& truth = t.data[t.require({"f_int"}, out)];
+  double se = 0;
+  for (std::size_t k = 18000; k < t.rows(); ++k) se += (est[k] - truth[k]) * (est[k] - truth[k]);
+  return std::sqrt(se / static_cast<double>(t.rows() - 18000));
+}
+
+TEST(LucidCli, RegressionFindsTheStrapWhenTheHumanSideIsRecorded) {
+  // In the simulator f_i = K u + c u' exactly: with x_h, v_h and a_h recorded, the regression
+  // has the strap among its terms and beats the robot-dynamics-only calibration.
+  const std::string csv = synthetic_recording("synthetic_human.csv", true);
+  const std::string dir = ::testing::TempDir();
+  double rmse[2] = {0, 0};
+  for (int with = 0; with < 2; ++with) {
+    const std::string cal = dir + "/human_cal_" + std::to_string(with) + ".toml";
+    const std::string out = dir + "/human_out_" + std::to_string(with) + ".csv";
+    std::vector<std::string> args = {"calibrate", csv, "--train-fraction", "0.6", "-o", cal};
+    if (with == 0) args.emplace_back("--no-regression");
+    testing::ChildProcess calibrate(LUCID_EXE, args, dir + "/calibrate_human.log");
+    ASSERT_EQ(calibrate.wait(60.0), 0) << calibrate.output();
+    SystemConfig fitted;
+    ConfigSchema schema(fitted);
+    schema.apply_file(cal);
+    EXPECT_EQ(fitted.calibration.regression_enabled, with == 1);
+    if (with == 1) {
+      // f_i has several exact representations here (the strap, or f_r - m a_r - b v_r), so the
+      // coefficients are not unique: the fit residual is the check.
+      EXPECT_EQ(fitted.calibration.regression_coefficients.size(), 11U);
+      EXPECT_LT(fitted.calibration.regression_std_n, 1.0);
+    }
+    testing::ChildProcess estimate(LUCID_EXE, {"estimate", csv, "--calibration", cal, "-o", out},
+                                   dir + "/estimate_human.log");
+    ASSERT_EQ(estimate.wait(60.0), 0) << estimate.output();
+    rmse[with] = holdout_rmse(out);
+  }
+  EXPECT_LT(rmse[1], 0.5 * rmse[0]) << "regression " << rmse[1] << " N vs dynamics only " << rmse[0] << " N";
 }
 
 TEST(LucidCli, ErrorsNameTheProblem) {

@@ -39,6 +39,7 @@ const std::vector<std::string> kXddR{"xdd_r", "a_r"};
 const std::vector<std::string> kFr{"f_r"};
 const std::vector<std::string> kXh{"x_h"};
 const std::vector<std::string> kXdH{"xd_h", "v_h"};
+const std::vector<std::string> kXddH{"xdd_h", "a_h"};
 const std::vector<std::string> kFi{"f_i", "f_int"};
 
 void report_skipped(const CsvTable& t, const std::string& path) {
@@ -78,7 +79,7 @@ RunResult run_agnostic(const CsvTable& t, const lucid::SystemConfig& c, const st
   const auto& time = t.data[t.require(kTime, path)];
   const auto& xr = t.data[t.require(kXr, path)];
   const auto& fr = t.data[t.require(kFr, path)];
-  const int iv = t.find(kXdR), ia = t.find(kXddR), ixh = t.find(kXh), ivh = t.find(kXdH);
+  const int iv = t.find(kXdR), ia = t.find(kXddR), ixh = t.find(kXh), ivh = t.find(kXdH), iah = t.find(kXddH);
   if (c.calibration.strap_enabled) {
     (void)t.require(kXh, path);
     (void)t.require(kXdH, path);
@@ -100,7 +101,7 @@ RunResult run_agnostic(const CsvTable& t, const lucid::SystemConfig& c, const st
   for (std::size_t k = 0; k < t.rows(); ++k) {
     const auto col = [&](int i) { return i >= 0 ? t.data[static_cast<std::size_t>(i)][k] : nan; };
     agn::Output<double> out{};
-    est.step({xr[k], col(iv), col(ia), fr[k], col(ixh), col(ivh)}, out);
+    est.step({xr[k], col(iv), col(ia), fr[k], col(ixh), col(ivh), col(iah)}, out);
     r.f_i_est[k] = est.initialised() ? out.f_i : nan;
     r.var_f_i[k] = est.initialised() ? out.var_f_i : nan;
     if (out.rejected) ++r.rejected;
@@ -119,8 +120,74 @@ lucid::SystemConfig load_config(const std::vector<std::string>& files) {
   return c;
 }
 
+/// The regression pseudo-measurement (agnostic_model.hpp): f_i on every measured signal, fitted
+/// on the training rows. Human-side terms only when every file has x_h, xd_h and xdd_h.
+void fit_regression(const std::vector<CsvTable>& tables, const std::vector<std::string>& files, double train_fraction,
+                    double coulomb_velocity, lucid::CalibrationParams& cal) {
+  bool human = true;
+  for (const auto& t : tables) human = human && t.find(kXh) >= 0 && t.find(kXdH) >= 0 && t.find(kXddH) >= 0;
+  std::vector<int> terms = {agn::kTermFr,  agn::kTermXddR, agn::kTermXdR, agn::kTermCoulomb,
+                            agn::kTermOne, agn::kTermP,    agn::kTermP2,  agn::kTermP3};
+  if (human) terms.insert(terms.end(), {agn::kTermXdH, agn::kTermXddH, agn::kTermDeflection});
+  // Position normalisation over the training rows.
+  double sum = 0.0, sum_sq = 0.0;
+  double lo = std::numeric_limits<double>::infinity(), hi = -std::numeric_limits<double>::infinity();
+  std::size_t rows = 0;
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    const auto& x = tables[fi].data[tables[fi].require(kXr, files[fi])];
+    const auto n = static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(tables[fi].rows())));
+    for (std::size_t k = 0; k < n; ++k, ++rows) {
+      sum += x[k];
+      sum_sq += x[k] * x[k];
+      lo = std::min(lo, x[k]);
+      hi = std::max(hi, x[k]);
+    }
+  }
+  agn::Regression<double> reg{};
+  reg.position_mean_m = sum / static_cast<double>(rows);
+  reg.position_scale_m = std::max(
+      1e-6, std::sqrt(std::max(0.0, sum_sq / static_cast<double>(rows) - reg.position_mean_m * reg.position_mean_m)));
+  reg.position_min_m = lo;
+  reg.position_max_m = hi;
+  reg.coulomb_velocity_m_per_s = coulomb_velocity;
+  Eigen::MatrixXd a(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(terms.size()));
+  Eigen::VectorXd y(static_cast<Eigen::Index>(rows));
+  Eigen::Index row = 0;
+  const double nan = std::nan("");
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    const auto& t = tables[fi];
+    const auto col = [&](const std::vector<std::string>& names, std::size_t k) {
+      const int i = t.find(names);
+      return i >= 0 ? t.data[static_cast<std::size_t>(i)][k] : nan;
+    };
+    const auto n = static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(t.rows())));
+    for (std::size_t k = 0; k < n; ++k, ++row) {
+      const agn::Sample<double> s{col(kXr, k), col(kXdR, k), col(kXddR, k), col(kFr, k),
+                                  col(kXh, k), col(kXdH, k), col(kXddH, k)};
+      double phi[agn::kRegressionTerms];
+      agn::regression_basis(s, reg, phi);
+      for (std::size_t j = 0; j < terms.size(); ++j) a(row, static_cast<Eigen::Index>(j)) = phi[terms[j]];
+      y(row) = col(kFi, k);
+    }
+  }
+  const Fit fit = least_squares(a, y);
+  cal.regression_coefficients.assign(agn::kRegressionTerms, 0.0);
+  for (std::size_t j = 0; j < terms.size(); ++j) {
+    cal.regression_coefficients[static_cast<std::size_t>(terms[j])] = fit.coef(static_cast<Eigen::Index>(j));
+  }
+  cal.regression_enabled = true;
+  cal.regression_replaces_dynamics = true;
+  cal.regression_position_mean_m = reg.position_mean_m;
+  cal.regression_position_scale_m = reg.position_scale_m;
+  cal.regression_position_min_m = reg.position_min_m;
+  cal.regression_position_max_m = reg.position_max_m;
+  cal.regression_std_n = std::max(fit.residual_rms, 1e-3);
+  std::printf("  regression of f_i on %zu terms (robot dynamics, x_r polynomial%s): residual %.3f N, R^2 %.4f\n",
+              terms.size(), human ? ", human side, strap" : "; no human-side columns", fit.residual_rms, fit.r_squared);
+}
+
 int calibrate(const std::vector<std::string>& files, const std::string& out_path, double train_fraction, bool strap,
-              double coulomb_velocity) {
+              double coulomb_velocity, bool regression) {
   std::vector<CsvTable> tables;
   std::size_t total = 0;
   for (const auto& f : files) {
@@ -198,6 +265,7 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
     std::printf("  strap fit: K %.1f N/m, c %.2f N*s/m, offset %.2f N; residual %.3f N, R^2 %.4f\n", s.coef(0),
                 s.coef(1), s.coef(2), s.residual_rms, s.r_squared);
   }
+  if (regression) fit_regression(tables, files, train_fraction, coulomb_velocity, cal);
   // The robot-side signals may lag the load cell (filters, transport): fit the lead that
   // predicts the estimate ahead, on the training rows only.
   {
@@ -299,6 +367,9 @@ int main(int argc, char** argv) {
         ->check(CLI::Range(1e-5, 1.0))
         ->capture_default_str();
     cal->add_flag("--strap", strap, "also fit a linear strap (needs x_h, xd_h|v_h) and use it as a pseudo-measurement");
+    bool no_regression = false;
+    cal->add_flag("--no-regression", no_regression,
+                  "do not fit the regression of f_i on every measured signal (robot dynamics only)");
 
     std::string est_file, est_out;
     std::vector<std::string> est_cal;
@@ -313,7 +384,7 @@ int main(int argc, char** argv) {
     lucid::parse_command_line(app, argc, argv);
     if (tune.app->parsed()) return tune.run();
     if (request.app->parsed()) return request.run();
-    if (cal->parsed()) return calibrate(cal_files, cal_out, fraction, strap, coulomb_velocity);
+    if (cal->parsed()) return calibrate(cal_files, cal_out, fraction, strap, coulomb_velocity, !no_regression);
     return estimate(est_file, est_cal, est_out);
   });
 }

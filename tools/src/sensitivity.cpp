@@ -43,8 +43,8 @@ std::vector<SensitivityCondition> thesis_conditions() {
     out.push_back({"stiffness", name, [f](C& p, C&) { p.coupling.stiffness_n_per_m *= f; }});
   }
   for (const char* shape : {"cubic", "quintic", "log"}) {
-    out.push_back({"nonlinear strap", std::string(shape) + " spring",
-                   [shape](C& p, C&) { p.coupling.spring = shape; }});
+    out.push_back(
+        {"nonlinear strap", std::string(shape) + " spring", [shape](C& p, C&) { p.coupling.spring = shape; }});
   }
   // Masses (Figs. 3.18/3.19) and unmodelled damping (Fig. 3.20).
   out.push_back({"mass", "robot mass x1.2", [](C& p, C&) { p.robot.mass_kg *= 1.2; }});

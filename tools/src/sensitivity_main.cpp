@@ -60,9 +60,10 @@ int main(int argc, char** argv) {
       }
     }
 
-    std::printf("estimator RMSE of f_i per condition, N (%% of the RMS human force %.1f N); robot passive, %g s\n"
-                "simulated at %g Hz with the configured sensor noise, scored from %g s:\n\n",
-                results[0].rms_f_h_n, base.plant_sim.duration_s, base.loop.rate_hz, score_from_s);
+    std::printf(
+        "estimator RMSE of f_i per condition, N (%% of the RMS human force %.1f N); robot passive, %g s\n"
+        "simulated at %g Hz with the configured sensor noise, scored from %g s:\n\n",
+        results[0].rms_f_h_n, base.plant_sim.duration_s, base.loop.rate_hz, score_from_s);
     std::printf("| %-16s | %-28s |", "group", "condition");
     for (const auto& m : models) std::printf(" %-18s |", m.name.c_str());
     std::printf("\n|%s|%s|", std::string(18, '-').c_str(), std::string(30, '-').c_str());
@@ -89,15 +90,18 @@ int main(int argc, char** argv) {
         if (robust_worst < robust_under) ++met;
       }
     }
-    std::printf("\ngoal: in the %d conditions where a linear filter exceeds %g %%, every robust model under %g %%: "
-                "%s (%d of %d; worst robust %.2f %%)\n",
-                hard, linear_over, robust_under, met == hard ? "met" : "NOT met", met, hard, worst_robust);
-    std::printf("RESULT sensitivity conditions=%zu models=%zu hard_conditions=%d goal_met_conditions=%d "
-                "worst_robust_pct_in_hard=%.3f goal_met=%d",
-                conditions.size(), models.size(), hard, met, worst_robust, met == hard ? 1 : 0);
+    std::printf(
+        "\ngoal: in the %d conditions where a linear filter exceeds %g %%, every robust model under %g %%: "
+        "%s (%d of %d; worst robust %.2f %%)\n",
+        hard, linear_over, robust_under, met == hard ? "met" : "NOT met", met, hard, worst_robust);
+    std::printf(
+        "RESULT sensitivity conditions=%zu models=%zu hard_conditions=%d goal_met_conditions=%d "
+        "worst_robust_pct_in_hard=%.3f goal_met=%d",
+        conditions.size(), models.size(), hard, met, worst_robust, met == hard ? 1 : 0);
     for (std::size_t m = 0; m < models.size(); ++m) {
       double worst = 0.0;
-      for (std::size_t c = 0; c < conditions.size(); ++c) worst = std::max(worst, results[c * models.size() + m].percent);
+      for (std::size_t c = 0; c < conditions.size(); ++c)
+        worst = std::max(worst, results[c * models.size() + m].percent);
       std::printf(" %s_worst_pct=%.3f", models[m].name.c_str(), worst);
     }
     std::printf("\n");

@@ -142,8 +142,16 @@ struct CalibrationParams {
   double strap_damping_n_s_per_m = 0.0;            ///< fitted c, N·s/m
   double strap_offset_n = 0.0;                     ///< fitted offset (encoder and load-cell zero), N
   double strap_std_n = 10.0;                       ///< residual of the strap fit, N
-  double fit_residual_rms_n = 0.0;                 ///< report: RMS residual of the dynamics fit, N
-  int64_t fit_samples = 0;                         ///< report: samples used by the fit
+  bool regression_enabled = false;                 ///< use the fitted regression as a pseudo-measurement
+  bool regression_replaces_dynamics = true;        ///< ... instead of the acceleration row (it contains it)
+  std::vector<double> regression_coefficients = std::vector<double>(11, 0.0);  ///< theta (agnostic_model.hpp terms)
+  double regression_position_mean_m = 0.0;                                     ///< p = (x_r - mean) / scale
+  double regression_position_scale_m = 1.0;
+  double regression_position_min_m = -1e3;  ///< x_r is clamped to the training range
+  double regression_position_max_m = 1e3;
+  double regression_std_n = 10.0;   ///< residual of the regression fit, N
+  double fit_residual_rms_n = 0.0;  ///< report: RMS residual of the dynamics fit, N
+  int64_t fit_samples = 0;          ///< report: samples used by the fit
 };
 
 /// Controller process (thesis §2.2: FF + PI acceleration + PD force feedback).

@@ -8,8 +8,11 @@
 //   input u = [f_r, s_c, 1]               s_c = tanh(xd_r / v_c): smooth Coulomb direction
 //   m xdd_r = f_r - f_i - b xd_r - F_c s_c - f_0      (f_0: offset between f_r and f_i sensors)
 //   d fd_i/dt = w_f                        (force jerk noise)
-//   z = [x_r, xd_r, xdd_r, f_spring] = C x + D u
-// f_spring is an optional pseudo-measurement of f_i from a calibrated strap model.
+//   z = [x_r, xd_r, xdd_r, f_spring, f_regression] = C x + D u
+// f_spring is an optional pseudo-measurement of f_i from a calibrated strap model;
+// f_regression one from a calibrated linear-in-parameters model of every measured signal
+// (Regression below: robot dynamics, a position-dependent force, the human side and the
+// strap; `lucid calibrate` fits it by least squares on the training rows).
 
 #include <Eigen/Core>
 #include <cmath>
@@ -21,7 +24,23 @@ namespace lucid::estimator::agnostic {
 
 enum State : int { kXr = 0, kXdR, kFi, kFdI, kStateSize };
 enum InputIndex : int { kInFr = 0, kInCoulomb, kInOne, kInputSize };
-enum Row : int { kRowXr = 0, kRowXdR, kRowXddR, kRowSpring, kRowCount };
+enum Row : int { kRowXr = 0, kRowXdR, kRowXddR, kRowSpring, kRowRegression, kRowCount };
+
+/// Terms of the regression pseudo-measurement f_i = sum theta_j phi_j (p: normalised x_r).
+enum RegressionTerm : int {
+  kTermFr = 0,
+  kTermXddR,
+  kTermXdR,
+  kTermCoulomb,  ///< tanh(xd_r / v_c)
+  kTermOne,
+  kTermP,  ///< p = (x_r - mean) / scale: a position-dependent force (cogging, cable drag)
+  kTermP2,
+  kTermP3,
+  kTermXdH,
+  kTermXddH,
+  kTermDeflection,  ///< x_r - x_h (its rate is xd_r - xd_h: already in the basis)
+  kRegressionTerms
+};
 
 template <typename Scalar>
 struct Dynamics {
@@ -38,6 +57,7 @@ struct Noise {
   Scalar velocity_std_m_per_s;
   Scalar acceleration_std_m_per_s2;
   Scalar spring_std_n;                       ///< std of the strap pseudo-measurement, N
+  Scalar regression_std_n;                   ///< std of the regression pseudo-measurement, N
   Scalar acceleration_process_std_m_per_s2;  ///< (m/s^2)/sqrt(Hz)
   Scalar force_jerk_std;                     ///< N/s^2/sqrt(Hz) of the f_i random walk's rate
 };
@@ -77,11 +97,13 @@ template <typename Scalar>
   m.c.row(kRowXddR) = a.row(kXdR);  // the acceleration row with its input feed-through
   m.d.row(kRowXddR) = b.row(kXdR);
   m.c(kRowSpring, kFi) = Scalar(1);
+  m.c(kRowRegression, kFi) = Scalar(1);
   m.r.setZero();
   m.r(kRowXr, kRowXr) = n.position_std_m * n.position_std_m;
   m.r(kRowXdR, kRowXdR) = n.velocity_std_m_per_s * n.velocity_std_m_per_s;
   m.r(kRowXddR, kRowXddR) = n.acceleration_std_m_per_s2 * n.acceleration_std_m_per_s2;
   m.r(kRowSpring, kRowSpring) = n.spring_std_n * n.spring_std_n;
+  m.r(kRowRegression, kRowRegression) = n.regression_std_n * n.regression_std_n;
   return m;
 }
 
@@ -94,11 +116,43 @@ struct Strap {
   Scalar offset_n;
 };
 
+/// Regression pseudo-measurement. Terms whose coefficient is 0 are not evaluated, so their
+/// signals may be missing (NaN); a needed signal missing skips the row for that sample.
+template <typename Scalar>
+struct Regression {
+  bool enabled;
+  bool replaces_dynamics;  ///< drop the acceleration row (the regression already holds it)
+  Scalar coefficient[kRegressionTerms];
+  Scalar position_mean_m;
+  Scalar position_scale_m;
+  Scalar position_min_m;  ///< x_r is clamped to the training range: the polynomial never extrapolates
+  Scalar position_max_m;
+  Scalar coulomb_velocity_m_per_s;
+};
+
 /// One sample: the fields an exoskeleton or bench provides (NaN = not available).
 template <typename Scalar>
 struct Sample {
-  Scalar x_r, xd_r, xdd_r, f_r, x_h, xd_h;
+  Scalar x_r, xd_r, xdd_r, f_r, x_h, xd_h, xdd_h;
 };
+
+/// The regression's basis phi(sample) (host calibration and the filter share it).
+template <typename Scalar>
+void regression_basis(const Sample<Scalar>& s, const Regression<Scalar>& r, Scalar (&phi)[kRegressionTerms]) {
+  const Scalar x = s.x_r < r.position_min_m ? r.position_min_m : (s.x_r > r.position_max_m ? r.position_max_m : s.x_r);
+  const Scalar p = (x - r.position_mean_m) / r.position_scale_m;
+  phi[kTermFr] = s.f_r;
+  phi[kTermXddR] = s.xdd_r;
+  phi[kTermXdR] = s.xd_r;
+  phi[kTermCoulomb] = std::tanh(s.xd_r / r.coulomb_velocity_m_per_s);
+  phi[kTermOne] = Scalar(1);
+  phi[kTermP] = p;
+  phi[kTermP2] = p * p;
+  phi[kTermP3] = p * p * p;
+  phi[kTermXdH] = s.xd_h;
+  phi[kTermXddH] = s.xdd_h;
+  phi[kTermDeflection] = s.x_r - s.x_h;
+}
 
 template <typename Scalar>
 struct Output {
@@ -115,6 +169,7 @@ struct Config {
   Dynamics<Scalar> dynamics;
   Model<Scalar> model;
   Strap<Scalar> strap;
+  Regression<Scalar> regression;
   Scalar initial_force_std_n;
   int output_lead_steps;  ///< the robot signals lag the force: the output is predicted this far ahead
 };
@@ -149,6 +204,16 @@ class Estimator {
       const Scalar spring = c_.strap.stiffness_n_per_m * (s.x_r - s.x_h) +
                             c_.strap.damping_n_s_per_m * (s.xd_r - s.xd_h) + c_.strap.offset_n;
       use(kRowSpring, spring, Scalar(20000));
+    }
+    if (c_.regression.enabled) {
+      Scalar phi[kRegressionTerms];
+      regression_basis(s, c_.regression, phi);
+      Scalar f = Scalar(0);
+      for (int j = 0; j < kRegressionTerms; ++j) {
+        if (c_.regression.coefficient[j] != Scalar(0)) f += c_.regression.coefficient[j] * phi[j];
+      }
+      use(kRowRegression, f, Scalar(20000));  // NaN (a needed signal missing): not used
+      if (c_.regression.replaces_dynamics) mask &= ~(1U << static_cast<unsigned>(kRowXddR));
     }
     Scalar f_r = s.f_r;
     if (!ok(f_r, Scalar(20000))) {

@@ -34,8 +34,8 @@ struct SensitivityModel {
 
 struct SensitivityResult {
   double rmse_n = 0.0;
-  double rms_f_h_n = 0.0;     ///< RMS of the human force over the scored window
-  double percent = 0.0;       ///< rmse / rms_f_h * 100
+  double rms_f_h_n = 0.0;  ///< RMS of the human force over the scored window
+  double percent = 0.0;    ///< rmse / rms_f_h * 100
 };
 
 /// One open-loop run: `base` with the condition applied, the model configured; scored from
