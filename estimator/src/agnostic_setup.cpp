@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/estimator/agnostic_setup.hpp"
 
+#include "lucid/estimator/bench_setup.hpp"
+
 #include <cmath>
 #include <string>
 
@@ -34,6 +36,11 @@ agnostic::Config<double> agnostic_config(const SystemConfig& c, double dt_s) {
   cfg.regression.position_max_m = cal.regression_position_max_m;
   cfg.regression.coulomb_velocity_m_per_s = cal.coulomb_velocity_m_per_s;
   cfg.initial_force_std_n = c.estimator.initial_force_std_n;
+  for (int dof = 0; dof <= agnostic::kRowCount; ++dof) {
+    cfg.nis_gate_by_dof[dof] = c.estimator.nis_gate_probability > 0.0 && dof > 0
+                                   ? chi_square_quantile(dof, 1.0 - c.estimator.nis_gate_probability)
+                                   : 0.0;
+  }
   cfg.output_lead_steps = static_cast<int>(std::lround(cal.output_lead_s / dt_s));
   return cfg;
 }

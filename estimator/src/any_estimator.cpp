@@ -55,6 +55,7 @@ class AgnosticAdapter final : public AnyEstimator {
     agnostic::Output<double> o{};
     est_.step(in, o);
     const uint32_t status = (o.rejected ? estimate_status::kRejectedSample : 0U) |
+                            (o.gated ? estimate_status::kGatedOutlier : 0U) |
                             (est_.initialised() ? 0U : estimate_status::kNotInitialised);
     out = AnyOutput{o.f_i, o.fd_i, nan,       o.var_f_i, o.state(agnostic::kXdR), nan, nan,
                     nan,   o.nis,  o.nis_dof, status,    model_code::kAgnostic,   0,   {},

@@ -162,6 +162,7 @@ struct Output {
   Scalar nis;
   int nis_dof;
   bool rejected;  ///< a non-finite or implausible value was dropped
+  bool gated;     ///< the NIS gate rejected the update
 };
 
 template <typename Scalar>
@@ -171,7 +172,8 @@ struct Config {
   Strap<Scalar> strap;
   Regression<Scalar> regression;
   Scalar initial_force_std_n;
-  int output_lead_steps;  ///< the robot signals lag the force: the output is predicted this far ahead
+  Scalar nis_gate_by_dof[kRowCount + 1];  ///< NIS threshold per number of rows; <= 0: no gating
+  int output_lead_steps;                  ///< the robot signals lag the force: the output is predicted this far ahead
 };
 
 /// Per-sample step. No heap, no I/O.
@@ -183,6 +185,7 @@ class Estimator {
 
   void step(const Sample<Scalar>& s, Output<Scalar>& out) {
     out.rejected = false;
+    out.gated = false;
     out.nis = Scalar(0);
     out.nis_dof = 0;
     const auto ok = [](Scalar v, Scalar lim) { return std::isfinite(v) && std::fabs(v) <= lim; };
@@ -246,9 +249,12 @@ class Estimator {
     } else {
       filter_.predict(c_.model, u);
     }
-    const auto r = filter_.update(c_.model, z, u, mask);
+    int rows = 0;
+    for (uint32_t m = mask; m != 0U; m >>= 1U) rows += static_cast<int>(m & 1U);
+    const auto r = filter_.update(c_.model, z, u, mask, c_.nis_gate_by_dof[rows]);
     out.nis = r.nis;
     out.nis_dof = r.dof;
+    out.gated = r.status == UpdateStatus::kGated;
     if (!filter_.healthy(Scalar(1e12))) initialised_ = false;  // restart on the next sample
     last_u_ = u;
     write(out);
