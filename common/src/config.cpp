@@ -267,10 +267,11 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
   number("plant_sim.startup_timeout_s", c.plant_sim.startup_timeout_s, {0, 600}, "s",
          "wait this long for the first command before starting (0 = do not wait)");
   choice("estimator.model", c.estimator.model,
-         {"bench_random_walk", "agnostic", "bench_human_model", "adaptive", "nonlinear"},
+         {"bench_random_walk", "agnostic", "bench_human_model", "adaptive", "nonlinear", "robot_force"},
          "bench_random_walk: two-mass model; agnostic: f_i as a state on the calibrated robot dynamics; "
          "bench_human_model: two-mass EKF with the human-force model; adaptive: stiffness, damping and "
-         "offset as states; nonlinear: estimator.spring_model's strap, adaptive");
+         "offset as states; nonlinear: estimator.spring_model's strap, adaptive; robot_force: the robot "
+         "alone, its actuator force from x_r (and f_r) (thesis Appendix B; f_i is not estimated)");
   names("estimator.measurements", c.estimator.measurements, {"x_r", "xd_r", "xdd_r", "x_h", "xd_h", "xdd_h", "f_i"},
         "measurements the filter may use (when also valid and fresh)");
   number("estimator.position_std_m", c.estimator.position_std_m, {0, 1, true}, "m", "R: position measurement std");
@@ -313,6 +314,12 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
           "human-force model: sine frequencies");
   numbers("estimator.human_model_phases_rad", c.estimator.human_model_phases_rad, {-100, 100}, "rad",
           "human-force model: sine phases");
+  number("estimator.robot_force_jerk_std", c.estimator.robot_force_jerk_std, {0, 1e9, true}, "m/s^3/sqrt(Hz)",
+         "robot_force: Q of the jerk");
+  number("estimator.robot_force_rate_std", c.estimator.robot_force_rate_std, {0, 1e9, true}, "N/s/sqrt(Hz)",
+         "robot_force: Q of the actuator-force random walk");
+  number("estimator.robot_force_unmodelled_std_n", c.estimator.robot_force_unmodelled_std_n, {0, 1e6, true}, "N",
+         "robot_force: std of Newton's law as a pseudo-measurement (unmodelled friction)");
   number("estimator.human_model_std_n", c.estimator.human_model_std_n, {0, 1e6, true}, "N",
          "R of the human-force model row (small: trust the model)");
   choice("controller.mode", c.controller.mode, {"disabled", "ff", "ff_acc", "full"},

@@ -6,6 +6,7 @@
 #include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/estimator/bench_setup.hpp"
 #include "lucid/estimator/ekf_setup.hpp"
+#include "lucid/estimator/robot_force_filter.hpp"
 
 namespace lucid::estimator {
 
@@ -89,11 +90,48 @@ class EkfAdapter final : public AnyEstimator {
   ekf::Estimator<double> est_;
 };
 
+class RobotForceAdapter final : public AnyEstimator {
+ public:
+  explicit RobotForceAdapter(const SystemConfig& c)
+      : model_(robot_force::discrete<double>(
+            {c.robot.mass_kg, c.estimator.position_std_m, c.estimator.velocity_std_m_per_s,
+             c.estimator.acceleration_std_m_per_s2, c.estimator.force_std_n, c.estimator.robot_force_unmodelled_std_n,
+             c.estimator.robot_force_jerk_std, c.estimator.robot_force_rate_std},
+            1.0 / c.loop.rate_hz)),
+        initial_std_(c.estimator.initial_force_std_n),
+        use_bits_(measurement_bits(c.estimator.measurements) | sensor_bit::kFr),
+        est_(model_, initial_std_) {}
+  void step(const bench::Sample<double>& s, int64_t /*elapsed_ticks*/, AnyOutput& out) override {
+    const double nan = std::nan("");
+    const uint32_t usable = s.valid & s.fresh & use_bits_;
+    const auto pick = [&](uint32_t bit, double v) { return (usable & bit) ? v : nan; };
+    robot_force::Output<double> o{};
+    est_.step({pick(sensor_bit::kXr, s.x_r), pick(sensor_bit::kXdR, s.xd_r), pick(sensor_bit::kXddR, s.xdd_r),
+               pick(sensor_bit::kFr, s.f_r)},
+              o);
+    const uint32_t status = (o.rejected ? estimate_status::kRejectedSample : 0U) |
+                            (est_.initialised() ? 0U : estimate_status::kNotInitialised);
+    out = AnyOutput{nan, nan, nan, nan, o.xd_r, o.xdd_r, nan, nan, o.nis, o.nis_dof, status, model_code::kRobotForce,
+                    0,   {},  {}};
+    const Eigen::Matrix<double, robot_force::kStateSize, 1> var = est_.filter().covariance().diagonal();
+    write_state(est_.filter().state(), var, robot_force::kStateSize, out);
+  }
+  [[nodiscard]] int64_t resets() const override { return 0; }
+  void restart() override { est_ = robot_force::Estimator<double>(model_, initial_std_); }
+
+ private:
+  robot_force::Model<double> model_;
+  double initial_std_;
+  uint32_t use_bits_;
+  robot_force::Estimator<double> est_;
+};
+
 }  // namespace
 
 std::unique_ptr<AnyEstimator> make_estimator(const SystemConfig& c) {
   if (c.estimator.model == "agnostic") return std::make_unique<AgnosticAdapter>(c);
   if (is_ekf_model(c.estimator.model)) return std::make_unique<EkfAdapter>(c);
+  if (c.estimator.model == "robot_force") return std::make_unique<RobotForceAdapter>(c);
   return std::make_unique<BenchAdapter>(c);
 }
 

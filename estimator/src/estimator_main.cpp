@@ -63,6 +63,7 @@ void fill_estimate(const AnyOutput& o, lucid::estimate_t& e) {
 static_assert(lucid::estimate_t::MODEL_BENCH_RANDOM_WALK == lucid::estimator::model_code::kBenchRandomWalk &&
                   lucid::estimate_t::MODEL_AGNOSTIC == lucid::estimator::model_code::kAgnostic &&
                   lucid::estimate_t::MODEL_EKF == lucid::estimator::model_code::kEkf &&
+                  lucid::estimate_t::MODEL_ROBOT_FORCE == lucid::estimator::model_code::kRobotForce &&
                   lucid::estimator::kMaxStates == 12,
               "model codes or state size of the cores and of estimate_t differ");
 

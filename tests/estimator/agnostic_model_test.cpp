@@ -38,7 +38,8 @@ Run run(double gate_probability, bool outlier) {
     agnostic::Output<double> out{};
     est.step({m.x_r, m.xd_r, acc, m.f_r, m.x_h, m.xd_h, m.xdd_h}, out);
     if (out.gated) ++r.gated;
-    if (k > 10000 && k < 10200) r.max_jump_after_outlier = std::max(r.max_jump_after_outlier, std::fabs(out.f_i - truth.out.f_i));
+    if (k > 10000 && k < 10200)
+      r.max_jump_after_outlier = std::max(r.max_jump_after_outlier, std::fabs(out.f_i - truth.out.f_i));
     if (k > 5000) {
       se += (out.f_i - truth.out.f_i) * (out.f_i - truth.out.f_i);
       ++n;

@@ -122,6 +122,10 @@ struct EstimatorParams {
   std::vector<double> human_model_frequencies_hz{0.5, 1.3, 2.9};
   std::vector<double> human_model_phases_rad{M_PI_2, -M_PI_2, M_PI_2};
   double human_model_std_n = 2.0;  ///< R of the human-force model row, N
+  // robot_force (thesis Appendix B: the robot alone, its actuator force estimated)
+  double robot_force_jerk_std = 10.0;         ///< Q: m/s^3/sqrt(Hz)
+  double robot_force_rate_std = 100.0;        ///< Q: N/s/sqrt(Hz)
+  double robot_force_unmodelled_std_n = 5.0;  ///< std of the Newton pseudo-row (friction), N
 };
 
 /// Robot dynamics and noise fitted by `lucid calibrate` (attachment-agnostic model).

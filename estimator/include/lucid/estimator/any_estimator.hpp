@@ -17,6 +17,7 @@ namespace model_code {
 constexpr int8_t kBenchRandomWalk = 1;
 constexpr int8_t kAgnostic = 2;
 constexpr int8_t kEkf = 3;
+constexpr int8_t kRobotForce = 4;
 }  // namespace model_code
 
 constexpr int kMaxStates = 12;
