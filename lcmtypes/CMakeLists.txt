@@ -27,6 +27,11 @@ add_dependencies(lucid_lcmtypes lucid_lcmtypes_cpp)
 # SYSTEM: generated code is not held to lucid's warning flags.
 target_include_directories(lucid_lcmtypes SYSTEM INTERFACE "${gen_dir}/cpp")
 target_link_libraries(lucid_lcmtypes INTERFACE PkgConfig::LCM)
+# LCM 1.3.1's lcm_coretypes.h decodes a double through an int64_t pointer (a strict-aliasing
+# violation). At -O2 GCC may then drop the stores: `lucid estimate LOG` read every double of
+# sensor_sample_t as 0 until this flag (tests/tools/lcm_log_test.cpp caught it). Every target
+# that encodes or decodes lucid types gets it.
+target_compile_options(lucid_lcmtypes INTERFACE -fno-strict-aliasing)
 
 # Java jar for lcm-spy (scripts/spy puts it on the class path).
 find_package(Java COMPONENTS Development)

@@ -43,8 +43,9 @@ lucid_gtest(closed_loop_test
   LIBS lucid::closed_loop lucid::plant_sim_setup lucid::controller_setup)
 
 lucid_gtest(tools_test
-  SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp tools/controller_cli_test.cpp testing/process.cpp
-  LIBS lucid::csv lucid::plant_sim_setup
+  SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp tools/controller_cli_test.cpp tools/lcm_log_test.cpp
+          testing/process.cpp
+  LIBS lucid::csv lucid::plant_sim_setup lucid::estimator_setup lucid::lcmtypes
   DEFINITIONS LUCID_EXE="$<TARGET_FILE:lucid>" LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(tools_test lucid)
 

@@ -19,7 +19,7 @@ target_link_libraries(lucid_lcm_queue_shim PRIVATE PkgConfig::LCM ${CMAKE_DL_LIB
 set_target_properties(lucid_lcm_queue_shim PROPERTIES OUTPUT_NAME lucid_lcm_queue_shim)
 
 # Offline tools: `lucid calibrate`, `lucid estimate`.
-add_library(lucid_csv STATIC src/csv.cpp)
+add_library(lucid_csv STATIC src/csv.cpp src/lcm_log.cpp)
 add_library(lucid::csv ALIAS lucid_csv)
 target_include_directories(lucid_csv PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_csv PUBLIC lucid::common PRIVATE lucid::build_flags)

@@ -54,9 +54,7 @@ TEST(RobotForceFilter, EstimatesTheActuatorForceFromThePositionAlone) {
   EXPECT_LT(rmse, 3.0) << "of a " << std::hypot(kF1, kF2) / std::sqrt(2.0) << " N RMS force";
 }
 
-TEST(RobotForceFilter, AForceSensorHelps) {
-  EXPECT_LT(run(true), 0.8 * run(false));
-}
+TEST(RobotForceFilter, AForceSensorHelps) { EXPECT_LT(run(true), 0.8 * run(false)); }
 
 TEST(RobotForceFilter, RejectsANonFiniteForceSample) {
   double rejected = 0;

@@ -123,7 +123,8 @@ void write_csv(const std::string& path, const CsvTable& table) {
     std::fprintf(f, "%s%s", i ? "," : "", table.columns[i].c_str());
   std::fputc('\n', f);
   for (std::size_t r = 0; r < table.rows(); ++r) {
-    for (std::size_t i = 0; i < table.columns.size(); ++i) std::fprintf(f, "%s%.9g", i ? "," : "", table.data[i][r]);
+    for (std::size_t i = 0; i < table.columns.size(); ++i)
+      std::fprintf(f, "%s%.17g", i ? "," : "", table.data[i][r]);  // lossless
     std::fputc('\n', f);
   }
   if (std::fclose(f) != 0) throw ConfigError("error writing '" + path + "'");

@@ -19,11 +19,18 @@
 #include <fstream>
 #include <limits>
 
+#include <lucid/sensor_sample_t.hpp>
+#include <lucid/sim_truth_t.hpp>
+#include <map>
 #include "commands.hpp"
 #include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
+
+#include "lucid/common/seq_tracker.hpp"
 #include "lucid/estimator/agnostic_setup.hpp"
+#include "lucid/estimator/any_estimator.hpp"
 #include "lucid/tools/csv.hpp"
+#include "lucid/tools/lcm_log.hpp"
 
 namespace {
 
@@ -319,7 +326,106 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
   return 0;
 }
 
-int estimate(const std::string& path, const std::vector<std::string>& calibration_files, const std::string& out_path) {
+bool is_lcm_log(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return false;
+  unsigned char b[4] = {0, 0, 0, 0};
+  const bool magic = std::fread(b, 1, 4, f) == 4 && b[0] == 0xED && b[1] == 0xA1 && b[2] == 0xDA && b[3] == 0x01;
+  std::fclose(f);
+  return magic;
+}
+
+/// The configured estimator (any model) over the SENSOR events of an LCM log.
+int estimate_log(const std::string& path, const std::vector<std::string>& config_files, const std::string& out_path,
+                 const std::string& prefix) {
+  const lucid::SystemConfig c = load_config(config_files);
+  const auto est = lucid::estimator::make_estimator(c);
+  lucid::tools::LogReader log(path);
+  lucid::tools::LogEvent ev;
+  CsvTable t;
+  t.columns = {"t",    "seq",   "x_r", "xd_r",    "xdd_r",   "f_r",     "x_h",
+               "xd_h", "xdd_h", "f_i", "f_i_est", "var_f_i", "f_i_true"};
+  t.data.assign(t.columns.size(), {});
+  std::map<int64_t, double> truth;  // SIM_TRUTH f_i by seq
+  std::map<std::string, int64_t> other_channels;
+  std::vector<std::string> problems;
+  lucid::SeqTracker seqs;
+  lucid::estimator::AnyOutput out{};
+  int64_t first_utime = 0, previous_seq = 0, undecodable = 0;
+  const double nan = std::nan("");
+  const auto start = std::chrono::steady_clock::now();
+  while (log.next(ev)) {
+    const int len = static_cast<int>(ev.data.size());
+    if (ev.channel == prefix + "SENSOR") {
+      lucid::sensor_sample_t s{};
+      if (s.decode(ev.data.data(), 0, len) < 0) {
+        if (++undecodable <= 5) {
+          problems.push_back("event " + std::to_string(ev.number) + " (byte " + std::to_string(ev.offset) +
+                             "): SENSOR does not decode as lucid.sensor_sample_t (type fingerprint or length)");
+        }
+        continue;
+      }
+      const auto r = seqs.observe(s.seq);
+      if (r == lucid::SeqTracker::Result::kDuplicate || r == lucid::SeqTracker::Result::kOutOfOrder) continue;
+      if (t.rows() == 0) first_utime = s.sample_utime;
+      const int64_t elapsed = t.rows() == 0 ? 1 : s.seq - previous_seq;
+      previous_seq = s.seq;
+      est->step({s.x_r, s.xd_r, s.xdd_r, s.f_r, s.x_h, s.xd_h, s.xdd_h, s.f_i, static_cast<uint32_t>(s.valid),
+                 static_cast<uint32_t>(s.fresh)},
+                elapsed, out);
+      const auto valid = [&](int32_t bit, double v) { return (s.valid & bit) ? v : nan; };
+      const double row[] = {static_cast<double>(s.sample_utime - first_utime) * 1e-6,
+                            static_cast<double>(s.seq),
+                            valid(lucid::sensor_sample_t::X_R, s.x_r),
+                            valid(lucid::sensor_sample_t::XD_R, s.xd_r),
+                            valid(lucid::sensor_sample_t::XDD_R, s.xdd_r),
+                            valid(lucid::sensor_sample_t::F_R, s.f_r),
+                            valid(lucid::sensor_sample_t::X_H, s.x_h),
+                            valid(lucid::sensor_sample_t::XD_H, s.xd_h),
+                            valid(lucid::sensor_sample_t::XDD_H, s.xdd_h),
+                            valid(lucid::sensor_sample_t::F_I, s.f_i),
+                            out.f_i,
+                            out.var_f_i,
+                            nan};
+      for (std::size_t i = 0; i < t.columns.size(); ++i) t.data[i].push_back(row[i]);
+      t.lines.push_back(static_cast<std::size_t>(ev.number));
+    } else if (ev.channel == prefix + "SIM_TRUTH") {
+      lucid::sim_truth_t tr{};
+      if (tr.decode(ev.data.data(), 0, len) >= 0) truth[tr.seq] = tr.f_i;
+    } else {
+      ++other_channels[ev.channel];
+    }
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (t.rows() == 0) {
+    throw ConfigError("estimate: " + path + " has no decodable " + prefix + "SENSOR events (" +
+                      std::to_string(log.events()) + " events read)");
+  }
+  auto& truth_col = t.data.back();
+  for (std::size_t k = 0; k < t.rows(); ++k) {
+    const auto it = truth.find(static_cast<int64_t>(t.data[1][k]));
+    if (it != truth.end()) truth_col[k] = it->second;
+  }
+  lucid::tools::write_csv(out_path, t);
+  for (const auto& p : log.problems()) std::fprintf(stderr, "lucid estimate: %s: %s\n", path.c_str(), p.c_str());
+  for (const auto& p : problems) std::fprintf(stderr, "lucid estimate: %s: %s\n", path.c_str(), p.c_str());
+  if (undecodable > 5)
+    std::fprintf(stderr, "lucid estimate: %lld undecodable SENSOR events in all\n",
+                 static_cast<long long>(undecodable));
+  std::string others;
+  for (const auto& [ch, n] : other_channels) others += " " + ch + "(" + std::to_string(n) + ")";
+  std::printf(
+      "lucid estimate: %s: %zu samples (%lld lost, %lld duplicates), model %s, %.0f samples/s; other "
+      "channels:%s; wrote %s\n",
+      path.c_str(), t.rows(), static_cast<long long>(seqs.lost()), static_cast<long long>(seqs.duplicates()),
+      c.estimator.model.c_str(), static_cast<double>(t.rows()) / std::max(seconds, 1e-9),
+      others.empty() ? " none" : others.c_str(), out_path.c_str());
+  return 0;
+}
+
+int estimate(const std::string& path, const std::vector<std::string>& calibration_files, const std::string& out_path,
+             const std::string& prefix) {
+  if (is_lcm_log(path)) return estimate_log(path, calibration_files, out_path, prefix);
   const lucid::SystemConfig c = load_config(calibration_files);
   if (c.estimator.model != "agnostic") {
     throw ConfigError("estimate: estimator.model = \"" + c.estimator.model +
@@ -374,10 +480,14 @@ int main(int argc, char** argv) {
     std::string est_file, est_out;
     std::vector<std::string> est_cal;
     auto* est = app.add_subcommand("estimate", "run the calibrated estimator over a CSV recording");
-    est->add_option("file", est_file, "CSV recording (t, x_r, xd_r|v_r, xdd_r|a_r, f_r)")
+    std::string est_prefix;
+    est->add_option("--channel-prefix", est_prefix, "LCM log: the channel prefix of the run");
+    est->add_option("file", est_file,
+                    "CSV recording (t, x_r, xd_r|v_r, xdd_r|a_r, f_r), or an LCM log (its SENSOR events; any "
+                    "estimator.model of the --calibration/config files)")
         ->required()
         ->check(CLI::ExistingFile);
-    est->add_option("--calibration", est_cal, "calibration TOML(s) from lucid calibrate")
+    est->add_option("--calibration", est_cal, "calibration TOML(s) from lucid calibrate, or config TOML(s) for a log")
         ->required()
         ->check(CLI::ExistingFile);
     est->add_option("-o,--output", est_out, "CSV to write (inputs + f_i_est, var_f_i)")->required();
@@ -385,6 +495,6 @@ int main(int argc, char** argv) {
     if (tune.app->parsed()) return tune.run();
     if (request.app->parsed()) return request.run();
     if (cal->parsed()) return calibrate(cal_files, cal_out, fraction, strap, coulomb_velocity, !no_regression);
-    return estimate(est_file, est_cal, est_out);
+    return estimate(est_file, est_cal, est_out, est_prefix);
   });
 }

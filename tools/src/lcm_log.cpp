@@ -1,0 +1,93 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/tools/lcm_log.hpp"
+
+#include <array>
+#include <stdexcept>
+
+namespace lucid::tools {
+
+namespace {
+constexpr uint32_t kSync = 0xEDA1DA01U;
+constexpr int32_t kMaxChannel = 256;           // LCM's own limit is 63; be generous
+constexpr int32_t kMaxData = 256 * 1024 * 1024;  // 256 MiB
+
+uint32_t be32(const uint8_t* p) {
+  return (uint32_t{p[0]} << 24U) | (uint32_t{p[1]} << 16U) | (uint32_t{p[2]} << 8U) | uint32_t{p[3]};
+}
+int64_t be64(const uint8_t* p) {
+  return static_cast<int64_t>((uint64_t{be32(p)} << 32U) | uint64_t{be32(p + 4)});
+}
+}  // namespace
+
+LogReader::LogReader(const std::string& path) : path_(path) {
+  file_ = std::fopen(path.c_str(), "rb");
+  if (file_ == nullptr) throw std::runtime_error("cannot open LCM log '" + path + "'");
+}
+
+LogReader::~LogReader() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+bool LogReader::read_exact(void* buf, std::size_t n) {
+  const std::size_t got = std::fread(buf, 1, n, file_);
+  offset_ += static_cast<int64_t>(got);
+  return got == n;
+}
+
+bool LogReader::next(LogEvent& event) {
+  for (;;) {
+    const int64_t start = offset_;
+    std::array<uint8_t, 4> sync{};
+    if (!read_exact(sync.data(), 4)) {
+      if (offset_ != start) problems_.push_back("byte " + std::to_string(start) + ": file ends inside a sync word");
+      return false;
+    }
+    if (be32(sync.data()) != kSync) {
+      // Scan byte by byte for the next sync word.
+      uint32_t window = be32(sync.data());
+      int64_t skipped = 0;
+      int c = 0;
+      while ((c = std::fgetc(file_)) != EOF) {
+        ++offset_;
+        ++skipped;
+        window = (window << 8U) | static_cast<uint32_t>(c);
+        if (window == kSync) break;
+      }
+      problems_.push_back("byte " + std::to_string(start) + ": bad sync word, skipped " + std::to_string(skipped) +
+                          (c == EOF ? " bytes to the end of the file" : " bytes to the next event"));
+      if (c == EOF) return false;
+    }
+    const int64_t event_start = offset_ - 4;
+    std::array<uint8_t, 24> header{};
+    if (!read_exact(header.data(), header.size())) {
+      problems_.push_back("byte " + std::to_string(event_start) + ": file ends inside an event header (cut log)");
+      return false;
+    }
+    const int64_t number = be64(header.data());
+    const int64_t timestamp = be64(header.data() + 8);
+    const auto channel_len = static_cast<int32_t>(be32(header.data() + 16));
+    const auto data_len = static_cast<int32_t>(be32(header.data() + 20));
+    if (channel_len <= 0 || channel_len > kMaxChannel || data_len < 0 || data_len > kMaxData) {
+      problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) +
+                          " has implausible lengths (channel " + std::to_string(channel_len) + ", data " +
+                          std::to_string(data_len) + "): skipped to the next sync word");
+      continue;  // the next iteration scans for a sync word from here
+    }
+    event.channel.assign(static_cast<std::size_t>(channel_len), '\0');
+    event.data.resize(static_cast<std::size_t>(data_len));
+    if (!read_exact(event.channel.data(), event.channel.size()) ||
+        !read_exact(event.data.data(), event.data.size())) {
+      problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) + " on '" +
+                          event.channel + "' is cut off by the end of the file (" + std::to_string(data_len) +
+                          " data bytes expected)");
+      return false;
+    }
+    event.number = number;
+    event.timestamp_us = timestamp;
+    event.offset = event_start;
+    ++events_;
+    return true;
+  }
+}
+
+}  // namespace lucid::tools
