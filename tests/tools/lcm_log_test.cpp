@@ -152,7 +152,8 @@ TEST(LcmLog, AWrongTypeOnSensorIsNamedAndSkipped) {
     }
   }
   const std::string out = ::testing::TempDir() + "/wrongtype.csv";
-  testing::ChildProcess p(LUCID_EXE, {"estimate", path, "--calibration", LUCID_SOURCE_DIR "/config/bench.toml", "-o", out},
+  testing::ChildProcess p(LUCID_EXE,
+                          {"estimate", path, "--calibration", LUCID_SOURCE_DIR "/config/bench.toml", "-o", out},
                           ::testing::TempDir() + "/wrongtype.log");
   ASSERT_EQ(p.wait(60.0), 0) << p.output();
   EXPECT_NE(p.output().find("SENSOR does not decode as lucid.sensor_sample_t"), std::string::npos) << p.output();

@@ -8,15 +8,13 @@ namespace lucid::tools {
 
 namespace {
 constexpr uint32_t kSync = 0xEDA1DA01U;
-constexpr int32_t kMaxChannel = 256;           // LCM's own limit is 63; be generous
+constexpr int32_t kMaxChannel = 256;             // LCM's own limit is 63; be generous
 constexpr int32_t kMaxData = 256 * 1024 * 1024;  // 256 MiB
 
 uint32_t be32(const uint8_t* p) {
   return (uint32_t{p[0]} << 24U) | (uint32_t{p[1]} << 16U) | (uint32_t{p[2]} << 8U) | uint32_t{p[3]};
 }
-int64_t be64(const uint8_t* p) {
-  return static_cast<int64_t>((uint64_t{be32(p)} << 32U) | uint64_t{be32(p + 4)});
-}
+int64_t be64(const uint8_t* p) { return static_cast<int64_t>((uint64_t{be32(p)} << 32U) | uint64_t{be32(p + 4)}); }
 }  // namespace
 
 LogReader::LogReader(const std::string& path) : path_(path) {
@@ -75,8 +73,7 @@ bool LogReader::next(LogEvent& event) {
     }
     event.channel.assign(static_cast<std::size_t>(channel_len), '\0');
     event.data.resize(static_cast<std::size_t>(data_len));
-    if (!read_exact(event.channel.data(), event.channel.size()) ||
-        !read_exact(event.data.data(), event.data.size())) {
+    if (!read_exact(event.channel.data(), event.channel.size()) || !read_exact(event.data.data(), event.data.size())) {
       problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) + " on '" +
                           event.channel + "' is cut off by the end of the file (" + std::to_string(data_len) +
                           " data bytes expected)");
