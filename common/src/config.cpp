@@ -246,6 +246,12 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "IMU acceleration noise std");
   number("sensors.force_noise_n", c.sensors.force_noise_n, {0, 1000}, "N", "load cell noise std");
   number("sensors.delay_s", c.sensors.delay_s, {0, 1}, "s", "measurement delay of every channel");
+  number("sensors.position_delay_s", c.sensors.position_delay_s, {0, 0.0128}, "s",
+         "extra delay of x_r and x_h (on top of delay_s)");
+  number("sensors.velocity_delay_s", c.sensors.velocity_delay_s, {0, 0.0128}, "s", "extra delay of xd_r and xd_h");
+  number("sensors.acceleration_delay_s", c.sensors.acceleration_delay_s, {0, 0.0128}, "s",
+         "extra delay of xdd_r and xdd_h (the IMUs)");
+  number("sensors.force_delay_s", c.sensors.force_delay_s, {0, 0.0128}, "s", "extra delay of f_i (the load cell)");
   flag("sensors.load_cell_fitted", c.sensors.load_cell_fitted, "a load cell measures f_i");
   flag("sensors.human_sensors_fitted", c.sensors.human_sensors_fitted, "human-side encoder and IMU are fitted");
   number("human_force.offset_n", c.human_force.offset_n, {-1e4, 1e4}, "N", "constant human force");
@@ -292,6 +298,14 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "outlier gate: an update whose NIS has a tail probability below this is rejected (0 = off)");
   number("estimator.measurement_delay_s", c.estimator.measurement_delay_s, {0, 0.1}, "s",
          "known delay of every measurement: the estimate is predicted ahead by it");
+  number("estimator.position_delay_s", c.estimator.position_delay_s, {0, 0.0128}, "s",
+         "known extra delay of x_r, x_h: each such row is mapped back to the state of then (bench model)");
+  number("estimator.velocity_delay_s", c.estimator.velocity_delay_s, {0, 0.0128}, "s",
+         "known extra delay of xd_r, xd_h (bench model)");
+  number("estimator.acceleration_delay_s", c.estimator.acceleration_delay_s, {0, 0.0128}, "s",
+         "known extra delay of xdd_r, xdd_h (bench model)");
+  number("estimator.force_delay_s", c.estimator.force_delay_s, {0, 0.0128}, "s",
+         "known extra delay of f_i (bench model)");
   choice("estimator.spring_model", c.estimator.spring_model, {"linear", "cubic", "quintic", "log"},
          "the strap shape the \"nonlinear\" model assumes (u0 = coupling.spring_reference_m)");
   number("estimator.stiffness_scale_rate_std", c.estimator.stiffness_scale_rate_std, {0, 100}, "1/sqrt(s)",

@@ -73,6 +73,31 @@ bench::Config<double> bench_config(const SystemConfig& c) {
   out.max_prediction_ticks = static_cast<int>(c.estimator.stale_after_s * c.loop.rate_hz) + 1;
   out.output_lead_ticks = static_cast<int>(std::lround(c.estimator.measurement_delay_s * c.loop.rate_hz));
   out.limits = bench::Limits<double>{};
+  // Known per-row delays: map each late row back to the state of then (bench_estimator.hpp).
+  const auto& e = c.estimator;
+  const double group_delay_s[bench::kRowCount] = {e.position_delay_s,     e.velocity_delay_s, e.acceleration_delay_s,
+                                                  e.position_delay_s,     e.velocity_delay_s, e.acceleration_delay_s,
+                                                  e.force_delay_s};
+  const Eigen::Matrix<double, bench::kStateSize, bench::kStateSize> a_inv = out.model.a.inverse();
+  out.delayed_c = out.model.c;
+  out.history_gain.setZero();
+  for (int j = 0; j < bench::kRowCount; ++j) {
+    const long d = std::lround(group_delay_s[j] * c.loop.rate_hz);
+    if (d > bench::kMaxRowDelay) {
+      throw ConfigError("estimator per-row delay of " + std::to_string(d) + " ticks exceeds the " +
+                        std::to_string(bench::kMaxRowDelay) + " the core compensates (loop.rate_hz " +
+                        std::to_string(c.loop.rate_hz) + ")");
+    }
+    out.row_delay_ticks[j] = static_cast<int>(d);
+    Eigen::Matrix<double, 1, bench::kStateSize> row = out.model.c.row(j);  // C_j A^-m, m = 0..d
+    for (long m = 1; m <= d; ++m) {
+      row = row * a_inv;
+      // u_{k-i} with i = d - m enters as -C_j A^-(d-i) B = -C_j A^-m B.
+      out.history_gain(j, static_cast<Eigen::Index>(d - m)) = -(row * out.model.b)(0, 0);
+    }
+    out.delayed_c.row(j) = row;
+    out.history_gain(j, static_cast<Eigen::Index>(d)) += out.model.d(j, 0);
+  }
   return out;
 }
 

@@ -88,6 +88,9 @@ bench::Config<fw_real> make_config() {
   c.max_prediction_ticks = 11;
   c.output_lead_ticks = 0;
   c.limits = bench::Limits<fw_real>{};
+  for (int& d : c.row_delay_ticks) d = 0;  // no per-row delays: the plain update
+  c.delayed_c = c.model.c;
+  c.history_gain.setZero();
   return c;
 }
 

@@ -26,6 +26,10 @@ SimulationParams simulation_params(const SystemConfig& c) {
   p.sensors.acceleration_noise_m_per_s2 = c.sensors.acceleration_noise_m_per_s2;
   p.sensors.force_noise_n = c.sensors.force_noise_n;
   p.sensors.delay_s = c.sensors.delay_s;
+  p.sensors.position_delay_s = c.sensors.position_delay_s;
+  p.sensors.velocity_delay_s = c.sensors.velocity_delay_s;
+  p.sensors.acceleration_delay_s = c.sensors.acceleration_delay_s;
+  p.sensors.force_delay_s = c.sensors.force_delay_s;
   p.sensors.load_cell_fitted = c.sensors.load_cell_fitted;
   p.sensors.human_sensors_fitted = c.sensors.human_sensors_fitted;
   p.sensors.seed = static_cast<uint64_t>(c.plant_sim.seed);

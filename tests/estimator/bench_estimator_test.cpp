@@ -63,6 +63,22 @@ TEST(BenchEstimator, AccurateOnTheNominalBench) {
   EXPECT_LT(r.max_abs_error_n, 1.0);
 }
 
+TEST(BenchEstimator, KnownPerChannelDelaysAreCompensated) {
+  // Thesis Figs. 3.10/3.11: a late acceleration hurts most. IMUs 10 ms late, encoders 2 ms.
+  SystemConfig late;
+  late.sensors.acceleration_delay_s = 0.010;
+  late.sensors.position_delay_s = 0.002;
+  SystemConfig compensated = late;
+  compensated.estimator.acceleration_delay_s = 0.010;
+  compensated.estimator.position_delay_s = 0.002;
+  const auto ideal = run(SystemConfig{}, 6.0);
+  const auto uncompensated = run(late, 6.0);
+  const auto fixed = run(compensated, 6.0);
+  EXPECT_LT(fixed.rmse_n, 0.5 * uncompensated.rmse_n)
+      << "compensated " << fixed.rmse_n << " N, uncompensated " << uncompensated.rmse_n << " N";
+  EXPECT_LT(fixed.rmse_n, 2.0 * ideal.rmse_n + 0.05) << "ideal " << ideal.rmse_n << " N";
+}
+
 TEST(BenchEstimator, ExoskeletonCaseWithoutHumanPositionOrLoadCell) {
   // No x_h, no xd_h: only the robot's encoder, velocity and both IMUs.
   SystemConfig c;

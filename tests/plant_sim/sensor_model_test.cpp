@@ -85,6 +85,37 @@ TEST(SensorModel, DelayShiftsByWholeTicks) {
   }
 }
 
+TEST(SensorModel, PerChannelDelaysShiftOnlyTheirChannels) {
+  SensorParams p;
+  p.delay_s = 2.0 / p.loop_rate_hz;
+  p.acceleration_delay_s = 5.0 / p.loop_rate_hz;  // the IMUs 5 ticks later still
+  p.position_delay_s = 1.0 / p.loop_rate_hz;
+  p.imu_rate_hz = p.loop_rate_hz;  // a fresh IMU sample every tick
+  p.velocity_noise_m_per_s = 0.0;
+  p.acceleration_noise_m_per_s2 = 0.0;
+  p.encoder_resolution_m = 0.0;
+  SensorModel m(p);
+  for (int k = 0; k < 20; ++k) {
+    TrueSignals t{k * 1.0, k * 10.0, k * 100.0, k * 1000.0, -k * 1.0, -k * 10.0, -k * 100.0, k * 0.5};
+    const auto s = m.measure(t);
+    if (k >= 3) {
+      EXPECT_DOUBLE_EQ(s.x_r, k - 3.0) << k;  // 2 + 1 ticks
+    }
+    if (k >= 2) {
+      EXPECT_DOUBLE_EQ(s.xd_r, (k - 2) * 10.0) << k;
+      EXPECT_DOUBLE_EQ(s.f_r, (k - 2) * 1000.0) << k;  // the input: the common delay only
+    }
+    if (k >= 7) {
+      EXPECT_DOUBLE_EQ(s.xdd_r, (k - 7) * 100.0) << k;  // 2 + 5 ticks
+      EXPECT_DOUBLE_EQ(s.xdd_h, -(k - 7) * 100.0) << k;
+      EXPECT_TRUE(s.fresh & sensor_bit::kXddR);
+    } else if (k >= 2) {
+      EXPECT_FALSE(s.fresh & sensor_bit::kXddR) << k;  // not yet arrived: not fresh
+      EXPECT_TRUE(s.fresh & sensor_bit::kXdR) << k;
+    }
+  }
+}
+
 TEST(SensorModel, UnfittedSensorsAreInvalidAndNan) {
   SensorParams p;
   p.load_cell_fitted = false;

@@ -68,6 +68,10 @@ struct SensorParams {
   double acceleration_noise_m_per_s2 = 0.05;  ///< IMU noise std, m/s^2
   double force_noise_n = 0.5;                 ///< load cell noise std, N
   double delay_s = 0.0;                       ///< measurement delay of every channel, s
+  double position_delay_s = 0.0;              ///< extra delay of x_r, x_h, s
+  double velocity_delay_s = 0.0;              ///< extra delay of xd_r, xd_h, s
+  double acceleration_delay_s = 0.0;          ///< extra delay of xdd_r, xdd_h (IMUs), s
+  double force_delay_s = 0.0;                 ///< extra delay of f_i (load cell), s
   bool load_cell_fitted = true;               ///< the bench has a load cell in the coupling
   bool human_sensors_fitted = true;           ///< x_h, xd_h, xdd_h are measured
 };
@@ -108,6 +112,10 @@ struct EstimatorParams {
   double stale_after_s = 0.002;                     ///< input older than this is flagged stale, s
   double nis_gate_probability = 0.0;                ///< reject updates with NIS beyond this tail probability (0 = off)
   double measurement_delay_s = 0.0;                 ///< known delay of the measurements: compensated, s
+  double position_delay_s = 0.0;      ///< known extra delay of x_r, x_h: compensated per row, s
+  double velocity_delay_s = 0.0;      ///< ... of xd_r, xd_h, s
+  double acceleration_delay_s = 0.0;  ///< ... of xdd_r, xdd_h, s
+  double force_delay_s = 0.0;         ///< ... of f_i, s
   // EKF models (bench_human_model, adaptive, nonlinear)
   std::string spring_model = "linear";           ///< the "nonlinear" model's spring shape
   double stiffness_scale_rate_std = 0.5;         ///< Q: random walk of the stiffness scale s, 1/sqrt(s)

@@ -43,10 +43,19 @@ struct Limits {
   Scalar max_variance = Scalar(1e12);  ///< any state variance above: diverged
 };
 
+/// Longest known per-row delay the core compensates, ticks.
+constexpr int kMaxRowDelay = 64;
+
 template <typename Scalar>
 struct Config {
   Physical<Scalar> physical;
   Model<Scalar> model;
+  /// Known extra delay of each row, ticks (0: none). A row d ticks late measures the state of
+  /// then: z_j = C_j x_{k-d} + D_j u_{k-d}, and x_{k-d} = A^-d x_k - sum_{i<d} A^-(d-i) B u_{k-i}.
+  /// The core keeps the inputs of the last kMaxRowDelay ticks; the host precomputes the rest.
+  int row_delay_ticks[kRowCount];
+  Eigen::Matrix<Scalar, kRowCount, kStateSize> delayed_c;          ///< C_j A^-d_j (= C_j when d_j = 0)
+  Eigen::Matrix<Scalar, kRowCount, kMaxRowDelay + 1> history_gain;  ///< coefficient of u_{k-i}, i = 0..d_j
   uint32_t use_bits;                      ///< sensor_bit::* the filter may use
   Scalar initial_position_std_m;          ///< P0 for unmeasured positions
   Scalar initial_velocity_std_m_per_s;    ///< P0 for velocities
@@ -62,7 +71,12 @@ class Estimator {
  public:
   using Filter = KalmanFilter<Scalar, kStateSize, kInputSize, kRowCount>;
 
-  explicit Estimator(const Config<Scalar>& config) : config_(config) { fi_row_ = interaction_row(config_.physical); }
+  explicit Estimator(const Config<Scalar>& config) : config_(config) {
+    fi_row_ = interaction_row(config_.physical);
+    delayed_ = false;
+    for (int j = 0; j < kRowCount; ++j) delayed_ = delayed_ || config_.row_delay_ticks[j] > 0;
+    for (auto& u : history_) u = Scalar(0);
+  }
 
   [[nodiscard]] bool initialised() const { return initialised_; }
   [[nodiscard]] const Filter& filter() const { return filter_; }
@@ -120,11 +134,26 @@ class Estimator {
       initialised_ = false;
       if (!try_initialise(z, mask)) out.status |= estimate_status::kNotInitialised;
     } else {
-      for (int64_t i = 1; i < elapsed_ticks; ++i) filter_.predict(config_.model, u);
+      for (int64_t i = 1; i < elapsed_ticks; ++i) {
+        filter_.predict(config_.model, u);
+        remember(u(0));
+      }
       filter_.predict(config_.model, u);
+      remember(u(0));
       int rows = 0;
       for (uint32_t m = mask; m != 0U; m >>= 1U) rows += static_cast<int>(m & 1U);
-      const auto r = filter_.update(config_.model, z, u, mask, config_.nis_gate_by_dof[rows]);
+      UpdateResult r;
+      if (!delayed_) {
+        r = filter_.update(config_.model, z, u, mask, config_.nis_gate_by_dof[rows]);
+      } else {
+        // Delayed rows: predicted from the state of d ticks ago, mapped to now.
+        typename Filter::Measurement predicted = config_.delayed_c * filter_.state();
+        for (int j = 0; j < kRowCount; ++j) {
+          for (int i = 0; i <= config_.row_delay_ticks[j]; ++i) predicted(j) += config_.history_gain(j, i) * input_ago(i);
+        }
+        r = filter_.update_innovation(z - predicted, config_.delayed_c, config_.model.r, mask,
+                                      config_.nis_gate_by_dof[rows]);
+      }
       out.nis = r.nis;
       out.nis_dof = r.dof;
       if (r.status == UpdateStatus::kGated) out.status |= estimate_status::kGatedOutlier;
@@ -140,7 +169,17 @@ class Estimator {
   }
 
  private:
+  using UpdateResult = typename Filter::UpdateResult;
+
   static bool plausible(Scalar v, Scalar limit) { return std::isfinite(v) && std::fabs(v) <= limit; }
+
+  /// The input of the tick just predicted, for the delayed rows.
+  void remember(Scalar f_r) {
+    head_ = (head_ + 1) % (kMaxRowDelay + 1);
+    history_[head_] = f_r;
+  }
+  /// u_{k-i}: the input i ticks before the current one.
+  [[nodiscard]] Scalar input_ago(int i) const { return history_[(head_ + kMaxRowDelay + 1 - i) % (kMaxRowDelay + 1)]; }
 
   bool try_initialise(const typename Filter::Measurement& z, uint32_t mask) {
     const auto has = [mask](int row) { return ((mask >> static_cast<unsigned>(row)) & 1U) != 0U; };
@@ -169,6 +208,7 @@ class Estimator {
     x0(kFh) = Scalar(0);
     p0(kFh, kFh) = config_.initial_force_std_n * config_.initial_force_std_n;
     filter_.reset(x0, p0);
+    for (auto& h : history_) h = last_f_r_;  // no older inputs known: assume this one
     initialised_ = true;
     return true;
   }
@@ -198,6 +238,9 @@ class Estimator {
   bool initialised_ = false;
   Scalar last_f_r_ = Scalar(0);
   int64_t resets_ = 0;
+  bool delayed_;
+  Scalar history_[kMaxRowDelay + 1];
+  int head_ = 0;
 };
 
 }  // namespace lucid::estimator::bench

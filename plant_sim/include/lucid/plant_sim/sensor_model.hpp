@@ -5,6 +5,7 @@
 // load cell, and a transport delay of whole ticks. The delay buffer is sized once at
 // construction; measure() never allocates.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <random>
@@ -21,7 +22,12 @@ struct SensorParams {
   double velocity_noise_m_per_s = 1e-3;
   double acceleration_noise_m_per_s2 = 0.05;
   double force_noise_n = 0.5;
-  double delay_s = 0.0;
+  double delay_s = 0.0;  ///< transport delay of every channel
+  // Extra delays of single channel groups, on top of delay_s (thesis Figs. 3.10/3.11):
+  double position_delay_s = 0.0;      ///< x_r, x_h
+  double velocity_delay_s = 0.0;      ///< xd_r, xd_h
+  double acceleration_delay_s = 0.0;  ///< xdd_r, xdd_h (the IMUs)
+  double force_delay_s = 0.0;         ///< f_i (the load cell)
   bool load_cell_fitted = true;
   bool human_sensors_fitted = true;
   uint64_t seed = 1;
@@ -44,8 +50,10 @@ class SensorModel {
   explicit SensorModel(const SensorParams& p)
       : p_(p),
         rng_(p.seed),
-        delay_ticks_(static_cast<std::size_t>(std::lround(p.delay_s * p.loop_rate_hz))),
-        buffer_(delay_ticks_ + 1) {
+        delay_ticks_(ticks(p.delay_s)),
+        extra_{ticks(p.position_delay_s), ticks(p.velocity_delay_s), ticks(p.acceleration_delay_s),
+               ticks(p.force_delay_s)},
+        buffer_(delay_ticks_ + std::max({extra_[0], extra_[1], extra_[2], extra_[3]}) + 1) {
     valid_ = sensor_bit::kXr | sensor_bit::kXdR | sensor_bit::kXddR | sensor_bit::kFr;
     if (p.human_sensors_fitted) valid_ |= sensor_bit::kXh | sensor_bit::kXdH | sensor_bit::kXddH;
     if (p.load_cell_fitted) valid_ |= sensor_bit::kFi;
@@ -87,20 +95,51 @@ class SensorModel {
     if (!p_.human_sensors_fitted) m.x_h = m.xd_h = m.xdd_h = std::nan("");
     if (!p_.load_cell_fitted) m.f_i = std::nan("");
 
-    // Transport delay: a ring of delay_ticks + 1 entries.
+    // Delays: a ring of the undelayed readings; each channel group reads its own age.
     buffer_[head_] = m;
+    const std::size_t newest = head_;
     head_ = (head_ + 1) % buffer_.size();
     if (filled_ < buffer_.size()) ++filled_;
-    if (filled_ < buffer_.size()) {
-      Measured none = m;  // nothing has arrived yet: report the oldest known, not fresh
-      none = buffer_[0];
-      none.fresh = 0;
+    const auto aged = [&](std::size_t age) -> const Measured* {
+      if (age >= filled_) return nullptr;  // nothing that old has arrived yet
+      return &buffer_[(newest + buffer_.size() - age) % buffer_.size()];
+    };
+    const Measured* base = aged(delay_ticks_);
+    if (base == nullptr) {
+      Measured none = buffer_[(newest + buffer_.size() - (filled_ - 1)) % buffer_.size()];
+      none.fresh = 0;  // report the oldest known, not fresh
       return none;
     }
-    return buffer_[head_];
+    Measured out = *base;  // f_r and the bits follow the common delay
+    out.fresh &= ~(sensor_bit::kXr | sensor_bit::kXh | sensor_bit::kXdR | sensor_bit::kXdH | sensor_bit::kXddR |
+                   sensor_bit::kXddH | sensor_bit::kFi);
+    const auto take = [&](std::size_t group, uint32_t bits, auto assign) {
+      const Measured* src = aged(delay_ticks_ + extra_[group]);
+      if (src == nullptr) return;  // not yet arrived: stale value, not fresh
+      assign(*src);
+      out.fresh |= src->fresh & bits;
+    };
+    take(0, sensor_bit::kXr | sensor_bit::kXh, [&](const Measured& s) {
+      out.x_r = s.x_r;
+      out.x_h = s.x_h;
+    });
+    take(1, sensor_bit::kXdR | sensor_bit::kXdH, [&](const Measured& s) {
+      out.xd_r = s.xd_r;
+      out.xd_h = s.xd_h;
+    });
+    take(2, sensor_bit::kXddR | sensor_bit::kXddH, [&](const Measured& s) {
+      out.xdd_r = s.xdd_r;
+      out.xdd_h = s.xdd_h;
+    });
+    take(3, sensor_bit::kFi, [&](const Measured& s) { out.f_i = s.f_i; });
+    return out;
   }
 
  private:
+  [[nodiscard]] std::size_t ticks(double seconds) const {
+    return static_cast<std::size_t>(std::lround(seconds * p_.loop_rate_hz));
+  }
+
   [[nodiscard]] double quantise(double x) const {
     if (p_.encoder_resolution_m <= 0.0) return x;
     return std::round(x / p_.encoder_resolution_m) * p_.encoder_resolution_m;
@@ -110,6 +149,7 @@ class SensorModel {
   std::mt19937_64 rng_;
   std::normal_distribution<double> normal_{0.0, 1.0};
   std::size_t delay_ticks_;
+  std::size_t extra_[4];  ///< position, velocity, acceleration, force
   std::vector<Measured> buffer_;
   std::size_t head_ = 0;
   std::size_t filled_ = 0;
