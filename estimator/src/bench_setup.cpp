@@ -75,8 +75,8 @@ bench::Config<double> bench_config(const SystemConfig& c) {
   out.limits = bench::Limits<double>{};
   // Known per-row delays: map each late row back to the state of then (bench_estimator.hpp).
   const auto& e = c.estimator;
-  const double group_delay_s[bench::kRowCount] = {e.position_delay_s,     e.velocity_delay_s, e.acceleration_delay_s,
-                                                  e.position_delay_s,     e.velocity_delay_s, e.acceleration_delay_s,
+  const double group_delay_s[bench::kRowCount] = {e.position_delay_s, e.velocity_delay_s, e.acceleration_delay_s,
+                                                  e.position_delay_s, e.velocity_delay_s, e.acceleration_delay_s,
                                                   e.force_delay_s};
   const Eigen::Matrix<double, bench::kStateSize, bench::kStateSize> a_inv = out.model.a.inverse();
   out.delayed_c = out.model.c;

@@ -112,10 +112,10 @@ struct EstimatorParams {
   double stale_after_s = 0.002;                     ///< input older than this is flagged stale, s
   double nis_gate_probability = 0.0;                ///< reject updates with NIS beyond this tail probability (0 = off)
   double measurement_delay_s = 0.0;                 ///< known delay of the measurements: compensated, s
-  double position_delay_s = 0.0;      ///< known extra delay of x_r, x_h: compensated per row, s
-  double velocity_delay_s = 0.0;      ///< ... of xd_r, xd_h, s
-  double acceleration_delay_s = 0.0;  ///< ... of xdd_r, xdd_h, s
-  double force_delay_s = 0.0;         ///< ... of f_i, s
+  double position_delay_s = 0.0;                    ///< known extra delay of x_r, x_h: compensated per row, s
+  double velocity_delay_s = 0.0;                    ///< ... of xd_r, xd_h, s
+  double acceleration_delay_s = 0.0;                ///< ... of xdd_r, xdd_h, s
+  double force_delay_s = 0.0;                       ///< ... of f_i, s
   // EKF models (bench_human_model, adaptive, nonlinear)
   std::string spring_model = "linear";           ///< the "nonlinear" model's spring shape
   double stiffness_scale_rate_std = 0.5;         ///< Q: random walk of the stiffness scale s, 1/sqrt(s)

@@ -54,12 +54,12 @@ struct Config {
   /// then: z_j = C_j x_{k-d} + D_j u_{k-d}, and x_{k-d} = A^-d x_k - sum_{i<d} A^-(d-i) B u_{k-i}.
   /// The core keeps the inputs of the last kMaxRowDelay ticks; the host precomputes the rest.
   int row_delay_ticks[kRowCount];
-  Eigen::Matrix<Scalar, kRowCount, kStateSize> delayed_c;          ///< C_j A^-d_j (= C_j when d_j = 0)
+  Eigen::Matrix<Scalar, kRowCount, kStateSize> delayed_c;           ///< C_j A^-d_j (= C_j when d_j = 0)
   Eigen::Matrix<Scalar, kRowCount, kMaxRowDelay + 1> history_gain;  ///< coefficient of u_{k-i}, i = 0..d_j
-  uint32_t use_bits;                      ///< sensor_bit::* the filter may use
-  Scalar initial_position_std_m;          ///< P0 for unmeasured positions
-  Scalar initial_velocity_std_m_per_s;    ///< P0 for velocities
-  Scalar initial_force_std_n;             ///< P0 for f_h
+  uint32_t use_bits;                                                ///< sensor_bit::* the filter may use
+  Scalar initial_position_std_m;                                    ///< P0 for unmeasured positions
+  Scalar initial_velocity_std_m_per_s;                              ///< P0 for velocities
+  Scalar initial_force_std_n;                                       ///< P0 for f_h
   Scalar nis_gate_by_dof[kRowCount + 1];  ///< NIS threshold per number of rows; <= 0: no gating
   int max_prediction_ticks;               ///< a gap longer than this restarts the filter
   int output_lead_ticks;                  ///< known measurement delay: the output is predicted this far ahead
@@ -149,7 +149,8 @@ class Estimator {
         // Delayed rows: predicted from the state of d ticks ago, mapped to now.
         typename Filter::Measurement predicted = config_.delayed_c * filter_.state();
         for (int j = 0; j < kRowCount; ++j) {
-          for (int i = 0; i <= config_.row_delay_ticks[j]; ++i) predicted(j) += config_.history_gain(j, i) * input_ago(i);
+          for (int i = 0; i <= config_.row_delay_ticks[j]; ++i)
+            predicted(j) += config_.history_gain(j, i) * input_ago(i);
         }
         r = filter_.update_innovation(z - predicted, config_.delayed_c, config_.model.r, mask,
                                       config_.nis_gate_by_dof[rows]);
