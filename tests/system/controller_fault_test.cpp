@@ -11,6 +11,7 @@
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/controller_status_t.hpp>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <thread>
 
@@ -76,6 +77,35 @@ class Listener {
   std::thread thread_;
 };
 
+/// The three processes in lockstep on their own port, the controller autostarting in FULL with
+/// on_estimate_loss = `loss`, and a listener.
+struct Rig {
+  Rig(int port, const std::string& tag, const std::string& loss) : url(testing::lcm_url_for_port(port)), listen(url) {
+    const std::string dir = ::testing::TempDir() + "/lucid_" + tag;
+    const std::vector<std::string> common = {"--lcm-url",
+                                             url,
+                                             "--log-level",
+                                             "info",
+                                             "--controller.autostart",
+                                             "true",
+                                             "--controller.max_sample_age_s",
+                                             "0",
+                                             "--controller.estimate_wait_s",
+                                             "0.25",
+                                             "--controller.on_estimate_loss",
+                                             loss};
+    estimator = std::make_unique<ChildProcess>(LUCID_ESTIMATOR_EXE, common, dir + "_estimator.log");
+    controller = std::make_unique<ChildProcess>(LUCID_CONTROLLER_EXE, common, dir + "_controller.log");
+    std::vector<std::string> plant_args = common;
+    plant_args.insert(plant_args.end(),
+                      {"--clock", "lockstep", "--duration", "0", "--plant_sim.startup_timeout_s", "30"});
+    plant = std::make_unique<ChildProcess>(LUCID_PLANT_SIM_EXE, plant_args, dir + "_plant.log");
+  }
+  std::string url;
+  Listener listen;
+  std::unique_ptr<ChildProcess> estimator, controller, plant;
+};
+
 int lucid_request(const std::string& url, const std::vector<std::string>& words, const std::string& session,
                   std::string* output) {
   std::vector<std::string> args = {"request"};
@@ -88,27 +118,12 @@ int lucid_request(const std::string& url, const std::vector<std::string>& words,
 }
 
 TEST(ControllerFault, StoppedEstimatorRampsToZeroWithinTheBoundAndReArmsOnlyOnRequest) {
-  const std::string dir = ::testing::TempDir();
-  const std::string url = testing::lcm_url_for_port(17460);
-  const std::vector<std::string> common = {"--lcm-url",
-                                           url,
-                                           "--log-level",
-                                           "info",
-                                           "--controller.autostart",
-                                           "true",
-                                           "--controller.max_sample_age_s",
-                                           "0",
-                                           "--controller.estimate_wait_s",
-                                           "0.25",
-                                           "--controller.on_estimate_loss",
-                                           "stop"};
-  Listener listen(url);
-  ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_fault_estimator.log");
-  ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_fault_controller.log");
-  std::vector<std::string> plant_args = common;
-  plant_args.insert(plant_args.end(),
-                    {"--clock", "lockstep", "--duration", "0", "--plant_sim.startup_timeout_s", "30"});
-  ChildProcess plant(LUCID_PLANT_SIM_EXE, plant_args, dir + "/lucid_fault_plant.log");
+  Rig rig(17460, "fault", "stop");
+  Listener& listen = rig.listen;
+  const std::string& url = rig.url;
+  ChildProcess& estimator = *rig.estimator;
+  ChildProcess& controller = *rig.controller;
+  ChildProcess& plant = *rig.plant;
 
   // Running in FULL with real force for a while.
   ASSERT_TRUE(listen.wait_for(
@@ -178,27 +193,11 @@ namespace lucid {
 namespace {
 
 TEST(ControllerFault, StoppedEstimatorDegradesToFeedforwardAndAccelerationWhenConfigured) {
-  const std::string dir = ::testing::TempDir();
-  const std::string url = testing::lcm_url_for_port(17461);
-  const std::vector<std::string> common = {"--lcm-url",
-                                           url,
-                                           "--log-level",
-                                           "info",
-                                           "--controller.autostart",
-                                           "true",
-                                           "--controller.max_sample_age_s",
-                                           "0",
-                                           "--controller.estimate_wait_s",
-                                           "0.25",
-                                           "--controller.on_estimate_loss",
-                                           "degrade"};
-  Listener listen(url);
-  ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_degrade_estimator.log");
-  ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_degrade_controller.log");
-  std::vector<std::string> plant_args = common;
-  plant_args.insert(plant_args.end(),
-                    {"--clock", "lockstep", "--duration", "0", "--plant_sim.startup_timeout_s", "30"});
-  ChildProcess plant(LUCID_PLANT_SIM_EXE, plant_args, dir + "/lucid_degrade_plant.log");
+  Rig rig(17461, "degrade", "degrade");
+  Listener& listen = rig.listen;
+  ChildProcess& estimator = *rig.estimator;
+  ChildProcess& controller = *rig.controller;
+  ChildProcess& plant = *rig.plant;
   ASSERT_TRUE(listen.wait_for(
       [](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && c.seq > 3000; }, 60.0))
       << controller.output();

@@ -43,6 +43,46 @@ struct Limits {
   Scalar max_variance = Scalar(1e12);  ///< any state variance above: diverged
 };
 
+/// The rows a sample provides: valid, fresh, wanted by `use_bits`, finite and plausible, in
+/// the order of Row; z(j) = 0 for the others. A non-finite or implausible wanted value sets
+/// kRejectedSample. `f_r` gets the model input: 0 when no actuator force is fitted, and when it
+/// is implausible the previous one with no rows at all (the sample cannot be used).
+/// Shared by every two-mass filter (z may have extra rows after kRowCount: left untouched).
+template <typename Scalar, int NZ>
+[[nodiscard]] uint32_t select_rows(const Sample<Scalar>& s, uint32_t use_bits, const Limits<Scalar>& lim,
+                                   Scalar previous_f_r, Eigen::Matrix<Scalar, NZ, 1>& z, Scalar& f_r,
+                                   uint32_t& status) {
+  static_assert(NZ >= kRowCount, "the bench rows come first");
+  const auto plausible = [](Scalar v, Scalar limit) { return std::isfinite(v) && std::fabs(v) <= limit; };
+  const Scalar z_values[kRowCount] = {s.x_r, s.xd_r, s.xdd_r, s.x_h, s.xd_h, s.xdd_h, s.f_i};
+  const Scalar row_limit[kRowCount] = {lim.position_m, lim.velocity_m_per_s, lim.acceleration_m_per_s2,
+                                       lim.position_m, lim.velocity_m_per_s, lim.acceleration_m_per_s2,
+                                       lim.force_n};
+  constexpr uint32_t kRowBit[kRowCount] = {sensor_bit::kXr,  sensor_bit::kXdR,  sensor_bit::kXddR, sensor_bit::kXh,
+                                           sensor_bit::kXdH, sensor_bit::kXddH, sensor_bit::kFi};
+  uint32_t mask = 0;
+  const uint32_t wanted = s.valid & s.fresh & use_bits;
+  for (int j = 0; j < kRowCount; ++j) {
+    z(j) = Scalar(0);
+    if ((wanted & kRowBit[j]) == 0U) continue;
+    if (!plausible(z_values[j], row_limit[j])) {
+      status |= estimate_status::kRejectedSample;
+      continue;
+    }
+    z(j) = z_values[j];
+    mask |= 1U << static_cast<unsigned>(j);
+  }
+  f_r = s.f_r;
+  if ((s.valid & sensor_bit::kFr) == 0U) {
+    f_r = Scalar(0);
+  } else if (!plausible(f_r, lim.force_n)) {
+    status |= estimate_status::kRejectedSample;
+    f_r = previous_f_r;
+    mask = 0;
+  }
+  return mask;
+}
+
 /// Longest known per-row delay the core compensates, ticks.
 constexpr int kMaxRowDelay = 64;
 
@@ -88,35 +128,9 @@ class Estimator {
     out.status = 0;
     out.nis = Scalar(0);
     out.nis_dof = 0;
-    const Scalar z_values[kRowCount] = {s.x_r, s.xd_r, s.xdd_r, s.x_h, s.xd_h, s.xdd_h, s.f_i};
-    const Scalar row_limit[kRowCount] = {
-        config_.limits.position_m, config_.limits.velocity_m_per_s, config_.limits.acceleration_m_per_s2,
-        config_.limits.position_m, config_.limits.velocity_m_per_s, config_.limits.acceleration_m_per_s2,
-        config_.limits.force_n};
-    constexpr uint32_t kRowBit[kRowCount] = {sensor_bit::kXr,  sensor_bit::kXdR,  sensor_bit::kXddR, sensor_bit::kXh,
-                                             sensor_bit::kXdH, sensor_bit::kXddH, sensor_bit::kFi};
     typename Filter::Measurement z;
-    uint32_t mask = 0;
-    const uint32_t wanted = s.valid & s.fresh & config_.use_bits;
-    for (int j = 0; j < kRowCount; ++j) {
-      z(j) = Scalar(0);
-      if ((wanted & kRowBit[j]) == 0U) continue;
-      if (!plausible(z_values[j], row_limit[j])) {
-        out.status |= estimate_status::kRejectedSample;
-        continue;
-      }
-      z(j) = z_values[j];
-      mask |= 1U << static_cast<unsigned>(j);
-    }
-    // The actuator force is the model input: without a plausible one the sample cannot be used.
-    Scalar f_r = s.f_r;
-    if ((s.valid & sensor_bit::kFr) == 0U) {
-      f_r = Scalar(0);
-    } else if (!plausible(f_r, config_.limits.force_n)) {
-      out.status |= estimate_status::kRejectedSample;
-      f_r = last_f_r_;
-      mask = 0;
-    }
+    Scalar f_r = Scalar(0);
+    const uint32_t mask = select_rows(s, config_.use_bits, config_.limits, last_f_r_, z, f_r, out.status);
     last_f_r_ = f_r;
     typename Filter::Input u;
     u(0) = f_r;

@@ -131,42 +131,17 @@ class Estimator {
     out.status = 0;
     out.nis = Scalar(0);
     out.nis_dof = 0;
-    const Scalar z_values[bench::kRowCount] = {s.x_r, s.xd_r, s.xdd_r, s.x_h, s.xd_h, s.xdd_h, s.f_i};
-    const auto& lim = c_.limits;
-    const Scalar row_limit[bench::kRowCount] = {lim.position_m, lim.velocity_m_per_s, lim.acceleration_m_per_s2,
-                                                lim.position_m, lim.velocity_m_per_s, lim.acceleration_m_per_s2,
-                                                lim.force_n};
-    constexpr uint32_t kRowBit[bench::kRowCount] = {sensor_bit::kXr, sensor_bit::kXdR, sensor_bit::kXddR,
-                                                    sensor_bit::kXh, sensor_bit::kXdH, sensor_bit::kXddH,
-                                                    sensor_bit::kFi};
     typename Filter::Measurement z;
-    uint32_t mask = 0;
-    const uint32_t wanted = s.valid & s.fresh & c_.use_bits;
+    Scalar f_r = Scalar(0);
+    uint32_t mask = bench::select_rows(s, c_.use_bits, c_.limits, last_f_r_, z, f_r, out.status);
+    last_f_r_ = f_r;
     ticks_ += elapsed_ticks;
     z(kRowFhModel) = Scalar(0);
-    if (c_.human_model.enabled) {
+    const bool input_ok = (s.valid & sensor_bit::kFr) == 0U || plausible(s.f_r, c_.limits.force_n);
+    if (c_.human_model.enabled && input_ok) {
       z(kRowFhModel) = c_.human_model.at(static_cast<Scalar>(ticks_) * c_.dt_s);
       mask |= 1U << static_cast<unsigned>(kRowFhModel);
     }
-    for (int j = 0; j < bench::kRowCount; ++j) {
-      z(j) = Scalar(0);
-      if ((wanted & kRowBit[j]) == 0U) continue;
-      if (!plausible(z_values[j], row_limit[j])) {
-        out.status |= estimate_status::kRejectedSample;
-        continue;
-      }
-      z(j) = z_values[j];
-      mask |= 1U << static_cast<unsigned>(j);
-    }
-    Scalar f_r = s.f_r;
-    if ((s.valid & sensor_bit::kFr) == 0U) {
-      f_r = Scalar(0);
-    } else if (!plausible(f_r, lim.force_n)) {
-      out.status |= estimate_status::kRejectedSample;
-      f_r = last_f_r_;
-      mask = 0;
-    }
-    last_f_r_ = f_r;
 
     if (!initialised_) {
       if (!try_initialise(z, mask)) {
@@ -188,7 +163,7 @@ class Estimator {
       out.nis = r.nis;
       out.nis_dof = r.dof;
       if (r.status == UpdateStatus::kGated) out.status |= estimate_status::kGatedOutlier;
-      if (r.status == UpdateStatus::kNotPositive || !filter_.healthy(lim.max_variance)) {
+      if (r.status == UpdateStatus::kNotPositive || !filter_.healthy(c_.limits.max_variance)) {
         out.status |= estimate_status::kDiverged;
         restart(z, mask, out);
       }
