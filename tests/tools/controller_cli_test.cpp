@@ -18,10 +18,17 @@ struct Run {
   std::string out;
 };
 
+/// A log file of its own per call: ctest runs the tests of this file in parallel processes.
+std::string unique_log(const std::string& what) {
+  static int calls = 0;
+  return ::testing::TempDir() + "/lucid_" + what + "_" +
+         ::testing::UnitTest::GetInstance()->current_test_info()->name() + "_" + std::to_string(++calls) + ".log";
+}
+
 Run tune(const std::vector<std::string>& args) {
   std::vector<std::string> all = {"tune"};
   all.insert(all.end(), args.begin(), args.end());
-  ChildProcess p(LUCID_EXE, all, ::testing::TempDir() + "/lucid_tune.log");
+  ChildProcess p(LUCID_EXE, all, unique_log("tune"));
   Run r{p.wait(60.0), ""};
   r.out = p.output();
   return r;
@@ -69,7 +76,7 @@ TEST(TuneCli, BadFreeGainIsNamed) {
 Run request(const std::vector<std::string>& args) {
   std::vector<std::string> all = {"request"};
   all.insert(all.end(), args.begin(), args.end());
-  ChildProcess p(LUCID_EXE, all, ::testing::TempDir() + "/lucid_request.log");
+  ChildProcess p(LUCID_EXE, all, unique_log("request"));
   Run r{p.wait(60.0), ""};
   r.out = p.output();
   return r;
