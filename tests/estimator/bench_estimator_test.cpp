@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "lucid/estimator/bench_setup.hpp"
@@ -74,6 +75,8 @@ TEST(BenchEstimator, KnownPerChannelDelaysAreCompensated) {
   const auto ideal = run(SystemConfig{}, 6.0);
   const auto uncompensated = run(late, 6.0);
   const auto fixed = run(compensated, 6.0);
+  std::printf("  RMSE without delays %.4f N, delays uncompensated %.4f N, compensated %.4f N\n", ideal.rmse_n,
+              uncompensated.rmse_n, fixed.rmse_n);
   EXPECT_LT(fixed.rmse_n, 0.5 * uncompensated.rmse_n)
       << "compensated " << fixed.rmse_n << " N, uncompensated " << uncompensated.rmse_n << " N";
   EXPECT_LT(fixed.rmse_n, 2.0 * ideal.rmse_n + 0.05) << "ideal " << ideal.rmse_n << " N";

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <limits>
 
 #include "lucid/estimator/bench_setup.hpp"
@@ -98,6 +99,9 @@ Errors run(const SystemConfig& plant_cfg, const SystemConfig& est_cfg, double se
   }
   e.ekf_rmse = std::sqrt(se / n);
   e.linear_rmse = std::sqrt(sl / n);
+  // The figures the docs quote come from this line.
+  std::printf("  EKF RMSE %.4f N, linear filter %.4f N; scale %.4f, damping %.1f N s/m, offset %.3f N\n", e.ekf_rmse,
+              e.linear_rmse, e.last.scale, e.last.damping_n_s_per_m, e.last.offset_n);
   return e;
 }
 

@@ -179,7 +179,23 @@ TEST(ControllerFault, StoppedEstimatorRampsToZeroWithinTheBoundAndReArmsOnlyOnRe
   EXPECT_EQ(lucid_request(url, {"run", "full"}, "11", &out), 0) << out;
   EXPECT_TRUE(listen.wait_for(
       [](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && std::fabs(c.f_r) > 1.0; }, 30.0));
+  // A desired force while running; gains only when not running, and only stable ones.
+  EXPECT_EQ(lucid_request(url, {"force", "2"}, "11", &out), 0) << out;
+  EXPECT_EQ(lucid_request(url, {"gains", "--controller.kp_force", "6"}, "11", &out), 1) << out;
+  EXPECT_NE(out.find("gains change only when not running"), std::string::npos) << out;
   EXPECT_EQ(lucid_request(url, {"disarm"}, "11", &out), 0) << out;
+  EXPECT_EQ(lucid_request(url, {"gains", "--controller.kd_force_s", "0.2"}, "11", &out), 1) << out;  // one-tick loop
+  EXPECT_NE(out.find("gains fail the closed-loop stability check"), std::string::npos) << out;
+  EXPECT_EQ(lucid_request(url, {"gains", "--controller.kp_force", "6"}, "11", &out), 0) << out;
+  // Loop accounting in the status (published after every request; give the listener time).
+  for (int i = 0; i < 200 && listen.status().kp_force != 6.0; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  const auto acct = listen.status();
+  EXPECT_GT(acct.commands, 3000);
+  EXPECT_GT(acct.latency_us_max, 0.0);
+  EXPECT_GE(acct.latency_us_max, acct.latency_us_p99);
+  EXPECT_GE(acct.latency_us_p99, acct.latency_us_p50);
+  EXPECT_EQ(acct.kp_force, 6.0);
 
   EXPECT_EQ(plant.stop(10.0), 0) << plant.output();
   EXPECT_EQ(estimator.stop(10.0), 0);

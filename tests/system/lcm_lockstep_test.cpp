@@ -26,24 +26,18 @@ struct RunOutput {
   int controller_rc;
 };
 
+// What scripts/sim sets for a lockstep simulation (autostart, no wall-clock ages).
+const std::vector<std::string> kSimControllerArgs = {
+    "--controller.autostart", "true", "--controller.max_sample_age_s", "0", "--controller.estimate_wait_s", "0.25"};
+
 RunOutput run_lockstep(int port, const std::string& mode, double duration_s, const std::string& tag,
                        const std::string& prefix = "", const std::vector<std::string>& extra = {}) {
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(port);
   const std::string summary = dir + "/lucid_" + tag + "_summary.json";
   std::remove(summary.c_str());
-  std::vector<std::string> common = {"--lcm-url",
-                                     url,
-                                     "--controller.mode",
-                                     mode,
-                                     "--log-level",
-                                     "warn",
-                                     "--controller.autostart",
-                                     "true",
-                                     "--controller.max_sample_age_s",
-                                     "0",
-                                     "--controller.estimate_wait_s",
-                                     "0.25"};
+  std::vector<std::string> common = {"--lcm-url", url, "--controller.mode", mode, "--log-level", "warn"};
+  common.insert(common.end(), kSimControllerArgs.begin(), kSimControllerArgs.end());
   if (!prefix.empty()) common.insert(common.end(), {"--channel-prefix", prefix});
   common.insert(common.end(), extra.begin(), extra.end());
   ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_" + tag + "_estimator.log");
@@ -123,16 +117,8 @@ TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {
   // A new plant-sim (seq starts at 0 again) must not be ignored as "out of order".
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(17409);
-  const std::vector<std::string> common = {"--lcm-url",
-                                           url,
-                                           "--log-level",
-                                           "warn",
-                                           "--controller.autostart",
-                                           "true",
-                                           "--controller.max_sample_age_s",
-                                           "0",
-                                           "--controller.estimate_wait_s",
-                                           "0.25"};
+  std::vector<std::string> common = {"--lcm-url", url, "--log-level", "warn"};
+  common.insert(common.end(), kSimControllerArgs.begin(), kSimControllerArgs.end());
   ChildProcess estimator(LUCID_ESTIMATOR_EXE, {"--lcm-url", url}, dir + "/lucid_restart_estimator.log");
   ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/lucid_restart_controller.log");
   for (int run = 0; run < 2; ++run) {
