@@ -18,8 +18,27 @@ add_library(lucid_lcm_queue_shim SHARED shim/lcm_queue_shim.c)
 target_link_libraries(lucid_lcm_queue_shim PRIVATE PkgConfig::LCM ${CMAKE_DL_LIBS})
 set_target_properties(lucid_lcm_queue_shim PROPERTIES OUTPUT_NAME lucid_lcm_queue_shim)
 
-# Offline tools: `lucid calibrate`, `lucid estimate`.
-add_library(lucid_csv STATIC src/csv.cpp src/lcm_log.cpp)
+# Offline I/O: CSV, LCM logs, the schema-driven decoder over the embedded lcmtypes/*.lcm, and
+# the build's source revision (both generated into the build tree).
+set(tools_gen "${CMAKE_CURRENT_BINARY_DIR}/gen")
+file(GLOB lucid_lcm_files CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/lcmtypes/*.lcm")
+add_custom_command(
+  OUTPUT "${tools_gen}/lcm_sources.cpp"
+  COMMAND ${CMAKE_COMMAND} "-DOUT=${tools_gen}/lcm_sources.cpp" "-DSOURCES=${lucid_lcm_files}"
+          -P "${PROJECT_SOURCE_DIR}/cmake/EmbedLcm.cmake"
+  DEPENDS ${lucid_lcm_files} "${PROJECT_SOURCE_DIR}/cmake/EmbedLcm.cmake"
+  COMMENT "Embedding lcmtypes/*.lcm for the schema reader"
+  VERBATIM)
+# Runs at every build; rewrites the file only when the revision changed.
+add_custom_target(lucid_git_revision
+  COMMAND ${CMAKE_COMMAND} "-DOUT=${tools_gen}/git_revision.cpp" "-DSOURCE_DIR=${PROJECT_SOURCE_DIR}"
+          -P "${PROJECT_SOURCE_DIR}/cmake/GitRevision.cmake"
+  BYPRODUCTS "${tools_gen}/git_revision.cpp"
+  COMMENT "Source revision"
+  VERBATIM)
+add_library(lucid_csv STATIC src/csv.cpp src/lcm_log.cpp src/lcm_schema.cpp "${tools_gen}/lcm_sources.cpp"
+                             "${tools_gen}/git_revision.cpp")
+add_dependencies(lucid_csv lucid_git_revision)
 add_library(lucid::csv ALIAS lucid_csv)
 target_include_directories(lucid_csv PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_csv PUBLIC lucid::common PRIVATE lucid::build_flags)

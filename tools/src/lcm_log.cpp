@@ -87,4 +87,46 @@ bool LogReader::next(LogEvent& event) {
   }
 }
 
+LogWriter::LogWriter(const std::string& path, bool append) : path_(path) {
+  file_ = std::fopen(path.c_str(), append ? "ab" : "wb");
+  if (file_ == nullptr) throw std::runtime_error("cannot write LCM log '" + path + "'");
+}
+
+LogWriter::~LogWriter() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+void LogWriter::write(int64_t timestamp_us, const std::string& channel, const uint8_t* data, std::size_t size) {
+  std::array<uint8_t, 28> header{};
+  const auto put32 = [&](std::size_t at, uint32_t v) {
+    for (std::size_t i = 0; i < 4; ++i) header[at + i] = static_cast<uint8_t>(v >> (24U - 8U * i));
+  };
+  const auto put64 = [&](std::size_t at, int64_t v) {
+    put32(at, static_cast<uint32_t>(static_cast<uint64_t>(v) >> 32U));
+    put32(at + 4, static_cast<uint32_t>(static_cast<uint64_t>(v) & 0xFFFFFFFFU));
+  };
+  put32(0, kSync);
+  put64(4, events_);
+  put64(12, timestamp_us);
+  put32(20, static_cast<uint32_t>(channel.size()));
+  put32(24, static_cast<uint32_t>(size));
+  bool ok = std::fwrite(header.data(), 1, header.size(), file_) == header.size();
+  ok = ok && std::fwrite(channel.data(), 1, channel.size(), file_) == channel.size();
+  ok = ok && (size == 0 || std::fwrite(data, 1, size, file_) == size);
+  failed_ = failed_ || !ok;
+  ++events_;
+}
+
+void LogWriter::close() {
+  if (file_ == nullptr) return;
+  const bool ok = std::fflush(file_) == 0 && !failed_;
+  const bool closed = std::fclose(file_) == 0;
+  file_ = nullptr;
+  if (!ok || !closed) throw std::runtime_error("error writing LCM log '" + path_ + "' (disk full?)");
+}
+
+void LogWriter::throw_encode_error(const std::string& channel) const {
+  throw std::runtime_error("cannot encode a message for '" + channel + "' in '" + path_ + "'");
+}
+
 }  // namespace lucid::tools

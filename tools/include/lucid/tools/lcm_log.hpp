@@ -46,4 +46,36 @@ class LogReader {
   std::vector<std::string> problems_;
 };
 
+/// Writes the lcm-logger format (readable by lcm-logplayer, lcm::LogFile, Python's
+/// lcm.EventLog and LogReader). Tool code: throws std::runtime_error naming the path.
+class LogWriter {
+ public:
+  /// Creates (or with `append`, extends) `path`.
+  explicit LogWriter(const std::string& path, bool append = false);
+  ~LogWriter();
+  LogWriter(const LogWriter&) = delete;
+  LogWriter& operator=(const LogWriter&) = delete;
+
+  void write(int64_t timestamp_us, const std::string& channel, const uint8_t* data, std::size_t size);
+  /// Encodes an lcm-gen message type and writes it.
+  template <class Msg>
+  void write_message(int64_t timestamp_us, const std::string& channel, const Msg& msg) {
+    const int size = msg.getEncodedSize();
+    buffer_.resize(static_cast<std::size_t>(size));
+    if (msg.encode(buffer_.data(), 0, size) != size) throw_encode_error(channel);
+    write(timestamp_us, channel, buffer_.data(), buffer_.size());
+  }
+  /// Flushes and closes; throws if any write failed (disk full, ...).
+  void close();
+  [[nodiscard]] int64_t events() const { return events_; }
+
+ private:
+  [[noreturn]] void throw_encode_error(const std::string& channel) const;
+  std::FILE* file_ = nullptr;
+  std::string path_;
+  int64_t events_ = 0;
+  bool failed_ = false;
+  std::vector<uint8_t> buffer_;
+};
+
 }  // namespace lucid::tools
