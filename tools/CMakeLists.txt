@@ -36,15 +36,15 @@ add_custom_target(lucid_git_revision
   BYPRODUCTS "${tools_gen}/git_revision.cpp"
   COMMENT "Source revision"
   VERBATIM)
-add_library(lucid_csv STATIC src/csv.cpp src/lcm_log.cpp src/lcm_schema.cpp "${tools_gen}/lcm_sources.cpp"
+add_library(lucid_csv STATIC src/csv.cpp src/lcm_log.cpp src/lcm_schema.cpp src/decoded_log.cpp "${tools_gen}/lcm_sources.cpp"
                              "${tools_gen}/git_revision.cpp")
 add_dependencies(lucid_csv lucid_git_revision)
 add_library(lucid::csv ALIAS lucid_csv)
 target_include_directories(lucid_csv PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_csv PUBLIC lucid::common PRIVATE lucid::build_flags)
 
-add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp)
-target_link_libraries(lucid PRIVATE lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
+add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp)
+target_link_libraries(lucid PRIVATE PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
 
 # scripts/bench transparency

@@ -19,4 +19,7 @@ Subcommand add_tune_command(CLI::App& parent);
 /// `lucid request`: sends a controller_request_t and waits for the supervisor's answer.
 Subcommand add_request_command(CLI::App& parent);
 
+/// `lucid export`: an LCM log to CSV files or a MATLAB .mat file, every field by the schema.
+Subcommand add_export_command(CLI::App& parent);
+
 }  // namespace lucid::tools

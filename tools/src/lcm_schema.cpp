@@ -352,9 +352,8 @@ bool decode(const LcmStruct& type, const uint8_t* data, std::size_t size, LcmMes
   const int64_t fp = message_fingerprint(data, size);
   if (fp != type.fingerprint) {
     char buf[96];
-    std::snprintf(buf, sizeof buf, "fingerprint 0x%016llx is not %s's 0x%016llx",
-                  static_cast<unsigned long long>(fp), type.full_name().c_str(),
-                  static_cast<unsigned long long>(type.fingerprint));
+    std::snprintf(buf, sizeof buf, "fingerprint 0x%016llx is not %s's 0x%016llx", static_cast<unsigned long long>(fp),
+                  type.full_name().c_str(), static_cast<unsigned long long>(type.fingerprint));
     error = buf;
     return false;
   }

@@ -456,6 +456,7 @@ int main(int argc, char** argv) {
     app.require_subcommand(1);
     const lucid::tools::Subcommand tune = lucid::tools::add_tune_command(app);
     const lucid::tools::Subcommand request = lucid::tools::add_request_command(app);
+    const lucid::tools::Subcommand export_log = lucid::tools::add_export_command(app);
     std::vector<std::string> cal_files;
     std::string cal_out;
     double fraction = 1.0;
@@ -494,6 +495,7 @@ int main(int argc, char** argv) {
     lucid::parse_command_line(app, argc, argv);
     if (tune.app->parsed()) return tune.run();
     if (request.app->parsed()) return request.run();
+    if (export_log.app->parsed()) return export_log.run();
     if (cal->parsed()) return calibrate(cal_files, cal_out, fraction, strap, coulomb_velocity, !no_regression);
     return estimate(est_file, est_cal, est_out, est_prefix);
   });

@@ -40,9 +40,9 @@ enum class LcmValueKind : uint8_t { kReal, kInteger, kText };
 [[nodiscard]] LcmValueKind value_kind(LcmPrimitive p);
 
 struct LcmDimension {
-  bool variable = false;   ///< size given by an earlier integer field
-  int32_t size = 0;        ///< fixed size
-  std::string size_text;   ///< as written: the number, or (variable) the field that holds the size
+  bool variable = false;  ///< size given by an earlier integer field
+  int32_t size = 0;       ///< fixed size
+  std::string size_text;  ///< as written: the number, or (variable) the field that holds the size
 };
 
 struct LcmField {
