@@ -36,15 +36,25 @@ add_custom_target(lucid_git_revision
   BYPRODUCTS "${tools_gen}/git_revision.cpp"
   COMMENT "Source revision"
   VERBATIM)
-add_library(lucid_csv STATIC src/csv.cpp src/lcm_log.cpp src/lcm_schema.cpp src/decoded_log.cpp "${tools_gen}/lcm_sources.cpp"
+add_library(lucid_csv STATIC src/csv.cpp src/lcm_log.cpp src/lcm_schema.cpp src/decoded_log.cpp src/run_info.cpp
+                             "${tools_gen}/lcm_sources.cpp"
                              "${tools_gen}/git_revision.cpp")
 add_dependencies(lucid_csv lucid_git_revision)
 add_library(lucid::csv ALIAS lucid_csv)
 target_include_directories(lucid_csv PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(lucid_csv PUBLIC lucid::common PRIVATE lucid::build_flags)
+target_link_libraries(lucid_csv PUBLIC lucid::common lucid::lcmtypes PRIVATE lucid::build_flags)
+target_compile_definitions(lucid_csv PRIVATE LUCID_VERSION="${PROJECT_VERSION}")
 
-add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp)
-target_link_libraries(lucid PRIVATE PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
+# Replay of logs and CSVs through the estimator and controller cores (lucid replay, the golden test).
+add_library(lucid_replay STATIC src/replay.cpp)
+add_library(lucid::replay ALIAS lucid_replay)
+target_link_libraries(lucid_replay
+  PUBLIC lucid::csv
+  PRIVATE lucid::estimator_setup lucid::controller_setup lucid::lcmtypes lucid::build_flags)
+
+add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
+                     src/replay_cmd.cpp)
+target_link_libraries(lucid PRIVATE lucid::replay PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
 
 # scripts/bench transparency

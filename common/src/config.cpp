@@ -456,17 +456,18 @@ void ConfigSchema::apply_value(const std::string& key, const std::string& value,
 }
 
 std::string ConfigSchema::to_toml() const {
-  std::ostringstream out;
-  std::string section;
+  // Sections in order of first appearance, each once (TOML forbids a repeated [section]).
+  std::vector<std::string> order;
+  std::map<std::string, std::string> body;
   for (const auto& e : entries_) {
     const auto dot = e.key.find('.');
     const std::string s = e.key.substr(0, dot);
-    if (s != section) {
-      out << (section.empty() ? "" : "\n") << "[" << s << "]\n";
-      section = s;
-    }
-    out << e.key.substr(dot + 1) << " = " << e.show() << "\n";
+    if (body.count(s) == 0) order.push_back(s);
+    body[s] += e.key.substr(dot + 1) + " = " + e.show() + "\n";
   }
+  std::ostringstream out;
+  for (std::size_t i = 0; i < order.size(); ++i)
+    out << (i > 0 ? "\n" : "") << "[" << order[i] << "]\n" << body[order[i]];
   return out.str();
 }
 
@@ -539,9 +540,13 @@ CliConfig::CliConfig(CLI::App& app, SystemConfig& config, const std::vector<std:
   }
 }
 
-void CliConfig::resolve() {
+void CliConfig::resolve() { resolve_over("", ""); }
+
+void CliConfig::resolve_over(const std::string& base_toml, const std::string& base_origin) {
   std::vector<std::string> files = files_;
-  if (files.empty()) {
+  if (!base_toml.empty()) {
+    schema_.apply_text(base_toml, base_origin);
+  } else if (files.empty()) {
     std::ifstream probe(default_config_path());
     if (probe) files.push_back(default_config_path());
   }

@@ -23,6 +23,7 @@
 #include "lucid/common/histogram.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/seq_tracker.hpp"
+#include "lucid/controller/command_message.hpp"
 #include "lucid/controller/setup.hpp"
 #include "lucid/controller/supervisor.hpp"
 
@@ -55,9 +56,6 @@ static_assert(Status::REASON_ESTIMATE_DIVERGED == static_cast<int8_t>(ctl::Reaso
                   Status::REFUSAL_RUNNING == static_cast<int8_t>(ctl::Refusal::kRunning) &&
                   Request::KIND_SET_FORCE_TARGET == static_cast<int8_t>(ctl::RequestKind::kSetForceTarget),
               "reason, refusal or request codes of the core and of the messages differ");
-
-constexpr int32_t kHumanAndRobotSignals = lucid::sensor_sample_t::XDD_H | lucid::sensor_sample_t::XDD_R |
-                                          lucid::sensor_sample_t::XD_H | lucid::sensor_sample_t::XD_R;
 
 class ControllerNode {
  public:
@@ -292,21 +290,10 @@ class ControllerNode {
       }
     }
     const int64_t age_ticks = e != nullptr ? s.seq - e->seq : -1;
-    ctl::TickInput<double> in{};
-    in.estimate = ctl::estimate_health(e != nullptr ? static_cast<uint32_t>(e->status) : 0U, age_ticks,
-                                       config_.controller.max_estimate_age_ticks);
+    const ctl::TickInput<double> in =
+        ctl::tick_input(s, e, age_ticks, config_.controller.max_estimate_age_ticks, use_estimate_signals_,
+                        static_cast<double>(stored.arrival_wall_us - s.sample_utime) * 1e-6, stored.seq_gap);
     if (in.estimate != ctl::EstimateHealth::kOk) ++no_estimate_;
-    in.sensor_inputs = {s.xdd_h, s.xdd_r, s.xd_h, s.xd_r, 0.0, 0.0, 0.0, 0.0};
-    in.sensor_signals_fitted = (s.valid & kHumanAndRobotSignals) == kHumanAndRobotSignals;
-    if (e != nullptr) {
-      in.estimate_inputs = use_estimate_signals_
-                               ? ctl::Inputs<double>{e->xdd_h, e->xdd_r, e->xd_h, e->xd_r, e->f_i, e->fd_i, 0.0, 0.0}
-                               : ctl::Inputs<double>{s.xdd_h, s.xdd_r, s.xd_h, s.xd_r, e->f_i, e->fd_i, 0.0, 0.0};
-    } else {
-      in.estimate_inputs = in.sensor_inputs;  // no estimate ever: finite placeholders, health says stale
-    }
-    in.sample_age_s = static_cast<double>(stored.arrival_wall_us - s.sample_utime) * 1e-6;
-    in.seq_gap = stored.seq_gap;
     const ctl::TickOutput<double> out = supervisor_->step(in);
     if (out.transition != ctl::Reason::kNone) {
       note_transition(out.previous_mode, out.mode, out.degraded, out.transition);
@@ -314,15 +301,7 @@ class ControllerNode {
     }
     const ctl::Command<double>& c = out.command;
     Cmd& cmd = last_cmd_;
-    cmd.sample_utime = s.sample_utime;
-    cmd.seq = s.seq;
-    cmd.f_r = c.f_r;
-    cmd.f_ff = c.f_ff;
-    cmd.f_fb_acc = c.f_fb_acc;
-    cmd.f_fb_force = c.f_fb_force;
-    cmd.f_unlimited = c.f_unlimited;
-    cmd.mode = static_cast<int8_t>(out.mode);
-    cmd.flags = static_cast<int32_t>(c.flags) | (in.estimate != ctl::EstimateHealth::kOk ? Cmd::FLAG_NO_ESTIMATE : 0);
+    ctl::fill_command(out, s, in.estimate != ctl::EstimateHealth::kOk, cmd);
     cmd.utime = lucid::wall_utime();
     bus_.publish(channels_.command(), cmd);
     answered_ = true;

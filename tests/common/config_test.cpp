@@ -36,6 +36,24 @@ TEST(Config, CompiledDefaultsEqualBenchToml) {
   EXPECT_EQ(default_schema.to_toml(), file_schema.to_toml());
 }
 
+TEST(Config, ToTomlReadsBackAsTheSameConfiguration) {
+  // What a run record stores (run_info_t.config_toml) must load as exactly that configuration.
+  SystemConfig changed;
+  ConfigSchema schema(changed);
+  schema.apply_value("robot.mass_kg", "3.25", "test");
+  schema.apply_value("controller.mode", "ff_acc", "test");
+  schema.apply_value("human_force.amplitudes_n", "1,2.5,0.125", "test");
+  schema.apply_value("calibration.output_lead_s", "0.0004", "test");
+  const std::string text = schema.to_toml();
+  SystemConfig loaded;
+  ConfigSchema loaded_schema(loaded);
+  loaded_schema.apply_text(text, "record");
+  EXPECT_EQ(loaded_schema.to_toml(), text);
+  EXPECT_EQ(loaded.robot.mass_kg, 3.25);
+  EXPECT_EQ(loaded.controller.mode, "ff_acc");
+  EXPECT_EQ(loaded.human_force.amplitudes_n[2], 0.125);
+}
+
 TEST(Config, BenchTomlSetsEveryKey) {
   // Every registered key appears in bench.toml, so the file documents the whole system.
   SystemConfig c;

@@ -5,6 +5,7 @@
 // record with other fingerprints are each reported with their position, the rest is exported.
 #include <gtest/gtest.h>
 
+#include <matio.h>
 #include <cmath>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
@@ -12,7 +13,6 @@
 #include <lucid/estimate_t.hpp>
 #include <lucid/run_info_t.hpp>
 #include <lucid/sensor_sample_t.hpp>
-#include <matio.h>
 #include <sstream>
 #include <vector>
 
@@ -77,8 +77,8 @@ std::string write_log(const std::string& name, bool damage) {
     e.state_len = 3;
     for (int i = 0; i < 12; ++i) e.state[i] = k + 0.01 * i;
     put(log, "ESTIMATE", e, 100 + k);
-    if (damage && k == 5) put(log, "SENSOR", e, 100 + k);        // another type on SENSOR
-    if (damage && k == 6) put(log, "MYSTERY", sample(k), 100);   // a channel lucid does not know...
+    if (damage && k == 5) put(log, "SENSOR", e, 100 + k);               // another type on SENSOR
+    if (damage && k == 6) put(log, "MYSTERY", sample(k), 100);          // a channel lucid does not know...
     if (damage && k == 7) put_raw(log, "NOT_LUCID", "xyzxyzxyz", 100);  // ...and a foreign type
   }
   actuator_cmd_t c{};
@@ -97,7 +97,9 @@ TEST(Export, CsvHoldsExactlyWhatWasWritten) {
   ASSERT_EQ(t.rows(), 20U);
   EXPECT_EQ(t.columns.front(), "log_utime_us");
   for (int k = 0; k < 20; ++k) {
-    const auto col = [&](const char* name) { return t.data[t.require({name}, "SENSOR.csv")][static_cast<std::size_t>(k)]; };
+    const auto col = [&](const char* name) {
+      return t.data[t.require({name}, "SENSOR.csv")][static_cast<std::size_t>(k)];
+    };
     const sensor_sample_t s = sample(k);
     EXPECT_EQ(col("log_utime_us"), 100 + k);
     EXPECT_EQ(col("sample_utime"), static_cast<double>(s.sample_utime));
@@ -120,7 +122,8 @@ TEST(Export, CsvHoldsExactlyWhatWasWritten) {
 TEST(Export, MatHasOneVariablePerFieldInItsClass) {
   const std::string log = write_log("export_mat.lcmlog", false);
   const std::string out = ::testing::TempDir() + "/export.mat";
-  testing::ChildProcess p(LUCID_EXE, {"export", log, "-o", out, "--format", "mat", "--channel", "SENSOR|ESTIMATE|RUN_INFO"},
+  testing::ChildProcess p(LUCID_EXE,
+                          {"export", log, "-o", out, "--format", "mat", "--channel", "SENSOR|ESTIMATE|RUN_INFO"},
                           ::testing::TempDir() + "/export_mat.out");
   ASSERT_EQ(p.wait(60.0), 0) << p.output();
   mat_t* mat = Mat_Open(out.c_str(), MAT_ACC_RDONLY);

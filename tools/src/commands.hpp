@@ -22,4 +22,10 @@ Subcommand add_request_command(CLI::App& parent);
 /// `lucid export`: an LCM log to CSV files or a MATLAB .mat file, every field by the schema.
 Subcommand add_export_command(CLI::App& parent);
 
+/// `lucid record`: lcm-logger with the run record (run_info_t) as the log's first event.
+Subcommand add_record_command(CLI::App& parent, int argc, char** argv);
+
+/// `lucid replay`: a log or CSV through any estimator (and the controller), as fast as possible.
+Subcommand add_replay_command(CLI::App& parent, int argc, char** argv);
+
 }  // namespace lucid::tools

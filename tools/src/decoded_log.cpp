@@ -45,11 +45,11 @@ bool DecodedLogReader::next(DecodedEvent& out) {
       type = registry_.by_name(known->second);
       if (type != nullptr && fp != type->fingerprint) {
         const LcmStruct* other = registry_.by_fingerprint(fp);
-        note(ev.channel, where(ev) + ": fingerprint " + hex(fp) + " is not " + type->full_name() + "'s " +
-                             hex(type->fingerprint) +
-                             (other != nullptr ? " (it is " + other->full_name() + "'s)"
-                                               : " (recorded with other message types?)") +
-                             ": skipped");
+        note(
+            ev.channel,
+            where(ev) + ": fingerprint " + hex(fp) + " is not " + type->full_name() + "'s " + hex(type->fingerprint) +
+                (other != nullptr ? " (it is " + other->full_name() + "'s)" : " (recorded with other message types?)") +
+                ": skipped");
         ++ch.skipped;
         ch.type = type->full_name();
         continue;

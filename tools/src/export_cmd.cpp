@@ -10,13 +10,13 @@
 //       as cell arrays; CHANNEL_log_utime_us per channel.
 #include <CLI/CLI.hpp>
 
+#include <matio.h>
 #include <cctype>
-#include <cstring>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <map>
-#include <matio.h>
 #include <memory>
 #include <regex>
 
@@ -116,9 +116,9 @@ class CsvExport {
 
 struct MatColumn {
   const LcmField* field = nullptr;
-  std::vector<double> real;        ///< fixed-size real: rows x n, row-major
-  std::vector<int64_t> integer;    ///< fixed-size integer
-  std::vector<LcmFieldValue> cell; ///< strings and variable-length arrays
+  std::vector<double> real;         ///< fixed-size real: rows x n, row-major
+  std::vector<int64_t> integer;     ///< fixed-size integer
+  std::vector<LcmFieldValue> cell;  ///< strings and variable-length arrays
 };
 
 struct MatChannel {
@@ -253,8 +253,9 @@ class MatFile {
         element = Mat_VarCreate(nullptr, MAT_C_CELL, MAT_T_CELL, 2, d, nullptr, 0);
         for (std::size_t j = 0; j < v.text.size() && element != nullptr; ++j) {
           std::size_t ds[2] = {1, v.text[j].size()};
-          Mat_VarSetCell(element, static_cast<int>(j),
-                         Mat_VarCreate(nullptr, MAT_C_CHAR, MAT_T_UINT8, 2, ds, const_cast<char*>(v.text[j].data()), 0));
+          Mat_VarSetCell(
+              element, static_cast<int>(j),
+              Mat_VarCreate(nullptr, MAT_C_CHAR, MAT_T_UINT8, 2, ds, const_cast<char*>(v.text[j].data()), 0));
         }
       } else {
         const matio_classes c = mat_class(f.type);
@@ -300,7 +301,8 @@ void write_mat(const std::string& path, const std::map<std::string, MatChannel>&
     mat.write_numeric(base + "_log_utime_us", MAT_C_INT64, {}, ch.log_utime, rows, 1);
     for (const MatColumn& col : ch.columns) {
       const std::string name = base + "_" + col.field->name;
-      if (name.size() > 63) throw ConfigError("export: MATLAB variable name '" + name + "' is longer than 63 characters");
+      if (name.size() > 63)
+        throw ConfigError("export: MATLAB variable name '" + name + "' is longer than 63 characters");
       if (value_kind(col.field->type) == LcmValueKind::kText || !col.field->fixed_size()) {
         mat.write_cell(name, *col.field, col.cell);
       } else {
@@ -359,11 +361,8 @@ Subcommand add_export_command(CLI::App& parent) {
   app->add_option("log", args->log, "LCM log (lcm-logger, lucid record, lucid replay)")
       ->required()
       ->check(CLI::ExistingFile);
-  app->add_option("-o,--output", args->out, "csv: a directory (one CHANNEL.csv each); mat: the .mat file")
-      ->required();
-  app->add_option("--format", args->format, "csv or mat")
-      ->check(CLI::IsMember({"csv", "mat"}))
-      ->capture_default_str();
+  app->add_option("-o,--output", args->out, "csv: a directory (one CHANNEL.csv each); mat: the .mat file")->required();
+  app->add_option("--format", args->format, "csv or mat")->check(CLI::IsMember({"csv", "mat"}))->capture_default_str();
   app->add_option("--channel-prefix", args->prefix, "the run's channel prefix (to know SENSOR, ESTIMATE, ...)");
   app->add_option("--channel", args->channels, "only channels matching this regular expression");
   return {app, [args] { return run_export(args->log, args->out, args->format, args->prefix, args->channels); }};

@@ -248,6 +248,11 @@ class CliConfig {
   /// Files first (in the order given; config/bench.toml of the source tree when none is
   /// given and it exists), then command-line overrides, then validate(). Throws ConfigError.
   void resolve();
+  /// Like resolve(), but starts from `base_toml` (e.g. the configuration a log was recorded
+  /// with) instead of the default file; files given with --config and overrides still apply.
+  void resolve_over(const std::string& base_toml, const std::string& base_origin);
+  /// True when --config was given.
+  [[nodiscard]] bool has_files() const { return !files_.empty(); }
   [[nodiscard]] const std::vector<std::string>& files_used() const { return files_used_; }
   [[nodiscard]] const ConfigSchema& schema() const { return schema_; }
 

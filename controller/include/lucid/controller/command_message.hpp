@@ -1,0 +1,55 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The supervisor's tick from LCM messages and its command as actuator_cmd_t: shared by
+// lucid-controller and lucid replay, so a replayed controller decides exactly as the live one
+// (host side, needs the generated LCM types).
+
+#include <lucid/actuator_cmd_t.hpp>
+#include <lucid/estimate_t.hpp>
+#include <lucid/sensor_sample_t.hpp>
+
+#include "lucid/controller/supervisor.hpp"
+
+namespace lucid::controller {
+
+constexpr int32_t kHumanAndRobotSignals = lucid::sensor_sample_t::XDD_H | lucid::sensor_sample_t::XDD_R |
+                                          lucid::sensor_sample_t::XD_H | lucid::sensor_sample_t::XD_R;
+
+/// Inputs for sample `s` with estimate `e` (nullptr: none yet), `age_ticks` = s.seq - e->seq.
+/// With `use_estimate_signals` the law runs on the estimated velocities and accelerations,
+/// otherwise on the sensors' (the estimate gives f_i, fd_i only).
+inline TickInput<double> tick_input(const lucid::sensor_sample_t& s, const lucid::estimate_t* e, int64_t age_ticks,
+                                    int64_t max_estimate_age_ticks, bool use_estimate_signals, double sample_age_s,
+                                    int64_t seq_gap) {
+  TickInput<double> in{};
+  in.estimate = estimate_health(e != nullptr ? static_cast<uint32_t>(e->status) : 0U, age_ticks, max_estimate_age_ticks);
+  in.sensor_inputs = {s.xdd_h, s.xdd_r, s.xd_h, s.xd_r, 0.0, 0.0, 0.0, 0.0};
+  in.sensor_signals_fitted = (s.valid & kHumanAndRobotSignals) == kHumanAndRobotSignals;
+  if (e != nullptr) {
+    in.estimate_inputs = use_estimate_signals
+                             ? Inputs<double>{e->xdd_h, e->xdd_r, e->xd_h, e->xd_r, e->f_i, e->fd_i, 0.0, 0.0}
+                             : Inputs<double>{s.xdd_h, s.xdd_r, s.xd_h, s.xd_r, e->f_i, e->fd_i, 0.0, 0.0};
+  } else {
+    in.estimate_inputs = in.sensor_inputs;  // no estimate ever: finite placeholders, health says stale
+  }
+  in.sample_age_s = sample_age_s;
+  in.seq_gap = seq_gap;
+  return in;
+}
+
+/// The command fields of `out` for sample `s` (utime is the caller's).
+inline void fill_command(const TickOutput<double>& out, const lucid::sensor_sample_t& s, bool no_estimate,
+                         lucid::actuator_cmd_t& cmd) {
+  const Command<double>& c = out.command;
+  cmd.sample_utime = s.sample_utime;
+  cmd.seq = s.seq;
+  cmd.f_r = c.f_r;
+  cmd.f_ff = c.f_ff;
+  cmd.f_fb_acc = c.f_fb_acc;
+  cmd.f_fb_force = c.f_fb_force;
+  cmd.f_unlimited = c.f_unlimited;
+  cmd.mode = static_cast<int8_t>(out.mode);
+  cmd.flags = static_cast<int32_t>(c.flags) | (no_estimate ? lucid::actuator_cmd_t::FLAG_NO_ESTIMATE : 0);
+}
+
+}  // namespace lucid::controller

@@ -1,0 +1,209 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/tools/replay.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <lucid/actuator_cmd_t.hpp>
+#include <lucid/estimate_t.hpp>
+#include <lucid/sensor_sample_t.hpp>
+
+#include "lucid/common/seq_tracker.hpp"
+#include "lucid/controller/command_message.hpp"
+#include "lucid/controller/setup.hpp"
+#include "lucid/estimator/any_estimator.hpp"
+#include "lucid/estimator/estimate_message.hpp"
+
+namespace lucid::tools {
+
+namespace {
+
+// CSV column names: sensor_sample_t's first, then the IC2D dataset's.
+struct Column {
+  const char* field;
+  std::vector<std::string> names;
+  int32_t bit;
+};
+const std::vector<Column>& sensor_columns() {
+  static const std::vector<Column> c = {
+      {"x_r", {"x_r"}, sensor_sample_t::X_R},           {"xd_r", {"xd_r", "v_r"}, sensor_sample_t::XD_R},
+      {"xdd_r", {"xdd_r", "a_r"}, sensor_sample_t::XDD_R}, {"f_r", {"f_r"}, sensor_sample_t::F_R},
+      {"x_h", {"x_h"}, sensor_sample_t::X_H},           {"xd_h", {"xd_h", "v_h"}, sensor_sample_t::XD_H},
+      {"xdd_h", {"xdd_h", "a_h"}, sensor_sample_t::XDD_H}, {"f_i", {"f_i", "f_int"}, sensor_sample_t::F_I},
+  };
+  return c;
+}
+
+double& sample_field(sensor_sample_t& s, std::size_t i) {
+  double* const fields[] = {&s.x_r, &s.xd_r, &s.xdd_r, &s.f_r, &s.x_h, &s.xd_h, &s.xdd_h, &s.f_i};
+  return *fields[i];
+}
+
+}  // namespace
+
+struct LogReplayer::Impl {
+  Impl(const SystemConfig& c, ReplayOptions o) : config(c), options(std::move(o)) {
+    estimator = estimator::make_estimator(c);
+    if (options.controller) {
+      SystemConfig autostart = c;  // a replay, like a simulation, runs in controller.mode by itself
+      autostart.controller.autostart = true;
+      supervisor = std::make_unique<controller::Supervisor<double>>(controller::supervisor_config(autostart));
+    }
+    sensor_channel = options.input_prefix + "SENSOR";
+    estimate_channel = options.output_prefix + options.input_prefix + "ESTIMATE";
+    command_channel = options.output_prefix + options.input_prefix + "COMMAND";
+    use_estimate_signals = c.controller.signal_source == "estimate";
+  }
+
+  /// One new sample; `timestamp_us` stamps the outputs.
+  void sample(const sensor_sample_t& s, int64_t elapsed_ticks, int64_t timestamp_us, const EventSink& sink) {
+    estimator::AnyOutput out{};
+    estimator->step(estimator::core_sample(s), elapsed_ticks, out);
+    estimate.utime = timestamp_us;
+    estimate.sample_utime = s.sample_utime;
+    estimate.seq = s.seq;
+    estimator::fill_estimate(out, estimate);
+    ++stats.samples;
+    encode_to(sink, timestamp_us, estimate_channel, estimate);
+    if (supervisor) {
+      const controller::TickInput<double> in =
+          controller::tick_input(s, &estimate, 0, config.controller.max_estimate_age_ticks, use_estimate_signals, 0.0,
+                                 std::max<int64_t>(0, elapsed_ticks - 1));
+      const controller::TickOutput<double> o = supervisor->step(in);
+      controller::fill_command(o, s, in.estimate != controller::EstimateHealth::kOk, command);
+      command.utime = timestamp_us;
+      ++stats.commands;
+      encode_to(sink, timestamp_us, command_channel, command);
+    }
+  }
+
+  template <class Msg>
+  void encode_to(const EventSink& sink, int64_t ts, const std::string& channel, const Msg& m) {
+    const int size = m.getEncodedSize();
+    buffer.resize(static_cast<std::size_t>(size));
+    (void)m.encode(buffer.data(), 0, size);
+    if (sink) sink(ts, channel, buffer.data(), buffer.size());
+  }
+
+  SystemConfig config;
+  ReplayOptions options;
+  std::unique_ptr<estimator::AnyEstimator> estimator;
+  std::unique_ptr<controller::Supervisor<double>> supervisor;
+  std::string sensor_channel, estimate_channel, command_channel;
+  bool use_estimate_signals = true;
+  SeqTracker seqs;
+  bool first = true;
+  int64_t previous_seq = 0;
+  ReplayStats stats;
+  estimate_t estimate{};
+  actuator_cmd_t command{};
+  std::vector<uint8_t> buffer;
+};
+
+LogReplayer::LogReplayer(const SystemConfig& config, ReplayOptions options)
+    : impl_(std::make_unique<Impl>(config, std::move(options))) {}
+LogReplayer::~LogReplayer() = default;
+
+const ReplayStats& LogReplayer::stats() const { return impl_->stats; }
+
+void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
+  Impl& m = *impl_;
+  ++m.stats.events;
+  if (m.options.copy_input && sink) sink(ev.timestamp_us, ev.channel, ev.data.data(), ev.data.size());
+  if (ev.channel != m.sensor_channel) return;
+  sensor_sample_t s{};
+  if (s.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) {
+    if (++m.stats.undecodable <= 5) {
+      m.stats.problems.push_back("event " + std::to_string(ev.number) + " (byte " + std::to_string(ev.offset) + "): " +
+                                 ev.channel + " does not decode as lucid.sensor_sample_t: skipped");
+    }
+    return;
+  }
+  const SeqTracker::Result r = m.seqs.observe(s.seq);
+  if (r == SeqTracker::Result::kDuplicate) {
+    ++m.stats.duplicates;
+    return;
+  }
+  if (r == SeqTracker::Result::kOutOfOrder) {
+    ++m.stats.out_of_order;
+    return;
+  }
+  const int64_t elapsed = m.first ? 1 : s.seq - m.previous_seq;
+  m.first = false;
+  m.previous_seq = s.seq;
+  m.stats.lost = m.seqs.lost();
+  m.sample(s, elapsed, ev.timestamp_us, sink);
+}
+
+CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const std::string& origin,
+                    std::vector<std::string>& notes) {
+  const std::size_t it = in.require({"t"}, origin);
+  (void)in.require({"x_r"}, origin);
+  if (in.rows() < 2) throw ConfigError("replay: " + origin + " has fewer than 2 valid rows");
+  const auto& time = in.data[it];
+  std::vector<double> dts;
+  dts.reserve(in.rows() - 1);
+  for (std::size_t k = 1; k < in.rows(); ++k) dts.push_back(time[k] - time[k - 1]);
+  std::nth_element(dts.begin(), dts.begin() + static_cast<std::ptrdiff_t>(dts.size() / 2), dts.end());
+  const double dt = dts[dts.size() / 2];
+  if (std::fabs(dt * c.loop.rate_hz - 1.0) > 1e-3) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%s: median sample period %.6g s: loop.rate_hz %.6g -> %.6g Hz", origin.c_str(), dt,
+                  c.loop.rate_hz, 1.0 / dt);
+    notes.emplace_back(buf);
+    c.loop.rate_hz = 1.0 / dt;
+    validate(c);
+  }
+  std::vector<int> cols;
+  for (const auto& col : sensor_columns()) cols.push_back(in.find(col.names));
+  const int fresh_col = in.find({"fresh"});
+
+  CsvTable out = in;
+  const std::vector<std::string> added =
+      controller ? std::vector<std::string>{"f_i_est", "var_f_i", "nis", "status", "f_r_cmd", "mode"}
+                 : std::vector<std::string>{"f_i_est", "var_f_i", "nis", "status"};
+  const std::size_t first_added = out.columns.size();
+  for (const auto& name : added) {
+    if (in.find({name}) >= 0) throw ConfigError("replay: " + origin + " already has a column '" + name + "'");
+    out.columns.push_back(name);
+    out.data.emplace_back(in.rows(), 0.0);
+  }
+  ReplayOptions o;
+  o.controller = controller;
+  o.copy_input = false;
+  LogReplayer::Impl m(c, o);
+  estimate_t last{};
+  actuator_cmd_t last_cmd{};
+  const EventSink keep = [&](int64_t, const std::string& channel, const uint8_t* data, std::size_t size) {
+    if (channel == m.estimate_channel) {
+      (void)last.decode(data, 0, static_cast<int>(size));
+    } else {
+      (void)last_cmd.decode(data, 0, static_cast<int>(size));
+    }
+  };
+  for (std::size_t k = 0; k < in.rows(); ++k) {
+    sensor_sample_t s{};
+    s.seq = static_cast<int64_t>(k);
+    s.sample_utime = static_cast<int64_t>(std::llround(time[k] * 1e6));
+    for (std::size_t i = 0; i < cols.size(); ++i) {
+      const double v = cols[i] >= 0 ? in.data[static_cast<std::size_t>(cols[i])][k] : std::nan("");
+      sample_field(s, i) = std::isfinite(v) ? v : 0.0;
+      if (std::isfinite(v)) s.valid |= sensor_columns()[i].bit;
+    }
+    s.fresh = fresh_col >= 0 ? static_cast<int32_t>(in.data[static_cast<std::size_t>(fresh_col)][k]) & s.valid
+                             : s.valid;
+    const int64_t elapsed = k == 0 ? 1 : std::max<int64_t>(1, std::llround((time[k] - time[k - 1]) / dt));
+    m.sample(s, elapsed, s.sample_utime, keep);
+    const bool ok = (last.status & estimate_t::STATUS_NOT_INITIALISED) == 0;
+    out.data[first_added][k] = ok ? last.f_i : std::nan("");
+    out.data[first_added + 1][k] = ok ? last.var_f_i : std::nan("");
+    out.data[first_added + 2][k] = last.nis;
+    out.data[first_added + 3][k] = last.status;
+    if (controller) {
+      out.data[first_added + 4][k] = last_cmd.f_r;
+      out.data[first_added + 5][k] = last_cmd.mode;
+    }
+  }
+  return out;
+}
+
+}  // namespace lucid::tools
