@@ -52,8 +52,9 @@ add_dependencies(tools_test lucid)
 
 # Launches the real processes over LCM.
 lucid_gtest(system_test
-  SOURCES system/lcm_lockstep_test.cpp system/controller_fault_test.cpp testing/process.cpp
-  LIBS lucid::closed_loop lucid::common lucid::lcmtypes
+  SOURCES system/lcm_lockstep_test.cpp system/controller_fault_test.cpp system/record_replay_test.cpp
+          testing/process.cpp
+  LIBS lucid::closed_loop lucid::common lucid::lcmtypes lucid::csv
   DEFINITIONS
     LUCID_EXE="$<TARGET_FILE:lucid>"
     LUCID_PLANT_SIM_EXE="$<TARGET_FILE:lucid-plant-sim>"

@@ -53,7 +53,7 @@ target_link_libraries(lucid_replay
   PRIVATE lucid::estimator_setup lucid::controller_setup lucid::lcmtypes lucid::build_flags)
 
 add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
-                     src/replay_cmd.cpp)
+                     src/replay_cmd.cpp src/metrics_cmd.cpp)
 target_link_libraries(lucid PRIVATE lucid::replay PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
 

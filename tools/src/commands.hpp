@@ -28,4 +28,7 @@ Subcommand add_record_command(CLI::App& parent, int argc, char** argv);
 /// `lucid replay`: a log or CSV through any estimator (and the controller), as fast as possible.
 Subcommand add_replay_command(CLI::App& parent, int argc, char** argv);
 
+/// `lucid metrics`: estimation error, transparency, losses, latency (table and JSON).
+Subcommand add_metrics_command(CLI::App& parent);
+
 }  // namespace lucid::tools

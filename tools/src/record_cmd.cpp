@@ -6,10 +6,10 @@
 // It republishes the run record on RUN_INFO until lcm-logger's copy appears in the file, so
 // "recording" is printed only once the logger really listens; then runs until SIGINT/SIGTERM
 // or --duration, and stops lcm-logger.
-#include <CLI/CLI.hpp>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
 #include <chrono>
 #include <climits>

@@ -25,10 +25,14 @@ struct Column {
 };
 const std::vector<Column>& sensor_columns() {
   static const std::vector<Column> c = {
-      {"x_r", {"x_r"}, sensor_sample_t::X_R},           {"xd_r", {"xd_r", "v_r"}, sensor_sample_t::XD_R},
-      {"xdd_r", {"xdd_r", "a_r"}, sensor_sample_t::XDD_R}, {"f_r", {"f_r"}, sensor_sample_t::F_R},
-      {"x_h", {"x_h"}, sensor_sample_t::X_H},           {"xd_h", {"xd_h", "v_h"}, sensor_sample_t::XD_H},
-      {"xdd_h", {"xdd_h", "a_h"}, sensor_sample_t::XDD_H}, {"f_i", {"f_i", "f_int"}, sensor_sample_t::F_I},
+      {"x_r", {"x_r"}, sensor_sample_t::X_R},
+      {"xd_r", {"xd_r", "v_r"}, sensor_sample_t::XD_R},
+      {"xdd_r", {"xdd_r", "a_r"}, sensor_sample_t::XDD_R},
+      {"f_r", {"f_r"}, sensor_sample_t::F_R},
+      {"x_h", {"x_h"}, sensor_sample_t::X_H},
+      {"xd_h", {"xd_h", "v_h"}, sensor_sample_t::XD_H},
+      {"xdd_h", {"xdd_h", "a_h"}, sensor_sample_t::XDD_H},
+      {"f_i", {"f_i", "f_int"}, sensor_sample_t::F_I},
   };
   return c;
 }
@@ -113,8 +117,8 @@ void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
   sensor_sample_t s{};
   if (s.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) {
     if (++m.stats.undecodable <= 5) {
-      m.stats.problems.push_back("event " + std::to_string(ev.number) + " (byte " + std::to_string(ev.offset) + "): " +
-                                 ev.channel + " does not decode as lucid.sensor_sample_t: skipped");
+      m.stats.problems.push_back("event " + std::to_string(ev.number) + " (byte " + std::to_string(ev.offset) +
+                                 "): " + ev.channel + " does not decode as lucid.sensor_sample_t: skipped");
     }
     return;
   }
@@ -189,8 +193,8 @@ CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const s
       sample_field(s, i) = std::isfinite(v) ? v : 0.0;
       if (std::isfinite(v)) s.valid |= sensor_columns()[i].bit;
     }
-    s.fresh = fresh_col >= 0 ? static_cast<int32_t>(in.data[static_cast<std::size_t>(fresh_col)][k]) & s.valid
-                             : s.valid;
+    s.fresh =
+        fresh_col >= 0 ? static_cast<int32_t>(in.data[static_cast<std::size_t>(fresh_col)][k]) & s.valid : s.valid;
     const int64_t elapsed = k == 0 ? 1 : std::max<int64_t>(1, std::llround((time[k] - time[k - 1]) / dt));
     m.sample(s, elapsed, s.sample_utime, keep);
     const bool ok = (last.status & estimate_t::STATUS_NOT_INITIALISED) == 0;

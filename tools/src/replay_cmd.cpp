@@ -87,8 +87,9 @@ class Republisher {
       first_ts_ = ts;
       start_ = std::chrono::steady_clock::now();
     }
-    const auto due = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                  std::chrono::duration<double, std::micro>(static_cast<double>(ts - first_ts_) / speed_));
+    const auto due =
+        start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                     std::chrono::duration<double, std::micro>(static_cast<double>(ts - first_ts_) / speed_));
     if (due > std::chrono::steady_clock::now()) std::this_thread::sleep_until(due);
     if (lcm_.publish(channel, data, static_cast<unsigned int>(size)) != 0) ++errors_;
     ++published_;
@@ -121,7 +122,8 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_r
   o.output_prefix = a.output_prefix;
   o.controller = a.controller;
   LogReplayer replayer(config, o);
-  const std::string out_path = a.no_output ? std::string() : (a.output.empty() ? beside(a.input, ".replay.lcmlog") : a.output);
+  const std::string out_path =
+      a.no_output ? std::string() : (a.output.empty() ? beside(a.input, ".replay.lcmlog") : a.output);
   std::unique_ptr<LogWriter> writer;
   if (!out_path.empty()) {
     if (std::filesystem::exists(out_path) && std::filesystem::equivalent(out_path, a.input)) {
@@ -131,7 +133,8 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_r
   }
   std::unique_ptr<Republisher> pub;
   const double speed = a.realtime ? 1.0 : a.speed;
-  if (speed > 0) pub = std::make_unique<Republisher>(a.lcm_url.empty() ? common.lcm_url : a.lcm_url, speed, a.allow_commands);
+  if (speed > 0)
+    pub = std::make_unique<Republisher>(a.lcm_url.empty() ? common.lcm_url : a.lcm_url, speed, a.allow_commands);
 
   const run_info_t info =
       make_run_info("lucid replay", a.command_line, pub ? common.lcm_url : "", a.channel_prefix, cli);
@@ -165,7 +168,8 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_r
       static_cast<long long>(st.duplicates), static_cast<long long>(st.out_of_order),
       static_cast<long long>(st.undecodable), static_cast<long long>(st.commands), seconds,
       static_cast<double>(st.samples) / std::max(seconds, 1e-9));
-  if (writer) std::printf("lucid replay: wrote %s (%lld events)\n", out_path.c_str(), static_cast<long long>(writer->events()));
+  if (writer)
+    std::printf("lucid replay: wrote %s (%lld events)\n", out_path.c_str(), static_cast<long long>(writer->events()));
   if (pub) {
     std::printf("lucid replay: republished %lld events at %gx\n", static_cast<long long>(pub->published()), speed);
     for (const auto& [channel, n] : pub->withheld()) {
@@ -216,7 +220,8 @@ Subcommand add_replay_command(CLI::App& parent, int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app->add_option("-o,--output", args->output, "output log/CSV (default: beside the input, *.replay.lcmlog/.csv)");
   app->add_flag("--no-output", args->no_output, "write no output file (with --speed: only republish)");
-  app->add_flag("--controller", args->controller, "also run the supervisor and control law (autostart in controller.mode)");
+  app->add_flag("--controller", args->controller,
+                "also run the supervisor and control law (autostart in controller.mode)");
   app->add_option("--output-prefix", args->output_prefix, "prefix of the new channels")->capture_default_str();
   app->add_flag("--ignore-recorded-config", args->ignore_recorded,
                 "start from the config files, not from the log's RUN_INFO");

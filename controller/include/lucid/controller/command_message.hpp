@@ -22,7 +22,8 @@ inline TickInput<double> tick_input(const lucid::sensor_sample_t& s, const lucid
                                     int64_t max_estimate_age_ticks, bool use_estimate_signals, double sample_age_s,
                                     int64_t seq_gap) {
   TickInput<double> in{};
-  in.estimate = estimate_health(e != nullptr ? static_cast<uint32_t>(e->status) : 0U, age_ticks, max_estimate_age_ticks);
+  in.estimate =
+      estimate_health(e != nullptr ? static_cast<uint32_t>(e->status) : 0U, age_ticks, max_estimate_age_ticks);
   in.sensor_inputs = {s.xdd_h, s.xdd_r, s.xd_h, s.xd_r, 0.0, 0.0, 0.0, 0.0};
   in.sensor_signals_fitted = (s.valid & kHumanAndRobotSignals) == kHumanAndRobotSignals;
   if (e != nullptr) {

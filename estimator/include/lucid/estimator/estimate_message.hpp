@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// sensor_sample_t -> the cores' sample, AnyOutput -> estimate_t: shared by lucid-estimator and lucid replay (host side, needs the
-// generated LCM types).
+// sensor_sample_t -> the cores' sample, AnyOutput -> estimate_t: shared by lucid-estimator and lucid replay (host side,
+// needs the generated LCM types).
 
 #include <lucid/estimate_t.hpp>
 #include <lucid/sensor_sample_t.hpp>

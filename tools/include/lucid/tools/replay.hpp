@@ -19,26 +19,26 @@
 namespace lucid::tools {
 
 struct ReplayOptions {
-  std::string input_prefix;              ///< channel prefix of the recorded run
-  std::string output_prefix = "REPLAY_"; ///< prepended to the new channels (ESTIMATE, COMMAND)
-  bool controller = false;               ///< also run the supervisor and the law (autostart)
-  bool copy_input = true;                ///< copy every input event to the output
+  std::string input_prefix;               ///< channel prefix of the recorded run
+  std::string output_prefix = "REPLAY_";  ///< prepended to the new channels (ESTIMATE, COMMAND)
+  bool controller = false;                ///< also run the supervisor and the law (autostart)
+  bool copy_input = true;                 ///< copy every input event to the output
 };
 
 struct ReplayStats {
-  int64_t events = 0;       ///< input events
-  int64_t samples = 0;      ///< SENSOR samples estimated
-  int64_t duplicates = 0;   ///< repeated seqs (lockstep retries): not estimated again
-  int64_t out_of_order = 0; ///< older seqs: skipped
-  int64_t lost = 0;         ///< seqs missing between samples
-  int64_t undecodable = 0;  ///< SENSOR events that are not sensor_sample_t
-  int64_t commands = 0;     ///< commands computed
+  int64_t events = 0;                 ///< input events
+  int64_t samples = 0;                ///< SENSOR samples estimated
+  int64_t duplicates = 0;             ///< repeated seqs (lockstep retries): not estimated again
+  int64_t out_of_order = 0;           ///< older seqs: skipped
+  int64_t lost = 0;                   ///< seqs missing between samples
+  int64_t undecodable = 0;            ///< SENSOR events that are not sensor_sample_t
+  int64_t commands = 0;               ///< commands computed
   std::vector<std::string> problems;  ///< the first undecodable events, with their position
 };
 
 /// Output event: log timestamp (us), channel, encoded message.
-using EventSink = std::function<void(int64_t timestamp_us, const std::string& channel, const uint8_t* data,
-                                     std::size_t size)>;
+using EventSink =
+    std::function<void(int64_t timestamp_us, const std::string& channel, const uint8_t* data, std::size_t size)>;
 
 class LogReplayer {
  public:
@@ -63,7 +63,7 @@ class LogReplayer {
 /// optional) through the estimator (and controller): every input column plus f_i_est, var_f_i,
 /// nis, status (and f_r_cmd, mode). `problems` receives notes (e.g. the loop rate taken from
 /// the file's sample period). Throws ConfigError for a missing t or x_r column.
-[[nodiscard]] CsvTable replay_csv(const CsvTable& input, SystemConfig config, bool controller, const std::string& origin,
-                                  std::vector<std::string>& notes);
+[[nodiscard]] CsvTable replay_csv(const CsvTable& input, SystemConfig config, bool controller,
+                                  const std::string& origin, std::vector<std::string>& notes);
 
 }  // namespace lucid::tools

@@ -1,0 +1,193 @@
+// SPDX-License-Identifier: MIT
+// A lab's day over the real processes: scripts/sim records a lockstep run through `lucid
+// record`; the log starts with its run record; `lucid replay --controller` with the recorded
+// configuration reproduces every recorded estimate and command exactly; `lucid metrics` agrees
+// with the plant simulator's own summary; republishing never sends command types unless
+// --allow-commands is given.
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <lcm/lcm-cpp.hpp>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "lucid/common/bus.hpp"
+#include "lucid/tools/decoded_log.hpp"
+#include "testing/process.hpp"
+
+namespace lucid {
+namespace {
+
+using testing::ChildProcess;
+
+/// f_i (estimates) or f_r (commands) by seq for one channel.
+std::map<int64_t, double> by_seq(const std::string& log, const std::string& channel, const std::string& field) {
+  tools::DecodedLogReader r(log);
+  tools::DecodedEvent e;
+  std::map<int64_t, double> out;
+  while (r.next(e)) {
+    if (e.event.channel == channel) out.emplace(static_cast<int64_t>(tools::field_value(e, "seq")), tools::field_value(e, field));
+  }
+  return out;
+}
+
+/// One recorded lockstep run for all tests here (1 s).
+class RecordReplay : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = ::testing::TempDir() + "/record_replay";
+    std::filesystem::create_directories(dir_);
+    log_ = dir_ + "/run.lcmlog";
+    ChildProcess sim("/bin/bash",
+                     {LUCID_SOURCE_DIR "/scripts/sim", "--lockstep", "--duration", "1", "--seed", "3", "--port", "17480",
+                      "--quiet", "--log", log_, "--summary", dir_ + "/plant.json",
+                      // not the default: only a replay that takes the recorded configuration matches
+                      "--set", "estimator.human_force_rate_std_n_per_s=80"},
+                     dir_ + "/sim.out");
+    ASSERT_EQ(sim.wait(120.0), 0) << sim.output();
+  }
+  static std::string dir_, log_;
+};
+std::string RecordReplay::dir_;
+std::string RecordReplay::log_;
+
+TEST_F(RecordReplay, TheLogStartsWithItsRunRecord) {
+  tools::LogReader raw(log_);
+  tools::LogEvent first;
+  ASSERT_TRUE(raw.next(first));
+  EXPECT_EQ(first.channel, "RUN_INFO");
+  EXPECT_EQ(first.number, 0);
+  tools::DecodedLogReader r(log_);
+  tools::DecodedEvent e;
+  ASSERT_TRUE(r.next(e));
+  ASSERT_NE(r.run_info(), nullptr);
+  const auto text = [&](const char* f) { return e.message[static_cast<std::size_t>(e.type->field_index(f))].text.at(0); };
+  EXPECT_NE(text("config_toml").find("autostart = true"), std::string::npos);  // scripts/sim's setting
+  EXPECT_NE(text("config_toml").find("[estimator]"), std::string::npos);
+  EXPECT_FALSE(text("git_revision").empty());
+  EXPECT_NE(text("tool").find("lucid record"), std::string::npos);
+  const auto& fps = e.message[static_cast<std::size_t>(e.type->field_index("type_fingerprints"))].integer;
+  EXPECT_EQ(fps.size(), tools::LcmTypeRegistry::embedded().types().size());
+  while (r.next(e)) {
+  }
+  for (const auto& p : r.problems()) ADD_FAILURE() << p;  // same types: nothing to report
+  EXPECT_GT(r.channels().at("SENSOR").decoded, 4999);
+}
+
+TEST_F(RecordReplay, ReplayWithTheRecordedConfigurationReproducesEveryEstimateAndCommand) {
+  const std::string out = dir_ + "/replayed.lcmlog";
+  ChildProcess p(LUCID_EXE, {"replay", log_, "--controller", "-o", out}, dir_ + "/replay.out");
+  ASSERT_EQ(p.wait(60.0), 0) << p.output();
+  EXPECT_NE(p.output().find("configuration from the log's RUN_INFO"), std::string::npos) << p.output();
+  const auto est = by_seq(out, "ESTIMATE", "f_i");
+  const auto rep = by_seq(out, "REPLAY_ESTIMATE", "f_i");
+  ASSERT_EQ(rep.size(), 5000U);
+  ASSERT_EQ(est.size(), 5000U);
+  for (const auto& [seq, f] : rep) ASSERT_EQ(f, est.at(seq)) << "seq " << seq;  // bit for bit
+  const auto cmd = by_seq(out, "COMMAND", "f_r");
+  const auto rcmd = by_seq(out, "REPLAY_COMMAND", "f_r");
+  ASSERT_EQ(rcmd.size(), 5000U);
+  for (const auto& [seq, f] : rcmd) ASSERT_EQ(f, cmd.at(seq)) << "seq " << seq;
+  // Without the recorded configuration (bench.toml's 50 N/sqrt(s)) the estimates differ.
+  const std::string out1 = dir_ + "/ignored.lcmlog";
+  ChildProcess i(LUCID_EXE, {"replay", log_, "--ignore-recorded-config", "-o", out1}, dir_ + "/replay1.out");
+  ASSERT_EQ(i.wait(60.0), 0) << i.output();
+  const auto ign = by_seq(out1, "REPLAY_ESTIMATE", "f_i");
+  ASSERT_EQ(ign.size(), 5000U);
+  EXPECT_NE(ign.at(4000), est.at(4000));
+  // Another model over the same samples: a different, still sane estimate.
+  const std::string out2 = dir_ + "/adaptive.lcmlog";
+  ChildProcess q(LUCID_EXE, {"replay", log_, "--estimator.model", "adaptive", "-o", out2}, dir_ + "/replay2.out");
+  ASSERT_EQ(q.wait(60.0), 0) << q.output();
+  const auto ada = by_seq(out2, "REPLAY_ESTIMATE", "f_i");
+  const auto model = by_seq(out2, "REPLAY_ESTIMATE", "model");
+  ASSERT_EQ(ada.size(), 5000U);
+  EXPECT_EQ(model.at(100), 3.0);  // MODEL_EKF
+  double sum_sq = 0;
+  int n = 0;
+  for (const auto& [seq, f] : ada) {
+    if (seq < 2500) continue;  // after its convergence
+    sum_sq += (f - est.at(seq)) * (f - est.at(seq));
+    ++n;
+  }
+  const double rms = std::sqrt(sum_sq / n);
+  EXPECT_GT(rms, 1e-6);
+  EXPECT_LT(rms, 2.0);
+}
+
+TEST_F(RecordReplay, MetricsAgreeWithThePlantSimulatorsSummary) {
+  const std::string json = dir_ + "/metrics.json";
+  ChildProcess p(LUCID_EXE, {"metrics", log_, "--json", json}, dir_ + "/metrics.out");
+  ASSERT_EQ(p.wait(60.0), 0) << p.output();
+  const std::string m = testing::read_file(json);
+  const std::string plant = testing::read_file(dir_ + "/plant.json");
+  for (const char* key : {"rms_f_i_n", "rms_f_h_n", "estimate_rmse_n", "estimate_max_abs_error_n"}) {
+    const double a = testing::json_number(m, key), b = testing::json_number(plant, key);
+    EXPECT_NEAR(a, b, 1e-6 * std::fabs(b)) << key << "\n" << m;
+  }
+  EXPECT_EQ(testing::json_number(m, "samples_without_command"), 0.0) << m;
+  EXPECT_EQ(testing::json_number(m, "seq_SENSOR_lost"), 0.0) << m;
+  EXPECT_EQ(testing::json_number(m, "latency_samples"), 5000.0) << m;
+  EXPECT_EQ(testing::json_number(m, "deadline_us"), 200.0) << m;  // from the recorded loop rate
+}
+
+/// Counts what arrives per channel on `url` while `body` runs.
+std::map<std::string, int> listen(const std::string& url, const std::function<void()>& body) {
+  lcm::LCM lcm(lcm_url_with_buffers(url));
+  EXPECT_TRUE(lcm.good());
+  struct Counter {
+    std::mutex m;
+    std::map<std::string, int> n;
+    void handle(const lcm::ReceiveBuffer*, const std::string& channel) {
+      const std::lock_guard<std::mutex> lock(m);
+      ++n[channel];
+    }
+  } counter;
+  lcm::Subscription* sub = lcm.subscribe(".*", &Counter::handle, &counter);
+  sub->setQueueCapacity(100000);
+  std::atomic<bool> done{false};
+  std::thread t([&] {
+    while (!done) lcm.handleTimeout(20);
+  });
+  body();
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  done = true;
+  t.join();
+  const std::lock_guard<std::mutex> lock(counter.m);
+  return counter.n;
+}
+
+TEST_F(RecordReplay, RepublishingWithholdsCommandTypesUnlessAllowed) {
+  const std::string url = testing::lcm_url_for_port(17481);
+  const auto without = listen(url, [&] {
+    ChildProcess p(LUCID_EXE, {"replay", log_, "--controller", "--speed", "4", "--no-output", "--lcm-url", url},
+                   dir_ + "/republish.out");
+    ASSERT_EQ(p.wait(60.0), 0) << p.output();
+    EXPECT_NE(p.output().find("events on COMMAND (a command type"), std::string::npos) << p.output();
+    EXPECT_NE(p.output().find("withheld 5000 events on REPLAY_COMMAND (a command type"), std::string::npos) << p.output();
+  });
+  // UDP may drop some at this rate; the point is what arrives and what never does.
+  EXPECT_GT(without.count("SENSOR") ? without.at("SENSOR") : 0, 2500);
+  EXPECT_GT(without.count("REPLAY_ESTIMATE") ? without.at("REPLAY_ESTIMATE") : 0, 2500);
+  EXPECT_EQ(without.count("COMMAND"), 0U);
+  EXPECT_EQ(without.count("REPLAY_COMMAND"), 0U);
+  const auto with = listen(url, [&] {
+    ChildProcess p(LUCID_EXE, {"replay", log_, "--speed", "4", "--no-output", "--lcm-url", url, "--allow-commands"},
+                   dir_ + "/republish2.out");
+    ASSERT_EQ(p.wait(60.0), 0) << p.output();
+  });
+  EXPECT_GT(with.count("COMMAND") ? with.at("COMMAND") : 0, 2500);
+}
+
+TEST_F(RecordReplay, RecordRefusesToOverwriteALog) {
+  ChildProcess p(LUCID_EXE, {"record", "-o", log_, "--lcm-url", testing::lcm_url_for_port(17482)},
+                 dir_ + "/record.out");
+  EXPECT_EQ(p.wait(30.0), 2);
+  EXPECT_NE(p.output().find("exists (give --force to overwrite"), std::string::npos) << p.output();
+}
+
+}  // namespace
+}  // namespace lucid
