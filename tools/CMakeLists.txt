@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 # In-process closed loop and the estimator sensitivity study (tests, benchmarks, sweeps).
-add_library(lucid_closed_loop STATIC src/closed_loop.cpp src/sensitivity.cpp)
+add_library(lucid_closed_loop STATIC src/closed_loop.cpp src/sensitivity.cpp src/sweep.cpp)
 add_library(lucid::closed_loop ALIAS lucid_closed_loop)
 target_include_directories(lucid_closed_loop PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_closed_loop
@@ -53,8 +53,9 @@ target_link_libraries(lucid_replay
   PRIVATE lucid::estimator_setup lucid::controller_setup lucid::lcmtypes lucid::build_flags)
 
 add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
-                     src/replay_cmd.cpp src/metrics_cmd.cpp)
-target_link_libraries(lucid PRIVATE lucid::replay PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
+                     src/replay_cmd.cpp src/metrics_cmd.cpp src/plot_cmd.cpp src/sweep_cmd.cpp)
+target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
+target_link_libraries(lucid PRIVATE lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
 
 # scripts/bench transparency

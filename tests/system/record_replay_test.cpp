@@ -29,7 +29,8 @@ std::map<int64_t, double> by_seq(const std::string& log, const std::string& chan
   tools::DecodedEvent e;
   std::map<int64_t, double> out;
   while (r.next(e)) {
-    if (e.event.channel == channel) out.emplace(static_cast<int64_t>(tools::field_value(e, "seq")), tools::field_value(e, field));
+    if (e.event.channel == channel)
+      out.emplace(static_cast<int64_t>(tools::field_value(e, "seq")), tools::field_value(e, field));
   }
   return out;
 }
@@ -42,8 +43,8 @@ class RecordReplay : public ::testing::Test {
     std::filesystem::create_directories(dir_);
     log_ = dir_ + "/run.lcmlog";
     ChildProcess sim("/bin/bash",
-                     {LUCID_SOURCE_DIR "/scripts/sim", "--lockstep", "--duration", "1", "--seed", "3", "--port", "17480",
-                      "--quiet", "--log", log_, "--summary", dir_ + "/plant.json",
+                     {LUCID_SOURCE_DIR "/scripts/sim", "--lockstep", "--duration", "1", "--seed", "3", "--port",
+                      "17480", "--quiet", "--log", log_, "--summary", dir_ + "/plant.json",
                       // not the default: only a replay that takes the recorded configuration matches
                       "--set", "estimator.human_force_rate_std_n_per_s=80"},
                      dir_ + "/sim.out");
@@ -64,7 +65,9 @@ TEST_F(RecordReplay, TheLogStartsWithItsRunRecord) {
   tools::DecodedEvent e;
   ASSERT_TRUE(r.next(e));
   ASSERT_NE(r.run_info(), nullptr);
-  const auto text = [&](const char* f) { return e.message[static_cast<std::size_t>(e.type->field_index(f))].text.at(0); };
+  const auto text = [&](const char* f) {
+    return e.message[static_cast<std::size_t>(e.type->field_index(f))].text.at(0);
+  };
   EXPECT_NE(text("config_toml").find("autostart = true"), std::string::npos);  // scripts/sim's setting
   EXPECT_NE(text("config_toml").find("[estimator]"), std::string::npos);
   EXPECT_FALSE(text("git_revision").empty());
@@ -167,7 +170,8 @@ TEST_F(RecordReplay, RepublishingWithholdsCommandTypesUnlessAllowed) {
                    dir_ + "/republish.out");
     ASSERT_EQ(p.wait(60.0), 0) << p.output();
     EXPECT_NE(p.output().find("events on COMMAND (a command type"), std::string::npos) << p.output();
-    EXPECT_NE(p.output().find("withheld 5000 events on REPLAY_COMMAND (a command type"), std::string::npos) << p.output();
+    EXPECT_NE(p.output().find("withheld 5000 events on REPLAY_COMMAND (a command type"), std::string::npos)
+        << p.output();
   });
   // UDP may drop some at this rate; the point is what arrives and what never does.
   EXPECT_GT(without.count("SENSOR") ? without.at("SENSOR") : 0, 2500);

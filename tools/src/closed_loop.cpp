@@ -48,6 +48,7 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
     const controller::Command<double>& cmd = out.command;
     if (cmd.flags & controller::flag::kSaturated) ++m.saturated;
     if (cmd.flags & controller::flag::kSafeStop) ++m.safe_stops;
+    if (controller::is_running(out.mode)) ++m.running_ticks;
 
     const double err = e.f_i - truth.out.f_i;
     if (truth.t_s >= c.plant_sim.metrics_start_s) {  // the same window as lucid-plant-sim's metrics

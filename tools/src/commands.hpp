@@ -31,4 +31,10 @@ Subcommand add_replay_command(CLI::App& parent, int argc, char** argv);
 /// `lucid metrics`: estimation error, transparency, losses, latency (table and JSON).
 Subcommand add_metrics_command(CLI::App& parent);
 
+/// `lucid plot`: paper figures through lucid_analysis.plot in the project's Python venv.
+Subcommand add_plot_command(CLI::App& parent);
+
+/// `lucid sweep`: the thesis study or any config key over a range, on all cores, resumable.
+Subcommand add_sweep_command(CLI::App& parent);
+
 }  // namespace lucid::tools

@@ -460,6 +460,8 @@ int main(int argc, char** argv) {
     const lucid::tools::Subcommand record = lucid::tools::add_record_command(app, argc, argv);
     const lucid::tools::Subcommand replay = lucid::tools::add_replay_command(app, argc, argv);
     const lucid::tools::Subcommand metrics = lucid::tools::add_metrics_command(app);
+    const lucid::tools::Subcommand plot = lucid::tools::add_plot_command(app);
+    const lucid::tools::Subcommand sweep = lucid::tools::add_sweep_command(app);
     std::vector<std::string> cal_files;
     std::string cal_out;
     double fraction = 1.0;
@@ -502,6 +504,8 @@ int main(int argc, char** argv) {
     if (record.app->parsed()) return record.run();
     if (replay.app->parsed()) return replay.run();
     if (metrics.app->parsed()) return metrics.run();
+    if (plot.app->parsed()) return plot.run();
+    if (sweep.app->parsed()) return sweep.run();
     if (cal->parsed()) return calibrate(cal_files, cal_out, fraction, strap, coulomb_velocity, !no_regression);
     return estimate(est_file, est_cal, est_out, est_prefix);
   });

@@ -141,7 +141,8 @@ LogData read_log(const std::string& path, const std::string& prefix, const std::
       d.sensor_ts[seq] = static_cast<double>(e.event.timestamp_us);
       if (first_seq < 0 || seq < first_seq) first_seq = seq;
       d.sample_time_s[seq] = 0.0;  // set below from the seq and the loop period
-      if ((static_cast<int64_t>(field_value(e, "valid")) & sensor_sample_t::F_I) != 0) d.load_cell[seq] = field_value(e, "f_i");
+      if ((static_cast<int64_t>(field_value(e, "valid")) & sensor_sample_t::F_I) != 0)
+        d.load_cell[seq] = field_value(e, "f_i");
     } else if (ch == "SIM_TRUTH") {
       d.sim_truth = true;
       d.truth_f_i[seq] = field_value(e, "f_i");
@@ -189,7 +190,8 @@ int metrics_log(const std::string& path, const std::string& prefix, const std::s
   for (const auto& [seq, est] : d.estimate) {
     const auto t = truth.find(seq);
     const auto time = d.sample_time_s.find(seq);
-    if (t == truth.end() || time == d.sample_time_s.end() || time->second < from_s - kTimeEps || !std::isfinite(est)) continue;
+    if (t == truth.end() || time == d.sample_time_s.end() || time->second < from_s - kTimeEps || !std::isfinite(est))
+      continue;
     err.add(est - t->second);
   }
   estimation(rep, err, d.sim_truth ? "sim_truth_t.f_i" : (d.load_cell.empty() ? "none" : "load cell (SENSOR f_i)"));
@@ -298,9 +300,9 @@ Subcommand add_metrics_command(CLI::App& parent) {
             unsigned char magic[4] = {0, 0, 0, 0};
             const bool log = f != nullptr && std::fread(magic, 1, 4, f) == 4 && magic[0] == 0xED && magic[1] == 0xA1;
             if (f != nullptr) std::fclose(f);
-            const int rc = log ? metrics_log(a->input, a->prefix, a->estimate_channel, a->passive, a->from_s,
-                                             a->period_us, rep)
-                               : metrics_csv(a->input, a->from_s, rep);
+            const int rc =
+                log ? metrics_log(a->input, a->prefix, a->estimate_channel, a->passive, a->from_s, a->period_us, rep)
+                    : metrics_csv(a->input, a->from_s, rep);
             if (a->json == "-") {
               std::printf("%s", rep.json().c_str());
             } else {

@@ -30,7 +30,12 @@ CHANNEL_TYPES = {
     "COMMAND": _lucid.actuator_cmd_t,
     "SIM_TRUTH": _lucid.sim_truth_t,
     "CONTROLLER_STATUS": _lucid.controller_status_t,
+    "CONTROLLER_REQUEST": _lucid.controller_request_t,
+    "RUN_INFO": _lucid.run_info_t,
 }
+
+#: Fingerprint -> generated type, for channels with other names (REPLAY_ESTIMATE, ...).
+TYPES_BY_FINGERPRINT = {t._get_packed_fingerprint(): t for t in CHANNEL_TYPES.values()}
 
 
 @dataclass
@@ -43,6 +48,8 @@ class LoadedLog:
     duplicates: dict = field(default_factory=dict)
     unknown_channels: dict = field(default_factory=dict)
     decode_errors: dict = field(default_factory=dict)
+    #: The log's run record (lucid.run_info_t: config_toml, git_revision, ...), or None.
+    run_info: object = None
 
     def __getitem__(self, name):
         return self.channels[name]
@@ -68,8 +75,10 @@ def _scalar_fields(msg):
 
 
 def load_log(path, prefix=""):
-    """Loads a log written by lcm-logger during a lucid run. Array fields (e.g.
-    estimate_t.state) are kept as 2-D columns."""
+    """Loads a log written by lcm-logger, lucid record or lucid replay. Channels are found by
+    name (SENSOR, ESTIMATE, ...) or by fingerprint (REPLAY_ESTIMATE is an estimate_t); each
+    row also gets ``log_utime_us``, the logger's timestamp. Array fields (e.g.
+    estimate_t.state) are kept as 2-D columns; the run record is ``.run_info``."""
     import lcm
 
     rows = {}
@@ -84,7 +93,7 @@ def load_log(path, prefix=""):
             result.unknown_channels[channel] = result.unknown_channels.get(channel, 0) + 1
             continue
         name = channel[len(prefix):]
-        msg_type = CHANNEL_TYPES.get(name)
+        msg_type = CHANNEL_TYPES.get(name) or TYPES_BY_FINGERPRINT.get(bytes(event.data[:8]))
         if msg_type is None:
             result.unknown_channels[channel] = result.unknown_channels.get(channel, 0) + 1
             continue
@@ -93,7 +102,12 @@ def load_log(path, prefix=""):
         except ValueError:
             result.decode_errors[channel] = result.decode_errors.get(channel, 0) + 1
             continue
+        if msg_type is _lucid.run_info_t:
+            if result.run_info is None:
+                result.run_info = msg
+            continue
         row = _scalar_fields(msg)
+        row["log_utime_us"] = event.timestamp  # the logger's clock
         for slot in msg.__slots__:
             value = getattr(msg, slot)
             if isinstance(value, (list, tuple)):

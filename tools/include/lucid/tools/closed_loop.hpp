@@ -24,6 +24,7 @@ struct ClosedLoopMetrics {
   double rms_f_fb_force_n = 0.0;  ///< RMS of the force-feedback term, N
   int64_t saturated = 0;
   int64_t safe_stops = 0;
+  int64_t running_ticks = 0;  ///< ticks in FF, FF_ACC or FULL (0: the supervisor never ran, e.g. unstable gains)
 };
 
 /// One tick's values, for tests that look at trajectories.

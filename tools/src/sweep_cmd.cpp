@@ -1,0 +1,249 @@
+// SPDX-License-Identifier: MIT
+// `lucid sweep`: parameter studies in-process on all cores, resumable, with a progress bar.
+//   lucid sweep --study thesis            the thesis's estimator study (§3.2.1, Fig. 3.28):
+//                                         every condition x every model, open loop
+//   lucid sweep --param KEY=V1,V2,...     any config key over values (or KEY=START:STOP:N);
+//              [--param KEY2=...]         several --param: the full grid; each case runs the
+//                                         closed loop controlled and passive (same seed)
+// Writes DIR/sweep.csv (one row per case, appended as each finishes: rerun the same command to
+// resume), DIR/sweep.md and DIR/sweep.png (lucid plot). Config options set the base of every
+// case (--plant_sim.duration_s 5, --config FILE, ...).
+#include <CLI/CLI.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <cstdio>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include "commands.hpp"
+#include "lucid/common/config.hpp"
+#include "lucid/tools/closed_loop.hpp"
+#include "lucid/tools/sensitivity.hpp"
+#include "lucid/tools/sweep.hpp"
+
+namespace lucid::tools {
+
+namespace {
+
+struct SweepArgs {
+  std::string study, out;
+  std::vector<std::string> params;
+  unsigned jobs = std::max(1U, std::thread::hardware_concurrency());
+  bool fresh = false, no_plot = false;
+  double score_from_s = 1.0;
+};
+
+std::string format_value(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+/// KEY=V1,V2,... or KEY=START:STOP:N -> key and value strings.
+std::pair<std::string, std::vector<std::string>> parse_param(const std::string& p, const ConfigSchema& schema) {
+  const auto eq = p.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == p.size()) {
+    throw ConfigError("sweep: --param '" + p + "': expected KEY=V1,V2,... or KEY=START:STOP:N");
+  }
+  const std::string key = p.substr(0, eq), spec = p.substr(eq + 1);
+  if (schema.find(key) == nullptr) throw ConfigError("sweep: --param '" + p + "': unknown config key '" + key + "'");
+  std::vector<std::string> values;
+  if (std::count(spec.begin(), spec.end(), ':') == 2) {
+    double a = 0, b = 0;
+    long n = 0;
+    char tail = 0;
+    if (std::sscanf(spec.c_str(), "%lf:%lf:%ld%c", &a, &b, &n, &tail) != 3 || n < 2 || n > 10000) {
+      throw ConfigError("sweep: --param '" + p + "': START:STOP:N needs numbers and 2 <= N <= 10000");
+    }
+    for (long i = 0; i < n; ++i) values.push_back(format_value(a + (b - a) * static_cast<double>(i) / static_cast<double>(n - 1)));
+  } else {
+    std::string cur;
+    for (const char c : spec + ",") {
+      if (c == ',') {
+        if (cur.empty()) throw ConfigError("sweep: --param '" + p + "': an empty value");
+        values.push_back(cur);
+        cur.clear();
+      } else {
+        cur += c;
+      }
+    }
+  }
+  return {key, values};
+}
+
+SweepSpec thesis_spec(const SystemConfig& base, double score_from_s) {
+  SweepSpec spec;
+  spec.label_columns = {"group", "condition", "model", "robust"};
+  spec.metric_columns = {"rmse_n", "rms_f_h_n", "percent"};
+  const auto conditions = std::make_shared<std::vector<SensitivityCondition>>(thesis_conditions());
+  const auto models = std::make_shared<std::vector<SensitivityModel>>(sensitivity_models());
+  for (std::size_t c = 0; c < conditions->size(); ++c) {
+    for (std::size_t m = 0; m < models->size(); ++m) {
+      const auto& cond = (*conditions)[c];
+      const auto& model = (*models)[m];
+      spec.cases.push_back({cond.name + " / " + model.name,
+                            {cond.group, cond.name, model.name, model.robust ? "yes" : "no"},
+                            [base, conditions, models, c, m, score_from_s] {
+                              const SensitivityResult r =
+                                  run_sensitivity(base, (*conditions)[c], (*models)[m], score_from_s);
+                              return std::vector<double>{r.rmse_n, r.rms_f_h_n, r.percent};
+                            }});
+    }
+  }
+  return spec;
+}
+
+SweepSpec param_spec(const SystemConfig& base, const std::vector<std::string>& params) {
+  SystemConfig probe = base;
+  ConfigSchema probe_schema(probe);
+  std::vector<std::pair<std::string, std::vector<std::string>>> axes;
+  for (const auto& p : params) axes.push_back(parse_param(p, probe_schema));
+  SweepSpec spec;
+  for (const auto& [key, values] : axes) spec.label_columns.push_back(key);
+  spec.metric_columns = {"transparency_ratio", "rms_f_i_n", "passive_rms_f_i_n", "estimate_rmse_n", "max_abs_f_i_n",
+                         "saturated", "running_fraction"};
+  std::vector<std::size_t> index(axes.size(), 0);
+  for (;;) {
+    SystemConfig c = base;
+    ConfigSchema schema(c);
+    std::string id;
+    std::vector<std::string> labels;
+    for (std::size_t a = 0; a < axes.size(); ++a) {
+      const std::string& v = axes[a].second[index[a]];
+      schema.apply_value(axes[a].first, v, "--param " + axes[a].first);  // bad values fail here, before any run
+      id += (a > 0 ? ";" : "") + axes[a].first + "=" + v;
+      labels.push_back(v);
+    }
+    validate(c);
+    spec.cases.push_back({id, labels, [c] {
+                            const ClosedLoopMetrics ctl = run_closed_loop(c);
+                            SystemConfig passive = c;
+                            passive.controller.mode = "disabled";
+                            const ClosedLoopMetrics pas = run_closed_loop(passive);
+                            return std::vector<double>{ctl.rms_f_i_n / pas.rms_f_i_n, ctl.rms_f_i_n, pas.rms_f_i_n,
+                                                       ctl.estimate_rmse_n, ctl.max_abs_f_i_n,
+                                                       static_cast<double>(ctl.saturated),
+                                                       static_cast<double>(ctl.running_ticks) / static_cast<double>(ctl.ticks)};
+                          }});
+    std::size_t a = 0;
+    while (a < axes.size() && ++index[a] == axes[a].second.size()) index[a++] = 0;
+    if (a == axes.size()) break;
+  }
+  return spec;
+}
+
+void thesis_goal(const SweepSpec& spec, const SweepOutcome& out) {
+  std::map<std::string, std::pair<double, double>> worst;  // condition -> (linear, robust)
+  for (const auto& c : spec.cases) {
+    const auto it = out.rows.find(c.id);
+    if (it == out.rows.end()) continue;
+    auto& w = worst[c.labels[1]];
+    double& slot = c.labels[3] == "yes" ? w.second : w.first;
+    slot = std::max(slot, it->second.metrics[2]);
+  }
+  int hard = 0, met = 0;
+  double worst_robust = 0;
+  for (const auto& [name, w] : worst) {
+    if (w.first > 20.0) {
+      ++hard;
+      met += w.second < 5.0 ? 1 : 0;
+      worst_robust = std::max(worst_robust, w.second);
+    }
+  }
+  std::printf("goal: in the %d conditions where a linear filter exceeds 20 %%, every robust model under 5 %%: %s "
+              "(%d of %d; worst robust %.2f %%)\n",
+              hard, met == hard ? "met" : "NOT met", met, hard, worst_robust);
+}
+
+int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
+  if (a.study.empty() == a.params.empty()) throw ConfigError("sweep: give either --study thesis or --param KEY=...");
+  const SweepSpec spec = a.study.empty() ? param_spec(base, a.params) : thesis_spec(base, a.score_from_s);
+  std::string dir = a.out;
+  if (dir.empty()) {
+    const std::time_t now = std::time(nullptr);
+    char date[32];
+    std::strftime(date, sizeof date, "%Y%m%d-%H%M%S", std::localtime(&now));
+    dir = std::string("runs/sweep-") + date;
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw ConfigError("sweep: cannot create '" + dir + "': " + ec.message());
+  // The case list identifies the sweep: resuming another one into this directory is refused.
+  std::string cases;
+  for (const auto& c : spec.cases) cases += c.id + "\n";
+  const std::string spec_path = dir + "/cases.txt";
+  if (!a.fresh && std::filesystem::exists(spec_path)) {
+    std::ifstream in(spec_path);
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    const std::string old = buffer.str();
+    if (old != cases) {
+      throw ConfigError("sweep: " + dir + " holds another sweep (its cases.txt differs): use another -o or --fresh");
+    }
+  }
+  std::ofstream(spec_path) << cases;
+  const std::string csv = dir + "/sweep.csv";
+  const SweepOutcome out =
+      run_sweep(spec, csv, a.jobs, a.fresh, stderr_progress_bar("lucid sweep"));
+  std::ofstream(dir + "/sweep.md") << sweep_markdown(spec, out);
+  std::printf("lucid sweep: %zu cases (%zu resumed from %s, %zu run now on %u threads)\n", spec.cases.size(),
+              out.resumed, csv.c_str(), out.ran, a.jobs);
+  std::printf("%s", sweep_markdown(spec, out).c_str());
+  if (!a.study.empty()) thesis_goal(spec, out);
+  for (const auto& f : out.failures) std::fprintf(stderr, "lucid sweep: failed: %s\n", f.c_str());
+  std::printf("lucid sweep: wrote %s, %s/sweep.md\n", csv.c_str(), dir.c_str());
+  if (!a.no_plot && out.failures.empty()) {
+    std::vector<std::string> args = {"/proc/self/exe", "plot"};
+    if (a.study.empty()) {
+      args.insert(args.end(), {"sweep", csv, "--x", spec.label_columns[0], "--y", "transparency_ratio"});
+      if (spec.label_columns.size() > 1) args.insert(args.end(), {"--series", spec.label_columns[1]});
+    } else {
+      args.insert(args.end(), {"sensitivity", csv});
+    }
+    args.insert(args.end(), {"-o", dir + "/sweep.png"});
+    std::fflush(stdout);
+    const pid_t pid = fork();
+    if (pid == 0) {
+      std::vector<char*> argv;
+      for (auto& s : args) argv.push_back(s.data());
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+    int status = 0;
+    if (pid < 0 || waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
+      std::fprintf(stderr, "lucid sweep: the plot failed (lucid plot)\n");
+    }
+  }
+  return out.failures.empty() ? 0 : 1;
+}
+
+}  // namespace
+
+Subcommand add_sweep_command(CLI::App& parent) {
+  auto* app = parent.add_subcommand("sweep", "parameter studies on all cores: the thesis study or any config key");
+  auto args = std::make_shared<SweepArgs>();
+  auto config = std::make_shared<SystemConfig>();
+  auto cli = std::make_shared<CliConfig>(*app, *config, all_sections());
+  app->add_option("--study", args->study, "a predefined study")->check(CLI::IsMember({"thesis"}));
+  app->add_option("--param", args->params, "KEY=V1,V2,... or KEY=START:STOP:N (repeat: a grid)");
+  app->add_option("-o,--output", args->out, "directory (default runs/sweep-DATE); the same one resumes");
+  app->add_option("--jobs", args->jobs, "parallel runs")->check(CLI::Range(1U, 256U))->capture_default_str();
+  app->add_flag("--fresh", args->fresh, "discard the cases already in the directory");
+  app->add_flag("--no-plot", args->no_plot, "write no sweep.png");
+  app->add_option("--score-from", args->score_from_s, "thesis study: score from this time, s")->capture_default_str();
+  return {app, [args, config, cli] {
+            cli->resolve();
+            return run_sweep_command(*args, *config);
+          }};
+}
+
+}  // namespace lucid::tools
