@@ -74,6 +74,10 @@ add_test(NAME system.log_decodes
           "${LUCID_PYTHON}" "${LUCID_TYPES_JAR}" 17420)
 set_tests_properties(system.log_decodes PROPERTIES TIMEOUT 300)
 
+# lucid plot's sensitivity, sweep and CSV figures, and its errors.
+add_test(NAME tools.plot COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/plot_test.sh" $<TARGET_FILE:lucid>)
+set_tests_properties(tools.plot PROPERTIES TIMEOUT 300)
+
 # scripts/sim: stops everything at the end, and reports a process that dies.
 add_test(NAME system.sim_script
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/sim_script_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17430)

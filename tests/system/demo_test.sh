@@ -17,6 +17,10 @@ for pattern in "RMS interaction force" "transparency ratio" "estimator RMSE vs t
   grep -qF -- "$pattern" "$tmp/out.txt" || { echo "FAIL: summary lacks '$pattern'"; fail=1; }
 done
 [ -s "$tmp/run/demo.png" ] || { echo "FAIL: no plot"; fail=1; }
+for png in estimate transparency latency; do
+  [ -s "$tmp/run/$png.png" ] || { echo "FAIL: no $png.png"; fail=1; }
+done
+grep -qF "figures: $tmp/run/estimate.png" "$tmp/out.txt" || { echo "FAIL: summary lacks the figures line"; fail=1; }
 [ -s "$tmp/run/passive.lcmlog" ] && [ -s "$tmp/run/controlled.lcmlog" ] || { echo "FAIL: logs missing"; fail=1; }
 "$src/.venv/bin/python" - "$tmp/run/summary.json" <<'PY' || fail=1
 import json, sys
@@ -26,5 +30,13 @@ assert 0 < ratio < 0.1, f"transparency ratio {ratio}"
 assert lost["estimates_missing"] == 0 and lost["command_seq_gaps"] == 0 and lost["lockstep_timeouts"] == 0, lost
 assert s["controlled"]["ticks"] == 5000 and s["passive"]["ticks"] == 5000, (s["controlled"]["ticks"], s["passive"]["ticks"])
 print(f"demo summary: ratio {ratio:.4f}, nothing lost")
+PY
+# lucid metrics computes the ratio from the logs; the plant simulator from its own accounting.
+"$src/.venv/bin/python" - "$tmp/run/summary.json" "$tmp/run/metrics.json" <<'PY' || fail=1
+import json, sys
+s, m = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
+assert abs(m["transparency_ratio"] - s["transparency_ratio"]) < 1e-6 * s["transparency_ratio"], (m["transparency_ratio"], s["transparency_ratio"])
+assert abs(m["estimate_rmse_n"] - s["controlled"]["estimate_rmse_n"]) < 1e-6, (m["estimate_rmse_n"], s["controlled"]["estimate_rmse_n"])
+print(f"lucid metrics agrees: ratio {m['transparency_ratio']:.6f}")
 PY
 exit $fail
