@@ -73,7 +73,12 @@ bool LogReader::next(LogEvent& event) {
     }
     event.channel.assign(static_cast<std::size_t>(channel_len), '\0');
     event.data.resize(static_cast<std::size_t>(data_len));
-    if (!read_exact(event.channel.data(), event.channel.size()) || !read_exact(event.data.data(), event.data.size())) {
+    if (!read_exact(event.channel.data(), event.channel.size())) {
+      problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) +
+                          " is cut off by the end of the file (inside its channel name)");
+      return false;
+    }
+    if (!read_exact(event.data.data(), event.data.size())) {
       problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) + " on '" +
                           event.channel + "' is cut off by the end of the file (" + std::to_string(data_len) +
                           " data bytes expected)");

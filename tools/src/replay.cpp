@@ -160,6 +160,13 @@ CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const s
   std::vector<int> cols;
   for (const auto& col : sensor_columns()) cols.push_back(in.find(col.names));
   const int fresh_col = in.find({"fresh"});
+  std::string unused;
+  for (std::size_t i = 0; i < in.columns.size(); ++i) {
+    const bool used = static_cast<int>(i) == fresh_col || i == it ||
+                      std::find(cols.begin(), cols.end(), static_cast<int>(i)) != cols.end();
+    if (!used) unused += (unused.empty() ? "" : ", ") + in.columns[i];
+  }
+  if (!unused.empty()) notes.push_back(origin + ": columns copied but not used by the estimator: " + unused);
 
   CsvTable out = in;
   const std::vector<std::string> added =
