@@ -35,8 +35,8 @@ std::vector<estimator::bench::Sample<double>> write_csv(const std::string& path,
   std::vector<estimator::bench::Sample<double>> samples;
   for (int k = 0; k < rows; ++k) {
     const auto m = sim.measure();
-    out << k * 2e-4 << "," << m.x_r << "," << m.xd_r << "," << m.xdd_r << "," << m.f_r << "," << m.x_h << ","
-        << m.xd_h << "," << m.xdd_h << "," << m.fresh << (extra ? ",21.5" : "") << "\n";
+    out << k * 2e-4 << "," << m.x_r << "," << m.xd_r << "," << m.xdd_r << "," << m.f_r << "," << m.x_h << "," << m.xd_h
+        << "," << m.xdd_h << "," << m.fresh << (extra ? ",21.5" : "") << "\n";
     samples.push_back({m.x_r, m.xd_r, m.xdd_r, m.f_r, m.x_h, m.xd_h, m.xdd_h, 0.0, 0x7FU, m.fresh & 0x7FU});
     sim.advance(0.0);
   }
@@ -69,9 +69,9 @@ TEST(ReplayCsv, BadRowsAreNamedByLineAndAMissingColumnIsAnError) {
   write_csv(in, 200, false);
   {
     std::ofstream app(in, std::ios::app);
-    app << "0.01,1,2\n";                      // line 202: too few fields
-    app << "0.0001,0,0,0,0,0,0,0,127\n";      // line 203: time goes back
-    app << "0.05,abc,0,0,0,0,0,0,127\n";      // line 204: not a number
+    app << "0.01,1,2\n";                  // line 202: too few fields
+    app << "0.0001,0,0,0,0,0,0,0,127\n";  // line 203: time goes back
+    app << "0.05,abc,0,0,0,0,0,0,127\n";  // line 204: not a number
   }
   testing::ChildProcess p(LUCID_EXE, {"replay", in, "-o", tmp("replay_bad_out.csv")}, tmp("replay_bad.out"));
   ASSERT_EQ(p.wait(60.0), 0) << p.output();
@@ -162,14 +162,15 @@ TEST(BadInput, ADamagedLogIsReportedByPositionAndTheRestIsUsed) {
   tools::LogEvent ev;
   std::vector<int64_t> offsets;
   while (r.next(ev)) offsets.push_back(ev.offset);
-  bytes[static_cast<std::size_t>(offsets[40])] = 0x11;  // event 40 (a SENSOR): bad sync word
+  bytes[static_cast<std::size_t>(offsets[40])] = 0x11;          // event 40 (a SENSOR): bad sync word
   bytes.resize(static_cast<std::size_t>(offsets.back() + 30));  // the last event cut
   const std::string damaged = tmp("damaged.lcmlog");
   std::ofstream(damaged, std::ios::binary).write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
   const std::string at = "byte " + std::to_string(offsets[40]) + ": bad sync word";
   for (const std::vector<std::string>& args :
        {std::vector<std::string>{"replay", damaged, "-o", tmp("damaged_replay.lcmlog")},
-        std::vector<std::string>{"metrics", damaged}, std::vector<std::string>{"export", damaged, "-o", tmp("damaged_x")}}) {
+        std::vector<std::string>{"metrics", damaged},
+        std::vector<std::string>{"export", damaged, "-o", tmp("damaged_x")}}) {
     testing::ChildProcess p(LUCID_EXE, args, tmp("damaged_" + args[0] + ".out"));
     ASSERT_EQ(p.wait(60.0), 0) << args[0] << "\n" << p.output();
     EXPECT_NE(p.output().find(at), std::string::npos) << args[0] << "\n" << p.output();

@@ -21,12 +21,12 @@ SweepSpec squares(int n, std::atomic<int>& calls) {
   spec.label_columns = {"x", "note"};
   spec.metric_columns = {"x_squared", "half"};
   for (int i = 0; i < n; ++i) {
-    spec.cases.push_back({"x=" + std::to_string(i), {std::to_string(i), i == 3 ? "a, \"quoted\" note" : "-"},
-                          [i, &calls] {
-                            ++calls;
-                            if (i == 5) throw std::runtime_error("case five fails");
-                            return std::vector<double>{static_cast<double>(i * i), 0.5 * i};
-                          }});
+    spec.cases.push_back(
+        {"x=" + std::to_string(i), {std::to_string(i), i == 3 ? "a, \"quoted\" note" : "-"}, [i, &calls] {
+           ++calls;
+           if (i == 5) throw std::runtime_error("case five fails");
+           return std::vector<double>{static_cast<double>(i * i), 0.5 * i};
+         }});
   }
   return spec;
 }
@@ -132,9 +132,9 @@ TEST(SweepCli, AParameterGridRunsResumesAndRefusesBadValues) {
 
 TEST(SweepCli, TheThesisStudyMeetsItsGoal) {
   const std::string dir = ::testing::TempDir() + "/sweep_thesis";
-  testing::ChildProcess p(LUCID_EXE,
-                          {"sweep", "--study", "thesis", "--fresh", "--no-plot", "--plant_sim.duration_s", "4", "-o", dir},
-                          ::testing::TempDir() + "/sweep_thesis.out");
+  testing::ChildProcess p(
+      LUCID_EXE, {"sweep", "--study", "thesis", "--fresh", "--no-plot", "--plant_sim.duration_s", "4", "-o", dir},
+      ::testing::TempDir() + "/sweep_thesis.out");
   ASSERT_EQ(p.wait(300.0), 0) << p.output();
   EXPECT_EQ(lines(dir + "/sweep.csv").size(), 81U);  // 16 conditions x 5 models
   EXPECT_NE(p.output().find("every robust model under 5 %: met"), std::string::npos) << p.output();

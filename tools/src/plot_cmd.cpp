@@ -3,8 +3,8 @@
 // Python venv that scripts/setup creates; this command only finds the interpreter and the
 // modules (tools/python, the generated types in the build tree) and runs it. Every argument
 // after `plot` goes to the Python side (`lucid plot --help` lists the kinds).
-#include <CLI/CLI.hpp>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <cstdlib>
@@ -22,7 +22,8 @@ Subcommand add_plot_command(CLI::App& parent) {
   app->set_help_flag();  // --help goes to the Python side
   return {app, [app]() -> int {
             const char* env_python = std::getenv("LUCID_PYTHON");
-            const std::string python = env_python != nullptr ? env_python : std::string(LUCID_SOURCE_DIR "/.venv/bin/python");
+            const std::string python =
+                env_python != nullptr ? env_python : std::string(LUCID_SOURCE_DIR "/.venv/bin/python");
             if (!std::filesystem::exists(python)) {
               throw ConfigError("plot: no Python at '" + python + "': run scripts/setup (or set LUCID_PYTHON)");
             }

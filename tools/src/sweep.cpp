@@ -71,7 +71,8 @@ std::string format_number(double v) {
   return buf;
 }
 
-std::string row_line(const std::string& id, const std::vector<std::string>& labels, const std::vector<double>& metrics) {
+std::string row_line(const std::string& id, const std::vector<std::string>& labels,
+                     const std::vector<double>& metrics) {
   std::string line = csv_cell(id);
   for (const auto& l : labels) line += "," + csv_cell(l);
   for (const double v : metrics) line += "," + format_number(v);
@@ -96,8 +97,8 @@ void load_existing(const SweepSpec& spec, const std::string& path, SweepOutcome&
   std::string line;
   if (!std::getline(lines, line)) return;
   if (line != header_of(spec)) {
-    throw ConfigError("sweep: " + path + " holds another sweep (header '" + line + "', this sweep '" +
-                      header_of(spec) + "'): use another output directory or --fresh");
+    throw ConfigError("sweep: " + path + " holds another sweep (header '" + line + "', this sweep '" + header_of(spec) +
+                      "'): use another output directory or --fresh");
   }
   const std::size_t want = 1 + spec.label_columns.size() + spec.metric_columns.size();
   int number = 1;
@@ -229,7 +230,8 @@ SweepProgress stderr_progress_bar(const std::string& what) {
       const int decile = static_cast<int>(std::floor(frac * 10.0));
       if (decile != *last_decile) {
         *last_decile = decile;
-        std::fprintf(stderr, "%s: %zu/%zu cases (%3.0f %%), %.1f s\n", what.c_str(), done, total, 100 * frac, elapsed_s);
+        std::fprintf(stderr, "%s: %zu/%zu cases (%3.0f %%), %.1f s\n", what.c_str(), done, total, 100 * frac,
+                     elapsed_s);
       }
     }
     std::fflush(stderr);

@@ -8,17 +8,17 @@
 // Writes DIR/sweep.csv (one row per case, appended as each finishes: rerun the same command to
 // resume), DIR/sweep.md and DIR/sweep.png (lucid plot). Config options set the base of every
 // case (--plant_sim.duration_s 5, --config FILE, ...).
-#include <CLI/CLI.hpp>
 #include <sys/wait.h>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <cmath>
-#include <map>
 #include <cstdio>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <thread>
@@ -63,7 +63,8 @@ std::pair<std::string, std::vector<std::string>> parse_param(const std::string& 
     if (std::sscanf(spec.c_str(), "%lf:%lf:%ld%c", &a, &b, &n, &tail) != 3 || n < 2 || n > 10000) {
       throw ConfigError("sweep: --param '" + p + "': START:STOP:N needs numbers and 2 <= N <= 10000");
     }
-    for (long i = 0; i < n; ++i) values.push_back(format_value(a + (b - a) * static_cast<double>(i) / static_cast<double>(n - 1)));
+    for (long i = 0; i < n; ++i)
+      values.push_back(format_value(a + (b - a) * static_cast<double>(i) / static_cast<double>(n - 1)));
   } else {
     std::string cur;
     for (const char c : spec + ",") {
@@ -108,8 +109,8 @@ SweepSpec param_spec(const SystemConfig& base, const std::vector<std::string>& p
   for (const auto& p : params) axes.push_back(parse_param(p, probe_schema));
   SweepSpec spec;
   for (const auto& [key, values] : axes) spec.label_columns.push_back(key);
-  spec.metric_columns = {"transparency_ratio", "rms_f_i_n", "passive_rms_f_i_n", "estimate_rmse_n", "max_abs_f_i_n",
-                         "saturated", "running_fraction"};
+  spec.metric_columns = {"transparency_ratio", "rms_f_i_n", "passive_rms_f_i_n", "estimate_rmse_n",
+                         "max_abs_f_i_n",      "saturated", "running_fraction"};
   std::vector<std::size_t> index(axes.size(), 0);
   for (;;) {
     SystemConfig c = base;
@@ -128,10 +129,14 @@ SweepSpec param_spec(const SystemConfig& base, const std::vector<std::string>& p
                             SystemConfig passive = c;
                             passive.controller.mode = "disabled";
                             const ClosedLoopMetrics pas = run_closed_loop(passive);
-                            return std::vector<double>{ctl.rms_f_i_n / pas.rms_f_i_n, ctl.rms_f_i_n, pas.rms_f_i_n,
-                                                       ctl.estimate_rmse_n, ctl.max_abs_f_i_n,
-                                                       static_cast<double>(ctl.saturated),
-                                                       static_cast<double>(ctl.running_ticks) / static_cast<double>(ctl.ticks)};
+                            return std::vector<double>{
+                                ctl.rms_f_i_n / pas.rms_f_i_n,
+                                ctl.rms_f_i_n,
+                                pas.rms_f_i_n,
+                                ctl.estimate_rmse_n,
+                                ctl.max_abs_f_i_n,
+                                static_cast<double>(ctl.saturated),
+                                static_cast<double>(ctl.running_ticks) / static_cast<double>(ctl.ticks)};
                           }});
     std::size_t a = 0;
     while (a < axes.size() && ++index[a] == axes[a].second.size()) index[a++] = 0;
@@ -158,9 +163,10 @@ void thesis_goal(const SweepSpec& spec, const SweepOutcome& out) {
       worst_robust = std::max(worst_robust, w.second);
     }
   }
-  std::printf("goal: in the %d conditions where a linear filter exceeds 20 %%, every robust model under 5 %%: %s "
-              "(%d of %d; worst robust %.2f %%)\n",
-              hard, met == hard ? "met" : "NOT met", met, hard, worst_robust);
+  std::printf(
+      "goal: in the %d conditions where a linear filter exceeds 20 %%, every robust model under 5 %%: %s "
+      "(%d of %d; worst robust %.2f %%)\n",
+      hard, met == hard ? "met" : "NOT met", met, hard, worst_robust);
 }
 
 int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
@@ -191,8 +197,7 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
   }
   std::ofstream(spec_path) << cases;
   const std::string csv = dir + "/sweep.csv";
-  const SweepOutcome out =
-      run_sweep(spec, csv, a.jobs, a.fresh, stderr_progress_bar("lucid sweep"));
+  const SweepOutcome out = run_sweep(spec, csv, a.jobs, a.fresh, stderr_progress_bar("lucid sweep"));
   std::ofstream(dir + "/sweep.md") << sweep_markdown(spec, out);
   std::printf("lucid sweep: %zu cases (%zu resumed from %s, %zu run now on %u threads)\n", spec.cases.size(),
               out.resumed, csv.c_str(), out.ran, a.jobs);

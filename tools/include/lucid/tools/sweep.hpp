@@ -14,8 +14,8 @@
 namespace lucid::tools {
 
 struct SweepCase {
-  std::string id;                   ///< unique, stable across runs (it is the resume key)
-  std::vector<std::string> labels;  ///< one per SweepSpec::label_columns
+  std::string id;                            ///< unique, stable across runs (it is the resume key)
+  std::vector<std::string> labels;           ///< one per SweepSpec::label_columns
   std::function<std::vector<double>()> run;  ///< one value per SweepSpec::metric_columns
 };
 
@@ -31,9 +31,9 @@ struct SweepRow {
 };
 
 struct SweepOutcome {
-  std::size_t resumed = 0;   ///< cases found in the file
-  std::size_t ran = 0;       ///< cases run now
-  std::vector<std::string> failures;  ///< "case: why" (not written: a rerun retries them)
+  std::size_t resumed = 0;               ///< cases found in the file
+  std::size_t ran = 0;                   ///< cases run now
+  std::vector<std::string> failures;     ///< "case: why" (not written: a rerun retries them)
   std::map<std::string, SweepRow> rows;  ///< every case in the file, by id
 };
 
