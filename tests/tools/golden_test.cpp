@@ -21,10 +21,9 @@ constexpr double kRelativeTolerance = 1e-9;
 TEST(Golden, ReplayReproducesTheCommittedOutput) {
   const std::string dir = LUCID_SOURCE_DIR "/tests/data/golden";
   const std::string actual_path = ::testing::TempDir() + "/golden_actual.csv";
-  testing::ChildProcess p(LUCID_EXE,
-                          {"replay", dir + "/input.csv", "--controller", "--config", dir + "/config.toml", "-o",
-                           actual_path},
-                          ::testing::TempDir() + "/golden.out");
+  testing::ChildProcess p(
+      LUCID_EXE, {"replay", dir + "/input.csv", "--controller", "--config", dir + "/config.toml", "-o", actual_path},
+      ::testing::TempDir() + "/golden.out");
   ASSERT_EQ(p.wait(60.0), 0) << p.output();
   const tools::CsvTable expected = tools::read_csv(dir + "/expected.csv");
   const tools::CsvTable actual = tools::read_csv(actual_path);
