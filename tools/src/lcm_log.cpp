@@ -1,7 +1,12 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/tools/lcm_log.hpp"
 
+#include <sys/mman.h>
+#include <sys/stat.h>
+
+#include <algorithm>
 #include <array>
+#include <cstring>
 #include <stdexcept>
 
 namespace lucid::tools {
@@ -10,6 +15,7 @@ namespace {
 constexpr uint32_t kSync = 0xEDA1DA01U;
 constexpr int32_t kMaxChannel = 256;             // LCM's own limit is 63; be generous
 constexpr int32_t kMaxData = 256 * 1024 * 1024;  // 256 MiB
+constexpr std::size_t kBufferBytes = 1U << 20U;  // stdio buffer: fewer system calls on big logs
 
 uint32_t be32(const uint8_t* p) {
   return (uint32_t{p[0]} << 24U) | (uint32_t{p[1]} << 16U) | (uint32_t{p[2]} << 8U) | uint32_t{p[3]};
@@ -20,16 +26,42 @@ int64_t be64(const uint8_t* p) { return static_cast<int64_t>((uint64_t{be32(p)} 
 LogReader::LogReader(const std::string& path) : path_(path) {
   file_ = std::fopen(path.c_str(), "rb");
   if (file_ == nullptr) throw std::runtime_error("cannot open LCM log '" + path + "'");
+  // A regular file is mapped (no read copies: replay is I/O-bound otherwise); a pipe is read.
+  struct stat st {};
+  if (fstat(fileno(file_), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0) {
+    void* m =
+        mmap(nullptr, static_cast<std::size_t>(st.st_size), PROT_READ, MAP_PRIVATE | MAP_POPULATE, fileno(file_), 0);
+    if (m != MAP_FAILED) {
+      map_ = static_cast<const uint8_t*>(m);
+      map_size_ = static_cast<std::size_t>(st.st_size);
+      (void)madvise(m, map_size_, MADV_SEQUENTIAL);
+    }
+  }
+  if (map_ == nullptr) std::setvbuf(file_, nullptr, _IOFBF, kBufferBytes);
 }
 
 LogReader::~LogReader() {
+  if (map_ != nullptr) munmap(const_cast<uint8_t*>(map_), map_size_);
   if (file_ != nullptr) std::fclose(file_);
 }
 
 bool LogReader::read_exact(void* buf, std::size_t n) {
-  const std::size_t got = std::fread(buf, 1, n, file_);
+  std::size_t got = 0;
+  if (map_ != nullptr) {
+    const auto at = static_cast<std::size_t>(offset_);
+    got = at < map_size_ ? std::min(n, map_size_ - at) : 0;
+    if (got > 0) std::memcpy(buf, map_ + at, got);
+  } else {
+    got = fread_unlocked(buf, 1, n, file_);  // one reader per file: no stdio lock
+  }
   offset_ += static_cast<int64_t>(got);
   return got == n;
+}
+
+int LogReader::next_byte() {
+  if (map_ == nullptr) return std::fgetc(file_);
+  const auto at = static_cast<std::size_t>(offset_);
+  return at < map_size_ ? map_[at] : EOF;
 }
 
 bool LogReader::next(LogEvent& event) {
@@ -45,7 +77,7 @@ bool LogReader::next(LogEvent& event) {
       uint32_t window = be32(sync.data());
       int64_t skipped = 0;
       int c = 0;
-      while ((c = std::fgetc(file_)) != EOF) {
+      while ((c = next_byte()) != EOF) {
         ++offset_;
         ++skipped;
         window = (window << 8U) | static_cast<uint32_t>(c);
@@ -72,18 +104,32 @@ bool LogReader::next(LogEvent& event) {
       continue;  // the next iteration scans for a sync word from here
     }
     event.channel.assign(static_cast<std::size_t>(channel_len), '\0');
-    event.data.resize(static_cast<std::size_t>(data_len));
     if (!read_exact(event.channel.data(), event.channel.size())) {
       problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) +
                           " is cut off by the end of the file (inside its channel name)");
       return false;
     }
-    if (!read_exact(event.data.data(), event.data.size())) {
+    const auto len = static_cast<std::size_t>(data_len);
+    const auto cut = [&] {
       problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) + " on '" +
                           event.channel + "' is cut off by the end of the file (" + std::to_string(data_len) +
                           " data bytes expected)");
       return false;
+    };
+    if (map_ != nullptr && !copy_data_) {  // a view into the mapped file
+      if (static_cast<std::size_t>(offset_) + len > map_size_) {
+        offset_ = static_cast<int64_t>(map_size_);
+        return cut();
+      }
+      event.data.clear();
+      event.bytes = map_ + offset_;
+      offset_ += data_len;
+    } else {
+      event.data.resize(len);
+      if (!read_exact(event.data.data(), len)) return cut();
+      event.bytes = event.data.data();
     }
+    event.size = len;
     event.number = number;
     event.timestamp_us = timestamp;
     event.offset = event_start;
@@ -95,6 +141,7 @@ bool LogReader::next(LogEvent& event) {
 LogWriter::LogWriter(const std::string& path, bool append) : path_(path) {
   file_ = std::fopen(path.c_str(), append ? "ab" : "wb");
   if (file_ == nullptr) throw std::runtime_error("cannot write LCM log '" + path + "'");
+  std::setvbuf(file_, nullptr, _IOFBF, kBufferBytes);
 }
 
 LogWriter::~LogWriter() {
@@ -115,9 +162,9 @@ void LogWriter::write(int64_t timestamp_us, const std::string& channel, const ui
   put64(12, timestamp_us);
   put32(20, static_cast<uint32_t>(channel.size()));
   put32(24, static_cast<uint32_t>(size));
-  bool ok = std::fwrite(header.data(), 1, header.size(), file_) == header.size();
-  ok = ok && std::fwrite(channel.data(), 1, channel.size(), file_) == channel.size();
-  ok = ok && (size == 0 || std::fwrite(data, 1, size, file_) == size);
+  bool ok = fwrite_unlocked(header.data(), 1, header.size(), file_) == header.size();
+  ok = ok && fwrite_unlocked(channel.data(), 1, channel.size(), file_) == channel.size();
+  ok = ok && (size == 0 || fwrite_unlocked(data, 1, size, file_) == size);
   failed_ = failed_ || !ok;
   ++events_;
 }

@@ -67,7 +67,7 @@ struct LogReplayer::Impl {
     estimate.seq = s.seq;
     estimator::fill_estimate(out, estimate);
     ++stats.samples;
-    encode_to(sink, timestamp_us, estimate_channel, estimate);
+    if (sink) encode_to(sink, timestamp_us, estimate_channel, estimate);
     if (supervisor) {
       const controller::TickInput<double> in =
           controller::tick_input(s, &estimate, 0, config.controller.max_estimate_age_ticks, use_estimate_signals, 0.0,
@@ -76,7 +76,7 @@ struct LogReplayer::Impl {
       controller::fill_command(o, s, in.estimate != controller::EstimateHealth::kOk, command);
       command.utime = timestamp_us;
       ++stats.commands;
-      encode_to(sink, timestamp_us, command_channel, command);
+      if (sink) encode_to(sink, timestamp_us, command_channel, command);
     }
   }
 
@@ -112,10 +112,10 @@ const ReplayStats& LogReplayer::stats() const { return impl_->stats; }
 void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
   Impl& m = *impl_;
   ++m.stats.events;
-  if (m.options.copy_input && sink) sink(ev.timestamp_us, ev.channel, ev.data.data(), ev.data.size());
+  if (m.options.copy_input && sink) sink(ev.timestamp_us, ev.channel, ev.bytes, ev.size);
   if (ev.channel != m.sensor_channel) return;
   sensor_sample_t s{};
-  if (s.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) < 0) {
+  if (s.decode(ev.bytes, 0, static_cast<int>(ev.size)) < 0) {
     if (++m.stats.undecodable <= 5) {
       m.stats.problems.push_back("event " + std::to_string(ev.number) + " (byte " + std::to_string(ev.offset) +
                                  "): " + ev.channel + " does not decode as lucid.sensor_sample_t: skipped");
@@ -135,6 +135,10 @@ void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
   m.first = false;
   m.previous_seq = s.seq;
   m.stats.lost = m.seqs.lost();
+  if (m.options.decode_only) {
+    ++m.stats.samples;
+    return;
+  }
   m.sample(s, elapsed, ev.timestamp_us, sink);
 }
 

@@ -40,6 +40,7 @@ struct ReplayArgs {
   std::string input, output, output_prefix = "REPLAY_", lcm_url;
   double speed = 0.0;
   bool realtime = false, allow_commands = false, controller = false, no_output = false, ignore_recorded = false;
+  bool decode_only = false;
   std::string channel_prefix, command_line;
 };
 
@@ -121,6 +122,7 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_r
   o.input_prefix = a.channel_prefix;
   o.output_prefix = a.output_prefix;
   o.controller = a.controller;
+  o.decode_only = a.decode_only;
   LogReplayer replayer(config, o);
   const std::string out_path =
       a.no_output ? std::string() : (a.output.empty() ? beside(a.input, ".replay.lcmlog") : a.output);
@@ -138,11 +140,14 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_r
 
   const run_info_t info =
       make_run_info("lucid replay", a.command_line, pub ? common.lcm_url : "", a.channel_prefix, cli);
-  const EventSink sink = [&](int64_t ts, const std::string& channel, const uint8_t* data, std::size_t size) {
-    if (writer) writer->write(ts, channel, data, size);
-    if (pub) pub->publish(ts, channel, data, size);
-  };
+  EventSink sink;
+  if (writer || pub)
+    sink = [&](int64_t ts, const std::string& channel, const uint8_t* data, std::size_t size) {
+      if (writer) writer->write(ts, channel, data, size);
+      if (pub) pub->publish(ts, channel, data, size);
+    };
   LogReader reader(a.input);
+  reader.copy_data(false);  // events are used before the next read: no copies
   LogEvent ev;
   bool wrote_info = false;
   const auto start = std::chrono::steady_clock::now();
@@ -220,6 +225,8 @@ Subcommand add_replay_command(CLI::App& parent, int argc, char** argv) {
       ->check(CLI::ExistingFile);
   app->add_option("-o,--output", args->output, "output log/CSV (default: beside the input, *.replay.lcmlog/.csv)");
   app->add_flag("--no-output", args->no_output, "write no output file (with --speed: only republish)");
+  app->add_flag("--decode-only", args->decode_only,
+                "read and decode the samples, estimate nothing (the I/O baseline of scripts/bench replay)");
   app->add_flag("--controller", args->controller,
                 "also run the supervisor and control law (autostart in controller.mode)");
   app->add_option("--output-prefix", args->output_prefix, "prefix of the new channels")->capture_default_str();

@@ -17,8 +17,11 @@ struct LogEvent {
   int64_t number = 0;
   int64_t timestamp_us = 0;
   std::string channel;
-  std::vector<uint8_t> data;
-  int64_t offset = 0;  ///< byte offset of the event's sync word in the file
+  std::vector<uint8_t> data;  ///< the message (left empty by a reader with copy_data(false))
+  int64_t offset = 0;         ///< byte offset of the event's sync word in the file
+  /// The message, valid until the next read: `data`, or (copy_data(false)) the mapped file.
+  const uint8_t* bytes = nullptr;
+  std::size_t size = 0;
 };
 
 class LogReader {
@@ -31,6 +34,9 @@ class LogReader {
 
   /// The next valid event; false at the end of the file.
   bool next(LogEvent& event);
+  /// With false, a mapped log's messages are not copied into LogEvent::data: read them through
+  /// LogEvent::bytes/size before the next call (the fast path of lucid replay).
+  void copy_data(bool copy) { copy_data_ = copy; }
 
   /// Problems met so far, each with its byte offset ("byte 1234: bad sync word, skipped 17
   /// bytes to the next event").
@@ -39,7 +45,11 @@ class LogReader {
 
  private:
   bool read_exact(void* buf, std::size_t n);
+  int next_byte();  ///< the byte at offset_ (the caller advances), EOF at the end
   std::FILE* file_ = nullptr;
+  const uint8_t* map_ = nullptr;  ///< the whole file, when it is a regular file
+  std::size_t map_size_ = 0;
+  bool copy_data_ = true;
   std::string path_;
   int64_t offset_ = 0;
   int64_t events_ = 0;
