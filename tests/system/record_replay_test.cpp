@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <lcm/lcm-cpp.hpp>
 #include <map>
 #include <mutex>
@@ -35,25 +36,32 @@ std::map<int64_t, double> by_seq(const std::string& log, const std::string& chan
   return out;
 }
 
-/// One recorded lockstep run for all tests here (1 s).
+/// A recorded 1 s lockstep run per test. ctest runs every test in its own process, in
+/// parallel: each records its own log on its own port (a shared fixture would be recorded by
+/// every process at once).
 class RecordReplay : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    dir_ = ::testing::TempDir() + "/record_replay";
+  void SetUp() override {
+    const std::string name = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    const std::map<std::string, int> ports = {
+        {"TheLogStartsWithItsRunRecord", 17480},
+        {"ReplayWithTheRecordedConfigurationReproducesEveryEstimateAndCommand", 17483},
+        {"MetricsAgreeWithThePlantSimulatorsSummary", 17484},
+        {"RepublishingWithholdsCommandTypesUnlessAllowed", 17485}};
+    ASSERT_EQ(ports.count(name), 1U) << name << " needs a port of its own";
+    dir_ = ::testing::TempDir() + "/record_replay_" + name;
     std::filesystem::create_directories(dir_);
     log_ = dir_ + "/run.lcmlog";
     ChildProcess sim("/bin/bash",
                      {LUCID_SOURCE_DIR "/scripts/sim", "--lockstep", "--duration", "1", "--seed", "3", "--port",
-                      "17480", "--quiet", "--log", log_, "--summary", dir_ + "/plant.json",
+                      std::to_string(ports.at(name)), "--quiet", "--log", log_, "--summary", dir_ + "/plant.json",
                       // not the default: only a replay that takes the recorded configuration matches
                       "--set", "estimator.human_force_rate_std_n_per_s=80"},
                      dir_ + "/sim.out");
     ASSERT_EQ(sim.wait(120.0), 0) << sim.output();
   }
-  static std::string dir_, log_;
+  std::string dir_, log_;
 };
-std::string RecordReplay::dir_;
-std::string RecordReplay::log_;
 
 TEST_F(RecordReplay, TheLogStartsWithItsRunRecord) {
   tools::LogReader raw(log_);
@@ -186,9 +194,11 @@ TEST_F(RecordReplay, RepublishingWithholdsCommandTypesUnlessAllowed) {
   EXPECT_GT(with.count("COMMAND") ? with.at("COMMAND") : 0, 2500);
 }
 
-TEST_F(RecordReplay, RecordRefusesToOverwriteALog) {
-  ChildProcess p(LUCID_EXE, {"record", "-o", log_, "--lcm-url", testing::lcm_url_for_port(17482)},
-                 dir_ + "/record.out");
+TEST(Record, RefusesToOverwriteALog) {
+  const std::string log = ::testing::TempDir() + "/record_exists.lcmlog";
+  std::ofstream(log) << "x";
+  ChildProcess p(LUCID_EXE, {"record", "-o", log, "--lcm-url", testing::lcm_url_for_port(17482)},
+                 ::testing::TempDir() + "/record_exists.out");
   EXPECT_EQ(p.wait(30.0), 2);
   EXPECT_NE(p.output().find("exists (give --force to overwrite"), std::string::npos) << p.output();
 }

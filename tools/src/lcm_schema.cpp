@@ -261,7 +261,7 @@ bool read_element(LcmPrimitive p, Cursor& c, LcmFieldValue& out, std::string& er
       const auto bits = static_cast<uint32_t>(v);
       float f = 0.0F;
       std::memcpy(&f, &bits, sizeof f);
-      out.real.push_back(f);
+      out.real.push_back(static_cast<double>(f));
       return true;
     }
     case LcmPrimitive::kDouble: {

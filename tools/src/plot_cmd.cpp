@@ -33,6 +33,7 @@ Subcommand add_plot_command(CLI::App& parent) {
             std::vector<std::string> args = {python, "-m", "lucid_analysis.plot"};
             for (const auto& a : app->remaining()) args.push_back(a);
             std::vector<char*> argv;
+            argv.reserve(args.size() + 1);
             for (auto& a : args) argv.push_back(a.data());
             argv.push_back(nullptr);
             std::fflush(stdout);

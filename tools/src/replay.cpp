@@ -178,7 +178,11 @@ CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const s
                  : std::vector<std::string>{"f_i_est", "var_f_i", "nis", "status"};
   const std::size_t first_added = out.columns.size();
   for (const auto& name : added) {
-    if (in.find({name}) >= 0) throw ConfigError("replay: " + origin + " already has a column '" + name + "'");
+    if (in.find({name}) >= 0) {
+      std::string what = "replay: ";
+      what.append(origin).append(" already has a column '").append(name).append("'");
+      throw ConfigError(what);
+    }
     out.columns.push_back(name);
     out.data.emplace_back(in.rows(), 0.0);
   }

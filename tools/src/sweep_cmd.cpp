@@ -106,6 +106,7 @@ SweepSpec param_spec(const SystemConfig& base, const std::vector<std::string>& p
   SystemConfig probe = base;
   ConfigSchema probe_schema(probe);
   std::vector<std::pair<std::string, std::vector<std::string>>> axes;
+  axes.reserve(params.size());
   for (const auto& p : params) axes.push_back(parse_param(p, probe_schema));
   SweepSpec spec;
   for (const auto& [key, values] : axes) spec.label_columns.push_back(key);
@@ -218,6 +219,7 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
     const pid_t pid = fork();
     if (pid == 0) {
       std::vector<char*> argv;
+      argv.reserve(args.size() + 1);
       for (auto& s : args) argv.push_back(s.data());
       argv.push_back(nullptr);
       execv(argv[0], argv.data());
