@@ -52,7 +52,7 @@ target_link_libraries(lucid_replay
   PUBLIC lucid::csv
   PRIVATE lucid::estimator_setup lucid::controller_setup lucid::lcmtypes lucid::build_flags)
 
-add_executable(lucid src/lucid_main.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
+add_executable(lucid src/lucid_main.cpp src/calibrate_cmd.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
                      src/replay_cmd.cpp src/metrics_cmd.cpp src/plot_cmd.cpp src/sweep_cmd.cpp)
 target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_link_libraries(lucid PRIVATE lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common

@@ -37,4 +37,10 @@ Subcommand add_plot_command(CLI::App& parent);
 /// `lucid sweep`: the thesis study or any config key over a range, on all cores, resumable.
 Subcommand add_sweep_command(CLI::App& parent);
 
+/// `lucid calibrate`: the attachment-agnostic model's robot dynamics and regression from CSVs.
+Subcommand add_calibrate_command(CLI::App& parent);
+
+/// `lucid estimate`: the calibrated estimator over a CSV, or any model over an LCM log.
+Subcommand add_estimate_command(CLI::App& parent);
+
 }  // namespace lucid::tools

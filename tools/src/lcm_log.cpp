@@ -23,6 +23,15 @@ uint32_t be32(const uint8_t* p) {
 int64_t be64(const uint8_t* p) { return static_cast<int64_t>((uint64_t{be32(p)} << 32U) | uint64_t{be32(p + 4)}); }
 }  // namespace
 
+bool is_lcm_log(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) return false;
+  std::array<uint8_t, 4> b{};
+  const bool magic = std::fread(b.data(), 1, 4, f) == 4 && be32(b.data()) == kSync;
+  std::fclose(f);
+  return magic;
+}
+
 LogReader::LogReader(const std::string& path) : path_(path) {
   file_ = std::fopen(path.c_str(), "rb");
   if (file_ == nullptr) throw std::runtime_error("cannot open LCM log '" + path + "'");

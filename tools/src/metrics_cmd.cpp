@@ -27,6 +27,7 @@
 #include "lucid/common/config.hpp"
 #include "lucid/tools/csv.hpp"
 #include "lucid/tools/decoded_log.hpp"
+#include "lucid/tools/lcm_log.hpp"
 
 namespace lucid::tools {
 
@@ -296,13 +297,9 @@ Subcommand add_metrics_command(CLI::App& parent) {
       ->check(CLI::PositiveNumber);
   return {app, [a] {
             Report rep;
-            std::FILE* f = std::fopen(a->input.c_str(), "rb");
-            unsigned char magic[4] = {0, 0, 0, 0};
-            const bool log = f != nullptr && std::fread(magic, 1, 4, f) == 4 && magic[0] == 0xED && magic[1] == 0xA1;
-            if (f != nullptr) std::fclose(f);
-            const int rc =
-                log ? metrics_log(a->input, a->prefix, a->estimate_channel, a->passive, a->from_s, a->period_us, rep)
-                    : metrics_csv(a->input, a->from_s, rep);
+            const int rc = is_lcm_log(a->input) ? metrics_log(a->input, a->prefix, a->estimate_channel, a->passive,
+                                                              a->from_s, a->period_us, rep)
+                                                : metrics_csv(a->input, a->from_s, rep);
             if (a->json == "-") {
               std::printf("%s", rep.json().c_str());
             } else {

@@ -44,15 +44,6 @@ struct ReplayArgs {
   std::string channel_prefix, command_line;
 };
 
-bool is_lcm_log(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) return false;
-  unsigned char b[4] = {0, 0, 0, 0};
-  const bool magic = std::fread(b, 1, 4, f) == 4 && b[0] == 0xED && b[1] == 0xA1 && b[2] == 0xDA && b[3] == 0x01;
-  std::fclose(f);
-  return magic;
-}
-
 std::string beside(const std::string& input, const std::string& suffix) {
   std::filesystem::path p(input);
   const std::string stem = p.stem().string();

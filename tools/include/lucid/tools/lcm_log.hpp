@@ -24,6 +24,9 @@ struct LogEvent {
   std::size_t size = 0;
 };
 
+/// True when the file starts with an LCM log's sync word (tools take a log or a CSV).
+[[nodiscard]] bool is_lcm_log(const std::string& path);
+
 class LogReader {
  public:
   /// Throws std::runtime_error naming the path if it cannot be opened.
