@@ -75,6 +75,9 @@ add_test(NAME system.log_decodes
           "${LUCID_PYTHON}" "${LUCID_TYPES_JAR}" 17420)
 set_tests_properties(system.log_decodes PROPERTIES TIMEOUT 300)
 
+# Every lucid subcommand's --help, and its errors on bad use.
+add_test(NAME tools.lucid_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/lucid_cli_test.sh" $<TARGET_FILE:lucid>)
+
 # lucid plot's sensitivity, sweep and CSV figures, and its errors.
 add_test(NAME tools.plot COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/plot_test.sh" $<TARGET_FILE:lucid>)
 set_tests_properties(tools.plot PROPERTIES TIMEOUT 300)

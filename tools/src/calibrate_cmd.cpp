@@ -330,7 +330,6 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
   return 0;
 }
 
-
 /// The configured estimator (any model) over the SENSOR events of an LCM log.
 int estimate_log(const std::string& path, const std::vector<std::string>& config_files, const std::string& out_path,
                  const std::string& prefix) {
@@ -469,10 +468,12 @@ Subcommand add_calibrate_command(CLI::App& parent) {
   cal->add_option("--coulomb-velocity", a->coulomb_velocity, "v_c of tanh(xd_r / v_c) [m/s]")
       ->check(CLI::Range(1e-5, 1.0))
       ->capture_default_str();
-  cal->add_flag("--strap", a->strap, "also fit a linear strap (needs x_h, xd_h|v_h) and use it as a pseudo-measurement");
+  cal->add_flag("--strap", a->strap,
+                "also fit a linear strap (needs x_h, xd_h|v_h) and use it as a pseudo-measurement");
   cal->add_flag("--no-regression", a->no_regression,
                 "do not fit the regression of f_i on every measured signal (robot dynamics only)");
-  return {cal, [a] { return calibrate(a->files, a->out, a->fraction, a->strap, a->coulomb_velocity, !a->no_regression); }};
+  return {cal,
+          [a] { return calibrate(a->files, a->out, a->fraction, a->strap, a->coulomb_velocity, !a->no_regression); }};
 }
 
 Subcommand add_estimate_command(CLI::App& parent) {
@@ -488,7 +489,8 @@ Subcommand add_estimate_command(CLI::App& parent) {
                   "estimator.model of the --calibration/config files)")
       ->required()
       ->check(CLI::ExistingFile);
-  est->add_option("--calibration", a->calibration, "calibration TOML(s) from lucid calibrate, or config TOML(s) for a log")
+  est->add_option("--calibration", a->calibration,
+                  "calibration TOML(s) from lucid calibrate, or config TOML(s) for a log")
       ->required()
       ->check(CLI::ExistingFile);
   est->add_option("-o,--output", a->out, "CSV to write (inputs + f_i_est, var_f_i)")->required();

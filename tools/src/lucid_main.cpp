@@ -4,9 +4,11 @@
 
 #include <CLI/CLI.hpp>
 
+#include <string>
 #include <vector>
 
 #include "commands.hpp"
+#include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
 
 int main(int argc, char** argv) {
@@ -28,6 +30,16 @@ int main(int argc, char** argv) {
         t::add_tune_command(app),
         t::add_request_command(app),
     };
+    if (argc > 1 && argv[1][0] != '-') {  // CLI11 would only say "a subcommand is required"
+      std::string names;
+      bool known = false;
+      for (const auto& c : commands) {
+        names += (names.empty() ? "" : ", ") + c.app->get_name();
+        known = known || c.app->get_name() == argv[1];
+      }
+      if (!known)
+        throw lucid::ConfigError(std::string("unknown subcommand '") + argv[1] + "' (allowed: " + names + ")");
+    }
     lucid::parse_command_line(app, argc, argv);
     for (const auto& c : commands) {
       if (c.app->parsed()) return c.run();
