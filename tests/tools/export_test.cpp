@@ -18,32 +18,13 @@
 
 #include "lucid/tools/csv.hpp"
 #include "lucid/tools/decoded_log.hpp"
+#include "testing/lcm_log_file.hpp"
 #include "testing/process.hpp"
 
 namespace lucid {
 namespace {
 
-template <class Msg>
-void put(lcm::LogFile& log, const std::string& channel, const Msg& msg, int64_t utime) {
-  std::vector<uint8_t> buf(static_cast<std::size_t>(msg.getEncodedSize()));
-  msg.encode(buf.data(), 0, static_cast<int>(buf.size()));
-  lcm::LogEvent ev{};
-  ev.timestamp = utime;
-  ev.channel = channel;
-  ev.datalen = static_cast<int32_t>(buf.size());
-  ev.data = buf.data();
-  ASSERT_EQ(log.writeEvent(&ev), 0);
-}
-
-// lcm::LogFile::writeEvent takes any bytes: a raw string stands for a foreign type.
-void put_raw(lcm::LogFile& log, const std::string& channel, std::string bytes, int64_t utime) {
-  lcm::LogEvent ev{};
-  ev.timestamp = utime;
-  ev.channel = channel;
-  ev.datalen = static_cast<int32_t>(bytes.size());
-  ev.data = bytes.data();
-  ASSERT_EQ(log.writeEvent(&ev), 0);
-}
+using testing::write_event;
 
 sensor_sample_t sample(int k) {
   sensor_sample_t s{};
@@ -68,22 +49,24 @@ std::string write_log(const std::string& name, bool damage) {
   info.num_types = 1;
   info.type_names = {"lucid.estimate_t"};
   info.type_fingerprints = {damage ? 42 : static_cast<int64_t>(estimate_t::getHash())};
-  put(log, "RUN_INFO", info, 10);
+  write_event(log, "RUN_INFO", info, 10);
   for (int k = 0; k < 20; ++k) {
-    put(log, "SENSOR", sample(k), 100 + k);
+    write_event(log, "SENSOR", sample(k), 100 + k);
     estimate_t e{};
     e.seq = k;
     e.f_i = 0.5 * k;
     e.state_len = 3;
     for (int i = 0; i < 12; ++i) e.state[i] = k + 0.01 * i;
-    put(log, "ESTIMATE", e, 100 + k);
-    if (damage && k == 5) put(log, "SENSOR", e, 100 + k);               // another type on SENSOR
-    if (damage && k == 6) put(log, "MYSTERY", sample(k), 100);          // a channel lucid does not know...
-    if (damage && k == 7) put_raw(log, "NOT_LUCID", "xyzxyzxyz", 100);  // ...and a foreign type
+    write_event(log, "ESTIMATE", e, 100 + k);
+    if (damage && k == 5) write_event(log, "SENSOR", e, 100 + k);       // another type on SENSOR
+    if (damage && k == 6) write_event(log, "MYSTERY", sample(k), 100);  // a channel lucid does not know...
+    if (damage && k == 7)
+      testing::write_raw_event(log, "NOT_LUCID", {0x78, 0x79, 0x7a, 0x78, 0x79, 0x7a, 0x78, 0x79, 0x7a},
+                               100);  // ...and a foreign type
   }
   actuator_cmd_t c{};
   c.mode = actuator_cmd_t::MODE_FULL;
-  put(log, "COMMAND", c, 200);
+  write_event(log, "COMMAND", c, 200);
   return path;
 }
 

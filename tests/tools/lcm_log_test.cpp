@@ -19,23 +19,13 @@
 #include "lucid/estimator/any_estimator.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 #include "lucid/tools/csv.hpp"
+#include "testing/lcm_log_file.hpp"
 #include "testing/process.hpp"
 
 namespace lucid {
 namespace {
 
-template <class Msg>
-void write_event(lcm::LogFile& log, const std::string& channel, const Msg& msg, int64_t utime) {
-  std::vector<uint8_t> buf(static_cast<std::size_t>(msg.getEncodedSize()));
-  msg.encode(buf.data(), 0, static_cast<int>(buf.size()));
-  lcm::LogEvent ev;
-  ev.eventnum = 0;
-  ev.timestamp = utime;
-  ev.channel = channel;
-  ev.datalen = static_cast<int32_t>(buf.size());
-  ev.data = buf.data();
-  ASSERT_EQ(log.writeEvent(&ev), 0);
-}
+using testing::write_event;
 
 struct Written {
   std::string path;

@@ -12,6 +12,7 @@ import sys
 import numpy as np
 
 from .logs import load_log
+from .plot import command_panel
 
 
 def _read_json(path):
@@ -56,15 +57,8 @@ def _plot(passive_log, controlled_log, out_png, rate_hz):
     axes[1].legend(loc="upper right")
     axes[1].grid(alpha=0.3)
 
-    cmd = controlled_log["COMMAND"]
-    tc = cmd["seq"] / rate_hz
-    axes[2].plot(tc, cmd["f_r"], color="k", lw=0.8, label="$f_r$ (after limits)")
-    axes[2].plot(tc, cmd["f_ff"], lw=0.6, label="feedforward $m_r \\ddot x_h$")
-    axes[2].plot(tc, cmd["f_fb_acc"], lw=0.6, label="acceleration feedback")
-    axes[2].plot(tc, cmd["f_fb_force"], lw=0.6, label="force feedback")
-    axes[2].set_ylabel("robot force [N]")
+    command_panel(axes[2], controlled_log["COMMAND"], rate_hz)
     axes[2].set_xlabel("time [s]")
-    axes[2].legend(loc="upper right", ncol=2)
     axes[2].grid(alpha=0.3)
     fig.savefig(out_png, dpi=110)
     plt.close(fig)

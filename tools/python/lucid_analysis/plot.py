@@ -106,6 +106,17 @@ def plot_estimate(args):
     print(f"lucid plot: {args.output} (RMSE {rmse:.4f} N over {int(ok.sum())} samples)")
 
 
+def command_panel(ax, cmd, rate_hz):
+    """The command and its terms (actuator_cmd_t) over time."""
+    tc = cmd["seq"] / rate_hz
+    ax.plot(tc, cmd["f_r"], color="k", lw=0.8, label="$f_r$ (after limits)")
+    ax.plot(tc, cmd["f_ff"], lw=0.6, label="feedforward $m_r \\ddot x_h$")
+    ax.plot(tc, cmd["f_fb_acc"], lw=0.6, label="acceleration feedback")
+    ax.plot(tc, cmd["f_fb_force"], lw=0.6, label="force feedback")
+    ax.set_ylabel("robot force [N]")
+    ax.legend(loc="upper right", ncol=2)
+
+
 def plot_transparency(args):
     p, c = load_log(args.passive), load_log(args.controlled)
     for log, path in ((p, args.passive), (c, args.controlled)):
@@ -129,14 +140,7 @@ def plot_transparency(args):
     ax[1].set_ylabel("force [N]")
     ax[1].legend(loc="upper right")
     if n == 3:
-        cmd = c["COMMAND"]
-        tc = cmd["seq"] / rate
-        ax[2].plot(tc, cmd["f_r"], color="k", lw=0.8, label="$f_r$ (after limits)")
-        ax[2].plot(tc, cmd["f_ff"], lw=0.6, label="feedforward $m_r \\ddot x_h$")
-        ax[2].plot(tc, cmd["f_fb_acc"], lw=0.6, label="acceleration feedback")
-        ax[2].plot(tc, cmd["f_fb_force"], lw=0.6, label="force feedback")
-        ax[2].set_ylabel("robot force [N]")
-        ax[2].legend(loc="upper right", ncol=2)
+        command_panel(ax[2], c["COMMAND"], rate)
     ax[-1].set_xlabel("time [s]")
     fig.savefig(args.output, dpi=args.dpi)
     print(f"lucid plot: {args.output} (ratio {rms_c / rms_p:.4f})")
