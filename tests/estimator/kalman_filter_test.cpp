@@ -136,6 +136,42 @@ TEST(KalmanFilter, MaskedUpdateEqualsReducedFilter) {
   EXPECT_LT((full.covariance() - reduced.covariance()).norm(), 1e-12 * reduced.covariance().norm());
 }
 
+TEST(KalmanFilter, CompactUpdateEqualsTheMaskedOne) {
+  // CompactRows = 4 solves 4-row updates at compile-time size; other row counts take the full
+  // masked path. Both must give the masked filter's numbers (to rounding), gating and NIS too.
+  const auto m = bench_model();
+  KalmanFilter<double, 5, 1, 7, 4> compact;
+  Bench full;
+  const Bench::Covariance p0 = Bench::Covariance::Identity() * 0.01;
+  compact.reset(Bench::State::Zero(), p0);
+  full.reset(Bench::State::Zero(), p0);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> nd;
+  const uint32_t four = row_mask({bench::kRowXr, bench::kRowXdR, bench::kRowXh, bench::kRowXdH});
+  const uint32_t six = four | row_mask({bench::kRowXddR, bench::kRowXddH});
+  int compact_updates = 0;
+  for (int k = 0; k < 300; ++k) {
+    Bench::Input u;
+    u(0) = 10.0 * std::sin(0.01 * k);
+    Bench::Measurement z;
+    for (int j = 0; j < 7; ++j) z(j) = 1e-3 * nd(rng);
+    const uint32_t mask = k % 12 == 0 ? six : four;
+    compact_updates += mask == four ? 1 : 0;
+    full.predict(m, u);
+    compact.predict(m, u);
+    const double gate = k == 150 ? 1e-9 : 0.0;  // one gated update
+    const auto a = full.update(m, z, u, mask, gate);
+    const auto b = compact.update(m, z, u, mask, gate);
+    ASSERT_EQ(a.status, b.status) << k;
+    ASSERT_EQ(a.dof, b.dof) << k;
+    ASSERT_NEAR(a.nis, b.nis, 1e-9 * (1 + a.nis)) << k;
+    ASSERT_LT((full.last_gain() - compact.last_gain()).norm(), 1e-9 * (1 + full.last_gain().norm())) << k;
+  }
+  EXPECT_GT(compact_updates, 250);
+  EXPECT_LT((full.state() - compact.state()).norm(), 1e-12 * (1 + full.state().norm()));
+  EXPECT_LT((full.covariance() - compact.covariance()).norm(), 1e-12 * full.covariance().norm());
+}
+
 TEST(KalmanFilter, NisIsChiSquareOnAConsistentModel) {
   // Simulate the exact discrete model with its own Q and R: the NIS must average to the
   // number of measurement rows.

@@ -15,7 +15,6 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cstdint>
-#include <type_traits>
 
 namespace lucid::estimator {
 
@@ -38,7 +37,12 @@ enum class UpdateStatus : uint8_t {
   kNotPositive,    ///< S not positive definite (numerical failure): unchanged
 };
 
-template <typename Scalar, int NX, int NU, int NZ>
+/// `CompactRows` > 0: an update with exactly that many used rows solves only those, at
+/// compile-time size (mathematically the full masked problem; the last bits may round
+/// differently). The bench filter's usual tick has 4 of its 7 rows (no IMU sample): its M4 step
+/// went from 2063 to 1217 instructions. One size only: an instantiation per row count would
+/// add minutes of compile time.
+template <typename Scalar, int NX, int NU, int NZ, int CompactRows = 0>
 class KalmanFilter {
  public:
   using Model = LinearModel<Scalar, NX, NU, NZ>;
@@ -84,12 +88,15 @@ class KalmanFilter {
   [[nodiscard]] UpdateResult update_innovation(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
                                                const Eigen::Matrix<Scalar, NZ, NZ>& r_full, Mask mask,
                                                Scalar nis_gate = Scalar(0)) {
-    int rows[NZ] = {};
-    int m = 0;
-    for (int j = 0; j < NZ; ++j) {
-      if ((mask >> j) & 1U) rows[m++] = j;
+    if constexpr (CompactRows > 0) {
+      int rows[NZ] = {};
+      int m = 0;
+      for (int j = 0; j < NZ; ++j) {
+        if ((mask >> j) & 1U) rows[m++] = j;
+      }
+      if (m == CompactRows) return update_rows<CompactRows>(rows, nu, h, r_full, nis_gate);
     }
-    return dispatch(std::integral_constant<int, NZ>{}, m, rows, nu, h, r_full, nis_gate);
+    return update_full(nu, h, r_full, mask, nis_gate);
   }
 
   [[nodiscard]] const State& state() const { return x_; }
@@ -106,20 +113,54 @@ class KalmanFilter {
   }
 
  private:
-  /// Calls update_rows<M> for the number of used rows m: compile-time sizes, so the products
-  /// unroll and unused rows cost nothing (the bench step on the M4 went from 2063 to 1201
-  /// instructions). Mathematically the full masked problem (unused rows zeroed, unit
-  /// variance); Eigen's vectorised sums may round differently in the last bits.
-  template <int M>
-  UpdateResult dispatch(std::integral_constant<int, M>, int m, const int* rows, const Measurement& nu,
-                        const Eigen::Matrix<Scalar, NZ, NX>& h, const Eigen::Matrix<Scalar, NZ, NZ>& r_full,
-                        Scalar nis_gate) {
-    if (m == M) return update_rows<M>(rows, nu, h, r_full, nis_gate);
-    return dispatch(std::integral_constant<int, M - 1>{}, m, rows, nu, h, r_full, nis_gate);
-  }
-  UpdateResult dispatch(std::integral_constant<int, 0>, int, const int*, const Measurement&,
-                        const Eigen::Matrix<Scalar, NZ, NX>&, const Eigen::Matrix<Scalar, NZ, NZ>&, Scalar) {
-    return UpdateResult{};  // no row used: nothing to do
+  /// The full NZ-row problem: unused rows get a zero C row, a zero innovation and unit variance.
+  UpdateResult update_full(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
+                           const Eigen::Matrix<Scalar, NZ, NZ>& r_full, Mask mask, Scalar nis_gate) {
+    UpdateResult result;
+    Eigen::Matrix<Scalar, NZ, NX> c = h;
+    Eigen::Matrix<Scalar, NZ, NZ> r = r_full;
+    Measurement innovation = nu;
+    for (int j = 0; j < NZ; ++j) {
+      if ((mask >> j) & 1U) {
+        ++result.dof;
+        continue;
+      }
+      c.row(j).setZero();
+      r.row(j).setZero();
+      r.col(j).setZero();
+      r(j, j) = Scalar(1);
+      innovation(j) = Scalar(0);
+    }
+    if (result.dof == 0) return result;
+
+    const Eigen::Matrix<Scalar, NZ, NX> cp = c * p_;
+    Eigen::Matrix<Scalar, NZ, NZ> s = cp * c.transpose() + r;
+    s = (s + s.transpose()) * Scalar(0.5);
+    const Eigen::LLT<Eigen::Matrix<Scalar, NZ, NZ>> llt(s);
+    if (llt.info() != Eigen::Success) {
+      result.status = UpdateStatus::kNotPositive;
+      return result;
+    }
+    const Measurement s_inv_nu = llt.solve(innovation);
+    result.nis = innovation.dot(s_inv_nu);
+    if (nis_gate > Scalar(0) && result.nis > nis_gate) {
+      result.status = UpdateStatus::kGated;
+      return result;
+    }
+    // Kᵀ = S⁻¹ C P, one column of C P at a time.
+    Eigen::Matrix<Scalar, NZ, NX> gain_t;
+    for (int i = 0; i < NX; ++i) {
+      const Measurement column = cp.col(i);
+      gain_t.col(i) = llt.solve(column);
+    }
+    const Eigen::Matrix<Scalar, NX, NZ> gain = gain_t.transpose();
+    x_ += gain * innovation;
+    const Covariance i_kc = Covariance::Identity() - gain * c;
+    p_ = i_kc * p_ * i_kc.transpose() + gain * r * gain.transpose();
+    p_ = (p_ + p_.transpose()) * Scalar(0.5);
+    gain_ = gain;
+    result.status = UpdateStatus::kUpdated;
+    return result;
   }
 
   template <int M>
