@@ -7,7 +7,9 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "lucid/estimator/bench_model.hpp"
@@ -136,40 +138,82 @@ TEST(KalmanFilter, MaskedUpdateEqualsReducedFilter) {
   EXPECT_LT((full.covariance() - reduced.covariance()).norm(), 1e-12 * reduced.covariance().norm());
 }
 
-TEST(KalmanFilter, CompactUpdateEqualsTheMaskedOne) {
-  // CompactRows = 4 solves 4-row updates at compile-time size; other row counts take the full
-  // masked path. Both must give the masked filter's numbers (to rounding), gating and NIS too.
+// The row-wise update (uncorrelated rows) and the joint Cholesky solve of the same rows, both
+// against the joint solve in long double: the same NIS, dof and gate decision, and the same
+// state and covariance to rounding (the row-wise pass is not allowed to be the less accurate).
+TEST(KalmanFilter, RowWiseUpdateEqualsTheJointSolve) {
+  using Long = KalmanFilter<long double, 5, 1, 7>;
   const auto m = bench_model();
-  KalmanFilter<double, 5, 1, 7, 4> compact;
-  Bench full;
-  const Bench::Covariance p0 = Bench::Covariance::Identity() * 0.01;
-  compact.reset(Bench::State::Zero(), p0);
-  full.reset(Bench::State::Zero(), p0);
+  const Long::Model ml{m.a.cast<long double>(), m.b.cast<long double>(), m.c.cast<long double>(),
+                       m.d.cast<long double>(), m.q.cast<long double>(), m.r.cast<long double>()};
+  Bench rowwise, joint;
+  Long reference;
+  const Bench::Covariance p0 = Bench::Covariance::Identity() * 1e-6;
+  rowwise.reset(Bench::State::Zero(), p0);
+  joint.reset(Bench::State::Zero(), p0);
+  reference.reset(Long::State::Zero(), p0.cast<long double>());
   std::mt19937_64 rng(11);
   std::normal_distribution<double> nd;
   const uint32_t four = row_mask({bench::kRowXr, bench::kRowXdR, bench::kRowXh, bench::kRowXdH});
   const uint32_t six = four | row_mask({bench::kRowXddR, bench::kRowXddH});
-  int compact_updates = 0;
-  for (int k = 0; k < 300; ++k) {
+  const uint32_t all = six | row_mask({bench::kRowFi});
+  int gated = 0;
+  double rowwise_x = 0, joint_x = 0, rowwise_p = 0, joint_p = 0;  // largest relative errors
+  for (int k = 0; k < 3000; ++k) {
     Bench::Input u;
     u(0) = 10.0 * std::sin(0.01 * k);
     Bench::Measurement z;
-    for (int j = 0; j < 7; ++j) z(j) = 1e-3 * nd(rng);
-    const uint32_t mask = k % 12 == 0 ? six : four;
-    compact_updates += mask == four ? 1 : 0;
-    full.predict(m, u);
-    compact.predict(m, u);
+    for (int j = 0; j < 7; ++j) z(j) = 1e-3 * nd(rng) + 0.01 * std::sin(0.003 * k);
+    const uint32_t mask = k % 12 == 0 ? six : (k % 17 == 0 ? all : four);
+    rowwise.predict(m, u);
+    joint.predict(m, u);
+    reference.predict(ml, u.cast<long double>());
     const double gate = k == 150 ? 1e-9 : 0.0;  // one gated update
-    const auto a = full.update(m, z, u, mask, gate);
-    const auto b = compact.update(m, z, u, mask, gate);
+    const auto a = joint.update_joint(z - m.c * joint.state() - m.d * u, m.c, m.r, mask, gate);
+    const auto b = rowwise.update(m, z, u, mask, gate);
+    (void)reference.update(ml, z.cast<long double>(), u.cast<long double>(), mask, static_cast<long double>(gate));
+    gated += a.status == UpdateStatus::kGated ? 1 : 0;
     ASSERT_EQ(a.status, b.status) << k;
     ASSERT_EQ(a.dof, b.dof) << k;
     ASSERT_NEAR(a.nis, b.nis, 1e-9 * (1 + a.nis)) << k;
-    ASSERT_LT((full.last_gain() - compact.last_gain()).norm(), 1e-9 * (1 + full.last_gain().norm())) << k;
+    const Bench::State x = reference.state().cast<double>();
+    const Bench::Covariance p = reference.covariance().cast<double>();
+    rowwise_x = std::max(rowwise_x, (rowwise.state() - x).norm() / (1e-3 + x.norm()));
+    joint_x = std::max(joint_x, (joint.state() - x).norm() / (1e-3 + x.norm()));
+    rowwise_p = std::max(rowwise_p, (rowwise.covariance() - p).norm() / p.norm());
+    joint_p = std::max(joint_p, (joint.covariance() - p).norm() / p.norm());
   }
-  EXPECT_GT(compact_updates, 250);
-  EXPECT_LT((full.state() - compact.state()).norm(), 1e-12 * (1 + full.state().norm()));
-  EXPECT_LT((full.covariance() - compact.covariance()).norm(), 1e-12 * full.covariance().norm());
+  std::printf(
+      "largest relative error against long double: state row-wise %.2g joint %.2g, P row-wise %.2g joint %.2g\n",
+      rowwise_x, joint_x, rowwise_p, joint_p);
+  EXPECT_EQ(gated, 1);
+  EXPECT_LT(rowwise_x, std::max(1e-12, 10 * joint_x));
+  EXPECT_LT(rowwise_p, std::max(1e-14, 10 * joint_p));
+  EXPECT_LT(rowwise_x, 1e-9);
+  EXPECT_LT(rowwise_p, 1e-12);
+}
+
+// Correlated rows cannot be taken one at a time: update() must solve them jointly, which a
+// row-wise pass that ignored the correlation would not reproduce.
+TEST(KalmanFilter, CorrelatedRowsAreSolvedJointly) {
+  using Two = KalmanFilter<double, 2, 1, 2>;
+  Two::Model m;
+  m.c = Eigen::Matrix2d::Identity();
+  m.r << 1.0, 0.8, 0.8, 1.0;
+  Two::Model diagonal = m;
+  diagonal.r(0, 1) = diagonal.r(1, 0) = 0.0;
+  const Two::Covariance p0 = Eigen::Vector2d(2.0, 3.0).asDiagonal();
+  const Two::Measurement z(1.0, -0.5);
+  Two f, independent;
+  f.reset(Two::State::Zero(), p0);
+  independent.reset(Two::State::Zero(), p0);
+  (void)f.update(m, z, Two::Input::Zero(), 3U);
+  (void)independent.update(diagonal, z, Two::Input::Zero(), 3U);
+  // Reference: K = P (P + R)⁻¹, x = K z, P = (I - K) P, by explicit inverse.
+  const Eigen::Matrix2d k = p0 * (p0 + m.r).inverse();
+  EXPECT_LT((f.state() - k * z).norm(), 1e-14);
+  EXPECT_LT((f.covariance() - (Eigen::Matrix2d::Identity() - k) * p0).norm(), 1e-14);
+  EXPECT_GT((f.state() - independent.state()).norm(), 1e-3);
 }
 
 TEST(KalmanFilter, NisIsChiSquareOnAConsistentModel) {

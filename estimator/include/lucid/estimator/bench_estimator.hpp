@@ -109,8 +109,7 @@ struct Config {
 template <typename Scalar>
 class Estimator {
  public:
-  // The hot filter: its usual tick (no IMU sample) has the 4 rows x_r, xd_r, x_h, xd_h.
-  using Filter = KalmanFilter<Scalar, kStateSize, kInputSize, kRowCount, 4>;
+  using Filter = KalmanFilter<Scalar, kStateSize, kInputSize, kRowCount>;
 
   explicit Estimator(const Config<Scalar>& config) : config_(config) {
     fi_row_ = interaction_row(config_.physical);

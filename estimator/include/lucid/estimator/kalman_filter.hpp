@@ -5,10 +5,15 @@
 //
 //   predict:  x <- A x + B u,  P <- A P Aᵀ + Q
 //   update:   z = C x + D u + v,  only the rows set in `mask` (multi-rate sensors, faults)
-//             S = C P Cᵀ + R,  K = P Cᵀ S⁻¹  (Cholesky of S, one vector right-hand side at a
-//             time: Eigen's matrix-RHS triangular solve pulls in malloc)
-//             x <- x + K ν,  P <- (I - K C) P (I - K C)ᵀ + K R Kᵀ  (Joseph form), symmetrised
-// Rows outside the mask get C row 0, ν 0 and a unit diagonal in S: they contribute nothing.
+//             uncorrelated rows (R diagonal over them, the usual case): one row at a time, as
+//             PX4-ECL fuses, with each row's innovation taken after the rows before it; for
+//             each row c, r:  s = c P cᵀ + r,  k = P cᵀ / s,  x <- x + k ν,
+//             P <- (I - k c) P (I - k c)ᵀ + k r kᵀ  (Joseph form, as two rank-1 corrections)
+//             correlated rows: the joint problem, S = C P Cᵀ + R, K = P Cᵀ S⁻¹ by Cholesky
+//             (one vector right-hand side at a time: Eigen's matrix-RHS solve pulls in malloc)
+//             Both are the same update in exact arithmetic (NIS and gate included: the NIS
+//             of the joint innovation is the sum of the row-wise ones), and both commit
+//             nothing when the NIS is above the gate or a variance is not positive.
 // For an EKF: predict_linearised() takes the propagated state and the linearised transition, and
 // update_innovation() the innovation z - h(x) and the Jacobian H; both share the code above.
 
@@ -37,12 +42,7 @@ enum class UpdateStatus : uint8_t {
   kNotPositive,    ///< S not positive definite (numerical failure): unchanged
 };
 
-/// `CompactRows` > 0: an update with exactly that many used rows solves only those, at
-/// compile-time size (mathematically the full masked problem; the last bits may round
-/// differently). The bench filter's usual tick has 4 of its 7 rows (no IMU sample): its M4 step
-/// went from 2063 to 1217 instructions. One size only: an instantiation per row count would
-/// add minutes of compile time.
-template <typename Scalar, int NX, int NU, int NZ, int CompactRows = 0>
+template <typename Scalar, int NX, int NU, int NZ>
 class KalmanFilter {
  public:
   using Model = LinearModel<Scalar, NX, NU, NZ>;
@@ -86,36 +86,18 @@ class KalmanFilter {
 
   /// Update from an innovation ν = z - h(x) with Jacobian `h` (= C for a linear model).
   [[nodiscard]] UpdateResult update_innovation(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
-                                               const Eigen::Matrix<Scalar, NZ, NZ>& r_full, Mask mask,
+                                               const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask,
                                                Scalar nis_gate = Scalar(0)) {
-    if constexpr (CompactRows > 0) {
-      int rows[NZ] = {};
-      int m = 0;
-      for (int j = 0; j < NZ; ++j) {
-        if ((mask >> j) & 1U) rows[m++] = j;
-      }
-      if (m == CompactRows) return update_rows<CompactRows>(rows, nu, h, r_full, nis_gate);
-    }
-    return update_full(nu, h, r_full, mask, nis_gate);
+    if (uncorrelated(r, mask)) return update_sequential(nu, h, r, mask, nis_gate);
+    return update_joint(nu, h, r, mask, nis_gate);
   }
 
-  [[nodiscard]] const State& state() const { return x_; }
-  [[nodiscard]] const Covariance& covariance() const { return p_; }
-  /// Gain of the last successful update (rows outside that update's mask are zero).
-  [[nodiscard]] const Eigen::Matrix<Scalar, NX, NZ>& last_gain() const { return gain_; }
-  /// True when x and P are finite and P's diagonal is non-negative and below `max_variance`.
-  [[nodiscard]] bool healthy(Scalar max_variance) const {
-    if (!x_.allFinite() || !p_.allFinite()) return false;
-    for (int i = 0; i < NX; ++i) {
-      if (p_(i, i) < Scalar(0) || p_(i, i) > max_variance) return false;
-    }
-    return true;
-  }
-
- private:
-  /// The full NZ-row problem: unused rows get a zero C row, a zero innovation and unit variance.
-  UpdateResult update_full(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
-                           const Eigen::Matrix<Scalar, NZ, NZ>& r_full, Mask mask, Scalar nis_gate) {
+  /// The joint solve of the used rows, whatever R is (update_innovation() uses it for
+  /// correlated rows only: it costs several times the row-wise update).
+  [[nodiscard]] UpdateResult update_joint(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
+                                          const Eigen::Matrix<Scalar, NZ, NZ>& r_full, Mask mask,
+                                          Scalar nis_gate = Scalar(0)) {
+    // Unused rows get a zero C row, a zero innovation and unit variance: they add nothing.
     UpdateResult result;
     Eigen::Matrix<Scalar, NZ, NX> c = h;
     Eigen::Matrix<Scalar, NZ, NZ> r = r_full;
@@ -158,58 +140,76 @@ class KalmanFilter {
     const Covariance i_kc = Covariance::Identity() - gain * c;
     p_ = i_kc * p_ * i_kc.transpose() + gain * r * gain.transpose();
     p_ = (p_ + p_.transpose()) * Scalar(0.5);
-    gain_ = gain;
     result.status = UpdateStatus::kUpdated;
     return result;
   }
 
-  template <int M>
-  UpdateResult update_rows(const int* rows, const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
-                           const Eigen::Matrix<Scalar, NZ, NZ>& r_full, Scalar nis_gate) {
+  [[nodiscard]] const State& state() const { return x_; }
+  [[nodiscard]] const Covariance& covariance() const { return p_; }
+  /// Gain of the last successful update (rows outside that update's mask are zero).
+  /// True when x and P are finite and P's diagonal is non-negative and below `max_variance`.
+  [[nodiscard]] bool healthy(Scalar max_variance) const {
+    if (!x_.allFinite() || !p_.allFinite()) return false;
+    for (int i = 0; i < NX; ++i) {
+      if (p_(i, i) < Scalar(0) || p_(i, i) > max_variance) return false;
+    }
+    return true;
+  }
+
+ private:
+  /// True when no two used rows have correlated noise.
+  static bool uncorrelated(const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask) {
+    for (int a = 0; a < NZ; ++a) {
+      if (((mask >> a) & 1U) == 0U) continue;
+      for (int b = a + 1; b < NZ; ++b) {
+        if (((mask >> b) & 1U) != 0U && (r(a, b) != Scalar(0) || r(b, a) != Scalar(0))) return false;
+      }
+    }
+    return true;
+  }
+
+  /// One used row at a time, on a copy that is committed only when the whole update passes.
+  UpdateResult update_sequential(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
+                                 const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask, Scalar nis_gate) {
     UpdateResult result;
-    result.dof = M;
-    Eigen::Matrix<Scalar, M, NX> c;
-    Eigen::Matrix<Scalar, M, M> r;
-    Eigen::Matrix<Scalar, M, 1> innovation;
-    for (int a = 0; a < M; ++a) {
-      c.row(a) = h.row(rows[a]);
-      innovation(a) = nu(rows[a]);
-      for (int b = 0; b < M; ++b) r(a, b) = r_full(rows[a], rows[b]);
+    State x = x_;
+    Covariance p = p_;
+    for (int j = 0; j < NZ; ++j) {
+      if (((mask >> j) & 1U) == 0U) continue;
+      ++result.dof;
+      const Eigen::Matrix<Scalar, 1, NX> c = h.row(j);
+      const State pc = p * c.transpose();
+      const Scalar cpc = c.dot(pc);
+      const Scalar s = cpc + r(j, j);
+      if (!(s > Scalar(0))) {  // NaN too
+        result.status = UpdateStatus::kNotPositive;
+        return result;
+      }
+      // This row's innovation given the rows before it: ν_j - c (x - x_prior).
+      const Scalar innovation = nu(j) - c.dot(x - x_);
+      result.nis += innovation * innovation / s;
+      const State k = pc / s;
+      x += k * innovation;
+      // (I - k c) P (I - k c)ᵀ + r k kᵀ = M - (M cᵀ) kᵀ + r k kᵀ with M = P - k (P cᵀ)ᵀ and
+      // M cᵀ = P cᵀ - k c P cᵀ.
+      const State mc = pc - k * cpc;
+      const State v = mc - r(j, j) * k;
+      p.noalias() -= k * pc.transpose();
+      p.noalias() -= v * k.transpose();
     }
-    const Eigen::Matrix<Scalar, M, NX> cp = c * p_;
-    Eigen::Matrix<Scalar, M, M> s = cp * c.transpose() + r;
-    s = (s + s.transpose()) * Scalar(0.5);
-    const Eigen::LLT<Eigen::Matrix<Scalar, M, M>> llt(s);
-    if (llt.info() != Eigen::Success) {
-      result.status = UpdateStatus::kNotPositive;
-      return result;
-    }
-    const Eigen::Matrix<Scalar, M, 1> s_inv_nu = llt.solve(innovation);
-    result.nis = innovation.dot(s_inv_nu);
+    if (result.dof == 0) return result;
     if (nis_gate > Scalar(0) && result.nis > nis_gate) {
       result.status = UpdateStatus::kGated;
       return result;
     }
-    // Kᵀ = S⁻¹ C P, one column of C P at a time.
-    Eigen::Matrix<Scalar, M, NX> gain_t;
-    for (int i = 0; i < NX; ++i) {
-      const Eigen::Matrix<Scalar, M, 1> column = cp.col(i);
-      gain_t.col(i) = llt.solve(column);
-    }
-    const Eigen::Matrix<Scalar, NX, M> gain = gain_t.transpose();
-    x_ += gain * innovation;
-    const Covariance i_kc = Covariance::Identity() - gain * c;
-    p_ = i_kc * p_ * i_kc.transpose() + gain * r * gain.transpose();
-    p_ = (p_ + p_.transpose()) * Scalar(0.5);
-    gain_.setZero();
-    for (int a = 0; a < M; ++a) gain_.col(rows[a]) = gain.col(a);
+    x_ = x;
+    p_ = (p + p.transpose()) * Scalar(0.5);
     result.status = UpdateStatus::kUpdated;
     return result;
   }
 
   State x_ = State::Zero();
   Covariance p_ = Covariance::Identity();
-  Eigen::Matrix<Scalar, NX, NZ> gain_ = Eigen::Matrix<Scalar, NX, NZ>::Zero();
 };
 
 }  // namespace lucid::estimator
