@@ -67,6 +67,17 @@ bool LogReader::read_exact(void* buf, std::size_t n) {
   return got == n;
 }
 
+const uint8_t* LogReader::take(std::size_t n, uint8_t* scratch) {
+  if (map_ == nullptr) return read_exact(scratch, n) ? scratch : nullptr;
+  const auto at = static_cast<std::size_t>(offset_);
+  if (at > map_size_ || map_size_ - at < n) {
+    offset_ = static_cast<int64_t>(std::max(at, map_size_));
+    return nullptr;
+  }
+  offset_ += static_cast<int64_t>(n);
+  return map_ + at;
+}
+
 int LogReader::next_byte() {
   if (map_ == nullptr) return std::fgetc(file_);
   const auto at = static_cast<std::size_t>(offset_);
@@ -76,14 +87,15 @@ int LogReader::next_byte() {
 bool LogReader::next(LogEvent& event) {
   for (;;) {
     const int64_t start = offset_;
-    std::array<uint8_t, 4> sync{};
-    if (!read_exact(sync.data(), 4)) {
+    std::array<uint8_t, 4> sync_buffer{};
+    const uint8_t* sync = take(4, sync_buffer.data());
+    if (sync == nullptr) {
       if (offset_ != start) problems_.push_back("byte " + std::to_string(start) + ": file ends inside a sync word");
       return false;
     }
-    if (be32(sync.data()) != kSync) {
+    if (be32(sync) != kSync) {
       // Scan byte by byte for the next sync word.
-      uint32_t window = be32(sync.data());
+      uint32_t window = be32(sync);
       int64_t skipped = 0;
       int c = 0;
       while ((c = next_byte()) != EOF) {
@@ -97,23 +109,33 @@ bool LogReader::next(LogEvent& event) {
       if (c == EOF) return false;
     }
     const int64_t event_start = offset_ - 4;
-    std::array<uint8_t, 24> header{};
-    if (!read_exact(header.data(), header.size())) {
+    std::array<uint8_t, 24> header_buffer{};
+    const uint8_t* header = take(header_buffer.size(), header_buffer.data());
+    if (header == nullptr) {
       problems_.push_back("byte " + std::to_string(event_start) + ": file ends inside an event header (cut log)");
       return false;
     }
-    const int64_t number = be64(header.data());
-    const int64_t timestamp = be64(header.data() + 8);
-    const auto channel_len = static_cast<int32_t>(be32(header.data() + 16));
-    const auto data_len = static_cast<int32_t>(be32(header.data() + 20));
+    const int64_t number = be64(header);
+    const int64_t timestamp = be64(header + 8);
+    const auto channel_len = static_cast<int32_t>(be32(header + 16));
+    const auto data_len = static_cast<int32_t>(be32(header + 20));
     if (channel_len <= 0 || channel_len > kMaxChannel || data_len < 0 || data_len > kMaxData) {
       problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) +
                           " has implausible lengths (channel " + std::to_string(channel_len) + ", data " +
                           std::to_string(data_len) + "): skipped to the next sync word");
       continue;  // the next iteration scans for a sync word from here
     }
-    event.channel.assign(static_cast<std::size_t>(channel_len), '\0');
-    if (!read_exact(event.channel.data(), event.channel.size())) {
+    const auto channel_size = static_cast<std::size_t>(channel_len);
+    bool channel_ok = false;
+    if (map_ != nullptr) {  // in place: no scratch needed
+      const uint8_t* channel = take(channel_size, nullptr);
+      channel_ok = channel != nullptr;
+      if (channel_ok) event.channel.assign(reinterpret_cast<const char*>(channel), channel_size);
+    } else {
+      event.channel.assign(channel_size, '\0');
+      channel_ok = read_exact(event.channel.data(), channel_size);
+    }
+    if (!channel_ok) {
       problems_.push_back("byte " + std::to_string(event_start) + ": event " + std::to_string(number) +
                           " is cut off by the end of the file (inside its channel name)");
       return false;

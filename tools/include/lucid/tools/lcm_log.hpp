@@ -48,6 +48,9 @@ class LogReader {
 
  private:
   bool read_exact(void* buf, std::size_t n);
+  /// The next n bytes: in place in the map, else read into `scratch` (>= n bytes); nullptr
+  /// when the file ends first (the offset then stands at the end, like read_exact's).
+  const uint8_t* take(std::size_t n, uint8_t* scratch);
   int next_byte();  ///< the byte at offset_ (the caller advances), EOF at the end
   std::FILE* file_ = nullptr;
   const uint8_t* map_ = nullptr;  ///< the whole file, when it is a regular file
