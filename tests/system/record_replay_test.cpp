@@ -102,6 +102,25 @@ TEST_F(RecordReplay, ReplayWithTheRecordedConfigurationReproducesEveryEstimateAn
   const auto rcmd = by_seq(out, "REPLAY_COMMAND", "f_r");
   ASSERT_EQ(rcmd.size(), 5000U);
   for (const auto& [seq, f] : rcmd) ASSERT_EQ(f, cmd.at(seq)) << "seq " << seq;
+  // --new-only: the same new estimates, the recorded run record, and no copy of the input.
+  const std::string slim = dir_ + "/new_only.lcmlog";
+  ChildProcess only(LUCID_EXE, {"replay", log_, "--new-only", "-o", slim}, dir_ + "/replay_new_only.out");
+  ASSERT_EQ(only.wait(60.0), 0) << only.output();
+  const auto channel_counts = [](const std::string& log) {
+    tools::DecodedLogReader r(log);
+    tools::DecodedEvent e;
+    std::map<std::string, int> events;
+    while (r.next(e)) ++events[e.event.channel];
+    EXPECT_NE(r.run_info(), nullptr) << log;  // the recorded one: the log's first event
+    return events;
+  };
+  // lucid record writes its record, and the logger records it again from the bus.
+  const int recorded_run_infos = channel_counts(log_).at("RUN_INFO");
+  EXPECT_EQ(channel_counts(slim),
+            (std::map<std::string, int>{
+                {"RUN_INFO", recorded_run_infos}, {"REPLAY_RUN_INFO", 1}, {"REPLAY_ESTIMATE", 5000}}));
+  EXPECT_EQ(by_seq(slim, "REPLAY_ESTIMATE", "f_i"), rep);
+  EXPECT_LT(std::filesystem::file_size(slim), std::filesystem::file_size(out) / 3);
   // Without the recorded configuration (bench.toml's 50 N/sqrt(s)) the estimates differ.
   const std::string out1 = dir_ + "/ignored.lcmlog";
   ChildProcess i(LUCID_EXE, {"replay", log_, "--ignore-recorded-config", "-o", out1}, dir_ + "/replay1.out");

@@ -53,6 +53,7 @@ struct LogReplayer::Impl {
       supervisor = std::make_unique<controller::Supervisor<double>>(controller::supervisor_config(autostart));
     }
     sensor_channel = options.input_prefix + "SENSOR";
+    run_info_channel = options.input_prefix + "RUN_INFO";
     estimate_channel = options.output_prefix + options.input_prefix + "ESTIMATE";
     command_channel = options.output_prefix + options.input_prefix + "COMMAND";
     use_estimate_signals = c.controller.signal_source == "estimate";
@@ -92,7 +93,7 @@ struct LogReplayer::Impl {
   ReplayOptions options;
   std::unique_ptr<estimator::AnyEstimator> estimator;
   std::unique_ptr<controller::Supervisor<double>> supervisor;
-  std::string sensor_channel, estimate_channel, command_channel;
+  std::string sensor_channel, run_info_channel, estimate_channel, command_channel;
   bool use_estimate_signals = true;
   SeqTracker seqs;
   bool first = true;
@@ -112,7 +113,8 @@ const ReplayStats& LogReplayer::stats() const { return impl_->stats; }
 void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
   Impl& m = *impl_;
   ++m.stats.events;
-  if (m.options.copy_input && sink) sink(ev.timestamp_us, ev.channel, ev.bytes, ev.size);
+  if (sink && (m.options.copy_input || ev.channel == m.run_info_channel))
+    sink(ev.timestamp_us, ev.channel, ev.bytes, ev.size);
   if (ev.channel != m.sensor_channel) return;
   sensor_sample_t s{};
   if (s.decode(ev.bytes, 0, static_cast<int>(ev.size)) < 0) {

@@ -40,7 +40,7 @@ struct ReplayArgs {
   std::string input, output, output_prefix = "REPLAY_", lcm_url;
   double speed = 0.0;
   bool realtime = false, allow_commands = false, controller = false, no_output = false, ignore_recorded = false;
-  bool decode_only = false;
+  bool decode_only = false, new_only = false;
   std::string channel_prefix, command_line;
 };
 
@@ -114,6 +114,7 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_r
   o.output_prefix = a.output_prefix;
   o.controller = a.controller;
   o.decode_only = a.decode_only;
+  o.copy_input = !a.new_only;
   LogReplayer replayer(config, o);
   const std::string out_path =
       a.no_output ? std::string() : (a.output.empty() ? beside(a.input, ".replay.lcmlog") : a.output);
@@ -220,6 +221,9 @@ Subcommand add_replay_command(CLI::App& parent, int argc, char** argv) {
                 "read and decode the samples, estimate nothing (the I/O baseline of scripts/bench replay)");
   app->add_flag("--controller", args->controller,
                 "also run the supervisor and control law (autostart in controller.mode)");
+  app->add_flag("--new-only", args->new_only,
+                "output (log and republished) only the new channels and the recorded RUN_INFO, "
+                "not a copy of every input event");
   app->add_option("--output-prefix", args->output_prefix, "prefix of the new channels")->capture_default_str();
   app->add_flag("--ignore-recorded-config", args->ignore_recorded,
                 "start from the config files, not from the log's RUN_INFO");

@@ -22,7 +22,7 @@ struct ReplayOptions {
   std::string input_prefix;               ///< channel prefix of the recorded run
   std::string output_prefix = "REPLAY_";  ///< prepended to the new channels (ESTIMATE, COMMAND)
   bool controller = false;                ///< also run the supervisor and the law (autostart)
-  bool copy_input = true;                 ///< copy every input event to the output
+  bool copy_input = true;                 ///< copy every input event to the output (else only its RUN_INFO)
   bool decode_only = false;               ///< read and decode SENSOR, estimate nothing (benchmark baseline)
 };
 
