@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <functional>
+#include <string>
 
 namespace lucid::tools {
 
@@ -23,10 +24,10 @@ Subcommand add_request_command(CLI::App& parent);
 Subcommand add_export_command(CLI::App& parent);
 
 /// `lucid record`: lcm-logger with the run record (run_info_t) as the log's first event.
-Subcommand add_record_command(CLI::App& parent, int argc, char** argv);
+Subcommand add_record_command(CLI::App& parent, const std::string& command_line);
 
 /// `lucid replay`: a log or CSV through any estimator (and the controller), as fast as possible.
-Subcommand add_replay_command(CLI::App& parent, int argc, char** argv);
+Subcommand add_replay_command(CLI::App& parent, const std::string& command_line);
 
 /// `lucid metrics`: estimation error, transparency, losses, latency (table and JSON).
 Subcommand add_metrics_command(CLI::App& parent);

@@ -18,9 +18,11 @@ int main(int argc, char** argv) {
         "request the controller."};
     app.require_subcommand(1);
     namespace t = lucid::tools;
+    std::string command_line;  // for the run records of record and replay
+    for (int i = 0; i < argc; ++i) command_line += (i > 0 ? " " : "") + std::string(argv[i]);
     const std::vector<t::Subcommand> commands = {
-        t::add_record_command(app, argc, argv),
-        t::add_replay_command(app, argc, argv),
+        t::add_record_command(app, command_line),
+        t::add_replay_command(app, command_line),
         t::add_export_command(app),
         t::add_metrics_command(app),
         t::add_plot_command(app),

@@ -147,11 +147,11 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
 
 }  // namespace
 
-Subcommand add_record_command(CLI::App& parent, int argc, char** argv) {
+Subcommand add_record_command(CLI::App& parent, const std::string& command_line) {
   auto* app = parent.add_subcommand(
       "record", "record every LCM channel with lcm-logger; the run's configuration is the log's first event");
   auto args = std::make_shared<RecordArgs>();
-  for (int i = 0; i < argc; ++i) args->command_line += (i > 0 ? " " : "") + std::string(argv[i]);
+  args->command_line = command_line;
   auto common = std::make_shared<CommonOptions>();
   auto config = std::make_shared<SystemConfig>();
   add_common_options(*app, *common);

@@ -204,10 +204,10 @@ int replay_csv_file(const ReplayArgs& a, CliConfig& cli, const SystemConfig& con
 
 }  // namespace
 
-Subcommand add_replay_command(CLI::App& parent, int argc, char** argv) {
+Subcommand add_replay_command(CLI::App& parent, const std::string& command_line) {
   auto* app = parent.add_subcommand("replay", "run an estimator (and controller) over a recorded LCM log or CSV");
   auto args = std::make_shared<ReplayArgs>();
-  for (int i = 0; i < argc; ++i) args->command_line += (i > 0 ? " " : "") + std::string(argv[i]);
+  args->command_line = command_line;
   auto common = std::make_shared<CommonOptions>();
   auto config = std::make_shared<SystemConfig>();
   add_common_options(*app, *common);
