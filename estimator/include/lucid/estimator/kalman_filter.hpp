@@ -157,12 +157,14 @@ class KalmanFilter {
   }
 
  private:
-  /// True when no two used rows have correlated noise.
+  /// True when no two used rows have correlated noise. Runs every update (R is the caller's),
+  /// so it visits only the used pairs: 6 for the bench filter's usual 4 rows.
   static bool uncorrelated(const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask) {
-    for (int a = 0; a < NZ; ++a) {
-      if (((mask >> a) & 1U) == 0U) continue;
-      for (int b = a + 1; b < NZ; ++b) {
-        if (((mask >> b) & 1U) != 0U && (r(a, b) != Scalar(0) || r(b, a) != Scalar(0))) return false;
+    for (Mask rest = mask; rest != 0U; rest &= rest - 1U) {
+      const int a = __builtin_ctz(rest);
+      for (Mask later = rest & (rest - 1U); later != 0U; later &= later - 1U) {
+        const int b = __builtin_ctz(later);
+        if (r(a, b) != Scalar(0) || r(b, a) != Scalar(0)) return false;
       }
     }
     return true;
