@@ -11,5 +11,7 @@ add_library(lucid::controller_setup ALIAS lucid_controller_setup)
 target_link_libraries(lucid_controller_setup PUBLIC lucid::controller lucid::estimator lucid::common
                       PRIVATE lucid::build_flags)
 
-add_executable(lucid-controller src/controller_main.cpp)
-target_link_libraries(lucid-controller PRIVATE lucid::controller_setup lucid::common lucid::lcmtypes lucid::build_flags)
+add_executable(lucid-controller src/controller_main.cpp src/request_intake.cpp)
+find_package(Threads REQUIRED)
+target_link_libraries(lucid-controller PRIVATE lucid::controller_setup lucid::common lucid::lcmtypes Threads::Threads
+                      lucid::build_flags)

@@ -14,6 +14,7 @@ endfunction()
 
 lucid_gtest(common_test
   SOURCES common/config_test.cpp common/seq_tracker_test.cpp common/histogram_test.cpp
+          common/stream_guard_test.cpp common/command_gate_test.cpp common/rate_limiter_test.cpp
   LIBS lucid::common
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -36,6 +37,7 @@ lucid_gtest(plant_sim_test
 
 lucid_gtest(controller_test
   SOURCES controller/control_law_test.cpp controller/supervisor_test.cpp controller/stability_test.cpp
+          controller/setup_test.cpp
   LIBS lucid::controller_setup lucid::plant_sim_setup)
 
 lucid_gtest(closed_loop_test
@@ -54,6 +56,7 @@ add_dependencies(tools_test lucid)
 # Launches the real processes over LCM.
 lucid_gtest(system_test
   SOURCES system/lcm_lockstep_test.cpp system/controller_fault_test.cpp system/record_replay_test.cpp
+          system/safety_test.cpp
           testing/process.cpp
   LIBS lucid::closed_loop lucid::common lucid::lcmtypes lucid::csv
   DEFINITIONS

@@ -1,10 +1,12 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/common/bus.hpp"
 
+#include <spdlog/spdlog.h>
 #include <sys/select.h>
 
 #include <cerrno>
 #include <chrono>
+#include <random>
 
 #include "lucid/common/config.hpp"
 
@@ -26,6 +28,15 @@ int64_t monotonic_us() {
       .count();
 }
 
+int64_t new_random_id() {
+  std::random_device rd;  // getrandom(2) on Linux
+  for (;;) {
+    const uint64_t v = (static_cast<uint64_t>(rd()) << 32U) ^ static_cast<uint64_t>(rd());
+    const auto id = static_cast<int64_t>(v & 0x7fffffffffffffffULL);
+    if (id != 0) return id;
+  }
+}
+
 Bus::Bus(const std::string& url) : url_(lcm_url_with_buffers(url)), lcm_(url_) {
   if (!lcm_.good()) {
     throw ConfigError("--lcm-url '" + url_ +
@@ -35,6 +46,17 @@ Bus::Bus(const std::string& url) : url_(lcm_url_with_buffers(url)), lcm_(url_) {
 }
 
 Bus::~Bus() = default;
+
+void Bus::report_errors(int64_t now_us, int64_t min_interval_us) {
+  if (decode_errors_ == reported_decode_errors_ && handler_errors_ == reported_handler_errors_) return;
+  if (last_report_us_ != 0 && now_us - last_report_us_ < min_interval_us) return;
+  spdlog::warn("{} messages did not decode and {} handlers failed on {} since the last report ({} and {} in all)",
+               decode_errors_ - reported_decode_errors_, handler_errors_ - reported_handler_errors_, url_,
+               decode_errors_, handler_errors_);
+  reported_decode_errors_ = decode_errors_;
+  reported_handler_errors_ = handler_errors_;
+  last_report_us_ = now_us;
+}
 
 int Bus::handle_for(int64_t timeout_us) {
   const int fd = lcm_.getFileno();

@@ -215,8 +215,9 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          }});
   };
   constexpr double kBig = 1e6;
+  constexpr int64_t kMaxEstimateAgeTicks = 50;
 
-  number("robot.mass_kg", c.robot.mass_kg, {0, 1000, true}, "kg", "robot mass m_r");
+  number("robot.mass_kg", c.robot.mass_kg, {0.01, 1000}, "kg", "robot mass m_r");
   number("robot.viscous_friction_n_s_per_m", c.robot.viscous_friction_n_s_per_m, {0, 1e4}, "N*s/m",
          "viscous friction of the robot cart to ground");
   number("robot.coulomb_friction_n", c.robot.coulomb_friction_n, {0, 1e4}, "N",
@@ -238,6 +239,9 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
   number("actuator.command_timeout_s", c.actuator.command_timeout_s, {0, 10, true}, "s",
          "no command for this long: the drive applies zero force");
   number("loop.rate_hz", c.loop.rate_hz, {10, 100000}, "Hz", "control tick rate");
+  number("loop.stream_timeout_s", c.loop.stream_timeout_s, {0.001, 60}, "s",
+         "a sample stream silent this long is dead: another stream (a restarted producer) may take over; "
+         "before that, a second stream is a conflict");
   number("sensors.imu_rate_hz", c.sensors.imu_rate_hz, {0, 100000, true}, "Hz", "IMU sample rate");
   number("sensors.encoder_resolution_m", c.sensors.encoder_resolution_m, {0, 0.01}, "m",
          "encoder quantisation step (0 = none)");
@@ -399,12 +403,30 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "a sensor sample older than this on arrival is a fault (0 = not checked: lockstep)");
   integer("controller.max_seq_gap", c.controller.max_seq_gap, 0, 1000000,
           "more sensor samples missing in a row than this is a fault");
-  integer("controller.max_estimate_age_ticks", c.controller.max_estimate_age_ticks, 0, 1000000,
-          "an estimate more ticks behind the sample than this is stale");
+  integer("controller.max_estimate_age_ticks", c.controller.max_estimate_age_ticks, 0, kMaxEstimateAgeTicks,
+          "an estimate more ticks behind the sample than this is stale (the command then degrades or stops "
+          "within this many ticks of the estimator's death)");
   number("controller.estimate_wait_s", c.controller.estimate_wait_s, {0, 60}, "s",
          "a sample waits this long for its estimate before the controller answers without it");
   choice("controller.on_estimate_loss", c.controller.on_estimate_loss, {"degrade", "stop"},
          "stale or diverged estimate: degrade (drop force feedback, FF+acc on the sensors) or stop (fault)");
+  number("controller.recover_after_s", c.controller.recover_after_s, {0, 60}, "s",
+         "degraded: after the estimate is healthy this long the force feedback fades back in (0 = only a "
+         "run request leaves the degraded state)");
+  number("controller.sample_timeout_s", c.controller.sample_timeout_s, {0.001, 10}, "s",
+         "no sensor sample for this long while engaged is a fault (a dead or stalled sample source)");
+  number("controller.request_rate_hz", c.controller.request_rate_hz, {0.1, 1000}, "Hz",
+         "requests beyond this sustained rate are dropped unread (disarm has a budget of its own)");
+  number("controller.request_burst", c.controller.request_burst, {1, 1000}, "",
+         "requests allowed at once before the rate limit applies");
+  number("controller.max_estimate_n", c.controller.max_estimate_n, {1, 1e6}, "N",
+         "plausibility: an estimate with |f_i| above this is refused");
+  number("controller.max_estimate_step_n", c.controller.max_estimate_step_n, {0.01, 1e6}, "N",
+         "plausibility: an estimate whose f_i moves more than this per tick is refused");
+  number("controller.max_speed_m_per_s", c.controller.max_speed_m_per_s, {0.01, 1e4}, "m/s",
+         "plausibility: a sample or estimate with a velocity beyond this is refused (absurd input)");
+  number("controller.max_acceleration_m_per_s2", c.controller.max_acceleration_m_per_s2, {0.1, 1e6}, "m/s^2",
+         "plausibility: a sample or estimate with an acceleration beyond this is refused (absurd input)");
 }
 
 const ConfigEntry* ConfigSchema::find(const std::string& key) const {

@@ -2,13 +2,17 @@
 // lucid-controller: the supervisor around the transparency law. Answers every sensor sample
 // with one actuator_cmd_t on COMMAND: with its estimate when that arrives within
 // controller.estimate_wait_s, otherwise without it (the supervisor then degrades or stops).
-// Takes controller_request_t on CONTROLLER_REQUEST and publishes controller_status_t on
-// CONTROLLER_STATUS at status_rate_hz, on every mode change and after every request.
+// Takes controller_request_t on CONTROLLER_REQUEST (read and checked on a thread of its own,
+// rate-limited: request_intake.hpp) and publishes controller_status_t on CONTROLLER_STATUS at
+// status_rate_hz, on every mode change and after every request. Every input is checked as
+// docs/SAFETY.md says: one sample stream and one estimator followed (a second publisher is a
+// conflict), no future seq, plausible values, a sample timeout.
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
 #include <fstream>
+#include <iterator>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/controller_request_t.hpp>
 #include <lucid/controller_status_t.hpp>
@@ -22,10 +26,13 @@
 #include "lucid/common/config.hpp"
 #include "lucid/common/histogram.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/common/same_bits.hpp"
 #include "lucid/common/seq_tracker.hpp"
+#include "lucid/common/stream_guard.hpp"
 #include "lucid/controller/command_message.hpp"
 #include "lucid/controller/setup.hpp"
 #include "lucid/controller/supervisor.hpp"
+#include "request_intake.hpp"
 
 namespace {
 
@@ -50,39 +57,73 @@ static_assert(Cmd::MODE_DISABLED == static_cast<int8_t>(ctl::Mode::kDisabled) &&
 static_assert(Status::FAULT_NAN_INPUT == static_cast<int32_t>(ctl::fault::kNanInput) &&
                   Status::FAULT_ESTIMATE == static_cast<int32_t>(ctl::fault::kEstimate) &&
                   Status::FAULT_SAMPLE_STALE == static_cast<int32_t>(ctl::fault::kSampleStale) &&
-                  Status::FAULT_SEQ_GAP == static_cast<int32_t>(ctl::fault::kSeqGap),
+                  Status::FAULT_SEQ_GAP == static_cast<int32_t>(ctl::fault::kSeqGap) &&
+                  Status::FAULT_SAMPLE_LOST == static_cast<int32_t>(ctl::fault::kSampleLost) &&
+                  Status::FAULT_STREAM_CONFLICT == static_cast<int32_t>(ctl::fault::kStreamConflict),
               "fault bits of the core and of controller_status_t differ");
 static_assert(Status::REASON_ESTIMATE_DIVERGED == static_cast<int8_t>(ctl::Reason::kEstimateDiverged) &&
+                  Status::REASON_SAMPLE_LOST == static_cast<int8_t>(ctl::Reason::kSampleLost) &&
+                  Status::REASON_STREAM_CONFLICT == static_cast<int8_t>(ctl::Reason::kStreamConflict) &&
+                  Status::REASON_ESTIMATE_IMPLAUSIBLE == static_cast<int8_t>(ctl::Reason::kEstimateImplausible) &&
+                  Status::REASON_RECOVERED == static_cast<int8_t>(ctl::Reason::kRecovered) &&
                   Status::REFUSAL_RUNNING == static_cast<int8_t>(ctl::Refusal::kRunning) &&
+                  Status::REFUSAL_RATE_LIMITED == static_cast<int8_t>(ctl::Refusal::kRateLimited) &&
+                  Status::REFUSAL_STREAM_CONFLICT == static_cast<int8_t>(ctl::Refusal::kStreamConflict) &&
                   Request::KIND_SET_FORCE_TARGET == static_cast<int8_t>(ctl::RequestKind::kSetForceTarget),
               "reason, refusal or request codes of the core and of the messages differ");
 
 class ControllerNode {
  public:
-  ControllerNode(const lucid::SystemConfig& c, lucid::Bus& bus, const lucid::Channels& channels)
+  ControllerNode(const lucid::SystemConfig& c, lucid::Bus& bus, const lucid::Channels& channels,
+                 ctl::RequestIntake& intake)
       : config_(c),
         bus_(bus),
         channels_(channels),
+        intake_(intake),
         supervisor_config_(ctl::supervisor_config(c)),
         supervisor_(std::make_unique<ctl::Supervisor<double>>(supervisor_config_)),
         use_estimate_signals_(c.controller.signal_source == "estimate"),
         wait_us_(static_cast<int64_t>(c.controller.estimate_wait_s * 1e6)),
-        period_us_(static_cast<int64_t>(1e6 / c.loop.rate_hz)) {
+        period_us_(static_cast<int64_t>(1e6 / c.loop.rate_hz)),
+        stream_timeout_us_(static_cast<int64_t>(c.loop.stream_timeout_s * 1e6)),
+        sample_timeout_us_(static_cast<int64_t>(c.controller.sample_timeout_s * 1e6)),
+        stream_(lucid::StreamGuardConfig{c.loop.rate_hz, kJumpMarginTicks, stream_timeout_us_}),
+        source_id_(lucid::new_random_id()),
+        plausibility_(ctl::plausibility(c.controller)) {
     bus_.subscribe<lucid::sensor_sample_t>(channels_.sensor(),
                                            [this](const lucid::sensor_sample_t& s) { on_sample(s); });
     bus_.subscribe<lucid::estimate_t>(channels_.estimate(), [this](const lucid::estimate_t& e) { on_estimate(e); });
-    bus_.subscribe<Request>(channels_.controller_request(), [this](const Request& r) { on_request(r); });
   }
 
   [[nodiscard]] uint32_t stable_modes() const { return supervisor_config_.stable_modes; }
+  [[nodiscard]] int64_t source_id() const { return source_id_; }
 
-  /// Answers a sample whose estimate did not come in time. Call from the loop.
+  /// Answers a sample whose estimate did not come in time, applies checked requests and
+  /// watches the sample stream for silence. Call from the loop.
   void poll() {
-    if (pending_ && lucid::monotonic_us() >= pending_deadline_us_) {
+    const int64_t now = lucid::monotonic_us();
+    if (pending_ && now >= pending_deadline_us_) {
       pending_ = false;
       estimate_lost_ = true;  // until one catches up, do not wait again
       answer(ring_[slot(pending_seq_)], pending_arrival_us_);
     }
+    // Silence counts from the last sample, or from this loop's own return after a stall of its
+    // own (SIGSTOP, a VM pause): then the samples queued meanwhile get their chance first.
+    if (last_poll_us_ != 0 && now - last_poll_us_ > sample_timeout_us_ / 2) awake_since_us_ = now;
+    last_poll_us_ = now;
+    // In lockstep the source waits for our answer: silence counts from the last one, and not
+    // at all while a sample still waits for its estimate.
+    const int64_t silent_from = std::max({stream_.last_accept_us(), awake_since_us_, last_answer_us_});
+    if (stream_.locked() && !sample_lost_ && !pending_ && now - silent_from > sample_timeout_us_) {
+      sample_lost_ = true;
+      const ctl::Mode before = supervisor_->mode();
+      if (supervisor_->sample_lost() != ctl::Reason::kNone) {
+        note_transition(before, supervisor_->mode(), false, ctl::Reason::kSampleLost);
+        status_due_ = true;
+      }
+    }
+    ctl::CheckedRequest r{};
+    for (int i = 0; i < kRequestsPerPoll && intake_.pop(r); ++i) apply_request(r);
   }
 
   /// Microseconds until poll() has work (or `limit_us`).
@@ -103,10 +144,10 @@ class ControllerNode {
     st.kp_force = g.kp_force;
     st.kd_force_s = g.kd_force_s;
     st.force_limit_n = supervisor_config_.limits.force_limit_n;
-    st.samples = samples_.received();
+    st.samples = stream_.tracker().received();
     st.estimates = estimates_.received();
     st.commands = commands_;
-    st.seq_gaps = samples_.lost();
+    st.seq_gaps = stream_.tracker().lost();
     st.saturated = saturated_;
     st.last_seq = last_cmd_.seq;
     st.compute_us_p50 = compute_us_.quantile(0.5);
@@ -128,9 +169,22 @@ class ControllerNode {
     st.request_session = last_request_.session_id;
     st.accepted = last_accepted_;
     st.refusal = static_cast<int8_t>(last_refusal_);
-    st.refusal_text = last_request_.request_id != 0 ? ctl::to_string(last_refusal_) : "";
+    st.refusal_text = last_request_.request_id != 0 ? last_refusal_text_ : "";
+    st.stream_id = stream_.stream_id();
+    st.source_id = source_id_;
+    st.estimator_id = estimator_id_;
+    st.stream_conflicts = stream_.conflicts() + estimate_conflicts_ + sample_conflicts_;
+    st.rejected_samples = rejected_samples_ + stream_.future_seqs() + stream_.invalid();
+    st.rejected_estimates = rejected_estimates_;
+    st.requests_received = intake_.received();
+    st.requests_dropped = intake_.dropped();
+    st.drive_timeouts = drive_timeouts_;
+    st.decode_errors = bus_.decode_errors() + intake_.decode_errors();
+    st.sample_lost = sample_lost_;
     bus_.publish(channels_.controller_status(), st);
   }
+
+  [[nodiscard]] bool running() const { return ctl::is_running(supervisor_->mode()); }
 
   [[nodiscard]] std::string summary_json() const {
     return fmt::format(
@@ -140,27 +194,39 @@ class ControllerNode {
         "  \"degraded_ticks\": {},\n  \"fault_ticks\": {},\n"
         "  \"saturated\": {},\n  \"safe_stops\": {},\n  \"compute_us_p50\": {},\n  \"compute_us_p99\": {},\n"
         "  \"compute_us_max\": {},\n  \"latency_us_p50\": {},\n  \"latency_us_p99\": {},\n  \"latency_us_max\": {},\n"
-        "  \"deadline_misses\": {},\n  \"period_us\": {}\n}}\n",
+        "  \"deadline_misses\": {},\n  \"period_us\": {},\n  \"stream_conflicts\": {},\n  \"rejected_samples\": {},\n"
+        "  \"rejected_estimates\": {},\n  \"requests_received\": {},\n  \"requests_dropped\": {},\n"
+        "  \"drive_timeouts\": {},\n  \"drive_restarts\": {},\n  \"recoveries\": {},\n  \"sample_lost\": {},\n"
+        "  \"decode_errors\": {}\n}}\n",
         static_cast<int>(supervisor_->mode()), supervisor_->faults(), supervisor_->degraded() ? 1 : 0, transitions_,
-        commands_, samples_.received(), samples_.lost(), estimates_.received(), estimates_.lost(), no_estimate_,
-        degraded_ticks_, fault_ticks_, saturated_, fault_ticks_, compute_us_.quantile(0.5), compute_us_.quantile(0.99),
-        compute_us_.max(), latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(),
-        latency_us_.count_above(period_us_), period_us_);
+        commands_, stream_.tracker().received(), stream_.tracker().lost(), estimates_.received(), estimates_.lost(),
+        no_estimate_, degraded_ticks_, fault_ticks_, saturated_, safe_stop_ticks_, compute_us_.quantile(0.5),
+        compute_us_.quantile(0.99), compute_us_.max(), latency_us_.quantile(0.5), latency_us_.quantile(0.99),
+        latency_us_.max(), latency_us_.count_above(period_us_), period_us_,
+        stream_.conflicts() + estimate_conflicts_ + sample_conflicts_,
+        rejected_samples_ + stream_.future_seqs() + stream_.invalid(), rejected_estimates_, intake_.received(),
+        intake_.dropped(), drive_timeouts_, supervisor_->drive_restarts(), supervisor_->recoveries(),
+        sample_lost_ ? 1 : 0, bus_.decode_errors() + intake_.decode_errors());
   }
 
   void log_summary() const {
     spdlog::info(
         "stopped in {}: {} commands, {} samples ({} lost), {} estimates ({} lost), {} answered without an "
         "estimate, {} degraded, {} in fault, {} saturated, {} mode changes; latency p50 {} us p99 {} us max {} "
-        "us, {} over one period; {} handler errors",
-        ctl::to_string(supervisor_->mode()), commands_, samples_.received(), samples_.lost(), estimates_.received(),
-        estimates_.lost(), no_estimate_, degraded_ticks_, fault_ticks_, saturated_, transitions_,
+        "us, {} over one period; {} handler errors; {} stream conflicts, {} samples and {} estimates refused, "
+        "{} drive timeouts, {} of {} requests dropped by the rate limit, {} messages that did not decode",
+        ctl::to_string(supervisor_->mode()), commands_, stream_.tracker().received(), stream_.tracker().lost(),
+        estimates_.received(), estimates_.lost(), no_estimate_, degraded_ticks_, fault_ticks_, saturated_, transitions_,
         latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(), latency_us_.count_above(period_us_),
-        bus_.handler_errors());
+        bus_.handler_errors(), stream_.conflicts() + estimate_conflicts_ + sample_conflicts_,
+        rejected_samples_ + stream_.future_seqs() + stream_.invalid(), rejected_estimates_, drive_timeouts_,
+        intake_.dropped(), intake_.received(), bus_.decode_errors() + intake_.decode_errors());
   }
 
  private:
   static constexpr std::size_t kRing = 8192;  // 1.6 s of samples/estimates: a backlog still matches
+  static constexpr int64_t kJumpMarginTicks = 50;
+  static constexpr int kRequestsPerPoll = 2;
   static std::size_t slot(int64_t seq) { return static_cast<std::size_t>(seq) % kRing; }
 
   struct StoredSample {
@@ -170,29 +236,86 @@ class ControllerNode {
   };
 
   void restart_stream() {
-    // The sample source restarted (seq 0 again): a new experiment. Forget the old stream and
-    // start the supervisor afresh (DISABLED; autostart again if configured).
-    samples_ = lucid::SeqTracker{};
+    // The followed stream fell silent and another took over (a restarted plant or bridge):
+    // a new experiment. Forget the old stream and start the supervisor afresh (DISABLED;
+    // autostart again if configured).
     estimates_ = lucid::SeqTracker{};
     pending_ = false;
     estimate_lost_ = false;
     have_estimate_ = false;
     answered_ = false;
+    sample_lost_ = false;
+    last_conflict_us_ = 0;
     last_cmd_ = Cmd{};
     supervisor_ = std::make_unique<ctl::Supervisor<double>>(supervisor_config_);
-    spdlog::warn("sensor seq restarted at 0: new stream, supervisor reset to DISABLED");
+    spdlog::warn("sensor stream {} took over (the previous one was silent for {} s): supervisor reset to DISABLED",
+                 stream_.stream_id(), config_.loop.stream_timeout_s);
+  }
+
+  /// The measured values of two samples of one seq are the same (a retry, not a forgery).
+  static bool same_sample(const lucid::sensor_sample_t& a, const lucid::sensor_sample_t& b) {
+    const double va[] = {a.x_r, a.xd_r, a.xdd_r, a.f_r, a.x_h, a.xd_h, a.xdd_h, a.f_i};
+    const double vb[] = {b.x_r, b.xd_r, b.xdd_r, b.f_r, b.x_h, b.xd_h, b.xdd_h, b.f_i};
+    for (std::size_t i = 0; i < std::size(va); ++i) {
+      if (!lucid::same_bits(va[i], vb[i])) return false;
+    }
+    return a.sample_utime == b.sample_utime && a.valid == b.valid;
+  }
+
+  /// The estimate's values are possible, and its f_i moved no faster than a strap can.
+  [[nodiscard]] bool plausible_estimate(const lucid::estimate_t& e) const {
+    if (!ctl::plausible_estimate(e, plausibility_)) return false;
+    const bool healthy = (static_cast<uint32_t>(e.status) &
+                          (lucid::estimate_status::kDiverged | lucid::estimate_status::kNotInitialised)) == 0U;
+    if (healthy && have_estimate_) {
+      const int64_t ticks = e.seq - estimates_.last();
+      if (ticks > 0 && ticks <= kJumpMarginTicks) {
+        const lucid::estimate_t& prev = est_ring_[slot(estimates_.last())];
+        if (prev.seq == estimates_.last() &&
+            std::fabs(e.f_i - prev.f_i) > plausibility_.max_estimate_step_n * static_cast<double>(ticks)) {
+          return false;
+        }
+      }
+    }
+    return true;
+  }
+
+  void note_conflict(int64_t now_us) { last_conflict_us_ = now_us; }
+  [[nodiscard]] bool conflict_recent(int64_t now_us) const {
+    const int64_t last = std::max(last_conflict_us_, stream_.last_conflict_us());
+    return last != 0 && now_us - last < stream_timeout_us_;
   }
 
   void on_sample(const lucid::sensor_sample_t& s) {
     const int64_t arrival_us = lucid::monotonic_us();
-    if (s.seq == 0 && samples_.started() && samples_.last() > 0) restart_stream();
-    const int64_t lost_before = samples_.lost();
-    const auto r = samples_.observe(s.seq);
-    if (r == lucid::SeqTracker::Result::kDuplicate) {
-      if (answered_ && last_cmd_.seq == s.seq) republish();  // a lockstep retry: same answer again
-      return;
+    const int64_t lost_before = stream_.tracker().lost();
+    const auto v = stream_.observe(s.stream_id, s.seq, arrival_us);
+    using V = lucid::StreamGuard::Verdict;
+    switch (v) {
+      case V::kInvalid:
+      case V::kFutureSeq:
+      case V::kForeign:  // counted by the guard
+        return;
+      case V::kOutOfOrder:
+        ++rejected_samples_;
+        return;
+      case V::kDuplicate: {
+        const StoredSample& stored = ring_[slot(s.seq)];
+        if (stored.sample.seq == s.seq && !same_sample(stored.sample, s)) {
+          ++sample_conflicts_;  // two different samples for one seq: a forger or a second producer
+          note_conflict(arrival_us);
+          return;
+        }
+        if (answered_ && last_cmd_.seq == s.seq) republish();  // a lockstep retry: same answer again
+        return;
+      }
+      case V::kTakeover:
+        restart_stream();
+        break;
+      default:
+        break;
     }
-    if (r == lucid::SeqTracker::Result::kOutOfOrder) return;
+    sample_lost_ = false;
     if (pending_) {  // the previous sample is still waiting: answer it now, its estimate is late
       pending_ = false;
       estimate_lost_ = true;
@@ -201,7 +324,7 @@ class ControllerNode {
     StoredSample& stored = ring_[slot(s.seq)];
     stored.sample = s;
     stored.arrival_wall_us = lucid::wall_utime();
-    stored.seq_gap = samples_.lost() - lost_before;
+    stored.seq_gap = v == V::kGap ? stream_.tracker().lost() - lost_before : 0;
     const bool estimate_came_first =
         have_estimate_ && est_ring_[slot(s.seq)].seq == s.seq && estimates_.last() >= s.seq;
     // Answer now if its estimate came first, or if the estimator is not answering (do not wait).
@@ -217,49 +340,84 @@ class ControllerNode {
 
   void on_estimate(const lucid::estimate_t& e) {
     const int64_t arrival_us = lucid::monotonic_us();
-    if (e.seq == 0 && estimates_.started() && estimates_.last() > 0) estimates_ = lucid::SeqTracker{};
-    const auto r = estimates_.observe(e.seq);
-    if (r == lucid::SeqTracker::Result::kDuplicate) {
-      if (answered_ && last_cmd_.seq == e.seq) republish();
+    if (e.source_id == 0 || e.stream_id == 0 || e.seq < 0 || !stream_.locked() || e.stream_id != stream_.stream_id()) {
+      ++rejected_estimates_;  // not an estimate of the stream this controller follows
       return;
     }
-    if (r == lucid::SeqTracker::Result::kOutOfOrder) return;
+    if (e.seq > stream_.tracker().last() + kJumpMarginTicks) {
+      ++rejected_estimates_;  // answers a sample far in the future: forged or corrupt
+      return;
+    }
+    if (estimator_id_ != e.source_id) {
+      const bool followed_alive = estimator_id_ != 0 && arrival_us - last_estimate_us_ < stream_timeout_us_;
+      if (followed_alive) {
+        ++estimate_conflicts_;  // a second estimator on this stream: never merged
+        note_conflict(arrival_us);
+        return;
+      }
+      estimator_id_ = e.source_id;
+      estimates_ = lucid::SeqTracker{};
+      have_estimate_ = false;
+    }
+    if (have_estimate_ && e.seq <= estimates_.last()) {
+      const lucid::estimate_t& stored = est_ring_[slot(e.seq)];
+      if (stored.seq == e.seq && !lucid::same_bits(stored.f_i, e.f_i)) {
+        ++estimate_conflicts_;  // two different estimates for one sample: a forger raced the estimator
+        note_conflict(arrival_us);
+        return;
+      }
+      if (e.seq == estimates_.last() && answered_ && last_cmd_.seq == e.seq) republish();
+      return;  // a duplicate (lockstep retry) or an old one
+    }
+    if (!plausible_estimate(e)) {
+      ++rejected_estimates_;
+      implausible_seq_ = e.seq;
+      return;
+    }
+    static_cast<void>(estimates_.observe(e.seq));
+    last_estimate_us_ = arrival_us;
     est_ring_[slot(e.seq)] = e;
     have_estimate_ = true;
-    if (samples_.started() && e.seq >= samples_.last()) estimate_lost_ = false;  // caught up
+    if (e.seq >= stream_.tracker().last()) estimate_lost_ = false;  // caught up
     if (pending_ && pending_seq_ == e.seq) {
       pending_ = false;
       answer(ring_[slot(e.seq)], arrival_us);
     }
   }
 
-  void on_request(const Request& r) {
-    ctl::RequestIn<double> in{};
-    in.kind = static_cast<ctl::RequestKind>(r.kind);
-    in.session = r.session_id;
-    in.mode = static_cast<ctl::Mode>(r.mode);
-    in.gains = {r.robot_mass_kg, r.kp_acc_kg, r.ki_acc_n_s_per_m, r.kp_force, r.kd_force_s};
-    in.f_des_n = r.f_des_n;
-    ctl::RequestOut out{false, ctl::Refusal::kBadValue};
-    if (r.kind < Request::KIND_ARM || r.kind > Request::KIND_SET_FORCE_TARGET) {
-      spdlog::warn("request {} from session {}: kind {} is not one of 1..6", r.request_id, r.session_id,
-                   static_cast<int>(r.kind));
-    } else {
-      if (in.kind == ctl::RequestKind::kSetGains) {
-        // Not a hot path: the stability analysis runs here, between ticks.
-        in.stable_modes = std::isfinite(r.kp_force) ? ctl::stable_modes(config_, in.gains) : 0U;
-      }
-      const ctl::Mode before = supervisor_->mode();
+  void apply_request(const ctl::CheckedRequest& c) {
+    const Request& r = c.msg;
+    ctl::RequestOut out{false, c.refusal};
+    std::string text = c.text;
+    const ctl::Mode before = supervisor_->mode();
+    if (c.refusal == ctl::Refusal::kNone) {
+      ctl::RequestIn<double> in{};
+      in.kind = static_cast<ctl::RequestKind>(r.kind);
+      in.session = r.session_id;
+      in.mode = static_cast<ctl::Mode>(r.mode);
+      in.gains = {r.robot_mass_kg, r.kp_acc_kg, r.ki_acc_n_s_per_m, r.kp_force, r.kd_force_s};
+      in.stable_modes = c.stable_modes;
+      in.f_des_n = r.f_des_n;
       out = supervisor_->request(in);
-      spdlog::info("request {} (kind {}) from session {}: {}{}", r.request_id, static_cast<int>(r.kind), r.session_id,
-                   out.accepted ? "accepted" : "refused: ", out.accepted ? "" : ctl::to_string(out.refusal));
       if (out.accepted && supervisor_->mode() != before) {
         note_transition(before, supervisor_->mode(), supervisor_->degraded(), ctl::Reason::kRequest);
       }
     }
+    if (text.empty() && !out.accepted) text = ctl::to_string(out.refusal);
+    intake_.set_running(running());
     last_request_ = r;
     last_accepted_ = out.accepted;
     last_refusal_ = out.refusal;
+    last_refusal_text_ = out.accepted ? "" : text;
+    ctl::RequestOutcome o{};
+    o.request_id = r.request_id;
+    o.session_id = r.session_id;
+    o.kind = r.kind;
+    o.accepted = out.accepted;
+    o.refusal = out.refusal;
+    o.mode_after = supervisor_->mode();
+    std::snprintf(o.text, sizeof o.text, "%s", text.c_str());
+    intake_.done(o);
     publish_status();
   }
 
@@ -279,7 +437,7 @@ class ControllerNode {
 
   void answer(const StoredSample& stored, int64_t arrival_us) {
     const lucid::sensor_sample_t& s = stored.sample;
-    // The freshest estimate at or before this sample.
+    // The freshest estimate at or before this sample, of this very sample stream.
     const lucid::estimate_t* e = nullptr;
     if (have_estimate_) {
       const lucid::estimate_t& same = est_ring_[slot(s.seq)];
@@ -288,11 +446,22 @@ class ControllerNode {
       } else if (estimates_.last() <= s.seq) {
         e = &est_ring_[slot(estimates_.last())];
       }
+      if (e != nullptr && (e->stream_id != s.stream_id || (e->seq == s.seq && e->sample_utime != s.sample_utime))) {
+        ++rejected_estimates_;  // not the estimate of this sample
+        e = nullptr;
+      }
     }
     const int64_t age_ticks = e != nullptr ? s.seq - e->seq : -1;
-    const ctl::TickInput<double> in =
+    ctl::TickInput<double> in =
         ctl::tick_input(s, e, age_ticks, config_.controller.max_estimate_age_ticks, use_estimate_signals_,
                         static_cast<double>(stored.arrival_wall_us - s.sample_utime) * 1e-6, stored.seq_gap);
+    if (in.estimate == ctl::EstimateHealth::kStale && implausible_seq_ == s.seq) {
+      in.estimate = ctl::EstimateHealth::kImplausible;
+    }
+    ctl::add_sample_checks(s, plausibility_, in);
+    in.stream_conflict = conflict_recent(arrival_us);
+    if (in.drive_timeout) ++drive_timeouts_;
+    if (!in.sample_plausible) ++rejected_samples_;
     if (in.estimate != ctl::EstimateHealth::kOk) ++no_estimate_;
     const ctl::TickOutput<double> out = supervisor_->step(in);
     if (out.transition != ctl::Reason::kNone) {
@@ -302,14 +471,19 @@ class ControllerNode {
     const ctl::Command<double>& c = out.command;
     Cmd& cmd = last_cmd_;
     ctl::fill_command(out, s, in.estimate != ctl::EstimateHealth::kOk, cmd);
+    cmd.stream_id = s.stream_id;
+    cmd.source_id = source_id_;
     cmd.utime = lucid::wall_utime();
     bus_.publish(channels_.command(), cmd);
     answered_ = true;
     ++commands_;
     if (c.flags & ctl::flag::kSaturated) ++saturated_;
+    if (c.flags & ctl::flag::kSafeStop) ++safe_stop_ticks_;
     if (out.mode == ctl::Mode::kFault) ++fault_ticks_;
     if (out.degraded) ++degraded_ticks_;
-    compute_us_.record(lucid::monotonic_us() - arrival_us);
+    intake_.set_running(ctl::is_running(out.mode));
+    last_answer_us_ = lucid::monotonic_us();
+    compute_us_.record(last_answer_us_ - arrival_us);
     latency_us_.record(cmd.utime - s.sample_utime);
   }
 
@@ -325,11 +499,32 @@ class ControllerNode {
   lucid::SystemConfig config_;
   lucid::Bus& bus_;
   lucid::Channels channels_;
+  ctl::RequestIntake& intake_;
   ctl::SupervisorConfig<double> supervisor_config_;
   std::unique_ptr<ctl::Supervisor<double>> supervisor_;
   bool use_estimate_signals_;
   int64_t wait_us_;
   int64_t period_us_;
+  int64_t stream_timeout_us_;
+  int64_t sample_timeout_us_;
+  lucid::StreamGuard stream_;
+  int64_t source_id_;
+  ctl::Plausibility plausibility_;
+  int64_t estimator_id_ = 0;
+  int64_t last_estimate_us_ = 0;
+  int64_t last_conflict_us_ = 0;
+  int64_t implausible_seq_ = -1;
+  int64_t estimate_conflicts_ = 0;
+  int64_t sample_conflicts_ = 0;
+  int64_t rejected_samples_ = 0;
+  int64_t rejected_estimates_ = 0;
+  int64_t drive_timeouts_ = 0;
+  int64_t safe_stop_ticks_ = 0;
+  bool sample_lost_ = false;
+  int64_t last_poll_us_ = 0;
+  int64_t awake_since_us_ = 0;
+  int64_t last_answer_us_ = 0;
+  std::string last_refusal_text_;
   std::vector<StoredSample> ring_ = std::vector<StoredSample>(kRing);
   std::vector<lucid::estimate_t> est_ring_ = std::vector<lucid::estimate_t>(kRing, [] {
     lucid::estimate_t e{};
@@ -345,7 +540,6 @@ class ControllerNode {
   bool answered_ = false;
   bool status_due_ = false;
   Cmd last_cmd_{};
-  lucid::SeqTracker samples_;
   lucid::SeqTracker estimates_;
   int64_t commands_ = 0;
   int64_t saturated_ = 0;
@@ -392,7 +586,9 @@ int main(int argc, char** argv) {
 
     lucid::Bus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};
-    ControllerNode node(config, bus, channels);
+    ctl::RequestIntake intake(config, common.lcm_url, channels.controller_request());
+    ControllerNode node(config, bus, channels, intake);
+    intake.start();
     spdlog::info(
         "m_r = {} kg, K_pa = {}, K_ia = {}, K_pf = {}, K_df = {} s, limit {} N, signals from {}; stable in: {}",
         config.robot.mass_kg, config.controller.kp_acc_kg, config.controller.ki_acc_n_s_per_m,
@@ -411,9 +607,12 @@ int main(int argc, char** argv) {
       if (now >= next_status_us || node.take_status_due()) {
         node.publish_status();
         next_status_us = now + status_period_us;
+        bus.report_errors(now);
       }
-      bus.handle_for(node.wait_budget_us(std::max<int64_t>(0, next_status_us - lucid::monotonic_us())));
+      // Wake at least every 5 ms: checked requests and the sample timeout need the loop.
+      bus.handle_for(node.wait_budget_us(std::clamp<int64_t>(next_status_us - lucid::monotonic_us(), 0, 5000)));
     }
+    intake.stop();
     node.publish_status();
     node.log_summary();
     if (!summary_path.empty()) {

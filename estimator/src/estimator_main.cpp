@@ -1,7 +1,10 @@
 // SPDX-License-Identifier: MIT
 // lucid-estimator: subscribes SENSOR, runs the bench Kalman filter on every sample, publishes
 // one estimate_t per sample on ESTIMATE. Duplicated samples (lockstep retries) are answered
-// with the cached estimate and do not touch the filter.
+// with the cached estimate and do not touch the filter. It follows one sample stream
+// (docs/SAFETY.md): a second producer's samples, future seqs and a different sample under a
+// seq already answered are refused and reported, never merged; a stream silent for
+// loop.stream_timeout_s may be replaced by a new one (the filter restarts).
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -16,6 +19,7 @@
 #include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/seq_tracker.hpp"
+#include "lucid/common/stream_guard.hpp"
 #include "lucid/estimator/any_estimator.hpp"
 #include "lucid/estimator/estimate_message.hpp"
 
@@ -59,6 +63,7 @@ struct Stats {
   int64_t resets = 0;
   int64_t stale = 0;
   int64_t stream_restarts = 0;
+  int64_t refused = 0;  ///< another stream, a future seq, id 0, or a different sample under an answered seq
 };
 
 class EstimatorNode {
@@ -67,34 +72,64 @@ class EstimatorNode {
       : bus_(bus),
         channels_(channels),
         estimator_(lucid::estimator::make_estimator(config)),
-        stale_after_us_(static_cast<int64_t>(config.estimator.stale_after_s * 1e6)) {
+        stale_after_us_(static_cast<int64_t>(config.estimator.stale_after_s * 1e6)),
+        stream_(lucid::StreamGuardConfig{config.loop.rate_hz, 50,
+                                         static_cast<int64_t>(config.loop.stream_timeout_s * 1e6)}),
+        source_id_(lucid::new_random_id()) {
     bus_.subscribe<lucid::sensor_sample_t>(channels_.sensor(),
                                            [this](const lucid::sensor_sample_t& s) { on_sample(s); });
   }
 
-  [[nodiscard]] const lucid::SeqTracker& tracker() const { return tracker_; }
+  [[nodiscard]] const lucid::SeqTracker& tracker() const { return stream_.tracker(); }
+  [[nodiscard]] const lucid::StreamGuard& stream() const { return stream_; }
   [[nodiscard]] const Stats& stats() const { return stats_; }
+  [[nodiscard]] int64_t source_id() const { return source_id_; }
+
+  /// Warns (at most once a second) about refused samples and a silent stream. Call from the
+  /// loop, not per sample.
+  void report(int64_t now_us) {
+    const bool silent = stream_.locked() && now_us - stream_.last_accept_us() > silent_after_us_;
+    if (silent && !reported_silent_) {
+      spdlog::warn("no sample of stream {} for {:.3f} s (last seq {}): the sample source is dead or stalled",
+                   stream_.stream_id(), static_cast<double>(now_us - stream_.last_accept_us()) * 1e-6,
+                   stream_.tracker().last());
+    }
+    reported_silent_ = silent;
+    if (now_us - last_report_us_ < 1000000) return;
+    const int64_t refused = stats_.refused + stream_.conflicts() + stream_.future_seqs() + stream_.invalid();
+    if (refused != reported_refused_) {
+      spdlog::warn("{} samples refused since the last report ({} from another stream, {} future seqs, {} in all)",
+                   refused - reported_refused_, stream_.conflicts(), stream_.future_seqs(), refused);
+      reported_refused_ = refused;
+    }
+    last_report_us_ = now_us;
+  }
 
  private:
   void on_sample(const lucid::sensor_sample_t& s) {
-    if (s.seq == 0 && tracker_.started() && tracker_.last() > 0) {
-      // The sample source restarted (a new plant-sim or bridge): start a new stream.
+    using V = lucid::StreamGuard::Verdict;
+    const auto seen = stream_.observe(s.stream_id, s.seq, lucid::monotonic_us());
+    if (seen == V::kInvalid || seen == V::kFutureSeq || seen == V::kForeign) return;  // counted by the guard
+    if (seen == V::kTakeover) {
+      // The followed stream fell silent and a new one began (a restarted plant-sim or bridge).
       ++stats_.stream_restarts;
-      tracker_ = lucid::SeqTracker{};
       estimator_->restart();
       have_last_ = false;
       last_ = lucid::estimate_t{};
     }
-    const auto seen = tracker_.observe(s.seq);
-    if (seen == lucid::SeqTracker::Result::kDuplicate) {
+    if (seen == V::kDuplicate) {
       if (have_last_ && last_.seq == s.seq) {
+        if (s.sample_utime != last_.sample_utime) {
+          ++stats_.refused;  // another sample under a seq already answered: not a retry
+          return;
+        }
         last_.utime = lucid::wall_utime();
         bus_.publish(channels_.estimate(), last_);
         ++stats_.duplicates_answered;
       }
       return;
     }
-    if (seen == lucid::SeqTracker::Result::kOutOfOrder) return;  // counted by the tracker
+    if (seen == V::kOutOfOrder) return;  // counted by the tracker
 
     const int64_t elapsed = have_last_ ? s.seq - last_.seq : 1;
     const int64_t previous_sample_utime = last_.sample_utime;
@@ -106,6 +141,8 @@ class EstimatorNode {
     }
     e.sample_utime = s.sample_utime;
     e.seq = s.seq;
+    e.stream_id = s.stream_id;
+    e.source_id = source_id_;
     e.utime = lucid::wall_utime();
     have_last_ = true;
     bus_.publish(channels_.estimate(), e);
@@ -121,7 +158,12 @@ class EstimatorNode {
   std::unique_ptr<AnyEstimator> estimator_;
   AnyOutput out_{};
   int64_t stale_after_us_;
-  lucid::SeqTracker tracker_;
+  lucid::StreamGuard stream_;
+  int64_t source_id_;
+  int64_t silent_after_us_ = 100000;
+  int64_t last_report_us_ = 0;
+  int64_t reported_refused_ = 0;
+  bool reported_silent_ = false;
   lucid::estimate_t last_{};
   bool have_last_ = false;
   Stats stats_;
@@ -149,16 +191,24 @@ int main(int argc, char** argv) {
     spdlog::info("model {}, K = {} N/m, m_r = {} kg, m_h = {} kg, {} Hz; {} -> {} on {}", config.estimator.model,
                  config.coupling.stiffness_n_per_m, config.robot.mass_kg, config.human.mass_kg, config.loop.rate_hz,
                  channels.sensor(), channels.estimate(), bus.url());
-    while (!lucid::stop_requested()) bus.handle_for(100000);
+    while (!lucid::stop_requested()) {
+      bus.handle_for(100000);
+      const int64_t now = lucid::monotonic_us();
+      node.report(now);
+      bus.report_errors(now);
+    }
 
     const auto& t = node.tracker();
     const auto& st = node.stats();
     spdlog::info(
         "stopped: {} estimates, {} samples lost (seq gaps), {} duplicates answered, {} out of order, "
         "{} rejected, {} stale, {} filter resets, {} stream restarts (seq counts are since the last), "
-        "{} handler errors",
+        "{} handler errors, {} messages that did not decode, {} samples refused ({} of another stream, {} future "
+        "seqs)",
         st.estimates, t.lost(), st.duplicates_answered, t.out_of_order(), st.rejected, st.stale, st.resets,
-        st.stream_restarts, bus.handler_errors());
+        st.stream_restarts, bus.handler_errors(), bus.decode_errors(),
+        st.refused + node.stream().conflicts() + node.stream().future_seqs() + node.stream().invalid(),
+        node.stream().conflicts(), node.stream().future_seqs());
     return 0;
   });
 }

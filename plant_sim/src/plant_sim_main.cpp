@@ -6,6 +6,9 @@
 //   --clock lockstep: tick k+1 only after the command for sample k (or a counted timeout);
 //                     deterministic and as fast as the loop. Lost messages are retried; the
 //                     estimator and controller answer duplicates from their caches.
+// Commands pass lucid::CommandGate exactly as the hardware bridge and the board will apply them
+// (docs/SAFETY.md): only this plant's stream, only seqs it has published, never stale, one
+// controller at a time, clamped to actuator.force_limit_n.
 // At the end it prints (and with --summary writes as JSON) ground-truth metrics.
 
 #include <spdlog/spdlog.h>
@@ -22,6 +25,7 @@
 #include <vector>
 
 #include "lucid/common/bus.hpp"
+#include "lucid/common/command_gate.hpp"
 #include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/seq_tracker.hpp"
@@ -58,7 +62,9 @@ class PlantNode {
         channels_(ch),
         sim_(lucid::plant_sim::simulation_params(c)),
         truth_f_i_(kTruthRing, std::nan("")),
-        timeout_ticks_(std::max<int64_t>(1, std::llround(c.actuator.command_timeout_s * c.loop.rate_hz))) {
+        stream_id_(lucid::new_random_id()),
+        gate_(stream_id_, std::max<int64_t>(1, std::llround(c.actuator.command_timeout_s * c.loop.rate_hz)),
+              c.actuator.force_limit_n) {
     bus_.subscribe<lucid::actuator_cmd_t>(ch.command(), [this](const lucid::actuator_cmd_t& m) { on_command(m); });
     bus_.subscribe<lucid::estimate_t>(ch.estimate(), [this](const lucid::estimate_t& m) { on_estimate(m); });
   }
@@ -87,6 +93,7 @@ class PlantNode {
     sim_.advance(command_for(0));
     while (!lucid::stop_requested() && (total < 0 || sim_.seq() < total)) {
       const int64_t k = sim_.seq();
+      report(lucid::monotonic_us());
       if (lockstep) {
         publish_tick();
         if (!wait_for_command(k, config_.plant_sim.lockstep_timeout_s, /*retry_s=*/0.02)) {
@@ -113,7 +120,7 @@ class PlantNode {
         }
         bus_.handle_for(0);
         // The command in effect over [t_k, t_k+1] is the newest one that has arrived by t_k.
-        if (latest_.seq < k - 1) ++metrics_.commands_late;
+        if (gate_.latest_seq() < k - 1) ++metrics_.commands_late;
         const double f = command_for(k - 1);
         publish_tick();
         sim_.advance(f);
@@ -140,24 +147,57 @@ class PlantNode {
         "  \"estimates_matched\": {},\n  \"estimates_missing\": {},\n  \"estimate_rmse_n\": {},\n"
         "  \"estimate_max_abs_error_n\": {},\n  \"commands_received\": {},\n  \"command_seq_gaps\": {},\n"
         "  \"commands_late\": {},\n  \"lockstep_timeouts\": {},\n  \"lockstep_retries\": {},\n"
-        "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {},\n  \"stalls\": {},\n  \"stalled_s\": {}\n}}\n",
+        "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {},\n  \"stalls\": {},\n  \"stalled_s\": {},\n"
+        "  \"stream_id\": {},\n  \"commands_rejected\": {},\n  \"commands_rejected_by_reason\": {{{}}},\n"
+        "  \"decode_errors\": {}\n}}\n",
         config_.plant_sim.clock, config_.plant_sim.seed, static_cast<int>(last_mode_), m.ticks,
         num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(config_.plant_sim.metrics_start_s),
         num(std::sqrt(m.sum_f_i_sq / n)), num(m.max_abs_f_i), num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched,
         m.ticks - m.estimates_matched, m.estimates_scored ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null",
         num(m.max_abs_est_err), commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries,
-        m.watchdog_zero_ticks, m.overruns, m.stalls, num(m.stalled_s));
+        m.watchdog_zero_ticks, m.overruns, m.stalls, num(m.stalled_s), stream_id_, gate_.rejected(), rejections_json(),
+        bus_.decode_errors());
+  }
+
+  /// Warns (at most once a second) about refused commands. Call from the loop.
+  void report(int64_t now_us) {
+    if (now_us - last_report_us_ < 1000000) return;
+    last_report_us_ = now_us;
+    bus_.report_errors(now_us);
+    if (gate_.rejected() == reported_rejected_) return;
+    std::string why;
+    for (int i = 0; i < lucid::CommandGate::kVerdicts; ++i) {
+      const auto v = static_cast<lucid::CommandGate::Verdict>(i);
+      if (v == lucid::CommandGate::Verdict::kAccepted || v == lucid::CommandGate::Verdict::kDuplicate) continue;
+      if (gate_.count(v) > 0)
+        why += fmt::format("{}{} {}", why.empty() ? "" : ", ", gate_.count(v), lucid::CommandGate::to_string(v));
+    }
+    spdlog::warn("{} commands refused since the last report (in all: {}); the drive applied none of them",
+                 gate_.rejected() - reported_rejected_, why);
+    reported_rejected_ = gate_.rejected();
   }
 
  private:
   static constexpr std::size_t kTruthRing = 1U << 16;
   static constexpr int64_t kStallUs = 1000;
 
+  [[nodiscard]] std::string rejections_json() const {
+    std::string out;
+    for (int i = 0; i < lucid::CommandGate::kVerdicts; ++i) {
+      const auto v = static_cast<lucid::CommandGate::Verdict>(i);
+      if (v == lucid::CommandGate::Verdict::kAccepted || v == lucid::CommandGate::Verdict::kDuplicate) continue;
+      out += fmt::format("{}\"{}\": {}", out.empty() ? "" : ", ", lucid::CommandGate::to_string(v), gate_.count(v));
+    }
+    return out;
+  }
+
   void on_command(const lucid::actuator_cmd_t& c) {
-    const auto r = commands_.observe(c.seq);
-    if (r == lucid::SeqTracker::Result::kDuplicate || r == lucid::SeqTracker::Result::kOutOfOrder) return;
-    latest_.seq = c.seq;
-    latest_.f_r = std::isfinite(c.f_r) ? c.f_r : 0.0;  // the drive never applies a NaN
+    const auto v = gate_.offer(c.stream_id, c.source_id, c.seq, c.f_r);
+    if (v != lucid::CommandGate::Verdict::kAccepted) {
+      if (v != lucid::CommandGate::Verdict::kDuplicate) rejected_since_sample_ = true;
+      return;
+    }
+    static_cast<void>(commands_.observe(c.seq));
     last_mode_ = c.mode;
   }
 
@@ -178,9 +218,10 @@ class PlantNode {
 
   // Force the drive applies over the next interval, answering sample `seq`.
   double command_for(int64_t seq) {
-    if (latest_.seq >= 0 && seq - latest_.seq < timeout_ticks_) return latest_.f_r;
-    ++metrics_.watchdog_zero_ticks;
-    return 0.0;
+    const lucid::CommandGate::Applied a = gate_.force_for(seq);
+    drive_timeout_ = a.timeout;
+    if (a.timeout) ++metrics_.watchdog_zero_ticks;
+    return a.f_r_n;
   }
 
   bool wait_for_command(int64_t seq, double timeout_s, double retry_s) {
@@ -188,7 +229,7 @@ class PlantNode {
     const auto timeout_us = static_cast<int64_t>(timeout_s * 1e6);
     const auto retry_us = static_cast<int64_t>(retry_s * 1e6);
     int64_t next_retry = start + retry_us;
-    while (latest_.seq < seq && !lucid::stop_requested()) {
+    while (gate_.latest_seq() < seq && !lucid::stop_requested()) {
       const int64_t now = lucid::monotonic_us();
       if (now - start >= timeout_us) return false;
       if (now >= next_retry) {
@@ -199,7 +240,7 @@ class PlantNode {
       }
       bus_.handle_for(std::min(next_retry, start + timeout_us) - now);
     }
-    return latest_.seq >= seq;
+    return gate_.latest_seq() >= seq;
   }
 
   void publish_tick() {
@@ -210,6 +251,10 @@ class PlantNode {
     s.utime = now;
     s.sample_utime = now;
     s.seq = t.seq;
+    s.stream_id = stream_id_;
+    s.drive = (drive_timeout_ ? lucid::sensor_sample_t::DRIVE_TIMEOUT : 0) |
+              (rejected_since_sample_ ? lucid::sensor_sample_t::DRIVE_REJECTED : 0);
+    rejected_since_sample_ = false;
     s.x_r = m.x_r;
     s.xd_r = m.xd_r;
     s.xdd_r = m.xdd_r;
@@ -243,22 +288,22 @@ class PlantNode {
       metrics_.sum_f_h_sq += t.f_h * t.f_h;
       metrics_.max_abs_f_i = std::max(metrics_.max_abs_f_i, std::fabs(t.out.f_i));
     }
+    gate_.published(t.seq);
     bus_.publish(channels_.sensor(), s);
     bus_.publish(channels_.sim_truth(), tr);
   }
-
-  struct LatestCommand {
-    int64_t seq = -1;
-    double f_r = 0.0;
-  };
 
   const lucid::SystemConfig& config_;
   lucid::Bus& bus_;
   lucid::Channels channels_;
   Simulation sim_;
   std::vector<double> truth_f_i_;
-  int64_t timeout_ticks_;
-  LatestCommand latest_;
+  int64_t stream_id_;
+  lucid::CommandGate gate_;
+  bool drive_timeout_ = false;
+  bool rejected_since_sample_ = false;
+  int64_t last_report_us_ = 0;
+  int64_t reported_rejected_ = 0;
   int8_t last_mode_ = -1;
   lucid::sensor_sample_t last_sample_{};
   lucid::sim_truth_t last_truth_{};

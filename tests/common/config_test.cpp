@@ -112,7 +112,7 @@ TEST(Config, OutOfRangeNamesValueAndAllowedRange) {
   const std::string e = error_of("[robot]\nmass_kg = -1\n");
   EXPECT_NE(e.find("robot.mass_kg"), std::string::npos) << e;
   EXPECT_NE(e.find("-1"), std::string::npos) << e;
-  EXPECT_NE(e.find("(0, 1000] kg"), std::string::npos) << e;
+  EXPECT_NE(e.find("[0.01, 1000] kg"), std::string::npos) << e;
 }
 
 TEST(Config, BadValuesAreErrors) {

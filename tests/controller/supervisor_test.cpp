@@ -332,3 +332,139 @@ TEST(Supervisor, ForceTargetRampsAndEntersTheForceFeedback) {
 
 }  // namespace
 }  // namespace lucid::controller
+
+namespace lucid::controller {
+namespace {
+
+// Issue "Fail-safe defects", point 4: SIGSTOP of the controller zeroed the drive (its watchdog),
+// and on resume the command stepped 0 -> -16.6 N, later -149.6 N, silently back in FULL.
+TEST(Supervisor, AfterTheDrivesWatchdogZeroEveryTermReentersThroughItsRampNeverWithAStep) {
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  ASSERT_NEAR(s.step(healthy()).command.f_r, 41.0, 1e-9);  // pushing with 41 N
+  auto zeroed = healthy();
+  zeroed.drive_timeout = true;  // the drive applied 0 N for want of a command
+  const auto first = s.step(zeroed);
+  EXPECT_EQ(first.mode, Mode::kFull);
+  EXPECT_TRUE(first.ramping);
+  EXPECT_LE(std::fabs(first.command.f_r), 41.0 / kRampTicks * 1.0001);  // from zero, one ramp step
+  double previous = first.command.f_r;
+  double max_step = 0.0;
+  for (int k = 0; k < 2 * kRampTicks; ++k) {
+    const double f = s.step(healthy()).command.f_r;
+    max_step = std::max(max_step, std::fabs(f - previous));
+    previous = f;
+  }
+  EXPECT_LE(max_step, 41.0 / kRampTicks * 1.0001);
+  EXPECT_NEAR(previous, 41.0, 1e-9);
+  EXPECT_EQ(s.drive_restarts(), 1);
+  // Every sample of a long stall says so: the terms stay at zero until the drive applies again.
+  for (int k = 0; k < 100; ++k) EXPECT_LE(std::fabs(s.step(zeroed).command.f_r), 41.0 / kRampTicks * 1.0001);
+}
+
+TEST(Supervisor, AFaultAfterTheDrivesWatchdogZeroStartsItsRampAtZero) {
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  auto zeroed_and_stale = healthy();
+  zeroed_and_stale.drive_timeout = true;
+  zeroed_and_stale.sample_age_s = 0.5;
+  const auto out = s.step(zeroed_and_stale);
+  EXPECT_EQ(out.mode, Mode::kFault);
+  EXPECT_EQ(out.command.f_r, 0.0);  // the drive is at zero: nothing to ramp down from
+}
+
+// Point 5: a dead plant left the controller reporting FULL.
+TEST(Supervisor, ALostSampleStreamFaultsWhenEngagedAndNotWhenDisabled) {
+  Supervisor<double> idle(config());
+  (void)idle.step(healthy());
+  EXPECT_EQ(idle.sample_lost(), Reason::kNone);
+  EXPECT_EQ(idle.mode(), Mode::kDisabled);
+
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 10);
+  ASSERT_EQ(s.mode(), Mode::kFull);
+  EXPECT_EQ(s.sample_lost(), Reason::kSampleLost);
+  EXPECT_EQ(s.mode(), Mode::kFault);
+  EXPECT_TRUE(s.faults() & fault::kSampleLost);
+  EXPECT_EQ(s.sample_lost(), Reason::kNone);  // reported once
+  const auto next = s.step(healthy());        // the source comes back: still latched, zero force
+  EXPECT_EQ(next.mode, Mode::kFault);
+  EXPECT_EQ(next.command.f_r, 0.0);
+  EXPECT_EQ(next.transition, Reason::kNone);  // already reported by sample_lost()
+  EXPECT_EQ(s.request(req(RequestKind::kArm)).refusal, Refusal::kFaultLatched);
+}
+
+// Point 6: a second publisher is a fault when engaged and blocks arming otherwise.
+TEST(Supervisor, AStreamConflictFaultsWithARampAndBlocksArming) {
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  auto conflict = healthy();
+  conflict.stream_conflict = true;
+  double first = 0.0;
+  EXPECT_LE(ticks_to_zero(s, conflict, &first), kFaultRamp + 1e-9);
+  EXPECT_GT(first, 30.0);  // ramped, not dropped
+  EXPECT_TRUE(s.faults() & fault::kStreamConflict);
+  ASSERT_TRUE(s.request(req(RequestKind::kResetFault)).accepted);
+  (void)s.step(conflict);
+  EXPECT_EQ(s.request(req(RequestKind::kArm)).refusal, Refusal::kStreamConflict);
+  (void)s.step(healthy());
+  EXPECT_TRUE(s.request(req(RequestKind::kArm)).accepted);
+}
+
+// Point 7: absurd but finite values.
+TEST(Supervisor, AnAbsurdSampleGivesZeroForceAtOnceLikeANaN) {
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  auto absurd = healthy();
+  absurd.sample_plausible = false;
+  const auto out = s.step(absurd);
+  EXPECT_EQ(out.mode, Mode::kFault);
+  EXPECT_EQ(out.command.f_r, 0.0);
+  EXPECT_EQ(out.transition, Reason::kNanInput);
+}
+
+TEST(Supervisor, AnImplausibleEstimateDegradesWithItsOwnReason) {
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  auto implausible = healthy();
+  implausible.estimate = EstimateHealth::kImplausible;
+  const auto out = s.step(implausible);
+  EXPECT_TRUE(out.degraded);
+  EXPECT_EQ(out.transition, Reason::kEstimateImplausible);
+  (void)s.request(req(RequestKind::kDisarm));
+  (void)run_ticks(s, implausible, 2 * kRampTicks);
+  EXPECT_EQ(s.request(req(RequestKind::kArm)).refusal, Refusal::kEstimateUnhealthy);
+}
+
+// Point 3: with recover_ticks the degraded state ends by itself, bumplessly.
+TEST(Supervisor, WithRecoverTicksTheForceFeedbackFadesBackInAfterAHealthyStretch) {
+  auto c = config(Mode::kFull);
+  c.recover_ticks = 50;
+  Supervisor<double> s(c);
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  auto lost = healthy();
+  lost.estimate = EstimateHealth::kStale;
+  ASSERT_TRUE(s.step(lost).degraded);
+  (void)run_ticks(s, lost, 2 * kRampTicks);
+  EXPECT_TRUE(run_ticks(s, healthy(), 49).degraded);
+  double previous = s.step(lost).command.f_r;  // a bad one restarts the count
+  EXPECT_TRUE(run_ticks(s, healthy(), 49).degraded);
+  const auto back = s.step(healthy());
+  EXPECT_FALSE(back.degraded);
+  EXPECT_EQ(back.mode, Mode::kFull);
+  EXPECT_EQ(back.transition, Reason::kRecovered);
+  EXPECT_EQ(s.recoveries(), 1);
+  previous = back.command.f_r;
+  double max_step = 0.0;
+  for (int k = 0; k < 2 * kRampTicks; ++k) {
+    const double f = s.step(healthy()).command.f_r;
+    max_step = std::max(max_step, std::fabs(f - previous));
+    previous = f;
+  }
+  EXPECT_NEAR(previous, 41.0, 1e-9);
+  // FF+acc on the sensors (92 N) back to 41 N on the estimate, force feedback (-5 N) fading in: a ramp.
+  EXPECT_LE(max_step, (51.0 + 5.0) / kRampTicks * 1.0001);
+}
+
+}  // namespace
+}  // namespace lucid::controller

@@ -23,7 +23,7 @@ for exe in "$@"; do
   expect "$name --help shows usage" 0 "^Usage: " "$exe" --help
   expect "$name --help lists the config keys" 0 "--coupling.stiffness_n_per_m" "$exe" --help
   expect "$name unknown option" 2 "--no-such-option" "$exe" --no-such-option
-  expect "$name bad value on the command line" 2 "robot.mass_kg.*out of range.*\(0, 1000\] kg" "$exe" --robot.mass_kg 5000
+  expect "$name bad value on the command line" 2 "robot.mass_kg.*out of range.*\[0.01, 1000\] kg" "$exe" --robot.mass_kg 5000
   expect "$name non-numeric value" 2 "robot.mass_kg.*not a number" "$exe" --robot.mass_kg heavy
   expect "$name unknown key in a config file" 2 "unknown.toml:3: unknown key 'robot.mystery'" "$exe" --config "$tmp/unknown.toml"
   expect "$name out-of-range key in a config file" 2 "range.toml:2: coupling.stiffness_n_per_m" "$exe" --config "$tmp/range.toml"

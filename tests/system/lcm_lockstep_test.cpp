@@ -114,7 +114,8 @@ TEST(LcmLockstep, AttachmentAgnosticEstimatorClosesTheLoopWithoutAStrapModel) {
 }
 
 TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {
-  // A new plant-sim (seq starts at 0 again) must not be ignored as "out of order".
+  // A new plant-sim (a new stream id, seq 0 again) must not be ignored as "out of order": once
+  // the old stream has been silent for loop.stream_timeout_s it takes over (docs/SAFETY.md).
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(17409);
   std::vector<std::string> common = {"--lcm-url", url, "--log-level", "warn"};
@@ -136,7 +137,9 @@ TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {
   EXPECT_EQ(estimator.stop(10.0), 0);
   EXPECT_NE(estimator.output().find("1 stream restarts"), std::string::npos) << estimator.output();
   EXPECT_EQ(controller.stop(10.0), 0);
-  EXPECT_NE(controller.output().find("new stream, supervisor reset"), std::string::npos) << controller.output();
+  EXPECT_NE(controller.output().find("took over (the previous one was silent for 0.5 s): supervisor reset"),
+            std::string::npos)
+      << controller.output();
 }
 
 TEST(LcmLockstep, PlantFailsClearlyWithoutAController) {

@@ -122,7 +122,7 @@ TEST(LcmSchema, DamagedMessagesSayWhatIsWrong) {
   // Cut short.
   error.clear();
   EXPECT_FALSE(decode(t, buf.data(), buf.size() - 3, m, error));
-  EXPECT_NE(error.find("cut short in field fresh"), std::string::npos) << error;
+  EXPECT_NE(error.find("cut short in field drive"), std::string::npos) << error;
   // Bytes left over.
   buf.push_back(0);
   error.clear();

@@ -66,13 +66,15 @@ struct LogReplayer::Impl {
     estimate.utime = timestamp_us;
     estimate.sample_utime = s.sample_utime;
     estimate.seq = s.seq;
+    estimate.stream_id = s.stream_id;
     estimator::fill_estimate(out, estimate);
     ++stats.samples;
     if (sink) encode_to(sink, timestamp_us, estimate_channel, estimate);
     if (supervisor) {
-      const controller::TickInput<double> in =
+      controller::TickInput<double> in =
           controller::tick_input(s, &estimate, 0, config.controller.max_estimate_age_ticks, use_estimate_signals, 0.0,
                                  std::max<int64_t>(0, elapsed_ticks - 1));
+      controller::add_sample_checks(s, controller::plausibility(config.controller), in);
       const controller::TickOutput<double> o = supervisor->step(in);
       controller::fill_command(o, s, in.estimate != controller::EstimateHealth::kOk, command);
       command.utime = timestamp_us;

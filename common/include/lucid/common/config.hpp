@@ -57,7 +57,8 @@ struct ActuatorParams {
 
 /// The real-time loop of the interface board.
 struct LoopParams {
-  double rate_hz = 5000.0;  ///< control tick rate, Hz
+  double rate_hz = 5000.0;        ///< control tick rate, Hz
+  double stream_timeout_s = 0.5;  ///< a sample stream silent this long is dead (another may take over), s
 };
 
 /// Sensors of the bench (what the plant simulator emulates).
@@ -184,6 +185,14 @@ struct ControllerParams {
   int64_t max_estimate_age_ticks = 2;        ///< an estimate this many ticks behind the sample is still used
   double estimate_wait_s = 0.001;            ///< a sample waits this long for its estimate, s
   std::string on_estimate_loss = "degrade";  ///< "degrade" (FF+acc on sensors) or "stop"
+  double recover_after_s = 0.0;    ///< degraded: healthy estimate this long -> force feedback back, s (0 = by request)
+  double sample_timeout_s = 0.1;   ///< no sample this long while engaged -> FAULT, s
+  double request_rate_hz = 20.0;   ///< sustained request rate; beyond it requests are dropped unread, Hz
+  double request_burst = 10.0;     ///< requests allowed at once
+  double max_estimate_n = 1000.0;  ///< plausibility: |f_i| of an estimate, N
+  double max_estimate_step_n = 50.0;          ///< plausibility: |f_i| change per tick, N
+  double max_speed_m_per_s = 10.0;            ///< plausibility: |velocity| of a sample or estimate, m/s
+  double max_acceleration_m_per_s2 = 2000.0;  ///< plausibility: |acceleration| of a sample or estimate, m/s^2
 };
 
 /// Everything, in one struct; sections map to [robot], [human], ... in the TOML file.

@@ -18,6 +18,11 @@ namespace lucid::controller {
 /// actuator) is stable with `gains`.
 [[nodiscard]] uint32_t stable_modes(const SystemConfig& c, const Gains<double>& gains);
 
+/// Checks requested gains against the same ranges as the configuration keys they stand for
+/// (robot.mass_kg, controller.kp_acc_kg, ...). Empty when all are allowed; otherwise names the
+/// field, the value and what is allowed.
+[[nodiscard]] std::string gains_range_error(const SystemConfig& c, const Gains<double>& gains);
+
 /// The supervisor of config `c` (autostart in controller.mode when controller.autostart).
 [[nodiscard]] SupervisorConfig<double> supervisor_config(const SystemConfig& c);
 

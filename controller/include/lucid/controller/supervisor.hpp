@@ -4,7 +4,8 @@
 // no exceptions, no I/O, no clock; templated on scalar so it also builds for the MCU).
 //
 //   DISABLED --arm--> ARMED --run(mode)--> RUNNING{FF, FF_ACC, FULL} --disarm--> DISABLED
-//       any --(NaN, stale sample, seq gap, estimate loss with stop)--> FAULT (latched)
+//       any --(NaN or absurd input, stale sample, seq gap, sample loss, a second publisher,
+//              estimate loss with stop)--> FAULT (latched)
 //   FAULT --reset--> DISABLED
 //
 // Every tick: step(TickInput) -> TickOutput (command + mode + the reason of a transition, set
@@ -16,7 +17,11 @@
 // ramps the last command linearly to zero within fault_ramp_s, whatever the inputs; a
 // non-finite input gives zero force at once. A lost or diverged estimate either drops the
 // force feedback (held, faded out; FF+acc continue on the raw sensors: "degraded") or stops,
-// by config. Leaving a degraded or faulted state takes a request.
+// by config. Leaving a fault takes a request; leaving the degraded state takes a request, or
+// (recover_ticks > 0) that many ticks of a healthy estimate, after which the force feedback
+// fades back in. When the drive reports that it applied zero for want of a command (its
+// watchdog), every term restarts from zero and fades back in: a stalled controller never
+// resumes with a step.
 
 #include <algorithm>
 #include <cmath>
@@ -41,8 +46,9 @@ constexpr uint32_t kArmNeedsStable = mode_bit(Mode::kFFAcc) | mode_bit(Mode::kFu
 /// What the caller knows of the estimate answering this tick.
 enum class EstimateHealth : uint8_t {
   kOk = 0,
-  kStale,     ///< none for this sample, or older than allowed
-  kDiverged,  ///< the estimator reported divergence, a reset or no initialisation
+  kStale,        ///< none for this sample, or older than allowed
+  kDiverged,     ///< the estimator reported divergence, a reset or no initialisation
+  kImplausible,  ///< absurd values, a rate no strap can produce, or not the estimate of this sample
 };
 
 enum class OnEstimateLoss : uint8_t { kDegrade = 0, kStop };
@@ -62,18 +68,24 @@ constexpr uint32_t kNanInput = 1U;
 constexpr uint32_t kEstimate = 2U;  ///< estimate lost or diverged with on_estimate_loss = stop
 constexpr uint32_t kSampleStale = 4U;
 constexpr uint32_t kSeqGap = 8U;
+constexpr uint32_t kSampleLost = 16U;      ///< no sensor sample for the sample timeout
+constexpr uint32_t kStreamConflict = 32U;  ///< a second publisher of samples or estimates
 }  // namespace fault
 
 /// Why the mode (or the degraded flag) changed.
 enum class Reason : uint8_t {
   kNone = 0,
-  kRequest,           ///< an accepted request
-  kAutostart,         ///< config autostart, inputs healthy
-  kNanInput,          ///< a non-finite input: zero force at once
-  kSampleStale,       ///< the sensor sample was older than max_sample_age_s
-  kSeqGap,            ///< more sensor samples were missing than max_seq_gap
-  kEstimateStale,     ///< no estimate within the allowed age
-  kEstimateDiverged,  ///< the estimator reported divergence
+  kRequest,              ///< an accepted request
+  kAutostart,            ///< config autostart, inputs healthy
+  kNanInput,             ///< a non-finite input: zero force at once
+  kSampleStale,          ///< the sensor sample was older than max_sample_age_s
+  kSeqGap,               ///< more sensor samples were missing than max_seq_gap
+  kEstimateStale,        ///< no estimate within the allowed age
+  kEstimateDiverged,     ///< the estimator reported divergence
+  kSampleLost,           ///< no sensor sample within the sample timeout
+  kStreamConflict,       ///< a second publisher of samples or estimates
+  kEstimateImplausible,  ///< the estimate failed the plausibility checks
+  kRecovered,            ///< the estimate was healthy for recover_ticks: force feedback fades back in
 };
 
 /// Why a request was refused.
@@ -91,6 +103,8 @@ enum class Refusal : uint8_t {
   kBadMode,            ///< run needs FF, FF_ACC or FULL
   kBadValue,           ///< a non-finite or out-of-range value, or session id 0
   kRunning,            ///< gains change only when not running
+  kRateLimited,        ///< too many requests: dropped unread (the caller's refusal)
+  kStreamConflict,     ///< a second publisher of samples or estimates was heard recently
 };
 
 [[nodiscard]] constexpr const char* to_string(Mode m) {
@@ -120,7 +134,7 @@ enum class Refusal : uint8_t {
     case Reason::kAutostart:
       return "autostart: inputs healthy";
     case Reason::kNanInput:
-      return "non-finite input: zero force";
+      return "non-finite or absurd input: zero force";
     case Reason::kSampleStale:
       return "sensor sample older than the limit";
     case Reason::kSeqGap:
@@ -129,6 +143,14 @@ enum class Refusal : uint8_t {
       return "estimate stale";
     case Reason::kEstimateDiverged:
       return "estimator diverged";
+    case Reason::kSampleLost:
+      return "no sensor sample within the timeout (dead or stalled source)";
+    case Reason::kStreamConflict:
+      return "a second publisher of samples or estimates";
+    case Reason::kEstimateImplausible:
+      return "estimate implausible";
+    case Reason::kRecovered:
+      return "estimate healthy again: force feedback fades back in";
   }
   return "?";
 }
@@ -161,6 +183,10 @@ enum class Refusal : uint8_t {
       return "value non-finite or out of range, or session id 0";
     case Refusal::kRunning:
       return "gains change only when not running";
+    case Refusal::kRateLimited:
+      return "too many requests: rate limit";
+    case Refusal::kStreamConflict:
+      return "a second publisher of samples or estimates was heard recently";
   }
   return "?";
 }
@@ -169,27 +195,31 @@ enum class RequestKind : uint8_t { kArm = 1, kRun, kDisarm, kResetFault, kSetGai
 
 template <typename Scalar>
 struct SupervisorConfig {
-  Gains<Scalar> gains;
-  uint32_t stable_modes;  ///< mode_bit()s of the modes the caller verified stable with `gains`
-  Limits<Scalar> limits;
-  Scalar dt_s;              ///< loop period, s
-  Scalar mode_ramp_s;       ///< a term fades in or out over this, s (> 0)
-  Scalar fault_ramp_s;      ///< a fault ramps the command to zero within this, s (> 0)
-  Scalar max_sample_age_s;  ///< older samples fault; <= 0: not checked (lockstep)
-  int64_t max_seq_gap;      ///< more missing samples than this fault
-  OnEstimateLoss on_estimate_loss;
-  bool estimate_signals;  ///< accelerations/velocities come from the estimate
-  Mode autostart;         ///< kFF/kFFAcc/kFull: arm and run once inputs are healthy; else none
+  Gains<Scalar> gains{};
+  uint32_t stable_modes = 0U;  ///< mode_bit()s of the modes the caller verified stable with `gains`
+  Limits<Scalar> limits{};
+  Scalar dt_s{};              ///< loop period, s
+  Scalar mode_ramp_s{};       ///< a term fades in or out over this, s (> 0)
+  Scalar fault_ramp_s{};      ///< a fault ramps the command to zero within this, s (> 0)
+  Scalar max_sample_age_s{};  ///< older samples fault; <= 0: not checked (lockstep)
+  int64_t max_seq_gap = 0;    ///< more missing samples than this fault
+  OnEstimateLoss on_estimate_loss = OnEstimateLoss::kDegrade;
+  bool estimate_signals = true;      ///< accelerations/velocities come from the estimate
+  Mode autostart = Mode::kDisabled;  ///< kFF/kFFAcc/kFull: arm and run once inputs are healthy; else none
+  int64_t recover_ticks = 0;         ///< > 0: leave the degraded state after this many healthy estimates
 };
 
 template <typename Scalar>
 struct TickInput {
-  Inputs<Scalar> estimate_inputs;  ///< law inputs per signal source; f_des/fd_des are ignored
-  Inputs<Scalar> sensor_inputs;    ///< raw sensor signals (for the degraded mode); f_i unused
-  bool sensor_signals_fitted;      ///< the sample carries xdd_h, xdd_r, xd_h, xd_r
-  Scalar sample_age_s;             ///< receive time - sample time, s
-  int64_t seq_gap;                 ///< samples missing just before this one
-  EstimateHealth estimate;
+  Inputs<Scalar> estimate_inputs{};    ///< law inputs per signal source; f_des/fd_des are ignored
+  Inputs<Scalar> sensor_inputs{};      ///< raw sensor signals (for the degraded mode); f_i unused
+  bool sensor_signals_fitted = false;  ///< the sample carries xdd_h, xdd_r, xd_h, xd_r
+  Scalar sample_age_s{};               ///< receive time - sample time, s
+  int64_t seq_gap = 0;                 ///< samples missing just before this one
+  EstimateHealth estimate = EstimateHealth::kStale;
+  bool sample_plausible = true;  ///< false: an absurd (finite) sensor value, handled like a NaN
+  bool drive_timeout = false;    ///< the drive applied zero for want of a command (its watchdog)
+  bool stream_conflict = false;  ///< a second publisher of samples or estimates was heard recently
 };
 
 template <typename Scalar>
@@ -239,6 +269,22 @@ class Supervisor {
   [[nodiscard]] const Gains<Scalar>& gains() const { return c_.gains; }
   [[nodiscard]] Scalar force_target_n() const { return f_des_target_; }
   [[nodiscard]] const SupervisorConfig<Scalar>& config() const { return c_; }
+  /// Times the drive's watchdog zero restarted the terms (re-entry ramps).
+  [[nodiscard]] int64_t drive_restarts() const { return drive_restarts_; }
+  /// Times the degraded state ended by itself (recover_ticks > 0).
+  [[nodiscard]] int64_t recoveries() const { return recoveries_; }
+
+  /// No sensor sample arrived within the caller's timeout: the source is dead or stalled.
+  /// Faults when engaged (there is no sample to answer, so nothing is commanded until a new
+  /// one arrives; the drive's own watchdog holds zero). Returns the transition reason, or
+  /// kNone when nothing changed.
+  [[nodiscard]] Reason sample_lost() {
+    if (!engaged() || mode_ == Mode::kFault) return Reason::kNone;
+    enter_fault(fault::kSampleLost, Reason::kSampleLost, /*ramp=*/false);
+    reported_mode_ = mode_;
+    reported_degraded_ = degraded_;
+    return Reason::kSampleLost;
+  }
 
   [[nodiscard]] RequestOut request(const RequestIn<Scalar>& r) {
     if (r.session == 0) return refuse(Refusal::kBadValue);
@@ -304,13 +350,23 @@ class Supervisor {
 
     // Safety checks first. They latch a fault only while the supervisor is engaged (armed,
     // running or still fading out): DISABLED at zero force just refuses to arm on bad inputs.
-    const bool nan = !inputs_finite(in);
+    const bool nan = !inputs_finite(in) || !in.sample_plausible;
     const bool stale = c_.max_sample_age_s > Scalar(0) && in.sample_age_s > c_.max_sample_age_s;
     const bool gap = in.seq_gap > c_.max_seq_gap;
+    if (in.drive_timeout && engaged()) {
+      // The drive applied zero: whatever comes next starts from zero, never with a step.
+      ++drive_restarts_;
+      w_ff_ = w_acc_ = w_force_ = held_weight_ = Scalar(0);
+      f_prev_ = Scalar(0);
+      fault_from_n_ = Scalar(0);
+      f_des_ = Scalar(0);
+    }
     if (!engaged()) {
       // nothing to stop
     } else if (nan) {
       enter_fault(fault::kNanInput, Reason::kNanInput, /*ramp=*/false);
+    } else if (in.stream_conflict) {
+      enter_fault(fault::kStreamConflict, Reason::kStreamConflict, true);
     } else if (stale) {
       enter_fault(fault::kSampleStale, Reason::kSampleStale, true);
     } else if (gap) {
@@ -319,9 +375,13 @@ class Supervisor {
 
     // The estimate: needed by the force feedback, and by every term when signals come from it.
     if (is_running(mode_) && in.estimate != EstimateHealth::kOk && needs_estimate(mode_) && !degraded_) {
-      const Reason why = in.estimate == EstimateHealth::kStale ? Reason::kEstimateStale : Reason::kEstimateDiverged;
+      const Reason why = in.estimate == EstimateHealth::kStale         ? Reason::kEstimateStale
+                         : in.estimate == EstimateHealth::kImplausible ? Reason::kEstimateImplausible
+                                                                       : Reason::kEstimateDiverged;
       if (c_.on_estimate_loss == OnEstimateLoss::kDegrade && in.sensor_signals_fitted) {
         degraded_ = true;
+        degraded_from_ = mode_;
+        healthy_ticks_ = 0;
         held_force_n_ = w_force_ * last_force_term_n_;  // the force-feedback part now applied
         held_weight_ = Scalar(1);
         w_force_ = Scalar(0);
@@ -329,6 +389,17 @@ class Supervisor {
         reason_ = why;
       } else {
         enter_fault(fault::kEstimate, why, true);
+      }
+    }
+
+    // Recovery from the degraded state, when configured: a healthy estimate for recover_ticks.
+    if (degraded_ && is_running(mode_) && c_.recover_ticks > 0) {
+      healthy_ticks_ = in.estimate == EstimateHealth::kOk ? healthy_ticks_ + 1 : 0;
+      if (healthy_ticks_ >= c_.recover_ticks) {
+        degraded_ = false;
+        mode_ = degraded_from_;  // w_force fades in from zero: bumpless
+        reason_ = Reason::kRecovered;
+        ++recoveries_;
       }
     }
 
@@ -357,8 +428,10 @@ class Supervisor {
         last_force_term_n_ = Scalar(0);
         return report(out);
       }
-      const Inputs<Scalar>& src = degraded_ && c_.estimate_signals ? in.sensor_inputs : in.estimate_inputs;
-      Inputs<Scalar> law_in = src;
+      // Degraded: the sensors' signals at once. Back from it: the estimate's fade back in.
+      if (degraded_ && c_.estimate_signals) w_est_ = Scalar(0);
+      Inputs<Scalar> law_in =
+          w_est_ >= Scalar(1) ? in.estimate_inputs : blend(in.sensor_inputs, in.estimate_inputs, w_est_);
       law_in.f_i = in.estimate_inputs.f_i;
       law_in.fd_i = in.estimate_inputs.fd_i;
       law_in.f_des = f_des_;
@@ -387,6 +460,16 @@ class Supervisor {
     return out;
   }
 
+  /// (1 - w) a + w b for the signals of the law (f_i, fd_i are the caller's).
+  [[nodiscard]] static Inputs<Scalar> blend(const Inputs<Scalar>& a, const Inputs<Scalar>& b, Scalar w) {
+    Inputs<Scalar> out = b;
+    out.xdd_h = (Scalar(1) - w) * a.xdd_h + w * b.xdd_h;
+    out.xdd_r = (Scalar(1) - w) * a.xdd_r + w * b.xdd_r;
+    out.xd_h = (Scalar(1) - w) * a.xd_h + w * b.xd_h;
+    out.xd_r = (Scalar(1) - w) * a.xd_r + w * b.xd_r;
+    return out;
+  }
+
   [[nodiscard]] static RequestOut accept() { return {true, Refusal::kNone}; }
   [[nodiscard]] static RequestOut refuse(Refusal why) { return {false, why}; }
 
@@ -408,10 +491,15 @@ class Supervisor {
     if ((c_.stable_modes & needed) != needed) return Refusal::kUnstableGains;
     if (!have_sample_) return Refusal::kNoSample;
     const bool stale = c_.max_sample_age_s > Scalar(0) && last_.sample_age_s > c_.max_sample_age_s;
-    if (stale || last_.seq_gap > c_.max_seq_gap || !inputs_finite(last_)) return Refusal::kSampleStale;
+    if (stale || last_.seq_gap > c_.max_seq_gap || !inputs_finite(last_) || !last_.sample_plausible) {
+      return Refusal::kSampleStale;
+    }
+    if (last_.stream_conflict) return Refusal::kStreamConflict;
     // A diverged estimator blocks arming; a missing one only blocks the modes that need it
     // (FF and FF_ACC on the raw sensors may run without an estimator).
-    if (last_.estimate == EstimateHealth::kDiverged) return Refusal::kEstimateUnhealthy;
+    if (last_.estimate == EstimateHealth::kDiverged || last_.estimate == EstimateHealth::kImplausible) {
+      return Refusal::kEstimateUnhealthy;
+    }
     const bool wants_estimate = m == Mode::kArmed ? c_.estimate_signals : needs_estimate(m);
     if (wants_estimate && last_.estimate != EstimateHealth::kOk) return Refusal::kEstimateUnhealthy;
     return Refusal::kNone;
@@ -447,6 +535,7 @@ class Supervisor {
     toward(w_acc_, run && mode_ != Mode::kFF ? Scalar(1) : Scalar(0), step);
     toward(w_force_, mode_ == Mode::kFull ? Scalar(1) : Scalar(0), step);
     toward(held_weight_, Scalar(0), step);  // a held force-feedback part fades out
+    toward(w_est_, Scalar(1), step);        // back from degraded: the estimate's signals fade in
   }
 
   void advance_force_target() {
@@ -464,7 +553,8 @@ class Supervisor {
 
   [[nodiscard]] bool ramping() const {
     const auto mid = [](Scalar w) { return w > Scalar(0) && w < Scalar(1); };
-    return mid(w_ff_) || mid(w_acc_) || mid(w_force_) || held_weight_ > Scalar(0) || f_des_ != f_des_target_;
+    return mid(w_ff_) || mid(w_acc_) || mid(w_force_) || held_weight_ > Scalar(0) || f_des_ != f_des_target_ ||
+           mid(w_est_);
   }
 
   SupervisorConfig<Scalar> c_;
@@ -477,6 +567,7 @@ class Supervisor {
   TickInput<Scalar> last_{};
   Scalar w_ff_ = Scalar(0), w_acc_ = Scalar(0), w_force_ = Scalar(0);
   Scalar held_weight_ = Scalar(0);
+  Scalar w_est_ = Scalar(1);  ///< weight of the estimate's signals against the sensors' (degraded: 0)
   Scalar held_force_n_ = Scalar(0);
   Scalar last_force_term_n_ = Scalar(0);
   Scalar f_prev_ = Scalar(0);
@@ -485,6 +576,10 @@ class Supervisor {
   int64_t fault_ticks_ = 0;
   Scalar f_des_ = Scalar(0), fd_des_ = Scalar(0), f_des_target_ = Scalar(0);
   Reason reason_ = Reason::kNone;
+  Mode degraded_from_ = Mode::kFull;
+  int64_t healthy_ticks_ = 0;
+  int64_t recoveries_ = 0;
+  int64_t drive_restarts_ = 0;
   Mode reported_mode_ = Mode::kDisabled;
   bool reported_degraded_ = false;
 };
