@@ -13,7 +13,7 @@ function(lucid_gtest name)
 endfunction()
 
 lucid_gtest(common_test
-  SOURCES common/config_test.cpp common/seq_tracker_test.cpp common/histogram_test.cpp
+  SOURCES common/config_test.cpp common/seq_tracker_test.cpp common/histogram_test.cpp common/file_io_test.cpp
   LIBS lucid::common
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

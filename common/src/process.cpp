@@ -10,6 +10,7 @@
 #include <cstdio>
 
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 
 namespace lucid {
 namespace {
@@ -71,6 +72,9 @@ int run_process(const std::string& name, const std::function<int()>& body) {
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "%s: configuration error: %s\n", name.c_str(), e.what());
     return 2;
+  } catch (const IoError& e) {
+    std::fprintf(stderr, "%s: I/O error: %s\n", name.c_str(), e.what());
+    return kIoErrorExitCode;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", name.c_str(), e.what());
     return 1;

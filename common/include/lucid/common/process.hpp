@@ -35,7 +35,8 @@ void request_stop();
 void parse_command_line(CLI::App& app, int argc, char** argv);
 
 /// Runs `body`; setup errors (lucid::ConfigError, CLI11 errors) print one line and give 2,
-/// any other exception prints one line and gives 1.
+/// a failed write or read (lucid::IoError: disk full, ...) prints "NAME: I/O error: PATH:
+/// REASON" and gives 3, any other exception prints one line and gives 1.
 int run_process(const std::string& name, const std::function<int()>& body);
 
 }  // namespace lucid
