@@ -67,7 +67,8 @@ add_dependencies(system_test lucid lucid-plant-sim lucid-estimator lucid-control
 # Command-line behaviour of every process: --help, bad options, bad config values.
 add_test(NAME cli.errors
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/cli_errors_test.sh"
-          $<TARGET_FILE:lucid-plant-sim> $<TARGET_FILE:lucid-estimator> $<TARGET_FILE:lucid-controller>)
+          $<TARGET_FILE:lucid-plant-sim> $<TARGET_FILE:lucid-estimator> $<TARGET_FILE:lucid-controller>
+          $<TARGET_FILE:lucid>)
 
 # A run recorded with lcm-logger decodes with the generated Python types and the Java jar.
 add_test(NAME system.log_decodes

@@ -1,12 +1,16 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/common/config.hpp"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <CLI/CLI.hpp>
+
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
+#include <cstring>
 #include <limits>
 #include <sstream>
 
@@ -105,7 +109,51 @@ std::vector<std::string> split_cli_array(const std::string& text) {
   return out;
 }
 
+/// What kind of TOML value `item` is, for "got ..." in messages.
+std::string written_kind(const toml_lite::Item& item) {
+  if (item.is_array) return "an array";
+  if (!item.quoted.empty() && item.quoted.front()) return "a string";
+  const std::string& v = item.values.front();
+  return v == "true" || v == "false" ? "a boolean" : "a number";
+}
+
+/// Throws ConfigError (without the key) when `item` is not of `kind`.
+void check_kind(const toml_lite::Item& item, ConfigKind kind) {
+  const bool array_wanted = kind == ConfigKind::kNumberArray || kind == ConfigKind::kStringArray;
+  const bool quotes_wanted = kind == ConfigKind::kString || kind == ConfigKind::kStringArray;
+  bool ok = item.is_array == array_wanted;
+  for (std::size_t i = 0; ok && i < item.values.size(); ++i) {
+    const bool q = i < item.quoted.size() && item.quoted[i];
+    const bool boolean = !q && (item.values[i] == "true" || item.values[i] == "false");
+    ok = q == quotes_wanted && (quotes_wanted || boolean == (kind == ConfigKind::kBoolean));
+  }
+  if (!ok) {
+    std::string got = written_kind(item);
+    if (item.is_array && !array_wanted) got = "an array";
+    if (item.is_array && array_wanted) got = "an array with an element of another type";
+    throw ConfigError(item.text() + " is " + got + ", not " + lucid::describe(kind));
+  }
+}
+
 }  // namespace
+
+std::string describe(ConfigKind kind) {
+  switch (kind) {
+    case ConfigKind::kNumber:
+      return "a number";
+    case ConfigKind::kInteger:
+      return "an integer";
+    case ConfigKind::kBoolean:
+      return "a boolean (true or false, no quotes)";
+    case ConfigKind::kString:
+      return "a \"string\" in double quotes";
+    case ConfigKind::kNumberArray:
+      return "an array of numbers [1.0, 2.0]";
+    case ConfigKind::kStringArray:
+      return "an array of \"strings\" [\"a\", \"b\"]";
+  }
+  return "?";
+}
 
 std::vector<std::string> all_sections() {
   return {"robot",       "human",     "coupling",  "actuator",   "loop",       "sensors",
@@ -129,7 +177,7 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
            check_range(v, range);
            *target = v;
          },
-         [target] { return format_double(*target); }});
+         [target] { return format_double(*target); }, ConfigKind::kNumber});
   };
   const auto integer = [this](const std::string& key, int64_t& target_ref, int64_t min, int64_t max,
                               const std::string& help) {
@@ -142,13 +190,13 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
            }
            *target = v;
          },
-         [target] { return std::to_string(*target); }});
+         [target] { return std::to_string(*target); }, ConfigKind::kInteger});
   };
   const auto flag = [this](const std::string& key, bool& target_ref, const std::string& help) {
     auto* const target = &target_ref;  // inner lambdas keep the pointer, not the reference
     add({key, "", help, "true or false",
          [target](const std::vector<std::string>& in) { *target = parse_bool(single(in)); },
-         [target] { return std::string(*target ? "true" : "false"); }});
+         [target] { return std::string(*target ? "true" : "false"); }, ConfigKind::kBoolean});
   };
   const auto choice = [this](const std::string& key, std::string& target_ref, const std::vector<std::string>& allowed,
                              const std::string& help) {
@@ -162,7 +210,7 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
            }
            *target = v;
          },
-         [target] { return "\"" + *target + "\""; }});
+         [target] { return "\"" + *target + "\""; }, ConfigKind::kString});
   };
   const auto numbers = [this](const std::string& key, std::vector<double>& target_ref, Range range,
                               const std::string& unit, const std::string& help) {
@@ -188,7 +236,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
            parts.reserve(target->size());
            for (const double v : *target) parts.push_back(format_double(v));
            return "[" + join(parts, ", ") + "]";
-         }});
+         },
+         ConfigKind::kNumberArray});
   };
   const auto names = [this](const std::string& key, std::vector<std::string>& target_ref,
                             const std::vector<std::string>& allowed, const std::string& help) {
@@ -212,7 +261,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
            parts.reserve(target->size());
            for (const auto& v : *target) parts.push_back("\"" + v + "\"");
            return "[" + join(parts, ", ") + "]";
-         }});
+         },
+         ConfigKind::kStringArray});
   };
   constexpr double kBig = 1e6;
 
@@ -429,6 +479,7 @@ void ConfigSchema::apply_text(const std::string& text, const std::string& origin
                          : " (known in [" + section.substr(0, section.size() - 1) + "]: " + join(known, ", ") + ")"));
     }
     try {
+      check_kind(item, entry->kind);
       entry->assign(item.values);
     } catch (const ConfigError& e) {
       throw ConfigError(where + item.key + ": " + e.what() + " (allowed: " + entry->allowed + ")");
@@ -437,11 +488,50 @@ void ConfigSchema::apply_text(const std::string& text, const std::string& origin
 }
 
 void ConfigSchema::apply_file(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw ConfigError("cannot read config file '" + path + "'");
-  std::ostringstream text;
-  text << in.rdbuf();
-  apply_text(text.str(), path);
+  // Only a regular file, and only up to kMaxConfigBytes: a directory or /dev/null would give
+  // the defaults without a word, /dev/zero would never end.
+  const std::string what = "config file '" + path + "'";
+  const std::string allowed =
+      " (allowed: a regular TOML file of at most " + std::to_string(kMaxConfigBytes >> 20U) + " MiB)";
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) {
+    throw ConfigError("cannot read config file '" + path + "': " + std::strerror(errno));
+  }
+  if (S_ISDIR(st.st_mode)) throw ConfigError(what + " is a directory" + allowed);
+  if (!S_ISREG(st.st_mode)) {
+    const char* type = S_ISCHR(st.st_mode)    ? "a character device"
+                       : S_ISBLK(st.st_mode)  ? "a block device"
+                       : S_ISFIFO(st.st_mode) ? "a pipe"
+                       : S_ISSOCK(st.st_mode) ? "a socket"
+                                              : "not a regular file";
+    throw ConfigError(what + " is " + type + allowed);
+  }
+  if (static_cast<std::size_t>(st.st_size) > kMaxConfigBytes) {
+    throw ConfigError(what + " is " + std::to_string(st.st_size) + " bytes" + allowed);
+  }
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw ConfigError("cannot read config file '" + path + "': " + std::strerror(errno));
+  std::string text;
+  char buffer[1U << 14U];
+  for (;;) {  // bounded also when stat's size lies (files in /proc report 0)
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int e = errno;
+      ::close(fd);
+      throw ConfigError("cannot read config file '" + path + "': " + std::strerror(e));
+    }
+    if (n == 0) break;
+    text.append(buffer, static_cast<std::size_t>(n));
+    if (text.size() > kMaxConfigBytes) {
+      ::close(fd);
+      std::string message = what;
+      message.append(" is over ").append(std::to_string(kMaxConfigBytes)).append(" bytes").append(allowed);
+      throw ConfigError(message);
+    }
+  }
+  ::close(fd);
+  apply_text(text, path);
 }
 
 void ConfigSchema::apply_value(const std::string& key, const std::string& value, const std::string& origin) {
@@ -472,6 +562,11 @@ std::string ConfigSchema::to_toml() const {
 }
 
 void validate(const SystemConfig& c) {
+  if (c.estimator.measurements.empty()) {
+    throw ConfigError(
+        "estimator.measurements = []: the estimator needs at least one measurement (allowed: a non-empty array of "
+        "distinct names from: x_r, xd_r, xdd_r, x_h, xd_h, xdd_h, f_i)");
+  }
   const auto& hf = c.human_force;
   if (hf.amplitudes_n.size() != hf.frequencies_hz.size() || hf.amplitudes_n.size() != hf.phases_rad.size()) {
     throw ConfigError("human_force: amplitudes_n, frequencies_hz and phases_rad must have the same length (got " +

@@ -2,8 +2,10 @@
 #include "lucid/common/toml_lite.hpp"
 
 #include <cctype>
+#include <cstdio>
 #include <set>
 #include <sstream>
+#include <string_view>
 
 #include "lucid/common/config.hpp"
 
@@ -35,14 +37,34 @@ bool valid_key(const std::string& key) {
   return true;
 }
 
+// A key as the user sees it, with invisible and non-ASCII bytes shown (\xEF: a stray
+// byte-order mark, a non-breaking space, ...).
+std::string visible(const std::string& s) {
+  std::string out;
+  bool odd = false;
+  for (const char c : s) {
+    const auto u = static_cast<unsigned char>(c);
+    if (u < 0x20 || u >= 0x7F) {
+      char hex[8];
+      std::snprintf(hex, sizeof hex, "\\x%02X", u);
+      out += hex;
+      odd = true;
+    } else {
+      out += c;
+    }
+  }
+  return "'" + out + "'" + (odd ? " (it contains invisible or non-ASCII bytes, shown as \\xHH)" : "");
+}
+
 [[noreturn]] void fail(const std::string& origin, int line, const std::string& what) {
   throw ConfigError(origin + ":" + std::to_string(line) + ": " + what);
 }
 
-std::string scalar(const std::string& raw, const std::string& origin, int line) {
+std::string scalar(const std::string& raw, const std::string& origin, int line, bool& quoted) {
   std::string v = trim(raw);
   if (v.empty()) fail(origin, line, "missing value");
-  if (v.front() == '"') {
+  quoted = v.front() == '"';
+  if (quoted) {
     if (v.size() < 2 || v.back() != '"' || v.find('"', 1) != v.size() - 1) {
       fail(origin, line, "malformed string " + v + " (write \"text\", no embedded quotes)");
     }
@@ -60,12 +82,22 @@ std::string scalar(const std::string& raw, const std::string& origin, int line) 
 
 }  // namespace
 
+std::string Item::text() const {
+  std::string out;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    const bool q = i < quoted.size() && quoted[i];
+    out += (i > 0 ? ", " : "") + (q ? "\"" + values[i] + "\"" : values[i]);
+  }
+  return is_array ? "[" + out + "]" : out;
+}
+
 std::vector<Item> parse(const std::string& text, const std::string& origin) {
   std::vector<Item> items;
   std::set<std::string> seen;
   std::set<std::string> sections;
   std::string section;
-  std::istringstream in(text);
+  constexpr std::string_view kBom = "\xEF\xBB\xBF";  // editors on Windows write one
+  std::istringstream in(text.compare(0, kBom.size(), kBom) == 0 ? text.substr(kBom.size()) : text);
   std::string raw_line;
   int line_no = 0;
   while (std::getline(in, raw_line)) {
@@ -77,7 +109,7 @@ std::vector<Item> parse(const std::string& text, const std::string& origin) {
         fail(origin, line_no, "malformed section header '" + line + "' (write [name])");
       }
       section = trim(line.substr(1, line.size() - 2));
-      if (!valid_key(section)) fail(origin, line_no, "invalid section name '" + section + "'");
+      if (!valid_key(section)) fail(origin, line_no, "invalid section name " + visible(section));
       if (!sections.insert(section).second) {
         fail(origin, line_no, "section [" + section + "] appears twice");
       }
@@ -86,7 +118,7 @@ std::vector<Item> parse(const std::string& text, const std::string& origin) {
     const auto eq = line.find('=');
     if (eq == std::string::npos) fail(origin, line_no, "expected 'key = value', got '" + line + "'");
     const std::string key = trim(line.substr(0, eq));
-    if (!valid_key(key)) fail(origin, line_no, "invalid key '" + key + "'");
+    if (!valid_key(key)) fail(origin, line_no, "invalid key " + visible(key) + " (allowed: letters, digits, _ and -)");
     Item item;
     item.key = section.empty() ? key : section + ".";
     if (!section.empty()) item.key += key;
@@ -107,11 +139,15 @@ std::vector<Item> parse(const std::string& text, const std::string& origin) {
         std::istringstream elements(body);
         while (std::getline(elements, element, ',')) {
           if (trim(element).empty() && elements.eof()) break;  // trailing comma
-          item.values.push_back(scalar(element, origin, item.line));
+          bool quoted = false;
+          item.values.push_back(scalar(element, origin, item.line, quoted));
+          item.quoted.push_back(quoted);
         }
       }
     } else {
-      item.values.push_back(scalar(value, origin, line_no));
+      bool quoted = false;
+      item.values.push_back(scalar(value, origin, line_no, quoted));
+      item.quoted.push_back(quoted);
     }
     if (!seen.insert(item.key).second) fail(origin, item.line, "key '" + item.key + "' set twice");
     items.push_back(std::move(item));

@@ -193,5 +193,107 @@ TEST(Config, MissingFileIsAnError) {
   EXPECT_THROW(s.apply_file("/nonexistent/lucid.toml"), ConfigError);
 }
 
+std::string file_error_of(const std::string& path) {
+  SystemConfig c;
+  ConfigSchema s(c);
+  try {
+    s.apply_file(path);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(Config, OnlyARegularFileIsAConfigFile) {
+  // These gave the defaults without a word (or, /dev/zero, never returned).
+  const std::string dir = ::testing::TempDir();
+  EXPECT_NE(file_error_of(dir).find("config file '" + dir + "' is a directory"), std::string::npos)
+      << file_error_of(dir);
+  EXPECT_NE(file_error_of("/dev/null").find("config file '/dev/null' is a character device (allowed: a regular TOML"),
+            std::string::npos)
+      << file_error_of("/dev/null");
+  EXPECT_NE(file_error_of("/dev/zero").find("config file '/dev/zero' is a character device"), std::string::npos)
+      << file_error_of("/dev/zero");
+  // /proc/self/mem is a "regular file" whose reads fail.
+  EXPECT_NE(file_error_of("/proc/self/mem").find("cannot read config file '/proc/self/mem': Input/output error"),
+            std::string::npos)
+      << file_error_of("/proc/self/mem");
+  // An empty regular file is a valid (empty) configuration.
+  const std::string empty = dir + "/lucid_empty.toml";
+  std::ofstream(empty).close();
+  EXPECT_EQ(file_error_of(empty), "(no error)");
+}
+
+TEST(Config, AConfigFileOverTheSizeCapIsAnError) {
+  const std::string big = ::testing::TempDir() + "/lucid_big.toml";
+  {
+    std::ofstream f(big);
+    const std::string comment = "# " + std::string(1021, 'x') + "\n";  // 1 KiB a line
+    for (std::size_t i = 0; i <= kMaxConfigBytes / comment.size(); ++i) f << comment;
+  }
+  const std::string e = file_error_of(big);
+  EXPECT_NE(e.find("config file '" + big + "' is 1049600 bytes (allowed: a regular TOML file of at most 1 MiB)"),
+            std::string::npos)
+      << e;
+}
+
+TEST(Config, AValueOfTheWrongTypeNamesLineKeyValueAndType) {
+  // A string or an array where a number is expected loaded as the number.
+  std::string e = error_of("[robot]\nmass_kg = \"3\"\n");
+  EXPECT_NE(e.find("test.toml:2: robot.mass_kg: \"3\" is a string, not a number (allowed: (0, 1000] kg)"),
+            std::string::npos)
+      << e;
+  e = error_of("[robot]\n\nmass_kg = [3.0]\n");
+  EXPECT_NE(e.find("test.toml:3: robot.mass_kg: [3.0] is an array, not a number (allowed: (0, 1000] kg)"),
+            std::string::npos)
+      << e;
+  e = error_of("[plant_sim]\nseed = \"7\"\n");
+  EXPECT_NE(e.find("test.toml:2: plant_sim.seed: \"7\" is a string, not an integer"), std::string::npos) << e;
+  // ... and a number where a string, an array or a boolean is expected.
+  e = error_of("[coupling]\nspring = 3\n");
+  EXPECT_NE(e.find("test.toml:2: coupling.spring: 3 is a number, not a \"string\" in double quotes (allowed: one of: "
+                   "linear, cubic, quintic, log)"),
+            std::string::npos)
+      << e;
+  e = error_of("[human_force]\namplitudes_n = 3\n");
+  EXPECT_NE(e.find("test.toml:2: human_force.amplitudes_n: 3 is a number, not an array of numbers"), std::string::npos)
+      << e;
+  e = error_of("[estimator]\nmeasurements = [\"x_r\", 3]\n");
+  EXPECT_NE(e.find("estimator.measurements: [\"x_r\", 3] is an array with an element of another type, not an array "
+                   "of \"strings\""),
+            std::string::npos)
+      << e;
+  e = error_of("[sensors]\nload_cell_fitted = 1\n");
+  EXPECT_NE(e.find("test.toml:2: sensors.load_cell_fitted: 1 is a number, not a boolean"), std::string::npos) << e;
+  e = error_of("[sensors]\nload_cell_fitted = \"true\"\n");
+  EXPECT_NE(e.find("\"true\" is a string, not a boolean"), std::string::npos) << e;
+}
+
+TEST(Config, NoMeasurementsIsAnErrorForEveryProcess) {
+  SystemConfig c;
+  ConfigSchema s(c);
+  s.apply_text("[estimator]\nmeasurements = []\n", "test.toml");  // the key alone is fine ...
+  try {
+    validate(c);  // ... the system is not (every process validates)
+    FAIL() << "estimator.measurements = [] accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("estimator.measurements = []: the estimator needs at least one measurement"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Config, ALeadingByteOrderMarkIsSkipped) {
+  SystemConfig c;
+  ConfigSchema s(c);
+  s.apply_text("\xEF\xBB\xBF[robot]\nmass_kg = 3.5\n", "bom.toml");
+  EXPECT_EQ(c.robot.mass_kg, 3.5);
+  // Elsewhere the invisible bytes are shown.
+  const std::string e = error_of("[robot]\n\xEF\xBB\xBFmass_kg = 3.5\n");
+  EXPECT_NE(e.find("test.toml:2: invalid key '\\xEF\\xBB\\xBFmass_kg' (it contains invisible or non-ASCII bytes"),
+            std::string::npos)
+      << e;
+}
+
 }  // namespace
 }  // namespace lucid

@@ -490,9 +490,8 @@ Subcommand add_estimate_command(CLI::App& parent) {
       ->required()
       ->check(CLI::ExistingFile);
   est->add_option("--calibration", a->calibration,
-                  "calibration TOML(s) from lucid calibrate, or config TOML(s) for a log")
-      ->required()
-      ->check(CLI::ExistingFile);
+                  "calibration TOML(s) from lucid calibrate, or config TOML(s) for a log (regular files)")
+      ->required();
   est->add_option("-o,--output", a->out, "CSV to write (inputs + f_i_est, var_f_i)")->required();
   return {est, [a] { return estimate(a->file, a->calibration, a->out, a->prefix); }};
 }

@@ -7,6 +7,7 @@
 // the files. Setup-time only: this header throws lucid::ConfigError, never on a hot path.
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <map>
@@ -25,6 +26,9 @@ class ConfigError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
 };
+
+/// A config file is read only up to this size (1 MiB; bench.toml is a few KiB).
+constexpr std::size_t kMaxConfigBytes = std::size_t{1} << 20U;
 
 /// Robot-side cart (thesis §2.1, m_r).
 struct RobotParams {
@@ -201,6 +205,13 @@ struct SystemConfig {
   CalibrationParams calibration;
 };
 
+/// The TOML type a key takes: a file that writes another (mass_kg = "3", mass_kg = [3.0],
+/// model = 3) is an error naming file:line, key, value and this type.
+enum class ConfigKind { kNumber, kInteger, kBoolean, kString, kNumberArray, kStringArray };
+
+/// "a number", "an array of \"strings\"", ... (for error messages).
+[[nodiscard]] std::string describe(ConfigKind kind);
+
 /// One configurable value: its key, unit, help and how to parse and check it.
 struct ConfigEntry {
   std::string key;   ///< "section.name"
@@ -211,6 +222,7 @@ struct ConfigEntry {
   /// Throws ConfigError with a message that does not yet name the key (the caller adds it).
   std::function<void(const std::vector<std::string>& inputs)> assign;
   std::function<std::string()> show;  ///< current value as TOML text
+  ConfigKind kind = ConfigKind::kNumber;
 };
 
 /// The registry of every key of a SystemConfig (bound to one instance).
@@ -221,7 +233,9 @@ class ConfigSchema {
   [[nodiscard]] const std::vector<ConfigEntry>& entries() const { return entries_; }
   [[nodiscard]] const ConfigEntry* find(const std::string& key) const;
 
-  /// Applies one TOML file. Unknown keys and bad values throw ConfigError naming file and key.
+  /// Applies one TOML file. Unknown keys and bad values throw ConfigError naming file and key;
+  /// so does a path that is not a readable regular file (a directory, /dev/null, /dev/zero,
+  /// /proc/self/mem) or a file over kMaxConfigBytes.
   void apply_file(const std::string& path);
   /// Applies TOML text (for tests); `origin` names it in error messages.
   void apply_text(const std::string& text, const std::string& origin);
@@ -237,7 +251,8 @@ class ConfigSchema {
   void add(ConfigEntry entry);
 };
 
-/// Cross-field checks (e.g. the IMU rate may not exceed the loop rate). Throws ConfigError.
+/// Cross-field checks (e.g. the IMU rate may not exceed the loop rate, the estimator needs at
+/// least one measurement) for every process. Throws ConfigError.
 void validate(const SystemConfig& config);
 
 /// Adds `--config FILE` (repeatable) and `--section.key VALUE` for every key of the given

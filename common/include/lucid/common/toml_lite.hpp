@@ -13,11 +13,16 @@ namespace lucid::toml_lite {
 struct Item {
   std::string key;  ///< "section.key" ("key" outside any section)
   std::vector<std::string> values;
+  std::vector<bool> quoted;  ///< per value: written as a "string" (else a bare number or boolean)
   bool is_array = false;
   int line = 0;  ///< 1-based line of the key
+
+  /// The value as written: "3.0", "\"linear\"", "[1.0, 2.0]" (for error messages).
+  [[nodiscard]] std::string text() const;
 };
 
-/// Parses `text`; `origin` (a file name) prefixes every error. Throws lucid::ConfigError.
+/// Parses `text`; `origin` (a file name) prefixes every error. A leading UTF-8 byte-order mark
+/// is skipped. Throws lucid::ConfigError.
 std::vector<Item> parse(const std::string& text, const std::string& origin);
 
 }  // namespace lucid::toml_lite
