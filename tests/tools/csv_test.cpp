@@ -41,10 +41,67 @@ TEST(Csv, BadRowsAreSkippedWithTheirLineNumbers) {
   EXPECT_EQ(t.lines, (std::vector<std::size_t>{2, 5, 6, 8}));  // NaN is a valid "not available"
   EXPECT_EQ(t.skipped, 3U);
   ASSERT_EQ(t.problems.size(), 3U);
-  EXPECT_NE(t.problems[0].find("bad.csv:3: column 'x': 'abc' is not a number"), std::string::npos) << t.problems[0];
+  EXPECT_NE(t.problems[0].find("bad.csv:3: column 2 'x': 'abc' is not a number"), std::string::npos) << t.problems[0];
   EXPECT_NE(t.problems[1].find(":4: has 1 fields, the header has 2"), std::string::npos) << t.problems[1];
-  EXPECT_NE(t.problems[2].find(":7: time 0.250000 does not increase"), std::string::npos) << t.problems[2];
+  EXPECT_NE(t.problems[2].find(":7: time 0.25 does not increase"), std::string::npos) << t.problems[2];
   EXPECT_TRUE(std::isnan(t.data[1].back()));
+}
+
+/// t = 0.001 k for k < rows; `bad` rows get the time `bad_t`.
+std::string recording(const std::string& name, int rows, const std::vector<std::pair<int, std::string>>& bad) {
+  std::string text = "t,x\n";
+  for (int k = 0; k < rows; ++k) {
+    std::string t = std::to_string(0.001 * k);
+    for (const auto& [row, value] : bad) {
+      if (row == k) t = value;
+    }
+    text += t + "," + std::to_string(k) + "\n";
+  }
+  return write(name, text);
+}
+
+TEST(Csv, OneBadTimestampIsAnOutlierAndTheRowsAfterItLoad) {
+  // Before: the row with t = 1e9 was kept and every row after it was skipped.
+  const auto t = read_csv(recording("outlier.csv", 1000, {{500, "1e9"}}));
+  ASSERT_EQ(t.rows(), 999U);
+  EXPECT_EQ(t.skipped, 1U);
+  EXPECT_EQ(t.outliers, 1U);
+  EXPECT_EQ(t.data[1][499], 499.0);
+  EXPECT_EQ(t.data[1][500], 501.0);  // the row after the outlier
+  EXPECT_EQ(t.data[1].back(), 999.0);
+  ASSERT_EQ(t.problems.size(), 1U);
+  EXPECT_NE(t.problems[0].find("outlier.csv:502: time 1e+09 is an outlier"), std::string::npos) << t.problems[0];
+  EXPECT_NE(t.problems[0].find("after line 501, and line 503 is earlier again"), std::string::npos) << t.problems[0];
+}
+
+TEST(Csv, AnOutlierInTheFirstOrLastRowAndABackwardTimeAreSkipped) {
+  const auto t = read_csv(recording("ends.csv", 100, {{0, "1e9"}, {40, "-3"}, {99, "1e9"}}));
+  EXPECT_EQ(t.rows(), 97U);
+  EXPECT_EQ(t.outliers, 3U);
+  EXPECT_EQ(t.lines.front(), 3U);
+  EXPECT_EQ(t.data[1][39], 41.0);
+  EXPECT_EQ(t.data[1].back(), 98.0);
+}
+
+TEST(Csv, AGapInTheRecordingIsNotAnOutlier) {
+  std::string text = "t,x\n";
+  for (int k = 0; k < 100; ++k) text += std::to_string(0.001 * k) + ",1\n";
+  for (int k = 0; k < 100; ++k) text += std::to_string(5.0 + 0.001 * k) + ",2\n";  // a 5 s pause
+  const auto t = read_csv(write("gap.csv", text));
+  EXPECT_EQ(t.rows(), 200U);
+  EXPECT_EQ(t.skipped, 0U);
+}
+
+TEST(Csv, NonFiniteAndNonNumericCellsAreNamedByLineAndColumn) {
+  const auto t = read_csv(write("cells.csv", "t,x,y\n0,1,2\n0.001,inf,2\nnan,1,2\n0.003,1,x1\n0.004,nan,2\n"));
+  EXPECT_EQ(t.lines, (std::vector<std::size_t>{2, 6}));  // NaN in a data column: "not available"
+  ASSERT_EQ(t.problems.size(), 3U);
+  EXPECT_NE(t.problems[0].find("cells.csv:3: column 2 'x': 'inf' is not a finite number"), std::string::npos)
+      << t.problems[0];
+  EXPECT_NE(t.problems[1].find("cells.csv:4: column 1 't': 'nan' is not a finite number (the time must be)"),
+            std::string::npos)
+      << t.problems[1];
+  EXPECT_NE(t.problems[2].find("cells.csv:5: column 3 'y': 'x1' is not a number"), std::string::npos) << t.problems[2];
 }
 
 TEST(Csv, HeaderProblemsAreErrors) {

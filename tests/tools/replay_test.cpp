@@ -76,8 +76,8 @@ TEST(ReplayCsv, BadRowsAreNamedByLineAndAMissingColumnIsAnError) {
   testing::ChildProcess p(LUCID_EXE, {"replay", in, "-o", tmp("replay_bad_out.csv")}, tmp("replay_bad.out"));
   ASSERT_EQ(p.wait(60.0), 0) << p.output();
   EXPECT_NE(p.output().find("replay_bad.csv:202: has 3 fields, the header has 9"), std::string::npos) << p.output();
-  EXPECT_NE(p.output().find("replay_bad.csv:203: time 0.000100 does not increase"), std::string::npos) << p.output();
-  EXPECT_NE(p.output().find("replay_bad.csv:204: column 'x_r': 'abc' is not a number"), std::string::npos)
+  EXPECT_NE(p.output().find("replay_bad.csv:203: time 0.0001 does not increase"), std::string::npos) << p.output();
+  EXPECT_NE(p.output().find("replay_bad.csv:204: column 2 'x_r': 'abc' is not a number"), std::string::npos)
       << p.output();
   EXPECT_EQ(tools::read_csv(tmp("replay_bad_out.csv")).rows(), 200U);
   {

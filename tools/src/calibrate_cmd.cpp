@@ -19,6 +19,7 @@
 #include <ctime>
 #include <fstream>
 #include <limits>
+#include <sstream>
 
 #include <lucid/sensor_sample_t.hpp>
 #include <lucid/sim_truth_t.hpp>
@@ -27,6 +28,7 @@
 
 #include "commands.hpp"
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
 
 #include "lucid/common/seq_tracker.hpp"
@@ -55,7 +57,8 @@ const std::vector<std::string> kFi{"f_i", "f_int"};
 
 void report_skipped(const CsvTable& t, const std::string& path) {
   if (t.skipped == 0) return;
-  std::fprintf(stderr, "lucid: %s: skipped %zu bad rows, e.g.:\n", path.c_str(), t.skipped);
+  std::fprintf(stderr, "lucid: %s: skipped %zu bad rows (%zu of them time outliers), e.g.:\n", path.c_str(), t.skipped,
+               t.outliers);
   for (const auto& p : t.problems) std::fprintf(stderr, "  %s\n", p.c_str());
 }
 
@@ -313,8 +316,7 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
     cal.output_lead_s = best_lead;
     std::printf("\n  chosen output lead %.4f s\n", best_lead);
   }
-  std::ofstream out(out_path);
-  if (!out) throw ConfigError("calibrate: cannot write '" + out_path + "'");
+  std::ostringstream out;
   const std::time_t now = std::time(nullptr);
   char date[32];
   std::strftime(date, sizeof date, "%Y-%m-%d %H:%M:%S", std::gmtime(&now));
@@ -325,14 +327,14 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
   for (const auto& e : schema.entries()) {
     if (e.key.rfind("calibration.", 0) == 0) out << e.key.substr(12) << " = " << e.show() << "\n";
   }
-  if (!out) throw ConfigError("calibrate: error writing '" + out_path + "'");
+  lucid::write_text_file(out_path, out.str());
   std::printf("  wrote %s\n", out_path.c_str());
   return 0;
 }
 
 /// The configured estimator (any model) over the SENSOR events of an LCM log.
 int estimate_log(const std::string& path, const std::vector<std::string>& config_files, const std::string& out_path,
-                 const std::string& prefix) {
+                 const std::string& prefix, bool allow_damaged) {
   const lucid::SystemConfig c = load_config(config_files);
   const auto est = lucid::estimator::make_estimator(c);
   lucid::tools::LogReader log(path);
@@ -415,12 +417,12 @@ int estimate_log(const std::string& path, const std::vector<std::string>& config
       path.c_str(), t.rows(), static_cast<long long>(seqs.lost()), static_cast<long long>(seqs.duplicates()),
       c.estimator.model.c_str(), static_cast<double>(t.rows()) / std::max(seconds, 1e-9),
       others.empty() ? " none" : others.c_str(), out_path.c_str());
-  return 0;
+  return lucid::tools::check_damage("lucid estimate", path, log.damage(), allow_damaged);
 }
 
 int estimate(const std::string& path, const std::vector<std::string>& calibration_files, const std::string& out_path,
-             const std::string& prefix) {
-  if (is_lcm_log(path)) return estimate_log(path, calibration_files, out_path, prefix);
+             const std::string& prefix, bool allow_damaged) {
+  if (is_lcm_log(path)) return estimate_log(path, calibration_files, out_path, prefix, allow_damaged);
   const lucid::SystemConfig c = load_config(calibration_files);
   if (c.estimator.model != "agnostic") {
     throw ConfigError("estimate: estimator.model = \"" + c.estimator.model +
@@ -480,6 +482,7 @@ Subcommand add_estimate_command(CLI::App& parent) {
   struct Args {
     std::string file, out, prefix;
     std::vector<std::string> calibration;
+    bool allow_damaged = false;
   };
   auto a = std::make_shared<Args>();
   auto* est = parent.add_subcommand("estimate", "run the calibrated estimator over a CSV recording");
@@ -493,7 +496,8 @@ Subcommand add_estimate_command(CLI::App& parent) {
                   "calibration TOML(s) from lucid calibrate, or config TOML(s) for a log (regular files)")
       ->required();
   est->add_option("-o,--output", a->out, "CSV to write (inputs + f_i_est, var_f_i)")->required();
-  return {est, [a] { return estimate(a->file, a->calibration, a->out, a->prefix); }};
+  est->add_flag("--allow-damaged", a->allow_damaged, "LCM log: " + allow_damaged_help());
+  return {est, [a] { return estimate(a->file, a->calibration, a->out, a->prefix, a->allow_damaged); }};
 }
 
 }  // namespace lucid::tools

@@ -72,7 +72,12 @@ bool DecodedLogReader::next(DecodedEvent& out) {
     ch.type = type->full_name();
     std::string error;
     if (!decode(*type, ev.data.data(), ev.data.size(), out.message, error)) {
-      note(ev.channel, where(ev) + ": does not decode as " + type->full_name() + ": " + error + ": skipped");
+      if (type->full_name() == "lucid.run_info_t") {
+        note(ev.channel, "RUN_INFO at event " + std::to_string(ev.number) + " (byte " + std::to_string(ev.offset) +
+                             ") is damaged: " + error + ": the run record is not used");
+      } else {
+        note(ev.channel, where(ev) + ": does not decode as " + type->full_name() + ": " + error + ": skipped");
+      }
       ++ch.skipped;
       continue;
     }

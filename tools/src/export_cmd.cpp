@@ -11,7 +11,10 @@
 #include <CLI/CLI.hpp>
 
 #include <matio.h>
+#include <unistd.h>
+
 #include <cctype>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -22,6 +25,7 @@
 
 #include "commands.hpp"
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 #include "lucid/tools/decoded_log.hpp"
 
 namespace lucid::tools {
@@ -65,16 +69,13 @@ class CsvExport {
   }
   CsvExport(const CsvExport&) = delete;
   CsvExport& operator=(const CsvExport&) = delete;
-  ~CsvExport() {
-    for (auto& [name, f] : files_) std::fclose(f);
-  }
+  ~CsvExport() = default;
 
   void add(const DecodedEvent& e) {
-    std::FILE*& f = files_[e.event.channel];
+    std::unique_ptr<FileWriter>& f = files_[e.event.channel];
     if (f == nullptr) {
       const std::string path = dir_ + "/" + sanitize(e.event.channel) + ".csv";
-      f = std::fopen(path.c_str(), "w");
-      if (f == nullptr) throw ConfigError("export: cannot write '" + path + "'");
+      f = std::make_unique<FileWriter>(path);
       paths_.push_back(path);
       std::string header = "log_utime_us";
       for (const auto& field : e.type->fields) {
@@ -85,7 +86,7 @@ class CsvExport {
           for (std::size_t i = 0; i < n; ++i) header += "," + field.name + "[" + std::to_string(i) + "]";
         }
       }
-      std::fprintf(f, "%s\n", header.c_str());
+      f->write(header + "\n");
     }
     std::string row = std::to_string(e.event.timestamp_us);
     for (std::size_t fi = 0; fi < e.type->fields.size(); ++fi) {
@@ -102,13 +103,18 @@ class CsvExport {
         for (std::size_t i = 0; i < v.size(); ++i) row += "," + number(v, i);
       }
     }
-    if (std::fprintf(f, "%s\n", row.c_str()) < 0) throw ConfigError("export: error writing in '" + dir_ + "'");
+    row += '\n';
+    f->write(row);
+  }
+  /// Closes every file: throws IoError for the first that could not be written completely.
+  void close() {
+    for (auto& [name, f] : files_) f->close();
   }
   [[nodiscard]] const std::vector<std::string>& paths() const { return paths_; }
 
  private:
   std::string dir_;
-  std::map<std::string, std::FILE*> files_;
+  std::map<std::string, std::unique_ptr<FileWriter>> files_;
   std::vector<std::string> paths_;
 };
 
@@ -214,22 +220,52 @@ std::vector<uint8_t> column_major(matio_classes c, const std::vector<double>& re
   return out;
 }
 
+/// libmatio reports success even when its writes fail (a full disk gives a cut file and rc 0),
+/// so the MAT file is written to a private temporary file, read back (every variable must be
+/// there), and only then copied to `path` through the checked FileWriter.
 class MatFile {
  public:
   explicit MatFile(const std::string& path) : path_(path) {
-    mat_ = Mat_CreateVer(path.c_str(), "lucid export", MAT_FT_MAT5);
-    if (mat_ == nullptr) throw ConfigError("export: cannot write MATLAB file '" + path + "'");
+    std::string pattern = (std::filesystem::temp_directory_path() / "lucid-export-XXXXXX").string();
+    const int fd = mkstemp(pattern.data());
+    if (fd < 0) throw IoError(pattern, errno, "create a temporary MATLAB file");
+    ::close(fd);
+    tmp_ = pattern;
+    mat_ = Mat_CreateVer(tmp_.c_str(), "lucid export", MAT_FT_MAT5);
+    if (mat_ == nullptr) {
+      std::remove(tmp_.c_str());
+      throw ConfigError("export: libmatio cannot create a MATLAB file in '" + tmp_ + "'");
+    }
   }
   MatFile(const MatFile&) = delete;
   MatFile& operator=(const MatFile&) = delete;
   ~MatFile() {
     if (mat_ != nullptr) Mat_Close(mat_);
+    std::remove(tmp_.c_str());
+  }
+  /// Closes the temporary file, checks it, copies it to the output path.
+  void finish() {
+    const int rc = Mat_Close(mat_);
+    mat_ = nullptr;
+    if (rc != 0) throw IoError(tmp_, EIO, "libmatio could not close the MATLAB file");
+    verify();
+    std::FILE* in = std::fopen(tmp_.c_str(), "rb");
+    if (in == nullptr) throw IoError(tmp_, errno, "read back");
+    FileWriter out(path_);
+    std::vector<char> buffer(1U << 16U);
+    std::size_t n = 0;
+    while ((n = std::fread(buffer.data(), 1, buffer.size(), in)) > 0) out.write(buffer.data(), n);
+    const bool read_ok = std::ferror(in) == 0;
+    std::fclose(in);
+    if (!read_ok) throw IoError(tmp_, EIO, "read back");
+    out.close();
   }
   void write(matvar_t* v, const std::string& name) {
     if (v == nullptr) throw ConfigError("export: cannot create MATLAB variable '" + name + "'");
     const int rc = Mat_VarWrite(mat_, v, MAT_COMPRESSION_ZLIB);
     Mat_VarFree(v);
-    if (rc != 0) throw ConfigError("export: cannot write variable '" + name + "' to '" + path_ + "'");
+    if (rc != 0) throw IoError(tmp_, EIO, "libmatio could not write variable '" + name + "'");
+    names_.push_back(name);
   }
   void write_numeric(const std::string& name, matio_classes c, const std::vector<double>& real,
                      const std::vector<int64_t>& integer, std::size_t rows, std::size_t cols) {
@@ -269,8 +305,30 @@ class MatFile {
   }
 
  private:
+  /// Every variable written is in the temporary file, in order (a full disk cuts it).
+  void verify() const {
+    mat_t* m = Mat_Open(tmp_.c_str(), MAT_ACC_RDONLY);
+    if (m == nullptr) throw IoError(tmp_, EIO, "the MATLAB file written by libmatio does not open");
+    std::size_t found = 0;
+    matvar_t* v = nullptr;
+    while (found < names_.size() && (v = Mat_VarReadNextInfo(m)) != nullptr) {
+      const bool same = v->name != nullptr && names_[found] == v->name;
+      Mat_VarFree(v);
+      if (!same) break;
+      ++found;
+    }
+    Mat_Close(m);
+    if (found != names_.size()) {
+      throw IoError(tmp_, EIO,
+                    "the MATLAB file written by libmatio holds " + std::to_string(found) + " of " +
+                        std::to_string(names_.size()) + " variables (disk full?)");
+    }
+  }
+
   std::string path_;
+  std::string tmp_;
   mat_t* mat_ = nullptr;
+  std::vector<std::string> names_;
 };
 
 void add_to_mat(std::map<std::string, MatChannel>& channels, const DecodedEvent& e) {
@@ -310,10 +368,11 @@ void write_mat(const std::string& path, const std::map<std::string, MatChannel>&
       }
     }
   }
+  mat.finish();
 }
 
 int run_export(const std::string& log, const std::string& out, const std::string& format, const std::string& prefix,
-               const std::string& channel_regex) {
+               const std::string& channel_regex, bool allow_damaged) {
   std::regex keep;
   try {
     keep = std::regex(channel_regex.empty() ? ".*" : channel_regex);
@@ -335,7 +394,11 @@ int run_export(const std::string& log, const std::string& out, const std::string
       add_to_mat(mat, e);
     }
   }
-  if (!csv) write_mat(out, mat);
+  if (csv) {
+    csv->close();
+  } else {
+    write_mat(out, mat);
+  }
   for (const auto& p : reader.problems()) std::fprintf(stderr, "lucid export: %s\n", p.c_str());
   std::printf("lucid export: %s: %lld of %lld events exported to %s (%s)\n", log.c_str(),
               static_cast<long long>(exported), static_cast<long long>(reader.events()), out.c_str(), format.c_str());
@@ -343,11 +406,12 @@ int run_export(const std::string& log, const std::string& out, const std::string
     std::printf("  %-24s %-28s %8lld events, %lld skipped\n", name.c_str(), ch.type.empty() ? "?" : ch.type.c_str(),
                 static_cast<long long>(ch.decoded), static_cast<long long>(ch.skipped));
   }
+  const int damage_rc = check_damage("lucid export", log, reader.damage(), allow_damaged);
   if (exported == 0) {
     std::fprintf(stderr, "lucid export: %s: nothing to export\n", log.c_str());
     return 1;
   }
-  return 0;
+  return damage_rc;
 }
 
 }  // namespace
@@ -356,6 +420,7 @@ Subcommand add_export_command(CLI::App& parent) {
   auto* app = parent.add_subcommand("export", "LCM log -> CSV files (one per channel) or a MATLAB .mat file");
   struct Args {
     std::string log, out, format = "csv", prefix, channels;
+    bool allow_damaged = false;
   };
   auto args = std::make_shared<Args>();
   app->add_option("log", args->log, "LCM log (lcm-logger, lucid record, lucid replay)")
@@ -365,7 +430,10 @@ Subcommand add_export_command(CLI::App& parent) {
   app->add_option("--format", args->format, "csv or mat")->check(CLI::IsMember({"csv", "mat"}))->capture_default_str();
   app->add_option("--channel-prefix", args->prefix, "the run's channel prefix (to know SENSOR, ESTIMATE, ...)");
   app->add_option("--channel", args->channels, "only channels matching this regular expression");
-  return {app, [args] { return run_export(args->log, args->out, args->format, args->prefix, args->channels); }};
+  app->add_flag("--allow-damaged", args->allow_damaged, allow_damaged_help());
+  return {app, [args] {
+            return run_export(args->log, args->out, args->format, args->prefix, args->channels, args->allow_damaged);
+          }};
 }
 
 }  // namespace lucid::tools

@@ -17,7 +17,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <lucid/sensor_sample_t.hpp>
 #include <map>
 #include <memory>
@@ -25,6 +24,7 @@
 
 #include "commands.hpp"
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 #include "lucid/tools/csv.hpp"
 #include "lucid/tools/decoded_log.hpp"
 #include "lucid/tools/lcm_log.hpp"
@@ -101,9 +101,10 @@ struct LogData {
   bool sim_truth = false;
   double period_us = 0;
   std::vector<std::string> problems;
+  LogDamage damage;
 };
 
-double period_from_record(const DecodedLogReader& r) {
+double period_from_record(const DecodedLogReader& r, const std::string& path) {
   const LcmMessage* info = r.run_info();
   if (info == nullptr) return 0;
   const LcmStruct* t = LcmTypeRegistry::embedded().by_name("lucid.run_info_t");
@@ -111,7 +112,11 @@ double period_from_record(const DecodedLogReader& r) {
   ConfigSchema s(c);
   try {
     s.apply_text((*info)[static_cast<std::size_t>(t->field_index("config_toml"))].text.at(0), "RUN_INFO");
-  } catch (const ConfigError&) {
+  } catch (const ConfigError& e) {
+    std::fprintf(stderr,
+                 "lucid metrics: %s: the RUN_INFO configuration is damaged or foreign (%s): its loop period "
+                 "is not used\n",
+                 path.c_str(), e.what());
     return 0;
   }
   return 1e6 / c.loop.rate_hz;
@@ -152,11 +157,12 @@ LogData read_log(const std::string& path, const std::string& prefix, const std::
       d.command_ts[seq] = static_cast<double>(e.event.timestamp_us);
     }
   }
-  d.period_us = period_from_record(r);
+  d.period_us = period_from_record(r, path);
   // Time of a sample: its seq on the loop clock (sample_utime is the producer's wall clock).
   const double period_s = (d.period_us > 0 ? d.period_us : 200.0) * 1e-6;
   for (auto& [seq, t] : d.sample_time_s) t = static_cast<double>(seq - first_seq) * period_s;
   d.problems = r.problems();
+  d.damage = r.damage();
   return d;
 }
 
@@ -178,11 +184,19 @@ void estimation(Report& rep, const Accumulator& err, const std::string& truth) {
   rep.number("estimate_max_abs_error_n", err.max_abs);
 }
 
+void damage_keys(Report& rep, const std::string& key, const LogDamage& d) {
+  rep.number(key + "_bytes", static_cast<double>(d.file_bytes), true);
+  rep.number(key + "_skipped_bytes", static_cast<double>(d.skipped_bytes), true);
+  rep.number(key + "_lost_events", static_cast<double>(d.lost_events), true);
+}
+
 int metrics_log(const std::string& path, const std::string& prefix, const std::string& estimate_channel,
-                const std::string& passive, double from_s, double period_us_arg, Report& rep) {
+                const std::string& passive, double from_s, double period_us_arg, bool allow_damaged, Report& rep) {
   const LogData d = read_log(path, prefix, estimate_channel);
   for (const auto& p : d.problems) std::fprintf(stderr, "lucid metrics: %s\n", p.c_str());
+  int damage_rc = check_damage("lucid metrics", path, d.damage, allow_damaged);
   rep.text("input", path);
+  damage_keys(rep, "log", d.damage);
   rep.text("estimate_channel", prefix + estimate_channel);
   rep.number("from_s", from_s);
   // Estimation against the truth.
@@ -208,6 +222,9 @@ int metrics_log(const std::string& path, const std::string& prefix, const std::s
     rep.number("rms_f_h_n", fh.rms());
     if (!passive.empty()) {
       const LogData p = read_log(passive, prefix, estimate_channel);
+      for (const auto& problem : p.problems) std::fprintf(stderr, "lucid metrics: %s\n", problem.c_str());
+      damage_rc = std::max(damage_rc, check_damage("lucid metrics", passive, p.damage, allow_damaged));
+      damage_keys(rep, "passive_log", p.damage);
       const double rms_passive = rms_force(p, from_s);
       rep.number("passive_rms_f_i_n", rms_passive);
       rep.number("transparency_ratio", rms_fi / rms_passive);
@@ -249,7 +266,7 @@ int metrics_log(const std::string& path, const std::string& prefix, const std::s
     std::fprintf(stderr, "lucid metrics: %s: no estimate with a truth, no SIM_TRUTH and no commands\n", path.c_str());
     return 1;
   }
-  return 0;
+  return damage_rc;
 }
 
 int metrics_csv(const std::string& path, double from_s, Report& rep) {
@@ -268,6 +285,7 @@ int metrics_csv(const std::string& path, double from_s, Report& rep) {
   rep.text("input", path);
   rep.number("from_s", from_s);
   rep.number("rows_skipped", static_cast<double>(t.skipped), true);
+  rep.number("rows_time_outliers", static_cast<double>(t.outliers), true);
   estimation(rep, err, t.columns[static_cast<std::size_t>(truth_col)]);
   return err.n > 0 ? 0 : 1;
 }
@@ -279,6 +297,7 @@ Subcommand add_metrics_command(CLI::App& parent) {
   struct Args {
     std::string input, passive, json, prefix, estimate_channel = "ESTIMATE";
     double from_s = 0.5, period_us = 0;
+    bool allow_damaged = false;
   };
   auto a = std::make_shared<Args>();
   app->add_option("input", a->input, "LCM log, or CSV with t, f_i_est and f_i_true|f_i|f_int")
@@ -286,6 +305,7 @@ Subcommand add_metrics_command(CLI::App& parent) {
       ->check(CLI::ExistingFile);
   app->add_option("--passive", a->passive, "the same run with the robot passive: transparency ratio")
       ->check(CLI::ExistingFile);
+  app->add_flag("--allow-damaged", a->allow_damaged, allow_damaged_help());
   app->add_option("--json", a->json, "also write the metrics as JSON to this file ('-': stdout only JSON)");
   app->add_option("--channel-prefix", a->prefix, "the run's channel prefix");
   app->add_option("--estimate-channel", a->estimate_channel, "estimate channel to score (e.g. REPLAY_ESTIMATE)")
@@ -298,7 +318,7 @@ Subcommand add_metrics_command(CLI::App& parent) {
   return {app, [a] {
             Report rep;
             const int rc = is_lcm_log(a->input) ? metrics_log(a->input, a->prefix, a->estimate_channel, a->passive,
-                                                              a->from_s, a->period_us, rep)
+                                                              a->from_s, a->period_us, a->allow_damaged, rep)
                                                 : metrics_csv(a->input, a->from_s, rep);
             if (a->json == "-") {
               std::printf("%s", rep.json().c_str());
@@ -306,9 +326,7 @@ Subcommand add_metrics_command(CLI::App& parent) {
               std::printf("lucid metrics:\n");
               rep.print();
               if (!a->json.empty()) {
-                std::ofstream out(a->json);
-                out << rep.json();
-                if (!out) throw ConfigError("metrics: cannot write '" + a->json + "'");
+                write_text_file(a->json, rep.json());
               }
             }
             return rc;

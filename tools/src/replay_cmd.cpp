@@ -40,7 +40,7 @@ struct ReplayArgs {
   std::string input, output, output_prefix = "REPLAY_", lcm_url;
   double speed = 0.0;
   bool realtime = false, allow_commands = false, controller = false, no_output = false, ignore_recorded = false;
-  bool decode_only = false, new_only = false;
+  bool decode_only = false, new_only = false, allow_damaged = false;
   std::string channel_prefix, command_line;
 };
 
@@ -51,13 +51,18 @@ std::string beside(const std::string& input, const std::string& suffix) {
 }
 
 /// The run record of a log, if its first events hold one (prefix: the run's channel prefix).
-bool recorded_run_info(const std::string& path, const std::string& prefix, run_info_t& info) {
+/// A damaged record is skipped for a later intact copy (lucid record logs it more than once);
+/// `damaged` receives a line per damaged one.
+bool recorded_run_info(const std::string& path, const std::string& prefix, run_info_t& info,
+                       std::vector<std::string>& damaged) {
   LogReader r(path);
   LogEvent ev;
   for (int i = 0; i < 16 && r.next(ev); ++i) {
-    if (ev.channel == prefix + "RUN_INFO" && info.decode(ev.data.data(), 0, static_cast<int>(ev.data.size())) >= 0) {
-      return true;
-    }
+    if (ev.channel != prefix + "RUN_INFO") continue;
+    std::string error;
+    if (decode_run_info(ev.data.data(), ev.data.size(), info, error)) return true;
+    damaged.push_back("RUN_INFO at event " + std::to_string(ev.number) + " (byte " + std::to_string(ev.offset) +
+                      ") is damaged: " + error);
   }
   return false;
 }
@@ -102,7 +107,21 @@ class Republisher {
 
 int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_ref, const CommonOptions& common) {
   run_info_t recorded{};
-  const bool has_record = !a.ignore_recorded && recorded_run_info(a.input, a.channel_prefix, recorded);
+  std::vector<std::string> damaged_records;
+  const bool has_record = !a.ignore_recorded && recorded_run_info(a.input, a.channel_prefix, recorded, damaged_records);
+  for (const auto& d : damaged_records) std::fprintf(stderr, "lucid replay: %s: %s\n", a.input.c_str(), d.c_str());
+  if (!has_record && !damaged_records.empty()) {
+    if (!a.allow_damaged) {
+      std::fprintf(stderr,
+                   "lucid replay: %s: the run record is damaged: not replaying with another configuration "
+                   "(--ignore-recorded-config or --allow-damaged replay with the config files)\n",
+                   a.input.c_str());
+      return kDamagedLogExitCode;
+    }
+    std::fprintf(stderr,
+                 "lucid replay: %s: the run record is damaged: replaying with the config files (--allow-damaged)\n",
+                 a.input.c_str());
+  }
   if (has_record) {
     cli.resolve_over(recorded.config_toml, a.input + " (RUN_INFO)");
   } else {
@@ -174,11 +193,12 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_r
                   static_cast<long long>(n), channel.c_str());
     }
   }
+  const int damage_rc = check_damage("lucid replay", a.input, reader.damage(), a.allow_damaged);
   if (st.samples == 0) {
     std::fprintf(stderr, "lucid replay: %s has no %sSENSOR samples\n", a.input.c_str(), a.channel_prefix.c_str());
     return 1;
   }
-  return 0;
+  return damage_rc;
 }
 
 int replay_csv_file(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config) {
@@ -186,8 +206,9 @@ int replay_csv_file(const ReplayArgs& a, CliConfig& cli, const SystemConfig& con
   cli.resolve();
   CsvTable t = read_csv(a.input);
   for (const auto& p : t.problems) std::fprintf(stderr, "lucid replay: %s\n", p.c_str());
-  if (t.skipped > t.problems.size()) {
-    std::fprintf(stderr, "lucid replay: %s: %zu bad rows skipped in all\n", a.input.c_str(), t.skipped);
+  if (t.skipped > 0) {
+    std::fprintf(stderr, "lucid replay: %s: %zu bad rows skipped in all (%zu of them time outliers)\n", a.input.c_str(),
+                 t.skipped, t.outliers);
   }
   std::vector<std::string> notes;
   const auto start = std::chrono::steady_clock::now();
@@ -225,6 +246,7 @@ Subcommand add_replay_command(CLI::App& parent, const std::string& command_line)
                 "output (log and republished) only the new channels and the recorded RUN_INFO, "
                 "not a copy of every input event");
   app->add_option("--output-prefix", args->output_prefix, "prefix of the new channels")->capture_default_str();
+  app->add_flag("--allow-damaged", args->allow_damaged, allow_damaged_help());
   app->add_flag("--ignore-recorded-config", args->ignore_recorded,
                 "start from the config files, not from the log's RUN_INFO");
   auto* speed = app->add_option("--speed", args->speed, "also republish on LCM at this multiple of real time")

@@ -29,4 +29,23 @@ run_info_t make_run_info(const std::string& tool, const std::string& command_lin
   return info;
 }
 
+bool decode_run_info(const uint8_t* data, std::size_t size, run_info_t& out, std::string& error) {
+  const LcmStruct* type = LcmTypeRegistry::embedded().by_name("lucid.run_info_t");
+  LcmMessage checked;
+  if (type == nullptr || !decode(*type, data, size, checked, error)) {
+    if (type == nullptr) error = "this build has no lucid.run_info_t schema";
+    return false;
+  }
+  try {
+    if (out.decode(data, 0, static_cast<int>(size)) < 0) {
+      error = "lcm-gen's decoder refuses it";
+      return false;
+    }
+  } catch (const std::exception& e) {
+    error = std::string("lcm-gen's decoder failed: ") + e.what();
+    return false;
+  }
+  return true;
+}
+
 }  // namespace lucid::tools

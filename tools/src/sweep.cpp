@@ -4,9 +4,11 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -15,6 +17,7 @@
 #include <thread>
 
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 
 namespace lucid::tools {
 
@@ -81,6 +84,12 @@ std::string row_line(const std::string& id, const std::vector<std::string>& labe
 
 /// Reads the rows of an earlier run; drops a cut last line (rewriting the file without it).
 void load_existing(const SweepSpec& spec, const std::string& path, SweepOutcome& out) {
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(status)) return;
+  if (!std::filesystem::is_regular_file(status)) {
+    throw ConfigError("sweep: " + path + " is not a regular file (a directory or device): cannot resume from it");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return;
   std::stringstream buffer;
@@ -91,7 +100,7 @@ void load_existing(const SweepSpec& spec, const std::string& path, SweepOutcome&
   const std::size_t last_newline = text.rfind('\n');
   if (last_newline == std::string::npos || last_newline + 1 != text.size()) {  // cut by a kill
     text.resize(last_newline == std::string::npos ? 0 : last_newline + 1);
-    std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
+    write_text_file(path, text);
   }
   std::istringstream lines(text);
   std::string line;
@@ -135,16 +144,18 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& csv_path, unsig
   }
   std::error_code ec;
   const bool empty = !std::filesystem::exists(csv_path) || std::filesystem::file_size(csv_path, ec) == 0;
-  std::FILE* f = std::fopen(csv_path.c_str(), "a");
-  if (f == nullptr) throw ConfigError("sweep: cannot write '" + csv_path + "'");
-  if (empty) std::fprintf(f, "%s\n", header_of(spec).c_str());
-  std::fflush(f);
+  FileWriter f(csv_path, FileWriter::Mode::kAppend);
+  if (empty) {
+    f.write(header_of(spec) + "\n");
+    f.flush();
+  }
   const auto start = std::chrono::steady_clock::now();
   const auto elapsed = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
   std::mutex m;
   std::size_t done = out.resumed;
   if (progress) progress(done, spec.cases.size(), 0.0);
   std::atomic<std::size_t> next{0};
+  std::exception_ptr write_error;  // the first failed write: no more cases start after it
   std::vector<std::thread> pool;
   for (unsigned t = 0; t < std::max(1U, threads); ++t) {
     pool.emplace_back([&] {
@@ -163,8 +174,14 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& csv_path, unsig
         if (!error.empty()) {
           out.failures.push_back(c.id + ": " + error);
         } else {
-          std::fprintf(f, "%s\n", row_line(c.id, c.labels, metrics).c_str());
-          std::fflush(f);  // a kill loses at most the cases in flight
+          try {
+            f.write(row_line(c.id, c.labels, metrics) + "\n");
+            f.flush();  // a kill loses at most the cases in flight
+          } catch (const IoError&) {
+            if (!write_error) write_error = std::current_exception();
+            next = todo.size();
+            return;
+          }
           out.rows[c.id] = {c.labels, metrics};
           ++out.ran;
         }
@@ -173,21 +190,18 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& csv_path, unsig
     });
   }
   for (auto& t : pool) t.join();
-  const bool ok = std::fclose(f) == 0;
-  if (!ok) throw ConfigError("sweep: error writing '" + csv_path + "'");
+  if (write_error) std::rethrow_exception(write_error);
+  f.close();
   // Rows in completion order -> the order of the cases (atomically: a kill keeps the old file).
   const std::string tmp = csv_path + ".tmp";
-  {
-    std::ofstream sorted(tmp, std::ios::trunc);
-    sorted << header_of(spec) << "\n";
-    for (const auto& c : spec.cases) {
-      const auto it = out.rows.find(c.id);
-      if (it == out.rows.end()) continue;
-      sorted << row_line(c.id, it->second.labels, it->second.metrics) << "\n";
-    }
-    if (!sorted) throw ConfigError("sweep: error writing '" + tmp + "'");
+  std::string sorted = header_of(spec) + "\n";
+  for (const auto& c : spec.cases) {
+    const auto it = out.rows.find(c.id);
+    if (it == out.rows.end()) continue;
+    sorted += row_line(c.id, it->second.labels, it->second.metrics) + "\n";
   }
-  if (std::rename(tmp.c_str(), csv_path.c_str()) != 0) throw ConfigError("sweep: cannot replace '" + csv_path + "'");
+  write_text_file(tmp, sorted);
+  if (std::rename(tmp.c_str(), csv_path.c_str()) != 0) throw IoError(csv_path, errno, "replace with " + tmp);
   return out;
 }
 

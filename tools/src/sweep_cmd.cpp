@@ -25,6 +25,7 @@
 
 #include "commands.hpp"
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 #include "lucid/tools/closed_loop.hpp"
 #include "lucid/tools/sensitivity.hpp"
 #include "lucid/tools/sweep.hpp"
@@ -188,6 +189,9 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
   for (const auto& c : spec.cases) cases += c.id + "\n";
   const std::string spec_path = dir + "/cases.txt";
   if (!a.fresh && std::filesystem::exists(spec_path)) {
+    if (!std::filesystem::is_regular_file(spec_path)) {
+      throw ConfigError("sweep: " + spec_path + " is not a regular file: use another -o or --fresh");
+    }
     std::ifstream in(spec_path);
     std::stringstream buffer;
     buffer << in.rdbuf();
@@ -196,10 +200,10 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
       throw ConfigError("sweep: " + dir + " holds another sweep (its cases.txt differs): use another -o or --fresh");
     }
   }
-  std::ofstream(spec_path) << cases;
+  write_text_file(spec_path, cases);
   const std::string csv = dir + "/sweep.csv";
   const SweepOutcome out = run_sweep(spec, csv, a.jobs, a.fresh, stderr_progress_bar("lucid sweep"));
-  std::ofstream(dir + "/sweep.md") << sweep_markdown(spec, out);
+  write_text_file(dir + "/sweep.md", sweep_markdown(spec, out));
   std::printf("lucid sweep: %zu cases (%zu resumed from %s, %zu run now on %u threads)\n", spec.cases.size(),
               out.resumed, csv.c_str(), out.ran, a.jobs);
   std::printf("%s", sweep_markdown(spec, out).c_str());

@@ -2,12 +2,13 @@
 // lucid tune: gains and stability of the transparency controller for a configuration.
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "commands.hpp"
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 #include "lucid/controller/stability.hpp"
 
 namespace lucid::tools {
@@ -85,11 +86,11 @@ int run_tune(TuneOptions& o) {
     std::printf("  %-6s %s: %s\n", mode, v.stable ? "stable  " : "UNSTABLE", margin_text(v).c_str());
   }
   if (!o.output.empty()) {
-    std::ofstream out(o.output);
+    std::ostringstream out;
     out << "# lucid tune" << (o.free.empty() ? "" : " --free " + o.free) << ": load with --config\n[controller]\n"
         << "kp_acc_kg = " << c.controller.kp_acc_kg << "\nki_acc_n_s_per_m = " << c.controller.ki_acc_n_s_per_m
         << "\nkp_force = " << c.controller.kp_force << "\nkd_force_s = " << c.controller.kd_force_s << "\n";
-    if (!out) throw ConfigError("-o: cannot write '" + o.output + "'");
+    write_text_file(o.output, out.str());
     std::printf("wrote %s\n", o.output.c_str());
   }
   return all_stable ? 0 : 1;

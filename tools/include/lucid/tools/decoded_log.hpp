@@ -6,7 +6,8 @@
 // the reading; every problem is reported with its event number and byte offset:
 //  - a known channel whose fingerprint is another type's (recorded with other types): skipped;
 //  - a channel whose fingerprint matches no lucid type: counted, reported once per channel;
-//  - a message that does not decode (cut, bytes left over): skipped;
+//  - a message that does not decode (cut, bytes left over): skipped; a damaged RUN_INFO is
+//    reported as "RUN_INFO at event N is damaged: ..." and not used as the run record;
 //  - a run_info_t that lists different fingerprints than this build: reported once per type;
 //  - damaged framing (bad sync words, a cut last event): reported by LogReader.
 
@@ -47,6 +48,8 @@ class DecodedLogReader {
   [[nodiscard]] std::vector<std::string> problems() const;
   [[nodiscard]] const std::map<std::string, ChannelSummary>& channels() const { return channels_; }
   [[nodiscard]] int64_t events() const { return reader_.events(); }
+  /// What the framing damage skipped (LogReader::damage()).
+  [[nodiscard]] LogDamage damage() const { return reader_.damage(); }
   /// The log's run record (RUN_INFO), if one was read so far.
   [[nodiscard]] const LcmMessage* run_info() const { return has_run_info_ ? &run_info_ : nullptr; }
 

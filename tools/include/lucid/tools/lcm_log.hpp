@@ -2,14 +2,18 @@
 #pragma once
 // A robust reader of LCM log files (the lcm-logger format: per event a big-endian sync word
 // 0xEDA1DA01, event number, timestamp in us, channel length, data length, channel, data).
-// Unlike lcm::LogFile it survives damage: a bad sync word is skipped to the next sync word,
-// a cut last event and implausible lengths are reported with their byte offset, and every
-// valid event before and after is still read. No LCM library needed.
+// Unlike lcm::LogFile it survives damage: a bad sync word, implausible lengths (a channel over
+// 256 bytes, data over 64 MiB) and a length that runs past the end of the file all resynchronise
+// on the next sync word; every such spot is reported with its byte offset, the skipped bytes and
+// the events lost are counted (damage()), and every valid event before and after is still read.
+// No LCM library needed.
 
 #include <cstdint>
 #include <cstdio>
 #include <string>
 #include <vector>
+
+#include "lucid/common/file_io.hpp"
 
 namespace lucid::tools {
 
@@ -24,7 +28,39 @@ struct LogEvent {
   std::size_t size = 0;
 };
 
-/// True when the file starts with an LCM log's sync word (tools take a log or a CSV).
+/// How much of a log the reader had to skip.
+struct LogDamage {
+  int64_t file_bytes = 0;     ///< bytes read (the file's size at the end)
+  int64_t skipped_bytes = 0;  ///< bytes in no valid event (damaged events, garbage)
+  int64_t spots = 0;          ///< damaged places (each one problem)
+  int64_t lost_events = 0;    ///< events lost, from the gaps in the event numbers (at least 1 per spot)
+  [[nodiscard]] bool any() const { return skipped_bytes > 0 || spots > 0; }
+  [[nodiscard]] double skipped_fraction() const {
+    return file_bytes > 0 ? static_cast<double>(skipped_bytes) / static_cast<double>(file_bytes) : 0.0;
+  }
+};
+
+/// A log tool (export, metrics, estimate, replay) fails when more than this fraction of the
+/// log's bytes was skipped as damaged, unless it was given --allow-damaged.
+constexpr double kMaxDamagedFraction = 0.01;
+/// Exit code of a log tool whose input was damaged beyond kMaxDamagedFraction.
+constexpr int kDamagedLogExitCode = 4;
+
+/// "skipped 105 of 1048576 bytes (0.01 %) at 1 damaged spot, 1 event lost".
+[[nodiscard]] std::string describe(const LogDamage& d);
+
+/// The damage check of every log tool: prints nothing for an intact log; else one line on
+/// stderr ("TOOL: PATH: damaged log: ...") and returns kDamagedLogExitCode when the loss is
+/// over kMaxDamagedFraction without `allow_damaged` (0 otherwise).
+[[nodiscard]] int check_damage(const std::string& tool, const std::string& path, const LogDamage& d,
+                               bool allow_damaged);
+
+/// The --allow-damaged flag of the log tools (the same help everywhere).
+[[nodiscard]] std::string allow_damaged_help();
+
+/// True when `path` is an LCM log: a sync word at its start, or (a damaged start) within its
+/// first 64 KiB. False for a text file (a CSV). Throws lucid::ConfigError for a binary file
+/// without a sync word (neither a log nor a CSV), naming the path.
 [[nodiscard]] bool is_lcm_log(const std::string& path);
 
 class LogReader {
@@ -42,33 +78,43 @@ class LogReader {
   void copy_data(bool copy) { copy_data_ = copy; }
 
   /// Problems met so far, each with its byte offset ("byte 1234: bad sync word, skipped 17
-  /// bytes to the next event").
+  /// bytes to the next sync word"); the first 20 damaged spots (damage() counts them all).
   [[nodiscard]] const std::vector<std::string>& problems() const { return problems_; }
   [[nodiscard]] int64_t events() const { return events_; }
+  /// What was skipped so far (complete once next() returned false).
+  [[nodiscard]] LogDamage damage() const;
 
  private:
-  bool read_exact(void* buf, std::size_t n);
-  /// The next n bytes: in place in the map, else read into `scratch` (>= n bytes); nullptr
-  /// when the file ends first (the offset then stands at the end, like read_exact's).
-  const uint8_t* take(std::size_t n, uint8_t* scratch);
-  int next_byte();  ///< the byte at offset_ (the caller advances), EOF at the end
+  /// Offset of the next sync word at or after `from` (the file's size if none).
+  [[nodiscard]] std::size_t find_sync(std::size_t from) const;
+  /// Skips from `start` to the next sync word after it; `what` says why. False at the end.
+  bool resync(std::size_t start, const std::string& what);
   std::FILE* file_ = nullptr;
-  const uint8_t* map_ = nullptr;  ///< the whole file, when it is a regular file
-  std::size_t map_size_ = 0;
+  const uint8_t* data_ = nullptr;  ///< the whole file: mapped, or read into `owned_` (a pipe)
+  std::size_t size_ = 0;
+  bool mapped_ = false;
+  std::vector<uint8_t> owned_;
   bool copy_data_ = true;
   std::string path_;
-  int64_t offset_ = 0;
+  std::size_t offset_ = 0;
   int64_t events_ = 0;
   std::vector<std::string> problems_;
+  // Damage accounting.
+  int64_t skipped_bytes_ = 0;
+  int64_t spots_ = 0;
+  int64_t lost_events_ = 0;
+  int64_t spots_in_gap_ = 0;  ///< damaged spots since the last valid event
+  bool have_number_ = false;
+  int64_t last_number_ = 0;
 };
 
 /// Writes the lcm-logger format (readable by lcm-logplayer, lcm::LogFile, Python's
-/// lcm.EventLog and LogReader). Tool code: throws std::runtime_error naming the path.
+/// lcm.EventLog and LogReader). Tool code: every write is checked (lucid::FileWriter) and a
+/// failure throws lucid::IoError naming the path and the reason.
 class LogWriter {
  public:
   /// Creates (or with `append`, extends) `path`.
   explicit LogWriter(const std::string& path, bool append = false);
-  ~LogWriter();
   LogWriter(const LogWriter&) = delete;
   LogWriter& operator=(const LogWriter&) = delete;
 
@@ -81,16 +127,14 @@ class LogWriter {
     if (msg.encode(buffer_.data(), 0, size) != size) throw_encode_error(channel);
     write(timestamp_us, channel, buffer_.data(), buffer_.size());
   }
-  /// Flushes and closes; throws if any write failed (disk full, ...).
+  /// Flushes and closes; throws lucid::IoError if the data could not be written (disk full).
   void close();
   [[nodiscard]] int64_t events() const { return events_; }
 
  private:
   [[noreturn]] void throw_encode_error(const std::string& channel) const;
-  std::FILE* file_ = nullptr;
-  std::string path_;
+  FileWriter file_;
   int64_t events_ = 0;
-  bool failed_ = false;
   std::vector<uint8_t> buffer_;
 };
 

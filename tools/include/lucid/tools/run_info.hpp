@@ -14,4 +14,10 @@ namespace lucid::tools {
                                        const std::string& lcm_url, const std::string& channel_prefix,
                                        const CliConfig& config);
 
+/// Decodes a RUN_INFO message defensively: the bytes are checked against the schema first
+/// (string and array lengths inside the message, strings terminated), so a damaged record
+/// gives false and `error` ("string length -3 at byte 40 exceeds ...") instead of
+/// lcm-gen's exceptions (std::bad_alloc, basic_string::_M_replace) or a garbage record.
+[[nodiscard]] bool decode_run_info(const uint8_t* data, std::size_t size, run_info_t& out, std::string& error);
+
 }  // namespace lucid::tools
