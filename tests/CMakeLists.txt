@@ -107,4 +107,10 @@ set_tests_properties(firmware.qemu_bit_exact PROPERTIES TIMEOUT 300)
 # README command 1: scripts/demo --lockstep end to end.
 add_test(NAME system.demo
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17490)
-set_tests_properties(system.demo PROPERTIES TIMEOUT 300)
+set_tests_properties(system.demo PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir)
+
+# Ctrl-C during scripts/demo: "interrupted: partial logs in DIR", exit 130, nothing left running.
+# Both demo tests run scripts/build on the build directory: never at the same time.
+add_test(NAME system.demo_interrupt
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_interrupt_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17495)
+set_tests_properties(system.demo_interrupt PROPERTIES TIMEOUT 120 RESOURCE_LOCK lucid_build_dir)
