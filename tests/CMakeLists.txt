@@ -13,7 +13,7 @@ function(lucid_gtest name)
 endfunction()
 
 lucid_gtest(common_test
-  SOURCES common/config_test.cpp common/seq_tracker_test.cpp common/histogram_test.cpp
+  SOURCES common/config_test.cpp common/seq_tracker_test.cpp common/histogram_test.cpp common/file_io_test.cpp
           common/stream_guard_test.cpp common/command_gate_test.cpp common/rate_limiter_test.cpp
   LIBS lucid::common
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -47,7 +47,7 @@ lucid_gtest(closed_loop_test
 lucid_gtest(tools_test
   SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp tools/controller_cli_test.cpp tools/lcm_log_test.cpp
           tools/lcm_schema_test.cpp tools/export_test.cpp tools/sweep_test.cpp tools/replay_test.cpp
-          tools/golden_test.cpp
+          tools/golden_test.cpp tools/io_errors_test.cpp tools/damaged_log_test.cpp
           testing/process.cpp
   LIBS lucid::csv lucid::closed_loop lucid::plant_sim_setup lucid::estimator_setup lucid::lcmtypes PkgConfig::MATIO
   DEFINITIONS LUCID_EXE="$<TARGET_FILE:lucid>" LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -70,7 +70,8 @@ add_dependencies(system_test lucid lucid-plant-sim lucid-estimator lucid-control
 # Command-line behaviour of every process: --help, bad options, bad config values.
 add_test(NAME cli.errors
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/cli_errors_test.sh"
-          $<TARGET_FILE:lucid-plant-sim> $<TARGET_FILE:lucid-estimator> $<TARGET_FILE:lucid-controller>)
+          $<TARGET_FILE:lucid-plant-sim> $<TARGET_FILE:lucid-estimator> $<TARGET_FILE:lucid-controller>
+          $<TARGET_FILE:lucid>)
 
 # A run recorded with lcm-logger decodes with the generated Python types and the Java jar.
 add_test(NAME system.log_decodes
@@ -109,4 +110,10 @@ set_tests_properties(firmware.qemu_bit_exact PROPERTIES TIMEOUT 300)
 # README command 1: scripts/demo --lockstep end to end.
 add_test(NAME system.demo
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17490)
-set_tests_properties(system.demo PROPERTIES TIMEOUT 300)
+set_tests_properties(system.demo PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir)
+
+# Ctrl-C during scripts/demo: "interrupted: partial logs in DIR", exit 130, nothing left running.
+# Both demo tests run scripts/build on the build directory: never at the same time.
+add_test(NAME system.demo_interrupt
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_interrupt_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17495)
+set_tests_properties(system.demo_interrupt PROPERTIES TIMEOUT 120 RESOURCE_LOCK lucid_build_dir)

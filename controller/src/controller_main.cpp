@@ -11,7 +11,6 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
-#include <fstream>
 #include <iterator>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/controller_request_t.hpp>
@@ -24,6 +23,7 @@
 
 #include "lucid/common/bus.hpp"
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 #include "lucid/common/histogram.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/same_bits.hpp"
@@ -615,11 +615,7 @@ int main(int argc, char** argv) {
     intake.stop();
     node.publish_status();
     node.log_summary();
-    if (!summary_path.empty()) {
-      std::ofstream out(summary_path);
-      out << node.summary_json();
-      if (!out) throw lucid::ConfigError("--summary: cannot write '" + summary_path + "'");
-    }
+    if (!summary_path.empty()) lucid::write_text_file(summary_path, node.summary_json());  // IoError: exit 3
     return 0;
   });
 }

@@ -16,7 +16,6 @@
 #include <CLI/CLI.hpp>
 
 #include <cmath>
-#include <fstream>
 #include <limits>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/estimate_t.hpp>
@@ -27,6 +26,7 @@
 #include "lucid/common/bus.hpp"
 #include "lucid/common/command_gate.hpp"
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/seq_tracker.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
@@ -356,11 +356,7 @@ int main(int argc, char** argv) {
     const int rc = node.run();
     const std::string summary = node.summary_json();
     spdlog::info("summary:\n{}", summary);
-    if (!summary_path.empty()) {
-      std::ofstream out(summary_path);
-      out << summary;
-      if (!out) throw lucid::ConfigError("--summary: cannot write '" + summary_path + "'");
-    }
+    if (!summary_path.empty()) lucid::write_text_file(summary_path, summary);  // IoError: exit 3
     return rc;
   });
 }
