@@ -29,6 +29,7 @@
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/seq_tracker.hpp"
+#include "lucid/plant_sim/sample_message.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 
 namespace {
@@ -255,16 +256,7 @@ class PlantNode {
     s.drive = (drive_timeout_ ? lucid::sensor_sample_t::DRIVE_TIMEOUT : 0) |
               (rejected_since_sample_ ? lucid::sensor_sample_t::DRIVE_REJECTED : 0);
     rejected_since_sample_ = false;
-    s.x_r = m.x_r;
-    s.xd_r = m.xd_r;
-    s.xdd_r = m.xdd_r;
-    s.f_r = m.f_r;
-    s.x_h = m.x_h;
-    s.xd_h = m.xd_h;
-    s.xdd_h = m.xdd_h;
-    s.f_i = m.f_i;
-    s.valid = static_cast<int32_t>(m.valid);
-    s.fresh = static_cast<int32_t>(m.fresh);
+    lucid::plant_sim::fill_sample(m, s);
     lucid::sim_truth_t& tr = last_truth_;
     tr.utime = now;
     tr.sample_utime = now;

@@ -17,65 +17,12 @@
 
 #include "lucid/common/bus.hpp"
 #include "testing/process.hpp"
+#include "testing/watch.hpp"
 
 namespace lucid {
 namespace {
 
 using testing::ChildProcess;
-
-/// Listens to COMMAND and CONTROLLER_STATUS on its own thread.
-class Listener {
- public:
-  explicit Listener(const std::string& url) : bus_(url) {
-    bus_.subscribe<actuator_cmd_t>("COMMAND", [this](const actuator_cmd_t& c) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      commands_[c.seq] = c;
-      last_ = c;
-    });
-    bus_.subscribe<controller_status_t>("CONTROLLER_STATUS", [this](const controller_status_t& s) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      status_ = s;
-    });
-    thread_ = std::thread([this] {
-      while (!stop_) bus_.handle_for(20000);
-    });
-  }
-  ~Listener() {
-    stop_ = true;
-    thread_.join();
-  }
-  actuator_cmd_t last() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return last_;
-  }
-  controller_status_t status() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return status_;
-  }
-  std::map<int64_t, actuator_cmd_t> commands() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return commands_;
-  }
-  /// Waits until `pred(last command)` holds; false after `timeout_s`.
-  template <class Pred>
-  bool wait_for(Pred pred, double timeout_s) {
-    const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-    while (std::chrono::steady_clock::now() < end) {
-      if (pred(last())) return true;
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-    return false;
-  }
-
- private:
-  Bus bus_;
-  std::mutex mutex_;
-  std::map<int64_t, actuator_cmd_t> commands_;
-  actuator_cmd_t last_{};
-  controller_status_t status_{};
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
 
 /// The three processes in lockstep on their own port, the controller autostarting in FULL with
 /// on_estimate_loss = `loss`, and a listener.
@@ -102,7 +49,7 @@ struct Rig {
     plant = std::make_unique<ChildProcess>(LUCID_PLANT_SIM_EXE, plant_args, dir + "_plant.log");
   }
   std::string url;
-  Listener listen;
+  testing::Watch listen;
   std::unique_ptr<ChildProcess> estimator, controller, plant;
 };
 
@@ -119,22 +66,23 @@ int lucid_request(const std::string& url, const std::vector<std::string>& words,
 
 TEST(ControllerFault, StoppedEstimatorRampsToZeroWithinTheBoundAndReArmsOnlyOnRequest) {
   Rig rig(17460, "fault", "stop");
-  Listener& listen = rig.listen;
+  testing::Watch& listen = rig.listen;
   const std::string& url = rig.url;
   ChildProcess& estimator = *rig.estimator;
   ChildProcess& controller = *rig.controller;
   ChildProcess& plant = *rig.plant;
 
   // Running in FULL with real force for a while.
-  ASSERT_TRUE(listen.wait_for(
+  ASSERT_TRUE(listen.wait_for_command(
       [](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && c.seq > 3000; }, 60.0))
       << controller.output();
   estimator.signal(SIGSTOP);
-  ASSERT_TRUE(listen.wait_for([](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FAULT; }, 30.0))
+  ASSERT_TRUE(
+      listen.wait_for_command([](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FAULT; }, 30.0))
       << controller.output();
   constexpr int64_t kRampTicks = 100;  // fault_ramp_s 0.02 s at 5 kHz
-  const int64_t after = listen.last().seq + 2 * kRampTicks;
-  ASSERT_TRUE(listen.wait_for([&](const actuator_cmd_t& c) { return c.seq > after; }, 30.0));
+  const int64_t after = listen.command().seq + 2 * kRampTicks;
+  ASSERT_TRUE(listen.wait_for_command([&](const actuator_cmd_t& c) { return c.seq > after; }, 30.0));
   const auto cmds = listen.commands();
   int64_t first_fault = -1;
   double at_fault = 0.0, previous = 0.0;
@@ -163,10 +111,10 @@ TEST(ControllerFault, StoppedEstimatorRampsToZeroWithinTheBoundAndReArmsOnlyOnRe
 
   // Resume: the estimator catches up, the controller stays latched at zero force.
   estimator.signal(SIGCONT);
-  const int64_t resumed = listen.last().seq;
-  ASSERT_TRUE(listen.wait_for([&](const actuator_cmd_t& c) { return c.seq > resumed + 3000; }, 60.0));
-  EXPECT_EQ(listen.last().mode, actuator_cmd_t::MODE_FAULT);
-  EXPECT_EQ(listen.last().f_r, 0.0);
+  const int64_t resumed = listen.command().seq;
+  ASSERT_TRUE(listen.wait_for_command([&](const actuator_cmd_t& c) { return c.seq > resumed + 3000; }, 60.0));
+  EXPECT_EQ(listen.command().mode, actuator_cmd_t::MODE_FAULT);
+  EXPECT_EQ(listen.command().f_r, 0.0);
 
   // Only requests re-arm it: run before reset is refused, then reset, arm, run.
   std::string out;
@@ -177,7 +125,7 @@ TEST(ControllerFault, StoppedEstimatorRampsToZeroWithinTheBoundAndReArmsOnlyOnRe
   EXPECT_EQ(lucid_request(url, {"arm"}, "12", &out), 1) << out;  // another session
   EXPECT_NE(out.find("another session"), std::string::npos) << out;
   EXPECT_EQ(lucid_request(url, {"run", "full"}, "11", &out), 0) << out;
-  EXPECT_TRUE(listen.wait_for(
+  EXPECT_TRUE(listen.wait_for_command(
       [](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && std::fabs(c.f_r) > 1.0; }, 30.0));
   // A desired force while running; gains only when not running, and only stable ones.
   EXPECT_EQ(lucid_request(url, {"force", "2"}, "11", &out), 0) << out;
@@ -210,19 +158,19 @@ namespace {
 
 TEST(ControllerFault, StoppedEstimatorDegradesToFeedforwardAndAccelerationWhenConfigured) {
   Rig rig(17461, "degrade", "degrade");
-  Listener& listen = rig.listen;
+  testing::Watch& listen = rig.listen;
   ChildProcess& estimator = *rig.estimator;
   ChildProcess& controller = *rig.controller;
   ChildProcess& plant = *rig.plant;
-  ASSERT_TRUE(listen.wait_for(
+  ASSERT_TRUE(listen.wait_for_command(
       [](const actuator_cmd_t& c) { return c.mode == actuator_cmd_t::MODE_FULL && c.seq > 3000; }, 60.0))
       << controller.output();
   estimator.signal(SIGSTOP);
-  ASSERT_TRUE(
-      listen.wait_for([](const actuator_cmd_t& c) { return (c.flags & actuator_cmd_t::FLAG_DEGRADED) != 0; }, 30.0))
+  ASSERT_TRUE(listen.wait_for_command(
+      [](const actuator_cmd_t& c) { return (c.flags & actuator_cmd_t::FLAG_DEGRADED) != 0; }, 30.0))
       << controller.output();
-  const int64_t from = listen.last().seq;
-  ASSERT_TRUE(listen.wait_for([&](const actuator_cmd_t& c) { return c.seq > from + 2000; }, 30.0));
+  const int64_t from = listen.command().seq;
+  ASSERT_TRUE(listen.wait_for_command([&](const actuator_cmd_t& c) { return c.seq > from + 2000; }, 30.0));
   // FF + acc keep working on the raw sensors: the robot still follows the human.
   double sum_sq = 0.0;
   int n = 0;

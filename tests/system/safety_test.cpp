@@ -25,138 +25,15 @@
 
 #include "lucid/common/bus.hpp"
 #include "testing/process.hpp"
+#include "testing/watch.hpp"
 
 namespace lucid {
 namespace {
 
 using testing::ChildProcess;
+using testing::sleep_s;
+using testing::Watch;
 using Clock = std::chrono::steady_clock;
-
-void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duration<double>(s)); }
-
-/// Records every channel of one process set on its own thread; publishes forgeries.
-class Watch {
- public:
-  explicit Watch(const std::string& url) : bus_(url), raw_(url) {
-    bus_.subscribe<sensor_sample_t>("SENSOR", [this](const sensor_sample_t& s) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (s.stream_id == stream_id_ || stream_id_ == 0) {
-        stream_id_ = s.stream_id;
-        sample_ = s;
-      }
-      sample_hook_(s);
-    });
-    bus_.subscribe<estimate_t>("ESTIMATE", [this](const estimate_t& e) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (e.source_id != forged_source_) estimate_ = e;
-    });
-    bus_.subscribe<actuator_cmd_t>("COMMAND", [this](const actuator_cmd_t& c) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (c.source_id == 0 || c.source_id == forged_source_) return;
-      commands_[c.seq] = c;
-      command_ = c;
-    });
-    bus_.subscribe<sim_truth_t>("SIM_TRUTH", [this](const sim_truth_t& t) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      truth_[t.seq] = t;
-    });
-    bus_.subscribe<controller_status_t>("CONTROLLER_STATUS", [this](const controller_status_t& s) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      status_ = s;
-    });
-    bus_.subscribe<controller_status_t>("CONTROLLER_STATUS", [this](const controller_status_t& s) {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (s.request_id != 0) by_request_[s.request_id] = s;
-    });
-    thread_ = std::thread([this] {
-      while (!stop_) bus_.handle_for(5000);
-    });
-  }
-  ~Watch() {
-    stop_ = true;
-    thread_.join();
-  }
-  template <class Msg>
-  void publish(const std::string& channel, const Msg& m) {
-    bus_.publish(channel, m);
-  }
-  void publish_raw(const std::string& channel, const std::string& bytes) {
-    raw_.publish(channel, bytes.data(), static_cast<unsigned>(bytes.size()));
-  }
-  /// Runs `hook` on the listener thread for every sample (under the lock).
-  void on_sample(std::function<void(const sensor_sample_t&)> hook) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    sample_hook_ = std::move(hook);
-  }
-  void mark_forged_source(int64_t id) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    forged_source_ = id;
-  }
-  sensor_sample_t sample() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return sample_;
-  }
-  estimate_t estimate() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return estimate_;
-  }
-  actuator_cmd_t command() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return command_;
-  }
-  controller_status_t status() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return status_;
-  }
-  std::map<int64_t, actuator_cmd_t> commands() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return commands_;
-  }
-  /// The status that answered request `id` (utime 0: none yet).
-  controller_status_t answer(int64_t id) {
-    std::lock_guard<std::mutex> lock(mutex_);
-    const auto it = by_request_.find(id);
-    return it == by_request_.end() ? controller_status_t{} : it->second;
-  }
-  std::map<int64_t, sim_truth_t> truth() {
-    std::lock_guard<std::mutex> lock(mutex_);
-    return truth_;
-  }
-  bool wait_for(const std::function<bool()>& pred, double timeout_s) {
-    const auto end = Clock::now() + std::chrono::duration<double>(timeout_s);
-    while (Clock::now() < end) {
-      if (pred()) return true;
-      sleep_s(0.005);
-    }
-    return false;
-  }
-  /// Running in FULL with real force past `seq`.
-  bool wait_full(int64_t seq, double timeout_s = 60.0) {
-    return wait_for(
-        [&] {
-          const auto c = command();
-          return c.mode == actuator_cmd_t::MODE_FULL && c.seq > seq && std::fabs(c.f_r) > 0.5;
-        },
-        timeout_s);
-  }
-
- private:
-  Bus bus_;
-  lcm::LCM raw_;
-  std::mutex mutex_;
-  int64_t stream_id_ = 0;
-  int64_t forged_source_ = -1;
-  sensor_sample_t sample_{};
-  estimate_t estimate_{};
-  actuator_cmd_t command_{};
-  controller_status_t status_{};
-  std::map<int64_t, actuator_cmd_t> commands_;
-  std::map<int64_t, sim_truth_t> truth_;
-  std::map<int64_t, controller_status_t> by_request_;
-  std::function<void(const sensor_sample_t&)> sample_hook_ = [](const sensor_sample_t&) {};
-  std::atomic<bool> stop_{false};
-  std::thread thread_;
-};
 
 /// scripts/sim's real-time settings (the shipped simulation configuration).
 std::vector<std::string> sim_realtime(const std::string& url) {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "lucid/common/config.hpp"
+#include "lucid/plant_sim/sample_message.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 #include "lucid/tools/csv.hpp"
 #include "lucid/tools/lcm_log.hpp"
@@ -65,10 +66,7 @@ const CleanLog& clean_log() {
         sensor_sample_t s{};
         s.utime = s.sample_utime = 1000000 + k * 200;
         s.seq = k;
-        s.x_r = m.x_r, s.xd_r = m.xd_r, s.xdd_r = m.xdd_r, s.f_r = m.f_r;
-        s.x_h = m.x_h, s.xd_h = m.xd_h, s.xdd_h = m.xdd_h, s.f_i = m.f_i;
-        s.valid = static_cast<int32_t>(m.valid);
-        s.fresh = static_cast<int32_t>(m.fresh);
+        plant_sim::fill_sample(m, s);
         testing::write_event(out, "SENSOR", s, s.utime);
         sim_truth_t tr{};
         tr.seq = k;

@@ -17,6 +17,7 @@
 
 #include "lucid/common/config.hpp"
 #include "lucid/estimator/any_estimator.hpp"
+#include "lucid/plant_sim/sample_message.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 #include "lucid/tools/csv.hpp"
 #include "testing/lcm_log_file.hpp"
@@ -46,10 +47,7 @@ Written write_log(const std::string& name, int ticks) {
     sensor_sample_t s{};
     s.utime = s.sample_utime = 1000000 + k * 200;
     s.seq = k;
-    s.x_r = m.x_r, s.xd_r = m.xd_r, s.xdd_r = m.xdd_r, s.f_r = m.f_r;
-    s.x_h = m.x_h, s.xd_h = m.xd_h, s.xdd_h = m.xdd_h, s.f_i = m.f_i;
-    s.valid = static_cast<int32_t>(m.valid);
-    s.fresh = static_cast<int32_t>(m.fresh);
+    plant_sim::fill_sample(m, s);
     write_event(log, "SENSOR", s, s.utime);
     if (k == 10) write_event(log, "SENSOR", s, s.utime);  // a lockstep retry: a duplicate
     sim_truth_t tr{};
