@@ -24,6 +24,7 @@
 #include <thread>
 
 #include "lucid/common/bus.hpp"
+#include "testing/lcm_log_file.hpp"
 #include "testing/process.hpp"
 #include "testing/watch.hpp"
 
@@ -390,6 +391,40 @@ TEST(Safety, ASecondPlantOnTheSameChannelsIsAConflictNotAMerge) {
   EXPECT_EQ(testing::json_number(second_summary, "commands_received"), 0.0) << second_summary;
   rig.stop_all();
   EXPECT_NE(rig.estimator->output().find("from another stream"), std::string::npos) << rig.estimator->output();
+}
+
+// Point 6: `lucid replay --realtime` onto a live set reset the controller twice.
+TEST(Safety, AReplayOntoALiveSetIsAConflictNotAReset) {
+  Rig rig(17532, "replay", 0.0);
+  Watch& w = rig.watch;
+  // A recorded stream of its own (another stream id), 0.6 s at 5 kHz.
+  const std::string log = rig.dir + "_recorded.lcmlog";
+  {
+    lcm::LogFile out(log, "w");
+    ASSERT_TRUE(out.good());
+    for (int64_t k = 0; k < 3000; ++k) {
+      sensor_sample_t s{};
+      s.utime = s.sample_utime = 1000000 + k * 200;
+      s.seq = k;
+      s.stream_id = 777;
+      s.valid = s.fresh = sensor_sample_t::X_R | sensor_sample_t::X_H;
+      testing::write_event(out, "SENSOR", s, s.utime);
+    }
+  }
+  ASSERT_TRUE(w.wait_full(2500)) << rig.controller->output();
+  ChildProcess replay(LUCID_EXE, {"replay", log, "--realtime", "--no-output", "--lcm-url", rig.url},
+                      rig.dir + "_replay.log");
+  ASSERT_TRUE(w.wait_for(
+      [&] {
+        const auto st = w.status();
+        return st.mode == actuator_cmd_t::MODE_FAULT && (st.faults & controller_status_t::FAULT_STREAM_CONFLICT) != 0;
+      },
+      10.0))
+      << rig.controller->output() << replay.output();
+  EXPECT_EQ(replay.wait(30.0), 0) << replay.output();
+  rig.stop_all();
+  EXPECT_EQ(rig.controller->output().find("took over"), std::string::npos) << rig.controller->output();
+  EXPECT_NE(rig.estimator->output().find(", 0 stream restarts"), std::string::npos) << rig.estimator->output();
 }
 
 // Point 7: an ESTIMATE with f_i = 1e4 or 1e300 arriving first gave a +-250 N saturated command.
