@@ -73,7 +73,10 @@ int Bus::handle_for(int64_t timeout_us) {
     if (ready <= 0) return handled;  // timeout, or EINTR from a signal: the caller checks stop
     if (lcm_.handle() != 0) return handled;
     ++handled;
-    wait_us = 0;  // drain whatever else is already queued, then return
+    // Drain what is already queued, but give the caller its loop back after a bounded batch:
+    // a flood must not keep it from its timers (sample timeout, requests, status).
+    if (handled >= kMaxBatch) return handled;
+    wait_us = 0;
   }
 }
 

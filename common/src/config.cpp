@@ -473,6 +473,8 @@ ConfigSchema::ConfigSchema(SystemConfig& c) {
          "plausibility: an estimate with |f_i| above this is refused");
   number("controller.max_estimate_step_n", c.controller.max_estimate_step_n, {0.01, 1e6}, "N",
          "plausibility: an estimate whose f_i moves more than this per tick is refused");
+  number("controller.max_estimate_rate_n_per_s", c.controller.max_estimate_rate_n_per_s, {1, 1e9}, "N/s",
+         "plausibility: an estimate with |fd_i| above this is refused");
   number("controller.max_speed_m_per_s", c.controller.max_speed_m_per_s, {0.01, 1e4}, "m/s",
          "plausibility: a sample or estimate with a velocity beyond this is refused (absurd input)");
   number("controller.max_acceleration_m_per_s2", c.controller.max_acceleration_m_per_s2, {0.1, 1e6}, "m/s^2",

@@ -324,7 +324,11 @@ class ControllerNode {
     StoredSample& stored = ring_[slot(s.seq)];
     stored.sample = s;
     stored.arrival_wall_us = lucid::wall_utime();
-    stored.seq_gap = v == V::kGap ? stream_.tracker().lost() - lost_before : 0;
+    // A resynchronised stream (silent, then elsewhere) counts as a gap beyond any limit: engaged,
+    // it faults and stays latched; nothing restarts.
+    stored.seq_gap = v == V::kGap      ? stream_.tracker().lost() - lost_before
+                     : v == V::kResync ? config_.controller.max_seq_gap + 1
+                                       : 0;
     const bool estimate_came_first =
         have_estimate_ && est_ring_[slot(s.seq)].seq == s.seq && estimates_.last() >= s.seq;
     // Answer now if its estimate came first, or if the estimator is not answering (do not wait).
@@ -344,12 +348,14 @@ class ControllerNode {
       ++rejected_estimates_;  // not an estimate of the stream this controller follows
       return;
     }
-    if (e.seq > stream_.tracker().last() + kJumpMarginTicks) {
-      ++rejected_estimates_;  // answers a sample far in the future: forged or corrupt
+    if (e.seq - stream_.tracker().last() > kJumpMarginTicks) {  // both >= 0: no overflow
+      ++rejected_estimates_;                                    // answers a sample far in the future: forged or corrupt
       return;
     }
     if (estimator_id_ != e.source_id) {
-      const bool followed_alive = estimator_id_ != 0 && arrival_us - last_estimate_us_ < stream_timeout_us_;
+      // A restarted estimator (a new id) is accepted once the old one was silent for the sample
+      // timeout; a second one while it lives is a conflict.
+      const bool followed_alive = estimator_id_ != 0 && arrival_us - last_estimate_us_ < sample_timeout_us_;
       if (followed_alive) {
         ++estimate_conflicts_;  // a second estimator on this stream: never merged
         note_conflict(arrival_us);
@@ -361,7 +367,7 @@ class ControllerNode {
     }
     if (have_estimate_ && e.seq <= estimates_.last()) {
       const lucid::estimate_t& stored = est_ring_[slot(e.seq)];
-      if (stored.seq == e.seq && !lucid::same_bits(stored.f_i, e.f_i)) {
+      if (stored.seq == e.seq && stored.stream_id == e.stream_id && !lucid::same_bits(stored.f_i, e.f_i)) {
         ++estimate_conflicts_;  // two different estimates for one sample: a forger raced the estimator
         note_conflict(arrival_us);
         return;
@@ -405,6 +411,7 @@ class ControllerNode {
     }
     if (text.empty() && !out.accepted) text = ctl::to_string(out.refusal);
     intake_.set_running(running());
+    intake_.set_owner(supervisor_->owner_session());
     last_request_ = r;
     last_accepted_ = out.accepted;
     last_refusal_ = out.refusal;
@@ -459,7 +466,7 @@ class ControllerNode {
       in.estimate = ctl::EstimateHealth::kImplausible;
     }
     ctl::add_sample_checks(s, plausibility_, in);
-    in.stream_conflict = conflict_recent(arrival_us);
+    in.stream_conflict = in.stream_conflict || conflict_recent(arrival_us);  // the drive's DRIVE_CONFLICT, or ours
     if (in.drive_timeout) ++drive_timeouts_;
     if (!in.sample_plausible) ++rejected_samples_;
     if (in.estimate != ctl::EstimateHealth::kOk) ++no_estimate_;

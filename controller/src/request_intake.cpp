@@ -22,7 +22,7 @@ RequestIntake::RequestIntake(const SystemConfig& config, const std::string& url,
     : config_(config),
       bus_(url),
       limit_(config.controller.request_rate_hz, config.controller.request_burst),
-      disarm_limit_(config.controller.request_rate_hz, config.controller.request_burst) {
+      analysis_limit_(kAnalysesPerS, kAnalysesPerS) {
   if (url.rfind("memq://", 0) == 0) {
     throw ConfigError("--lcm-url '" + url +
                       "': the controller reads requests on an LCM instance of its own, and memq:// does not "
@@ -67,8 +67,16 @@ void RequestIntake::report_drops(int64_t now_us) {
 void RequestIntake::on_request(const Request& r) {
   received_.fetch_add(1, std::memory_order_relaxed);
   const int64_t now = monotonic_us();
-  RateLimiter& bucket = r.kind == Request::KIND_DISARM ? disarm_limit_ : limit_;
-  if (!bucket.allow(now)) {
+  const int64_t owner = owner_.load(std::memory_order_relaxed);
+  if (r.kind == Request::KIND_DISARM && r.session_id != 0 && (owner == 0 || r.session_id == owner)) {
+    CheckedRequest d{};
+    d.msg = r;
+    d.refusal = Refusal::kNone;
+    // Full: 8 disarms are already pending, and the loop applies the newest of them.
+    if (!disarms_.push(d)) dropped_.fetch_add(1, std::memory_order_relaxed);
+    return;
+  }
+  if (!limit_.allow(now)) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
@@ -93,8 +101,18 @@ void RequestIntake::on_request(const Request& r) {
     } else if (const std::string why = gains_range_error(config_, g); !why.empty()) {
       c.refusal = Refusal::kBadValue;
       copy_text(c.text, why);
+    } else if (have_analysed_ && same_gains(g, analysed_)) {
+      c.stable_modes = analysed_modes_;  // the same gains again: the same verdict, no analysis
+    } else if (!analysis_limit_.allow(now)) {
+      // The stability analysis takes tens of ms of a core: its own, tighter budget.
+      c.refusal = Refusal::kRateLimited;
+      copy_text(c.text, "stability analyses are limited to " + std::to_string(kAnalysesPerS) +
+                            " per second: send these gains again later");
     } else {
       c.stable_modes = stable_modes(config_, g);
+      analysed_ = g;
+      analysed_modes_ = c.stable_modes;
+      have_analysed_ = true;
     }
   } else if (r.kind == Request::KIND_SET_FORCE_TARGET && !(std::abs(r.f_des_n) <= config_.actuator.force_limit_n)) {
     char text[200];
@@ -104,6 +122,11 @@ void RequestIntake::on_request(const Request& r) {
     copy_text(c.text, text);
   }
   if (!checked_.push(c)) dropped_.fetch_add(1, std::memory_order_relaxed);  // the loop is behind: drop
+}
+
+bool RequestIntake::same_gains(const Gains<double>& a, const Gains<double>& b) {
+  return a.robot_mass_kg == b.robot_mass_kg && a.kp_acc_kg == b.kp_acc_kg && a.ki_acc_n_s_per_m == b.ki_acc_n_s_per_m &&
+         a.kp_force == b.kp_force && a.kd_force_s == b.kd_force_s;
 }
 
 void RequestIntake::drain_outcomes() {

@@ -2,10 +2,12 @@
 #pragma once
 // CONTROLLER_REQUEST off the loop's thread (docs/SAFETY.md, "requests"). A thread of its own,
 // with an LCM instance of its own, reads every request, drops what exceeds the rate limit
-// unread (a flood then costs the loop nothing), checks values against the configuration's
+// unread (a flood then costs the loop little), checks values against the configuration's
 // ranges, runs the stability analysis of SET_GAINS, and hands the result to the loop through a
-// lock-free queue. The loop applies a request to the supervisor (cheap), publishes the status
-// and hands the outcome back; this thread logs it. The loop never blocks, locks or logs here.
+// lock-free queue. A disarm from the owner (or while nobody owns the controller) is never
+// rate-limited: it has a queue of its own, and the loop applies the newest one first. The loop
+// applies a request to the supervisor (a few comparisons), publishes the status and hands the
+// outcome back; this thread logs it. The loop neither blocks nor waits on this thread.
 
 #include <atomic>
 #include <cstdint>
@@ -52,12 +54,19 @@ class RequestIntake {
   void stop();
 
   // Loop thread:
-  [[nodiscard]] bool pop(CheckedRequest& out) { return checked_.pop(out); }
+  /// The next request: the newest pending owner's disarm first (older ones are coalesced).
+  [[nodiscard]] bool pop(CheckedRequest& out) {
+    bool any = false;
+    while (disarms_.pop(out)) any = true;
+    return any || checked_.pop(out);
+  }
   void done(const RequestOutcome& o) {
     if (!outcomes_.push(o)) outcomes_lost_.fetch_add(1, std::memory_order_relaxed);
   }
   /// The loop's mode, for the cheap refusals made here (gains while running).
   void set_running(bool running) { running_.store(running, std::memory_order_relaxed); }
+  /// The session that owns the controller (0: none), for the disarm budget.
+  void set_owner(int64_t session) { owner_.store(session, std::memory_order_relaxed); }
 
   [[nodiscard]] int64_t received() const { return received_.load(std::memory_order_relaxed); }
   [[nodiscard]] int64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
@@ -72,10 +81,18 @@ class RequestIntake {
   SystemConfig config_;
   Bus bus_;
   SpscQueue<CheckedRequest, 64> checked_;
+  SpscQueue<CheckedRequest, 8> disarms_;  ///< the owner's disarms: never rate-limited
   SpscQueue<RequestOutcome, 64> outcomes_;
+  static constexpr int kAnalysesPerS = 2;  ///< stability analyses per second (each takes tens of ms)
+  [[nodiscard]] static bool same_gains(const Gains<double>& a, const Gains<double>& b);
+
   RateLimiter limit_;
-  RateLimiter disarm_limit_;  ///< a budget of its own: a flood of other kinds cannot starve a disarm
+  RateLimiter analysis_limit_;
+  Gains<double> analysed_{};  ///< the last gains analysed, and their verdict
+  uint32_t analysed_modes_ = 0U;
+  bool have_analysed_ = false;
   std::atomic<bool> running_{false};
+  std::atomic<int64_t> owner_{0};
   std::atomic<bool> stop_{false};
   std::atomic<int64_t> received_{0};
   std::atomic<int64_t> dropped_{0};

@@ -110,9 +110,10 @@ class EstimatorNode {
     using V = lucid::StreamGuard::Verdict;
     const auto seen = stream_.observe(s.stream_id, s.seq, lucid::monotonic_us());
     if (seen == V::kInvalid || seen == V::kFutureSeq || seen == V::kForeign) return;  // counted by the guard
-    if (seen == V::kTakeover) {
-      // The followed stream fell silent and a new one began (a restarted plant-sim or bridge).
-      ++stats_.stream_restarts;
+    if (seen == V::kTakeover || seen == V::kResync) {
+      // The followed stream fell silent and a new one began (a restarted plant-sim or bridge),
+      // or it went on elsewhere: the filter starts again.
+      if (seen == V::kTakeover) ++stats_.stream_restarts;
       estimator_->restart();
       have_last_ = false;
       last_ = lucid::estimate_t{};

@@ -65,7 +65,7 @@ class PlantNode {
         truth_f_i_(kTruthRing, std::nan("")),
         stream_id_(lucid::new_random_id()),
         gate_(stream_id_, std::max<int64_t>(1, std::llround(c.actuator.command_timeout_s * c.loop.rate_hz)),
-              c.actuator.force_limit_n) {
+              std::llround(c.loop.stream_timeout_s * c.loop.rate_hz), c.actuator.force_limit_n) {
     bus_.subscribe<lucid::actuator_cmd_t>(ch.command(), [this](const lucid::actuator_cmd_t& m) { on_command(m); });
     bus_.subscribe<lucid::estimate_t>(ch.estimate(), [this](const lucid::estimate_t& m) { on_estimate(m); });
   }
@@ -254,7 +254,8 @@ class PlantNode {
     s.seq = t.seq;
     s.stream_id = stream_id_;
     s.drive = (drive_timeout_ ? lucid::sensor_sample_t::DRIVE_TIMEOUT : 0) |
-              (rejected_since_sample_ ? lucid::sensor_sample_t::DRIVE_REJECTED : 0);
+              (rejected_since_sample_ ? lucid::sensor_sample_t::DRIVE_REJECTED : 0) |
+              (gate_.conflict_recent(t.seq) ? lucid::sensor_sample_t::DRIVE_CONFLICT : 0);
     rejected_since_sample_ = false;
     lucid::plant_sim::fill_sample(m, s);
     lucid::sim_truth_t& tr = last_truth_;

@@ -73,11 +73,38 @@ TEST(StreamGuard, ASeqZeroMidRunOfTheSameStreamIsOutOfOrderNotARestart) {
   EXPECT_EQ(g.tracker().last(), 99);
 }
 
-TEST(StreamGuard, ASilentStreamResynchronisesAtAnySeq) {
+TEST(StreamGuard, ASilentStreamResynchronisesAtAnySeqWithoutARestart) {
   StreamGuard g = guard();
   ASSERT_EQ(g.observe(kA, 0, 0), V::kFirst);
-  EXPECT_EQ(g.observe(kA, 10000000, 600000), V::kTakeover);  // silent 0.6 s: wherever it is now
+  EXPECT_EQ(g.observe(kA, 10000000, 600000), V::kResync);  // silent 0.6 s: wherever it is now
   EXPECT_EQ(g.observe(kA, 10000001, 600200), V::kNext);
+  EXPECT_EQ(g.resyncs(), 1);
+  EXPECT_EQ(g.takeovers(), 0);
+}
+
+TEST(StreamGuard, OneAbsurdSeqCannotWedgeTheStream) {
+  // INT64_MAX accepted as the first sample: the real ones are "out of order" only until the
+  // absurd one is as old as the takeover time, then the stream resynchronises on them.
+  StreamGuard g = guard();
+  ASSERT_EQ(g.observe(kA, std::numeric_limits<int64_t>::max(), 0), V::kFirst);
+  EXPECT_EQ(g.observe(kA, 100, 1000), V::kOutOfOrder);
+  EXPECT_EQ(g.observe(kA, 2600, 500000), V::kResync);
+  EXPECT_EQ(g.observe(kA, 2601, 500200), V::kNext);
+}
+
+TEST(StreamGuard, ARealGapProcessedInABurstIsConfirmedByTheSeqsAfterIt) {
+  // A backlog with a kernel drop: 500 seqs missing, read microseconds apart.
+  StreamGuard g = guard();
+  for (int64_t k = 0; k <= 100; ++k) ASSERT_TRUE(StreamGuard::is_new(g.observe(kA, k, k * kTickUs)));
+  const int64_t t = 100 * kTickUs + 5;
+  EXPECT_EQ(g.observe(kA, 600, t), V::kFutureSeq);
+  EXPECT_EQ(g.observe(kA, 601, t + 1), V::kFutureSeq);
+  EXPECT_EQ(g.observe(kA, 602, t + 2), V::kGap);  // the third in a row confirms it
+  EXPECT_EQ(g.observe(kA, 603, t + 3), V::kNext);
+  EXPECT_EQ(g.tracker().lost(), 501);
+  // A lone forged jump is never confirmed by the real samples after it.
+  EXPECT_EQ(g.observe(kA, 1000603, t + 4), V::kFutureSeq);
+  EXPECT_EQ(g.observe(kA, 604, t + 200), V::kNext);
 }
 
 TEST(StreamGuard, IdZeroAndNegativeSeqsAreInvalid) {

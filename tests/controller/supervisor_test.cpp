@@ -338,17 +338,20 @@ namespace {
 
 // Issue "Fail-safe defects", point 4: SIGSTOP of the controller zeroed the drive (its watchdog),
 // and on resume the command stepped 0 -> -16.6 N, later -149.6 N, silently back in FULL.
-TEST(Supervisor, AfterTheDrivesWatchdogZeroEveryTermReentersThroughItsRampNeverWithAStep) {
+TEST(Supervisor, AfterTheDrivesWatchdogZeroEveryTermReentersThroughARampAsLongAsTheZero) {
+  // A long zero (a 0.2 s stall: 1000 samples say so) re-enters over the whole mode ramp.
   Supervisor<double> s(config(Mode::kFull));
   (void)run_ticks(s, healthy(), 3 * kRampTicks);
   ASSERT_NEAR(s.step(healthy()).command.f_r, 41.0, 1e-9);  // pushing with 41 N
   auto zeroed = healthy();
   zeroed.drive_timeout = true;  // the drive applied 0 N for want of a command
-  const auto first = s.step(zeroed);
-  EXPECT_EQ(first.mode, Mode::kFull);
-  EXPECT_TRUE(first.ramping);
-  EXPECT_LE(std::fabs(first.command.f_r), 41.0 / kRampTicks * 1.0001);  // from zero, one ramp step
-  double previous = first.command.f_r;
+  double previous = 0.0;
+  for (int k = 0; k < 1000; ++k) {
+    const auto out = s.step(zeroed);
+    EXPECT_EQ(out.mode, Mode::kFull);
+    EXPECT_LE(std::fabs(out.command.f_r), 41.0 / kRampTicks * 1.0001) << k;  // stays near zero
+    previous = out.command.f_r;
+  }
   double max_step = 0.0;
   for (int k = 0; k < 2 * kRampTicks; ++k) {
     const double f = s.step(healthy()).command.f_r;
@@ -357,9 +360,31 @@ TEST(Supervisor, AfterTheDrivesWatchdogZeroEveryTermReentersThroughItsRampNeverW
   }
   EXPECT_LE(max_step, 41.0 / kRampTicks * 1.0001);
   EXPECT_NEAR(previous, 41.0, 1e-9);
-  EXPECT_EQ(s.drive_restarts(), 1);
-  // Every sample of a long stall says so: the terms stay at zero until the drive applies again.
-  for (int k = 0; k < 100; ++k) EXPECT_LE(std::fabs(s.step(zeroed).command.f_r), 41.0 / kRampTicks * 1.0001);
+  EXPECT_EQ(s.drive_restarts(), 1000);
+}
+
+TEST(Supervisor, AfterAShortDriveZeroTheWayBackTakesAsLongAsTheZeroAtLeastTwoMilliseconds) {
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  auto zeroed = healthy();
+  zeroed.drive_timeout = true;
+  double previous = s.step(zeroed).command.f_r;  // one sample: a blip
+  constexpr int kMinTicks = 10;                  // kReentryMinS at 5 kHz
+  double max_step = 0.0;
+  int back_at = -1;
+  for (int k = 0; k < 3 * kMinTicks; ++k) {
+    const double f = s.step(healthy()).command.f_r;
+    max_step = std::max(max_step, std::fabs(f - previous));
+    if (back_at < 0 && std::fabs(f - 41.0) < 1e-9) back_at = k;
+    previous = f;
+  }
+  EXPECT_LE(max_step, 41.0 / kMinTicks * 1.0001);  // a ramp, not a step
+  EXPECT_GE(back_at, kMinTicks - 2);
+  EXPECT_LE(back_at, kMinTicks);
+  // Then requests fade at the normal rate again.
+  ASSERT_TRUE(s.request(req(RequestKind::kRun, Mode::kFF)).accepted);
+  const double before = s.step(healthy()).command.f_r;
+  EXPECT_LE(std::fabs(s.step(healthy()).command.f_r - before), 25.0 / kRampTicks * 1.0001);
 }
 
 TEST(Supervisor, AFaultAfterTheDrivesWatchdogZeroStartsItsRampAtZero) {
@@ -395,14 +420,15 @@ TEST(Supervisor, ALostSampleStreamFaultsWhenEngagedAndNotWhenDisabled) {
 }
 
 // Point 6: a second publisher is a fault when engaged and blocks arming otherwise.
-TEST(Supervisor, AStreamConflictFaultsWithARampAndBlocksArming) {
+TEST(Supervisor, AStreamConflictGivesZeroForceAtOnceAndBlocksArming) {
   Supervisor<double> s(config(Mode::kFull));
   (void)run_ticks(s, healthy(), 3 * kRampTicks);
   auto conflict = healthy();
   conflict.stream_conflict = true;
-  double first = 0.0;
-  EXPECT_LE(ticks_to_zero(s, conflict, &first), kFaultRamp + 1e-9);
-  EXPECT_GT(first, 30.0);  // ramped, not dropped
+  const auto out = s.step(conflict);
+  EXPECT_EQ(out.mode, Mode::kFault);
+  EXPECT_EQ(out.command.f_r, 0.0);  // whose was the last command? zero at once
+  EXPECT_EQ(out.transition, Reason::kStreamConflict);
   EXPECT_TRUE(s.faults() & fault::kStreamConflict);
   ASSERT_TRUE(s.request(req(RequestKind::kResetFault)).accepted);
   (void)s.step(conflict);
@@ -447,15 +473,16 @@ TEST(Supervisor, WithRecoverTicksTheForceFeedbackFadesBackInAfterAHealthyStretch
   ASSERT_TRUE(s.step(lost).degraded);
   (void)run_ticks(s, lost, 2 * kRampTicks);
   EXPECT_TRUE(run_ticks(s, healthy(), 49).degraded);
-  double previous = s.step(lost).command.f_r;  // a bad one restarts the count
-  EXPECT_TRUE(run_ticks(s, healthy(), 49).degraded);
+  (void)s.step(lost);  // a bad one restarts the count
+  EXPECT_TRUE(run_ticks(s, healthy(), 48).degraded);
+  double previous = s.step(healthy()).command.f_r;  // the 49th healthy one, still degraded
   const auto back = s.step(healthy());
   EXPECT_FALSE(back.degraded);
   EXPECT_EQ(back.mode, Mode::kFull);
   EXPECT_EQ(back.transition, Reason::kRecovered);
   EXPECT_EQ(s.recoveries(), 1);
+  double max_step = std::fabs(back.command.f_r - previous);  // the recovery tick itself too
   previous = back.command.f_r;
-  double max_step = 0.0;
   for (int k = 0; k < 2 * kRampTicks; ++k) {
     const double f = s.step(healthy()).command.f_r;
     max_step = std::max(max_step, std::fabs(f - previous));

@@ -120,6 +120,8 @@ TEST(Safety, FutureSeqCommandsAndSamplesNeverReachTheDrive) {
   EXPECT_EQ(cmds.count(ahead.seq), 0U) << "the forged sample was answered";
   const std::string plant = rig.plant_summary();
   EXPECT_GE(testing::json_number(plant, "commands_rejected"), 2.0) << plant;
+  // The drive kept applying the real commands (a latched forgery, or a wedged stream, would stop them).
+  EXPECT_GT(testing::json_number(plant, "commands_received"), 0.5 * testing::json_number(plant, "ticks")) << plant;
   EXPECT_NE(plant.find("\"future seq (answers a sample not yet published)\": 2"), std::string::npos) << plant;
   // Still running to the end (the status after the plant's end reports the lost samples).
   EXPECT_EQ(std::prev(real_end)->second.mode, actuator_cmd_t::MODE_FULL);
@@ -163,6 +165,23 @@ TEST(Safety, ARequestFloodCostsTheLoopNothingAndADisarmStillGetsThrough) {
   const auto st = w.answer(424242);
   EXPECT_TRUE(st.accepted);
   EXPECT_EQ(st.mode, actuator_cmd_t::MODE_DISABLED);
+  // Disarmed, SET_GAINS is admissible: what the rate limit admits runs the stability analysis.
+  const auto again = Clock::now();
+  const int64_t phase2 = sent + 1;
+  while (Clock::now() - again < std::chrono::milliseconds(500)) {
+    for (int i = 0; i < 40; ++i) {
+      r.session_id = 1000 + sent;
+      r.request_id = ++sent;
+      w.publish("CONTROLLER_REQUEST", r);
+    }
+    sleep_s(0.001);
+  }
+  EXPECT_TRUE(w.wait_for(
+      [&] {
+        const auto last = w.status();
+        return last.accepted && last.request_id >= phase2;  // gains analysed and taken
+      },
+      5.0));
   ASSERT_EQ(rig.plant->wait(30.0), 0) << rig.plant->output();
   rig.stop_all();
   const std::string ctl = rig.controller_summary();
@@ -280,9 +299,10 @@ TEST(Safety, AStalledControllerResumesThroughItsRampNeverWithAStep) {
   ASSERT_EQ(rig.plant->wait(30.0), 0) << rig.plant->output();
   // The drive's watchdog zeroed the force during the stall (a step down: the drive's own
   // safety). What matters is the way back up: the first force applied after the zero stretch
-  // and the largest rise of |f_r| in one tick over the next 500 ticks, next to the same figure
-  // over the 500 ticks before the stall (real time on this VM: late commands are held, then the
-  // newest applies, so the force moves by a few N per tick without any stall).
+  // and the largest rise of |f_r| in one tick over the next 500 ticks (up to the next zero: a
+  // later blip of this VM re-enters on its own, shorter ramp), next to the same figure over the
+  // 500 ticks before the stall (real time on this VM: late commands are held, then the newest
+  // applies, so the force moves by a few N per tick without any stall).
   const auto truth = w.truth();
   int64_t zero_run = 0, resume_seq = -1;
   for (const auto& [seq, t] : truth) {
@@ -294,9 +314,10 @@ TEST(Safety, AStalledControllerResumesThroughItsRampNeverWithAStep) {
     }
   }
   ASSERT_GT(resume_seq, 0) << "no zero stretch of 100 ticks after the stall";
-  const auto max_rise = [&](int64_t from, int64_t to) {
+  const auto max_rise = [&truth, resume_seq](int64_t from, int64_t to) {
     double rise = 0.0;
     for (auto it = truth.find(from); it != truth.end() && it->first < to && std::next(it) != truth.end(); ++it) {
+      if (it->first > resume_seq && std::next(it)->second.f_r_applied == 0.0) break;  // the next zero
       rise = std::max(rise, std::fabs(std::next(it)->second.f_r_applied) - std::fabs(it->second.f_r_applied));
     }
     return rise;
@@ -442,7 +463,9 @@ TEST(Safety, AbsurdEstimatesNeverDriveTheRobot) {
     e.seq = s.seq;
     e.stream_id = s.stream_id;
     e.sample_utime = s.sample_utime;
-    e.f_i = forged % 2 == 0 ? 1e4 : 1e300;
+    // Absurd values, and a plausible f_i with an absurd rate (K_df would turn it into 10^7 N).
+    e.f_i = forged % 3 == 0 ? 1e4 : (forged % 3 == 1 ? 1e300 : real.f_i);
+    e.fd_i = forged % 3 == 2 ? 1e9 : real.fd_i;
     ++forged;
     w.publish("ESTIMATE", e);
   });

@@ -74,7 +74,12 @@ struct LogReplayer::Impl {
       controller::TickInput<double> in =
           controller::tick_input(s, &estimate, 0, config.controller.max_estimate_age_ticks, use_estimate_signals, 0.0,
                                  std::max<int64_t>(0, elapsed_ticks - 1));
-      controller::add_sample_checks(s, controller::plausibility(config.controller), in);
+      const controller::Plausibility bounds = controller::plausibility(config.controller);
+      controller::add_sample_checks(s, bounds, in);
+      // The live controller refuses an implausible estimate; so does its replay.
+      if (in.estimate == controller::EstimateHealth::kOk && !controller::plausible_estimate(estimate, bounds)) {
+        in.estimate = controller::EstimateHealth::kImplausible;
+      }
       const controller::TickOutput<double> o = supervisor->step(in);
       controller::fill_command(o, s, in.estimate != controller::EstimateHealth::kOk, command);
       command.utime = timestamp_us;

@@ -65,8 +65,11 @@ class Bus {
     if (lcm_.publish(channel, &msg) != 0) ++publish_errors_;
   }
 
-  /// Waits up to timeout_us for traffic, then dispatches everything already received.
-  /// Returns the number of messages handled (0 on timeout or signal).
+  /// handle_for() dispatches at most this many messages per call.
+  static constexpr int kMaxBatch = 256;
+
+  /// Waits up to timeout_us for traffic, then dispatches what was already received (at most
+  /// kMaxBatch). Returns the number of messages handled (0 on timeout or signal).
   int handle_for(int64_t timeout_us);
 
   [[nodiscard]] int64_t publish_errors() const { return publish_errors_; }

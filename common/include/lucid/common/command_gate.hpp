@@ -8,10 +8,11 @@
 //     published (seq <= newest published): a "future" seq is forged or corrupt, never applied;
 //   - it is not older than timeout_ticks when it arrives, and newer than the one in force;
 //   - it comes from the controller the gate follows (source_id; another controller may take
-//     over only after the followed one was silent for timeout_ticks);
+//     over only after the followed one was silent for hold_ticks, the stream timeout);
 //   - f_r is finite. It is clamped to the drive's own force limit.
 // Two different commands for the same sample (a second controller, a forger racing the real
-// one) are a conflict: the drive applies zero for timeout_ticks. A command in force for
+// one) are a conflict: the drive applies zero for hold_ticks, each conflict extends that, and
+// conflict_recent() tells the drive's samples to say so (DRIVE_CONFLICT: the controller faults). A command in force for
 // timeout_ticks or more without a newer one gives zero force (the drive watchdog); after that
 // zero only a command answering a sample published since (which tells the controller that
 // the drive is at zero) is applied, so a late controller's backlog never steps the force.
@@ -45,8 +46,16 @@ class CommandGate {
     bool timeout;  ///< zero for want of a fresh command (watchdog) or after a conflict
   };
 
-  CommandGate(int64_t own_stream_id, int64_t timeout_ticks, double force_limit_n)
-      : stream_id_(own_stream_id), timeout_ticks_(timeout_ticks < 1 ? 1 : timeout_ticks), limit_n_(force_limit_n) {}
+  /// `hold_ticks` (>= timeout_ticks): how long a conflict holds zero, and how long the followed
+  /// controller must be silent before another may take over.
+  CommandGate(int64_t own_stream_id, int64_t timeout_ticks, int64_t hold_ticks, double force_limit_n)
+      : stream_id_(own_stream_id),
+        timeout_ticks_(timeout_ticks < 1 ? 1 : timeout_ticks),
+        hold_ticks_(hold_ticks < timeout_ticks_ ? timeout_ticks_ : hold_ticks),
+        limit_n_(force_limit_n) {}
+
+  /// A conflict zero is in force after sample `seq` (the drive's samples carry DRIVE_CONFLICT).
+  [[nodiscard]] bool conflict_recent(int64_t seq) const { return seq < conflict_until_seq_; }
 
   /// The drive published sample `seq` (call before commands answering it can be accepted).
   void published(int64_t seq) { newest_published_ = seq; }
@@ -114,15 +123,15 @@ class CommandGate {
     if (!std::isfinite(f_r_n)) return Verdict::kNonFinite;
     if (have_ && seq == latest_seq_) {
       if (source_id == source_id_ && same_bits(f_r_n, latest_raw_n_)) return Verdict::kDuplicate;
-      conflict_until_seq_ = newest_published_ + timeout_ticks_;
+      conflict_until_seq_ = newest_published_ + hold_ticks_;
       return source_id == source_id_ ? Verdict::kContentConflict : Verdict::kSourceConflict;
     }
     if (newest_published_ - seq >= timeout_ticks_ || (have_ && seq < latest_seq_)) return Verdict::kStale;
     if (zeroed_after_seq_ >= 0 && seq <= zeroed_after_seq_) return Verdict::kStale;  // computed before the zero
     if (source_id_ != 0 && source_id != source_id_) {
-      const bool followed_alive = have_ && newest_published_ - latest_seq_ < timeout_ticks_;
+      const bool followed_alive = have_ && newest_published_ - latest_seq_ < hold_ticks_;
       if (followed_alive) {
-        conflict_until_seq_ = newest_published_ + timeout_ticks_;
+        conflict_until_seq_ = newest_published_ + hold_ticks_;
         return Verdict::kSourceConflict;
       }
     }
@@ -137,6 +146,7 @@ class CommandGate {
 
   int64_t stream_id_;
   int64_t timeout_ticks_;
+  int64_t hold_ticks_;
   double limit_n_;
   int64_t newest_published_ = -1;
   int64_t source_id_ = 0;

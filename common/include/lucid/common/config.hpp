@@ -194,9 +194,10 @@ struct ControllerParams {
   double request_rate_hz = 20.0;   ///< sustained request rate; beyond it requests are dropped unread, Hz
   double request_burst = 10.0;     ///< requests allowed at once
   double max_estimate_n = 1000.0;  ///< plausibility: |f_i| of an estimate, N
-  double max_estimate_step_n = 50.0;          ///< plausibility: |f_i| change per tick, N
-  double max_speed_m_per_s = 10.0;            ///< plausibility: |velocity| of a sample or estimate, m/s
-  double max_acceleration_m_per_s2 = 2000.0;  ///< plausibility: |acceleration| of a sample or estimate, m/s^2
+  double max_estimate_step_n = 10.0;           ///< plausibility: |f_i| change per tick, N
+  double max_estimate_rate_n_per_s = 20000.0;  ///< plausibility: |fd_i| of an estimate, N/s
+  double max_speed_m_per_s = 10.0;             ///< plausibility: |velocity| of a sample or estimate, m/s
+  double max_acceleration_m_per_s2 = 2000.0;   ///< plausibility: |acceleration| of a sample or estimate, m/s^2
 };
 
 /// Everything, in one struct; sections map to [robot], [human], ... in the TOML file.

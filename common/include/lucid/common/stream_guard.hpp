@@ -8,8 +8,11 @@
 //   - a forward seq jump larger than the time since the last accepted sample allows (a forged
 //     or corrupted seq would otherwise make every real sample "out of order");
 //   - old and repeated seqs (out of order, duplicate).
-// A stream silent for `takeover_after_us` is dead: the next stream (or the same one at any
-// seq) is accepted as a restart. Allocation-free, no I/O, no clock of its own (time is passed
+// A refused forward jump is accepted once `confirm_ticks` consecutive seqs continue from it (a
+// real gap processed in a burst, e.g. a backlog with a kernel drop). A stream silent for
+// `takeover_after_us` is dead: another stream is accepted as a restart (kTakeover), and the same
+// stream at any other seq, older ones too, as a resynchronisation (kResync: not a restart, the
+// caller treats it as a seq gap). Allocation-free, no I/O, no clock of its own (time is passed
 // in): usable on the hot path and on the MCU.
 
 #include <cstdint>
@@ -22,6 +25,7 @@ struct StreamGuardConfig {
   double rate_hz = 5000.0;             ///< the producer's sample rate, Hz
   int64_t jump_margin_ticks = 50;      ///< forward jump always allowed on top of the elapsed time, ticks
   int64_t takeover_after_us = 500000;  ///< a stream silent this long is dead, us
+  int64_t confirm_ticks = 3;           ///< consecutive seqs that confirm a refused forward jump
 };
 
 class StreamGuard {
@@ -30,7 +34,8 @@ class StreamGuard {
     kFirst,       ///< locked onto this stream
     kNext,        ///< the next seq
     kGap,         ///< newer, some seqs never seen (counted in tracker().lost())
-    kTakeover,    ///< the locked stream was dead: locked onto this one (a restart)
+    kTakeover,    ///< the locked stream was dead: locked onto this other one (a restart)
+    kResync,      ///< the same stream after its silence, at another seq: a seq gap, not a restart
     kDuplicate,   ///< this seq again
     kOutOfOrder,  ///< older than the newest
     kFutureSeq,   ///< a forward jump the elapsed time cannot explain: refused
@@ -63,22 +68,30 @@ class StreamGuard {
       static_cast<void>(tracker_.observe(seq));
       return Verdict::kTakeover;
     }
+    if (dead && seq - 1 != tracker_.last() && seq != tracker_.last()) {  // seq >= 0: no overflow
+      // The stream was silent: resynchronise wherever it is now (older seqs too: a producer
+      // that restarted its count under the same id, or a wedge by one absurd seq).
+      ++resyncs_;
+      tracker_ = SeqTracker{};
+      static_cast<void>(tracker_.observe(seq));
+      last_accept_us_ = now_us;
+      jump_seq_ = -1;
+      return Verdict::kResync;
+    }
     if (seq > tracker_.last() && !dead) {
       const double elapsed_ticks = static_cast<double>(now_us - last_accept_us_) * 1e-6 * c_.rate_hz;
       // 1.5x the elapsed ticks: the producer's and the consumer's clocks may differ a little.
       const double allowed = static_cast<double>(c_.jump_margin_ticks) + 1.5 * (elapsed_ticks > 0 ? elapsed_ticks : 0);
       if (static_cast<double>(seq - tracker_.last()) > allowed) {
-        ++future_;
-        return Verdict::kFutureSeq;
+        // Refused, unless it continues a refused jump for confirm_ticks in a row.
+        jump_run_ = jump_seq_ >= 0 && seq - 1 == jump_seq_ ? jump_run_ + 1 : 1;
+        jump_seq_ = seq;
+        if (jump_run_ < c_.confirm_ticks) {
+          ++future_;
+          return Verdict::kFutureSeq;
+        }
+        jump_seq_ = -1;  // confirmed: a real gap (counted as lost by the tracker)
       }
-    }
-    if (seq > tracker_.last() && dead && seq != tracker_.last() + 1) {
-      // The stream was silent: resynchronise wherever it is now.
-      ++takeovers_;
-      tracker_ = SeqTracker{};
-      static_cast<void>(tracker_.observe(seq));
-      last_accept_us_ = now_us;
-      return Verdict::kTakeover;
     }
     switch (tracker_.observe(seq)) {
       case SeqTracker::Result::kDuplicate:
@@ -94,9 +107,10 @@ class StreamGuard {
     }
   }
 
-  /// kFirst, kNext, kGap and kTakeover: a new sample of the followed stream.
+  /// kFirst, kNext, kGap, kTakeover and kResync: a new sample of the followed stream.
   [[nodiscard]] static bool is_new(Verdict v) {
-    return v == Verdict::kFirst || v == Verdict::kNext || v == Verdict::kGap || v == Verdict::kTakeover;
+    return v == Verdict::kFirst || v == Verdict::kNext || v == Verdict::kGap || v == Verdict::kTakeover ||
+           v == Verdict::kResync;
   }
 
   [[nodiscard]] bool locked() const { return locked_; }
@@ -108,6 +122,7 @@ class StreamGuard {
   [[nodiscard]] int64_t future_seqs() const { return future_; }
   [[nodiscard]] int64_t invalid() const { return invalid_; }
   [[nodiscard]] int64_t takeovers() const { return takeovers_; }
+  [[nodiscard]] int64_t resyncs() const { return resyncs_; }
   /// A conflict within `window_us` before `now_us`.
   [[nodiscard]] bool conflict_recent(int64_t now_us, int64_t window_us) const {
     return last_conflict_us_ != 0 && now_us - last_conflict_us_ < window_us;
@@ -116,6 +131,7 @@ class StreamGuard {
  private:
   void lock(int64_t stream_id, int64_t now_us) {
     last_conflict_us_ = 0;  // what was a conflict before is now the stream followed
+    jump_seq_ = -1;
     locked_ = true;
     stream_id_ = stream_id;
     tracker_ = SeqTracker{};
@@ -132,6 +148,9 @@ class StreamGuard {
   int64_t future_ = 0;
   int64_t invalid_ = 0;
   int64_t takeovers_ = 0;
+  int64_t resyncs_ = 0;
+  int64_t jump_seq_ = -1;  ///< the last refused forward jump (or its continuation)
+  int64_t jump_run_ = 0;
 };
 
 }  // namespace lucid

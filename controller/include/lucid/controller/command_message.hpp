@@ -45,24 +45,22 @@ inline TickInput<double> tick_input(const lucid::sensor_sample_t& s, const lucid
 struct Plausibility {
   double max_estimate_n;             ///< |f_i|, N
   double max_estimate_step_n;        ///< |f_i| change per tick, N
+  double max_estimate_rate_n_per_s;  ///< |fd_i|, N/s
   double max_speed_m_per_s;          ///< |velocity|, m/s
   double max_acceleration_m_per_s2;  ///< |acceleration|, m/s^2
 };
 
 [[nodiscard]] inline Plausibility plausibility(const ControllerParams& c) {
-  return {c.max_estimate_n, c.max_estimate_step_n, c.max_speed_m_per_s, c.max_acceleration_m_per_s2};
+  return {c.max_estimate_n, c.max_estimate_step_n, c.max_estimate_rate_n_per_s, c.max_speed_m_per_s,
+          c.max_acceleration_m_per_s2};
 }
 
-/// The fitted velocities and accelerations of `s` are within the bounds (a NaN is left to the
-/// supervisor's own finiteness check).
+/// The velocities and accelerations of `s` are within the bounds, fitted or not (the law may
+/// use them either way; a NaN is left to the supervisor's own finiteness check).
 [[nodiscard]] inline bool plausible_sample(const lucid::sensor_sample_t& s, const Plausibility& p) {
-  const auto ok = [&](int32_t bit, double v, double bound) {
-    return (s.valid & bit) == 0 || !std::isfinite(v) || std::fabs(v) <= bound;
-  };
-  return ok(lucid::sensor_sample_t::XD_R, s.xd_r, p.max_speed_m_per_s) &&
-         ok(lucid::sensor_sample_t::XD_H, s.xd_h, p.max_speed_m_per_s) &&
-         ok(lucid::sensor_sample_t::XDD_R, s.xdd_r, p.max_acceleration_m_per_s2) &&
-         ok(lucid::sensor_sample_t::XDD_H, s.xdd_h, p.max_acceleration_m_per_s2);
+  const auto ok = [](double v, double bound) { return !std::isfinite(v) || std::fabs(v) <= bound; };
+  return ok(s.xd_r, p.max_speed_m_per_s) && ok(s.xd_h, p.max_speed_m_per_s) &&
+         ok(s.xdd_r, p.max_acceleration_m_per_s2) && ok(s.xdd_h, p.max_acceleration_m_per_s2);
 }
 
 /// The estimate's own values are possible: finite f_i, fd_i and variance, within the bounds
@@ -70,15 +68,16 @@ struct Plausibility {
 [[nodiscard]] inline bool plausible_estimate(const lucid::estimate_t& e, const Plausibility& p) {
   const auto within = [](double v, double bound) { return std::isnan(v) || std::fabs(v) <= bound; };
   return std::isfinite(e.f_i) && std::fabs(e.f_i) <= p.max_estimate_n && std::isfinite(e.fd_i) &&
-         std::isfinite(e.var_f_i) && e.var_f_i >= 0.0 && within(e.xd_r, p.max_speed_m_per_s) &&
-         within(e.xd_h, p.max_speed_m_per_s) && within(e.xdd_r, p.max_acceleration_m_per_s2) &&
-         within(e.xdd_h, p.max_acceleration_m_per_s2);
+         std::fabs(e.fd_i) <= p.max_estimate_rate_n_per_s && std::isfinite(e.var_f_i) && e.var_f_i >= 0.0 &&
+         within(e.xd_r, p.max_speed_m_per_s) && within(e.xd_h, p.max_speed_m_per_s) &&
+         within(e.xdd_r, p.max_acceleration_m_per_s2) && within(e.xdd_h, p.max_acceleration_m_per_s2);
 }
 
 /// What the sample itself says beyond its values: absurd values, and the drive's watchdog zero.
 inline void add_sample_checks(const lucid::sensor_sample_t& s, const Plausibility& p, TickInput<double>& in) {
   in.sample_plausible = plausible_sample(s, p);
   in.drive_timeout = (s.drive & lucid::sensor_sample_t::DRIVE_TIMEOUT) != 0;
+  in.stream_conflict = (s.drive & lucid::sensor_sample_t::DRIVE_CONFLICT) != 0;  // the caller may add its own
 }
 
 /// The command fields of `out` for sample `s` (utime is the caller's).

@@ -255,6 +255,9 @@ constexpr uint32_t kRamping = 16U;
 template <typename Scalar>
 class Supervisor {
  public:
+  /// The shortest way back after the drive's watchdog zero, s (10 ticks at 5 kHz).
+  static constexpr Scalar kReentryMinS = Scalar(0.002);
+
   explicit Supervisor(const SupervisorConfig<Scalar>& c)
       : c_(c),
         autostart_pending_(is_running(c.autostart)),
@@ -354,19 +357,29 @@ class Supervisor {
     const bool stale = c_.max_sample_age_s > Scalar(0) && in.sample_age_s > c_.max_sample_age_s;
     const bool gap = in.seq_gap > c_.max_seq_gap;
     if (in.drive_timeout && engaged()) {
-      // The drive applied zero: whatever comes next starts from zero, never with a step.
+      // The drive applied zero: whatever comes next starts from zero, never with a step. The
+      // way back takes as long as the zero lasted (at least kReentryMinS, at most mode_ramp_s):
+      // a 2 ms blip costs 2 ms, a 0.2 s stall the whole bumpless ramp.
       ++drive_restarts_;
+      ++zero_run_;
       w_ff_ = w_acc_ = w_force_ = held_weight_ = Scalar(0);
       f_prev_ = Scalar(0);
       fault_from_n_ = Scalar(0);
       f_des_ = Scalar(0);
+    } else if (zero_run_ > 0) {
+      const Scalar min_ticks = std::ceil(kReentryMinS / c_.dt_s - Scalar(1e-3));
+      const Scalar ramp_ticks = c_.mode_ramp_s / c_.dt_s;
+      reentry_step_ =
+          Scalar(1) / std::clamp(static_cast<Scalar>(zero_run_), std::min(min_ticks, ramp_ticks), ramp_ticks);
+      zero_run_ = 0;
     }
     if (!engaged()) {
       // nothing to stop
     } else if (nan) {
       enter_fault(fault::kNanInput, Reason::kNanInput, /*ramp=*/false);
     } else if (in.stream_conflict) {
-      enter_fault(fault::kStreamConflict, Reason::kStreamConflict, true);
+      // Whose was the last command? Not known: zero at once, like a NaN.
+      enter_fault(fault::kStreamConflict, Reason::kStreamConflict, /*ramp=*/false);
     } else if (stale) {
       enter_fault(fault::kSampleStale, Reason::kSampleStale, true);
     } else if (gap) {
@@ -506,6 +519,7 @@ class Supervisor {
   }
 
   void set_mode(Mode m, Reason why) {
+    reentry_step_ = Scalar(0);  // a requested change fades at the normal rate
     mode_ = m;
     reason_ = why;
   }
@@ -529,13 +543,14 @@ class Supervisor {
   }
 
   void advance_weights() {
-    const Scalar step = c_.dt_s / c_.mode_ramp_s;
+    const Scalar step = reentry_step_ > Scalar(0) ? reentry_step_ : c_.dt_s / c_.mode_ramp_s;
     const bool run = is_running(mode_);
     toward(w_ff_, run ? Scalar(1) : Scalar(0), step);
     toward(w_acc_, run && mode_ != Mode::kFF ? Scalar(1) : Scalar(0), step);
     toward(w_force_, mode_ == Mode::kFull ? Scalar(1) : Scalar(0), step);
     toward(held_weight_, Scalar(0), step);  // a held force-feedback part fades out
     toward(w_est_, Scalar(1), step);        // back from degraded: the estimate's signals fade in
+    if (reentry_step_ > Scalar(0) && !ramping()) reentry_step_ = Scalar(0);  // back in: normal ramps again
   }
 
   void advance_force_target() {
@@ -580,6 +595,8 @@ class Supervisor {
   int64_t healthy_ticks_ = 0;
   int64_t recoveries_ = 0;
   int64_t drive_restarts_ = 0;
+  int64_t zero_run_ = 0;             ///< consecutive samples whose drive applied zero
+  Scalar reentry_step_ = Scalar(0);  ///< > 0: the weights' step per tick on the way back from a drive zero
   Mode reported_mode_ = Mode::kDisabled;
   bool reported_degraded_ = false;
 };
