@@ -27,7 +27,7 @@ sup=$(grep '^supervisor:' "$tmp/target.cmp")
 # The supervisor ran FULL, faulted on the injected Inf at step 7000 until the requests at 7500
 # re-armed it (3 accepted): the fault lasted exactly 500 ticks.
 [[ "$sup" == *" fault 500 requests accepted 3" ]] || { echo "FAIL: supervisor did not fault and re-arm as scripted: $sup"; exit 1; }
-echo "target == host float, bit for bit: 10000 steps, $(grep checksum "$tmp/target.cmp"), $(grep rejected "$tmp/target.cmp") rejected samples, $sup"
+echo "target == host float, bit for bit: 10000 steps, $(grep checksum "$tmp/target.cmp"), $(grep rejected "$tmp/target.cmp" | sed "s/^rejected //") rejected samples, $sup"
 grep '^#' "$tmp/target.out" | sed 's/^# /target: /'
 # float vs double: max |f_i,float - f_i,double| over all steps, bound 0.05 N (float carries ~1e-5
 # relative error on A = I + O(dt); the estimate is O(30 N)).

@@ -146,7 +146,6 @@ class KalmanFilter {
 
   [[nodiscard]] const State& state() const { return x_; }
   [[nodiscard]] const Covariance& covariance() const { return p_; }
-  /// Gain of the last successful update (rows outside that update's mask are zero).
   /// True when x and P are finite and P's diagonal is non-negative and below `max_variance`.
   [[nodiscard]] bool healthy(Scalar max_variance) const {
     if (!x_.allFinite() || !p_.allFinite()) return false;
