@@ -57,6 +57,7 @@ struct LogReplayer::Impl {
     estimate_channel = options.output_prefix + options.input_prefix + "ESTIMATE";
     command_channel = options.output_prefix + options.input_prefix + "COMMAND";
     use_estimate_signals = c.controller.signal_source == "estimate";
+    bounds = controller::plausibility(c.controller);
   }
 
   /// One new sample; `timestamp_us` stamps the outputs.
@@ -74,7 +75,6 @@ struct LogReplayer::Impl {
       controller::TickInput<double> in =
           controller::tick_input(s, &estimate, 0, config.controller.max_estimate_age_ticks, use_estimate_signals, 0.0,
                                  std::max<int64_t>(0, elapsed_ticks - 1));
-      const controller::Plausibility bounds = controller::plausibility(config.controller);
       controller::add_sample_checks(s, bounds, in);
       // The live controller refuses an implausible estimate; so does its replay.
       if (in.estimate == controller::EstimateHealth::kOk && !controller::plausible_estimate(estimate, bounds)) {
@@ -102,6 +102,7 @@ struct LogReplayer::Impl {
   std::unique_ptr<controller::Supervisor<double>> supervisor;
   std::string sensor_channel, run_info_channel, estimate_channel, command_channel;
   bool use_estimate_signals = true;
+  controller::Plausibility bounds{};  ///< the live controller's plausibility bounds, once
   SeqTracker seqs;
   bool first = true;
   int64_t previous_seq = 0;
