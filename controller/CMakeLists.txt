@@ -11,7 +11,14 @@ add_library(lucid::controller_setup ALIAS lucid_controller_setup)
 target_link_libraries(lucid_controller_setup PUBLIC lucid::controller lucid::estimator lucid::common
                       PRIVATE lucid::build_flags)
 
-add_executable(lucid-controller src/controller_main.cpp src/request_intake.cpp)
+# The process as a node on the bus seam (host only: LCM types, the request thread).
 find_package(Threads REQUIRED)
-target_link_libraries(lucid-controller PRIVATE lucid::controller_setup lucid::common lucid::lcmtypes Threads::Threads
-                      lucid::build_flags)
+add_library(lucid_controller_node STATIC node/src/estimate_pairing.cpp node/src/controller_node.cpp
+                                         node/src/request_intake.cpp)
+add_library(lucid::controller_node ALIAS lucid_controller_node)
+target_include_directories(lucid_controller_node PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/node/include")
+target_link_libraries(lucid_controller_node PUBLIC lucid::controller_setup lucid::common lucid::lcmtypes
+                      Threads::Threads PRIVATE lucid::build_flags)
+
+add_executable(lucid-controller src/controller_main.cpp)
+target_link_libraries(lucid-controller PRIVATE lucid::controller_node lucid::build_flags)

@@ -11,5 +11,12 @@ add_library(lucid_estimator_setup STATIC src/bench_setup.cpp src/agnostic_setup.
 add_library(lucid::estimator_setup ALIAS lucid_estimator_setup)
 target_link_libraries(lucid_estimator_setup PUBLIC lucid::estimator lucid::common PRIVATE lucid::build_flags)
 
+# The process as a node on the bus seam (host only: LCM types), shared with lucid replay.
+add_library(lucid_estimator_node STATIC node/src/estimate_stream.cpp node/src/estimator_node.cpp)
+add_library(lucid::estimator_node ALIAS lucid_estimator_node)
+target_include_directories(lucid_estimator_node PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/node/include")
+target_link_libraries(lucid_estimator_node PUBLIC lucid::estimator_setup lucid::common lucid::lcmtypes
+                      PRIVATE lucid::build_flags)
+
 add_executable(lucid-estimator src/estimator_main.cpp)
-target_link_libraries(lucid-estimator PRIVATE lucid::estimator_setup lucid::lcmtypes lucid::build_flags)
+target_link_libraries(lucid-estimator PRIVATE lucid::estimator_node lucid::build_flags)

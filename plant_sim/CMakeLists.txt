@@ -9,5 +9,12 @@ add_library(lucid_plant_sim_setup STATIC src/sim_setup.cpp)
 add_library(lucid::plant_sim_setup ALIAS lucid_plant_sim_setup)
 target_link_libraries(lucid_plant_sim_setup PUBLIC lucid::plant_sim lucid::common PRIVATE lucid::build_flags)
 
+# The process as a node on the bus seam (host only: LCM types).
+add_library(lucid_plant_sim_node STATIC node/src/plant_node.cpp)
+add_library(lucid::plant_sim_node ALIAS lucid_plant_sim_node)
+target_include_directories(lucid_plant_sim_node PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/node/include")
+target_link_libraries(lucid_plant_sim_node PUBLIC lucid::plant_sim_setup lucid::common lucid::lcmtypes
+                      PRIVATE lucid::build_flags)
+
 add_executable(lucid-plant-sim src/plant_sim_main.cpp)
-target_link_libraries(lucid-plant-sim PRIVATE lucid::plant_sim_setup lucid::lcmtypes lucid::build_flags)
+target_link_libraries(lucid-plant-sim PRIVATE lucid::plant_sim_node lucid::build_flags)

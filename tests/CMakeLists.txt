@@ -15,7 +15,8 @@ endfunction()
 lucid_gtest(common_test
   SOURCES common/config_test.cpp common/seq_tracker_test.cpp common/histogram_test.cpp common/file_io_test.cpp
           common/stream_guard_test.cpp common/command_gate_test.cpp common/rate_limiter_test.cpp
-  LIBS lucid::common
+          common/fake_bus_test.cpp common/lockstep_test.cpp
+  LIBS lucid::common lucid::lcmtypes
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 lucid_gtest(estimator_test
@@ -28,7 +29,7 @@ lucid_gtest(estimator_test
 if(NOT LUCID_SANITIZE)
   lucid_gtest(no_allocation_test
     SOURCES estimator/no_allocation_test.cpp
-    LIBS lucid::estimator_setup lucid::plant_sim_setup lucid::controller)
+    LIBS lucid::estimator_node lucid::controller_node lucid::plant_sim_setup lucid::controller)
 endif()
 
 lucid_gtest(plant_sim_test
@@ -39,6 +40,12 @@ lucid_gtest(controller_test
   SOURCES controller/control_law_test.cpp controller/supervisor_test.cpp controller/stability_test.cpp
           controller/setup_test.cpp
   LIBS lucid::controller_setup lucid::plant_sim_setup)
+
+# The process nodes on an in-memory bus: no UDP, no processes, a fake clock.
+lucid_gtest(node_test
+  SOURCES estimator/node/estimate_stream_test.cpp controller/node/estimate_pairing_test.cpp
+          controller/node/controller_node_test.cpp plant_sim/node/plant_node_test.cpp
+  LIBS lucid::estimator_node lucid::controller_node lucid::plant_sim_node lucid::closed_loop)
 
 lucid_gtest(closed_loop_test
   SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp tools/sensitivity_test.cpp

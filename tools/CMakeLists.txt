@@ -50,7 +50,7 @@ add_library(lucid_replay STATIC src/replay.cpp)
 add_library(lucid::replay ALIAS lucid_replay)
 target_link_libraries(lucid_replay
   PUBLIC lucid::csv
-  PRIVATE lucid::estimator_setup lucid::controller_setup lucid::lcmtypes lucid::build_flags)
+  PRIVATE lucid::estimator_node lucid::controller_setup lucid::lcmtypes lucid::build_flags)
 
 add_executable(lucid src/lucid_main.cpp src/calibrate_cmd.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
                      src/replay_cmd.cpp src/metrics_cmd.cpp src/plot_cmd.cpp src/sweep_cmd.cpp)

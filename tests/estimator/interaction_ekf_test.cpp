@@ -110,7 +110,9 @@ TEST(InteractionEkf, WithNothingAdaptingItIsTheLinearFilter) {
   c.estimator.human_model_std_n = 1e6;  // the model row carries no weight: the plain linear filter
   const auto e = run(SystemConfig{}, c, 6.0);
   EXPECT_LT(e.ekf_rmse, 0.2);
-  EXPECT_NEAR(e.ekf_rmse, e.linear_rmse, 0.02 + 0.05 * e.linear_rmse);
+  // "Equals the linear filter's" (README, design.md): to the 4 printed digits, 0.05 %.
+  std::printf("  EKF - linear RMSE: %.3g N\n", e.ekf_rmse - e.linear_rmse);
+  EXPECT_NEAR(e.ekf_rmse, e.linear_rmse, 5e-4 * e.linear_rmse);
 }
 
 TEST(InteractionEkf, AdaptiveRecoversAStiffnessTwiceTheNominal) {

@@ -3,6 +3,13 @@
 // malloc is interposed for this test binary and counted while the hot path runs.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <lucid/sensor_sample_t.hpp>
+
+#include "lucid/controller/node/estimate_pairing.hpp"
+#include "lucid/estimator/node/estimate_stream.hpp"
+#include "lucid/plant_sim/sample_message.hpp"
+
 #include <cstdlib>
 
 #include "lucid/controller/control_law.hpp"
@@ -85,6 +92,42 @@ TEST(NoAllocation, HotPathsDoNotAllocate) {
   }
   g_counting = false;
   EXPECT_EQ(g_allocations, 0);
+}
+
+TEST(NoAllocation, EveryEstimatorModelAndTheNodeHotPathsDoNotAllocate) {
+  // Each model through the estimator node's per-sample path (EstimateStream: stream guard,
+  // filter step, message fill), and the controller's pairing of samples with estimates. Built
+  // before counting (the rings are allocated once); only the per-sample work is counted.
+  for (const char* model :
+       {"bench_random_walk", "agnostic", "bench_human_model", "adaptive", "nonlinear", "robot_force"}) {
+    SystemConfig c;
+    c.estimator.model = model;
+    plant_sim::Simulation sim(plant_sim::simulation_params(c));
+    estimator::EstimateStream stream(c, 7);
+    controller::EstimatePairing pairing({1000, 100000, 50, controller::plausibility(c.controller)});
+    g_allocations = 0;
+    g_counting = true;
+    for (int k = 0; k < 2000; ++k) {
+      sensor_sample_t s{};
+      plant_sim::fill_sample(sim.measure(), s);
+      s.seq = k;
+      s.stream_id = 3;
+      s.sample_utime = 1000000 + k * 200;
+      const int64_t now_us = s.sample_utime;
+      if (stream.on_sample(s, now_us, now_us) != estimator::EstimateStream::Action::kNew) ++g_allocations;
+      pairing.on_new_sample(s, now_us, now_us, 0);
+      (void)pairing.on_estimate(stream.estimate(), 3, k, now_us);
+      controller::EstimatePairing::Due due{};
+      while (pairing.pop_due(due)) {
+        bool mismatch = false;
+        (void)pairing.estimate_for(pairing.sample(due.seq).sample, mismatch);
+      }
+      sim.advance(std::sin(1e-3 * k));
+    }
+    g_counting = false;
+    EXPECT_EQ(g_allocations, 0) << model;
+    EXPECT_EQ(stream.stats().estimates, 2000) << model;
+  }
 }
 
 }  // namespace

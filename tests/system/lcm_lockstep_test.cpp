@@ -72,7 +72,7 @@ TEST(LcmLockstep, ThreeProcessesCloseTheLoopTransparentlyAndLoseNothing) {
   }
   const double ratio =
       testing::json_number(full.summary, "rms_f_i_n") / testing::json_number(passive.summary, "rms_f_i_n");
-  EXPECT_LT(ratio, 0.1);                                                  // issue bound; nominal is ~0.02 (README)
+  EXPECT_LT(ratio, 0.006);  // 0.0037 in the README's lockstep demo; a regression shows here
   EXPECT_LT(testing::json_number(full.summary, "estimate_rmse_n"), 0.2);  // documented bound
 
   // Same numbers as the in-process loop: the LCM layer changes nothing.

@@ -11,12 +11,15 @@
 #include <filesystem>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
+#include <lucid/actuator_cmd_t.hpp>
+#include <lucid/estimate_t.hpp>
 #include <map>
 #include <mutex>
 #include <thread>
 
 #include "lucid/common/bus.hpp"
 #include "lucid/tools/decoded_log.hpp"
+#include "lucid/tools/lcm_log.hpp"
 #include "testing/process.hpp"
 
 namespace lucid {
@@ -34,6 +37,32 @@ std::map<int64_t, double> by_seq(const std::string& log, const std::string& chan
       out.emplace(static_cast<int64_t>(tools::field_value(e, "seq")), tools::field_value(e, field));
   }
   return out;
+}
+
+/// Every message of type Msg on `channel`, by seq (the first of a seq: lockstep retries repeat it).
+template <class Msg>
+std::map<int64_t, Msg> typed_by_seq(const std::string& log, const std::string& channel) {
+  tools::LogReader r(log);
+  tools::LogEvent ev;
+  std::map<int64_t, Msg> out;
+  while (r.next(ev)) {
+    Msg m{};
+    if (ev.channel == channel && m.decode(ev.bytes, 0, static_cast<int>(ev.size)) == static_cast<int>(ev.size)) {
+      out.emplace(m.seq, m);
+    }
+  }
+  return out;
+}
+
+/// The encoded bytes of `m` with the fields that name the publisher, not the result (its
+/// clock and its id), set to `like`'s.
+template <class Msg>
+std::vector<uint8_t> result_bytes(Msg m, const Msg& like) {
+  m.utime = like.utime;
+  m.source_id = like.source_id;
+  std::vector<uint8_t> b(static_cast<std::size_t>(m.getEncodedSize()));
+  (void)m.encode(b.data(), 0, static_cast<int>(b.size()));
+  return b;
 }
 
 /// A recorded 1 s lockstep run per test. ctest runs every test in its own process, in
@@ -93,15 +122,20 @@ TEST_F(RecordReplay, ReplayWithTheRecordedConfigurationReproducesEveryEstimateAn
   ChildProcess p(LUCID_EXE, {"replay", log_, "--controller", "-o", out}, dir_ + "/replay.out");
   ASSERT_EQ(p.wait(60.0), 0) << p.output();
   EXPECT_NE(p.output().find("configuration from the log's RUN_INFO"), std::string::npos) << p.output();
-  const auto est = by_seq(out, "ESTIMATE", "f_i");
-  const auto rep = by_seq(out, "REPLAY_ESTIMATE", "f_i");
+  // Every field of every estimate and command, bit for bit (status bits, flags, the filter
+  // state and covariance, the stream identity), except who published it and when.
+  const auto est = typed_by_seq<estimate_t>(out, "ESTIMATE");
+  const auto rep = typed_by_seq<estimate_t>(out, "REPLAY_ESTIMATE");
   ASSERT_EQ(rep.size(), 5000U);
   ASSERT_EQ(est.size(), 5000U);
-  for (const auto& [seq, f] : rep) ASSERT_EQ(f, est.at(seq)) << "seq " << seq;  // bit for bit
-  const auto cmd = by_seq(out, "COMMAND", "f_r");
-  const auto rcmd = by_seq(out, "REPLAY_COMMAND", "f_r");
+  for (const auto& [seq, e] : rep)
+    ASSERT_EQ(result_bytes(e, est.at(seq)), result_bytes(est.at(seq), est.at(seq))) << seq;
+  const auto cmd = typed_by_seq<actuator_cmd_t>(out, "COMMAND");
+  const auto rcmd = typed_by_seq<actuator_cmd_t>(out, "REPLAY_COMMAND");
   ASSERT_EQ(rcmd.size(), 5000U);
-  for (const auto& [seq, f] : rcmd) ASSERT_EQ(f, cmd.at(seq)) << "seq " << seq;
+  for (const auto& [seq, c] : rcmd)
+    ASSERT_EQ(result_bytes(c, cmd.at(seq)), result_bytes(cmd.at(seq), cmd.at(seq))) << seq;
+  const auto rep_f_i = by_seq(out, "REPLAY_ESTIMATE", "f_i");
   // --new-only: the same new estimates, the recorded run record, and no copy of the input.
   const std::string slim = dir_ + "/new_only.lcmlog";
   ChildProcess only(LUCID_EXE, {"replay", log_, "--new-only", "-o", slim}, dir_ + "/replay_new_only.out");
@@ -119,7 +153,7 @@ TEST_F(RecordReplay, ReplayWithTheRecordedConfigurationReproducesEveryEstimateAn
   EXPECT_EQ(channel_counts(slim),
             (std::map<std::string, int>{
                 {"RUN_INFO", recorded_run_infos}, {"REPLAY_RUN_INFO", 1}, {"REPLAY_ESTIMATE", 5000}}));
-  EXPECT_EQ(by_seq(slim, "REPLAY_ESTIMATE", "f_i"), rep);
+  EXPECT_EQ(by_seq(slim, "REPLAY_ESTIMATE", "f_i"), rep_f_i);
   EXPECT_LT(std::filesystem::file_size(slim), std::filesystem::file_size(out) / 3);
   // Without the recorded configuration (bench.toml's 50 N/sqrt(s)) the estimates differ.
   const std::string out1 = dir_ + "/ignored.lcmlog";
@@ -127,7 +161,7 @@ TEST_F(RecordReplay, ReplayWithTheRecordedConfigurationReproducesEveryEstimateAn
   ASSERT_EQ(i.wait(60.0), 0) << i.output();
   const auto ign = by_seq(out1, "REPLAY_ESTIMATE", "f_i");
   ASSERT_EQ(ign.size(), 5000U);
-  EXPECT_NE(ign.at(4000), est.at(4000));
+  EXPECT_NE(ign.at(4000), est.at(4000).f_i);
   // Another model over the same samples: a different, still sane estimate.
   const std::string out2 = dir_ + "/adaptive.lcmlog";
   ChildProcess q(LUCID_EXE, {"replay", log_, "--estimator.model", "adaptive", "-o", out2}, dir_ + "/replay2.out");
@@ -140,7 +174,7 @@ TEST_F(RecordReplay, ReplayWithTheRecordedConfigurationReproducesEveryEstimateAn
   int n = 0;
   for (const auto& [seq, f] : ada) {
     if (seq < 2500) continue;  // after its convergence
-    sum_sq += (f - est.at(seq)) * (f - est.at(seq));
+    sum_sq += (f - est.at(seq).f_i) * (f - est.at(seq).f_i);
     ++n;
   }
   const double rms = std::sqrt(sum_sq / n);

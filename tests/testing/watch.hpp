@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <lcm/lcm-cpp.hpp>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/controller_status_t.hpp>
 #include <lucid/estimate_t.hpp>
@@ -131,7 +132,7 @@ class Watch {
   }
 
  private:
-  Bus bus_;
+  LcmBus bus_;
   lcm::LCM raw_;
   std::mutex mutex_;
   int64_t stream_id_ = 0;

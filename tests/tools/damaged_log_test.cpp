@@ -66,6 +66,7 @@ const CleanLog& clean_log() {
         sensor_sample_t s{};
         s.utime = s.sample_utime = 1000000 + k * 200;
         s.seq = k;
+        s.stream_id = 1;  // every producer names its stream: the replay, like the estimator, refuses id 0
         plant_sim::fill_sample(m, s);
         testing::write_event(out, "SENSOR", s, s.utime);
         sim_truth_t tr{};

@@ -103,6 +103,7 @@ std::string write_known_log(const std::string& path) {
     const int64_t ts = 1'000'000 + 200LL * k;
     sensor_sample_t s{};
     s.seq = k;
+    s.stream_id = 1;  // every producer names its stream: the replay, like the estimator, refuses id 0
     s.valid = 0x7f;
     put(w, ts, "SENSOR", s);
     sim_truth_t t{};

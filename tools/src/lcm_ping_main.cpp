@@ -24,14 +24,14 @@ int main(int argc, char** argv) {
     lucid::parse_command_line(app, argc, argv);
 
     std::atomic<bool> stop{false};
-    lucid::Bus echo_bus(url);
+    lucid::LcmBus echo_bus(url);
     echo_bus.subscribe<lucid::sensor_sample_t>(
         "LUCID_PING", [&](const lucid::sensor_sample_t& m) { echo_bus.publish("LUCID_PONG", m); });
     std::thread echo([&] {
       while (!stop) echo_bus.handle_for(10000);
     });
 
-    lucid::Bus bus(url);
+    lucid::LcmBus bus(url);
     lucid::MicrosHistogram rtt(100000);
     int64_t received_seq = -1;
     int64_t lost = 0;

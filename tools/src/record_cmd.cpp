@@ -98,7 +98,7 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
   const auto logger_alive = [pid](int& status) { return waitpid(pid, &status, WNOHANG) == 0; };
   int status = 0;
   // Republish the record until the logger's copy is in the file (it flushes every 100 ms).
-  Bus bus(url);
+  LcmBus bus(url);
   const auto started = std::chrono::steady_clock::now();
   bool listening = false;
   while (!listening && !stop_requested()) {

@@ -8,10 +8,10 @@
 #include <lucid/sensor_sample_t.hpp>
 
 #include "lucid/common/seq_tracker.hpp"
+#include "lucid/common/stream_guard.hpp"
 #include "lucid/controller/command_message.hpp"
 #include "lucid/controller/setup.hpp"
-#include "lucid/estimator/any_estimator.hpp"
-#include "lucid/estimator/estimate_message.hpp"
+#include "lucid/estimator/node/estimate_stream.hpp"
 
 namespace lucid::tools {
 
@@ -45,8 +45,10 @@ double& sample_field(sensor_sample_t& s, std::size_t i) {
 }  // namespace
 
 struct LogReplayer::Impl {
-  Impl(const SystemConfig& c, ReplayOptions o) : config(c), options(std::move(o)) {
-    estimator = estimator::make_estimator(c);
+  /// The replay's estimates carry this as source_id (it answers the recorded stream).
+  static constexpr int64_t kReplaySourceId = 1;
+
+  Impl(const SystemConfig& c, ReplayOptions o) : config(c), options(std::move(o)), estimates(c, kReplaySourceId) {
     if (options.controller) {
       SystemConfig autostart = c;  // a replay, like a simulation, runs in controller.mode by itself
       autostart.controller.autostart = true;
@@ -60,15 +62,10 @@ struct LogReplayer::Impl {
     bounds = controller::plausibility(c.controller);
   }
 
-  /// One new sample; `timestamp_us` stamps the outputs.
-  void sample(const sensor_sample_t& s, int64_t elapsed_ticks, int64_t timestamp_us, const EventSink& sink) {
-    estimator::AnyOutput out{};
-    estimator->step(estimator::core_sample(s), elapsed_ticks, out);
-    estimate.utime = timestamp_us;
-    estimate.sample_utime = s.sample_utime;
-    estimate.seq = s.seq;
-    estimate.stream_id = s.stream_id;
-    estimator::fill_estimate(out, estimate);
+  /// The estimate (already made by `estimates`) of a new sample, then the controller's
+  /// answer; `timestamp_us` stamps the outputs.
+  void emit(const sensor_sample_t& s, int64_t elapsed_ticks, int64_t timestamp_us, const EventSink& sink) {
+    const estimate_t& estimate = estimates.estimate();
     ++stats.samples;
     if (sink) encode_to(sink, timestamp_us, estimate_channel, estimate);
     if (supervisor) {
@@ -83,6 +80,8 @@ struct LogReplayer::Impl {
       const controller::TickOutput<double> o = supervisor->step(in);
       controller::fill_command(o, s, in.estimate != controller::EstimateHealth::kOk, command);
       command.utime = timestamp_us;
+      command.stream_id = s.stream_id;
+      command.source_id = kReplaySourceId;
       ++stats.commands;
       if (sink) encode_to(sink, timestamp_us, command_channel, command);
     }
@@ -98,16 +97,13 @@ struct LogReplayer::Impl {
 
   SystemConfig config;
   ReplayOptions options;
-  std::unique_ptr<estimator::AnyEstimator> estimator;
+  estimator::EstimateStream estimates;  ///< the same per-sample rules as lucid-estimator
   std::unique_ptr<controller::Supervisor<double>> supervisor;
   std::string sensor_channel, run_info_channel, estimate_channel, command_channel;
   bool use_estimate_signals = true;
   controller::Plausibility bounds{};  ///< the live controller's plausibility bounds, once
-  SeqTracker seqs;
-  bool first = true;
-  int64_t previous_seq = 0;
+  SeqTracker seqs;                    ///< decode_only: the seqs seen
   ReplayStats stats;
-  estimate_t estimate{};
   actuator_cmd_t command{};
   std::vector<uint8_t> buffer;
 };
@@ -116,7 +112,17 @@ LogReplayer::LogReplayer(const SystemConfig& config, ReplayOptions options)
     : impl_(std::make_unique<Impl>(config, std::move(options))) {}
 LogReplayer::~LogReplayer() = default;
 
-const ReplayStats& LogReplayer::stats() const { return impl_->stats; }
+const ReplayStats& LogReplayer::stats() const {
+  Impl& m = *impl_;
+  if (!m.options.decode_only) {
+    const StreamGuard& g = m.estimates.stream();
+    m.stats.duplicates = g.tracker().duplicates();
+    m.stats.out_of_order = g.tracker().out_of_order();
+    m.stats.lost = g.tracker().lost();
+    m.stats.refused = m.estimates.refused_total();
+  }
+  return m.stats;
+}
 
 void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
   Impl& m = *impl_;
@@ -132,24 +138,23 @@ void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
     }
     return;
   }
-  const SeqTracker::Result r = m.seqs.observe(s.seq);
-  if (r == SeqTracker::Result::kDuplicate) {
-    ++m.stats.duplicates;
-    return;
-  }
-  if (r == SeqTracker::Result::kOutOfOrder) {
-    ++m.stats.out_of_order;
-    return;
-  }
-  const int64_t elapsed = m.first ? 1 : s.seq - m.previous_seq;
-  m.first = false;
-  m.previous_seq = s.seq;
-  m.stats.lost = m.seqs.lost();
   if (m.options.decode_only) {
-    ++m.stats.samples;
+    const SeqTracker::Result r = m.seqs.observe(s.seq);
+    if (r == SeqTracker::Result::kDuplicate) ++m.stats.duplicates;
+    if (r == SeqTracker::Result::kOutOfOrder) ++m.stats.out_of_order;
+    if (r == SeqTracker::Result::kFirst || r == SeqTracker::Result::kNext || r == SeqTracker::Result::kGap) {
+      ++m.stats.samples;
+    }
+    m.stats.lost = m.seqs.lost();
     return;
   }
-  m.sample(s, elapsed, ev.timestamp_us, sink);
+  // The log's timestamps are the clock, as the live estimator's receive times were. A repeated
+  // sample is answered again live; the replay has that answer already and emits nothing.
+  const int64_t lost_before = m.estimates.stream().tracker().lost();
+  if (m.estimates.on_sample(s, ev.timestamp_us, ev.timestamp_us) != estimator::EstimateStream::Action::kNew) return;
+  // Ticks since the previous sample, as the live controller counts them (its seq gap + 1).
+  const int64_t elapsed = 1 + std::max<int64_t>(0, m.estimates.stream().tracker().lost() - lost_before);
+  m.emit(s, elapsed, ev.timestamp_us, sink);
 }
 
 CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const std::string& origin,
@@ -200,15 +205,7 @@ CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const s
   o.controller = controller;
   o.copy_input = false;
   LogReplayer::Impl m(c, o);
-  estimate_t last{};
-  actuator_cmd_t last_cmd{};
-  const EventSink keep = [&](int64_t, const std::string& channel, const uint8_t* data, std::size_t size) {
-    if (channel == m.estimate_channel) {
-      (void)last.decode(data, 0, static_cast<int>(size));
-    } else {
-      (void)last_cmd.decode(data, 0, static_cast<int>(size));
-    }
-  };
+  const EventSink none;  // the row's outputs are read from the replayer directly
   for (std::size_t k = 0; k < in.rows(); ++k) {
     sensor_sample_t s{};
     s.seq = static_cast<int64_t>(k);
@@ -221,7 +218,9 @@ CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const s
     s.fresh =
         fresh_col >= 0 ? static_cast<int32_t>(in.data[static_cast<std::size_t>(fresh_col)][k]) & s.valid : s.valid;
     const int64_t elapsed = k == 0 ? 1 : std::max<int64_t>(1, std::llround((time[k] - time[k - 1]) / dt));
-    m.sample(s, elapsed, s.sample_utime, keep);
+    const estimate_t& last = m.estimates.step(s, elapsed, s.sample_utime);
+    m.emit(s, elapsed, s.sample_utime, none);
+    const actuator_cmd_t& last_cmd = m.command;
     const bool ok = (last.status & estimate_t::STATUS_NOT_INITIALISED) == 0;
     out.data[first_added][k] = ok ? last.f_i : std::nan("");
     out.data[first_added + 1][k] = ok ? last.var_f_i : std::nan("");

@@ -178,12 +178,12 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config_r
               has_record ? "the log's RUN_INFO" : "config files (no run record)", config.estimator.model.c_str(),
               a.controller ? (", controller " + config.controller.mode).c_str() : "");
   std::printf(
-      "lucid replay: %lld events, %lld samples (%lld lost, %lld duplicates, %lld out of order, %lld undecodable), "
-      "%lld commands in %.3f s: %.0f samples/s\n",
+      "lucid replay: %lld events, %lld samples (%lld lost, %lld duplicates, %lld out of order, %lld undecodable, "
+      "%lld refused), %lld commands in %.3f s: %.0f samples/s\n",
       static_cast<long long>(st.events), static_cast<long long>(st.samples), static_cast<long long>(st.lost),
       static_cast<long long>(st.duplicates), static_cast<long long>(st.out_of_order),
-      static_cast<long long>(st.undecodable), static_cast<long long>(st.commands), seconds,
-      static_cast<double>(st.samples) / std::max(seconds, 1e-9));
+      static_cast<long long>(st.undecodable), static_cast<long long>(st.refused), static_cast<long long>(st.commands),
+      seconds, static_cast<double>(st.samples) / std::max(seconds, 1e-9));
   if (writer)
     std::printf("lucid replay: wrote %s (%lld events)\n", out_path.c_str(), static_cast<long long>(writer->events()));
   if (pub) {

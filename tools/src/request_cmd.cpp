@@ -96,7 +96,7 @@ int run_request(RequestOptions& o) {
   if (!o.value.empty() && a != "run" && a != "force") {
     throw ConfigError("request " + a + ": takes no value, got '" + o.value + "'");
   }
-  Bus bus(o.common.lcm_url);
+  LcmBus bus(o.common.lcm_url);
   const Channels channels{o.common.channel_prefix};
   bool answered = false;
   controller_status_t answer{};

@@ -1,15 +1,16 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// LCM plumbing shared by every lucid process: channel names with a prefix, sized subscription
-// queues and receive buffers (LCM 1.3.1 silently drops beyond 30 queued messages otherwise),
-// std::function subscriptions (1.3.1 has no lambda subscribe), and waiting with microsecond
-// resolution. Handlers never let an exception escape into LCM. Messages are decoded here, not
-// by LCM's typed handlers (which print "error -1 decoding ...!!!" per bad message): a message
-// that does not decode is counted per bus, and the process reports the count at a bounded rate
-// (take_decode_errors()).
+// The bus seam every lucid node talks through (as Drake's DrakeLcmInterface): typed publish and
+// subscribe, waiting, and time. `LcmBus` is LCM (UDP multicast, so every process stays
+// network-transparent); `FakeBus` (fake_bus.hpp) is an in-memory bus with a fake clock, for
+// node tests without UDP and without processes.
+//
+// Messages are encoded and decoded here, not by LCM's typed handlers (which print
+// "error -1 decoding ...!!!" per bad message and allocate per publish): a message that does not
+// decode is counted, and the process reports the counts at a bounded rate (report_errors()).
+// Handlers never let an exception escape into the bus. A Bus is used from one thread.
 
-#include <lcm/lcm-cpp.hpp>
-
+#include <cstddef>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -42,35 +43,62 @@ struct Channels {
 
 class Bus {
  public:
-  /// Queue depth for every subscription: 20 s of a 5 kHz channel. A stalled reader loses
-  /// messages only beyond this, and its sequence tracking reports the loss.
-  static constexpr int kQueueCapacity = 100000;
-
-  /// Throws lucid::ConfigError when LCM cannot be initialised with `url`.
-  explicit Bus(const std::string& url);
-  Bus(const Bus&) = delete;
-  Bus& operator=(const Bus&) = delete;
-  ~Bus();
-
-  template <class Msg>
-  void subscribe(const std::string& channel, std::function<void(const Msg&)> handler) {
-    auto holder = std::make_unique<Holder<Msg>>(std::move(handler), &handler_errors_, &decode_errors_);
-    lcm::Subscription* sub = lcm_.subscribe(channel, &Holder<Msg>::handle, holder.get());
-    sub->setQueueCapacity(kQueueCapacity);
-    holders_.push_back(std::move(holder));
-  }
-
-  template <class Msg>
-  void publish(const std::string& channel, const Msg& msg) {
-    if (lcm_.publish(channel, &msg) != 0) ++publish_errors_;
-  }
+  /// Raw bytes of one message as received.
+  using RawHandler = std::function<void(const uint8_t* data, std::size_t size)>;
 
   /// handle_for() dispatches at most this many messages per call.
   static constexpr int kMaxBatch = 256;
 
+  Bus() = default;
+  Bus(const Bus&) = delete;
+  Bus& operator=(const Bus&) = delete;
+  virtual ~Bus();
+
+  /// Calls `handler` with every message on `channel` that decodes as `Msg`. The message is
+  /// decoded in place into one object per subscription: the fixed-size 5 kHz types cost no
+  /// allocation per message.
+  template <class Msg>
+  void subscribe(const std::string& channel, std::function<void(const Msg&)> handler) {
+    auto holder = std::make_unique<Holder<Msg>>(std::move(handler));
+    Holder<Msg>* h = holder.get();
+    holders_.push_back(std::move(holder));
+    subscribe_raw(channel, [this, h](const uint8_t* data, std::size_t size) {
+      try {
+        const auto n = static_cast<int>(size);
+        if (h->msg.decode(data, 0, n) != n) {
+          ++decode_errors_;
+          return;
+        }
+        h->fn(h->msg);
+      } catch (...) {
+        ++handler_errors_;  // never let an exception unwind through the bus's dispatch
+      }
+    });
+  }
+
+  /// Encodes into a buffer this bus keeps (no allocation once it has grown) and sends.
+  template <class Msg>
+  void publish(const std::string& channel, const Msg& msg) {
+    const int size = msg.getEncodedSize();
+    if (size < 0) {
+      ++publish_errors_;
+      return;
+    }
+    if (buffer_.size() < static_cast<std::size_t>(size)) buffer_.resize(static_cast<std::size_t>(size));
+    if (msg.encode(buffer_.data(), 0, size) != size ||
+        publish_raw(channel, buffer_.data(), static_cast<std::size_t>(size)) != 0) {
+      ++publish_errors_;
+    }
+  }
+
   /// Waits up to timeout_us for traffic, then dispatches what was already received (at most
   /// kMaxBatch). Returns the number of messages handled (0 on timeout or signal).
-  int handle_for(int64_t timeout_us);
+  virtual int handle_for(int64_t timeout_us) = 0;
+  /// This bus's monotonic clock in microseconds: nodes take their time from here.
+  [[nodiscard]] virtual int64_t now_us() const = 0;
+  /// This bus's wall clock in microseconds since the Unix epoch (message utime stamps).
+  [[nodiscard]] virtual int64_t wall_us() const = 0;
+  [[nodiscard]] virtual const std::string& url() const = 0;
 
   [[nodiscard]] int64_t publish_errors() const { return publish_errors_; }
   [[nodiscard]] int64_t handler_errors() const { return handler_errors_; }
@@ -80,7 +108,11 @@ class Bus {
   /// Logs one warning with the decode and handler errors since the last report, at most once
   /// per `min_interval_us`. Call from the process loop (not per message).
   void report_errors(int64_t now_us, int64_t min_interval_us = 1000000);
-  [[nodiscard]] const std::string& url() const { return url_; }
+
+ protected:
+  virtual void subscribe_raw(const std::string& channel, RawHandler handler) = 0;
+  /// Returns 0 when the bytes were sent.
+  virtual int publish_raw(const std::string& channel, const uint8_t* data, std::size_t size) = 0;
 
  private:
   struct HolderBase {
@@ -88,35 +120,46 @@ class Bus {
   };
   template <class Msg>
   struct Holder final : HolderBase {
-    Holder(std::function<void(const Msg&)> fn, int64_t* errors, int64_t* decode_errors)
-        : fn_(std::move(fn)), errors_(errors), decode_errors_(decode_errors) {}
-    void handle(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/) {
-      try {
-        const auto size = static_cast<int>(rbuf->data_size);
-        if (msg_.decode(rbuf->data, 0, size) != size) {
-          ++*decode_errors_;
-          return;
-        }
-        fn_(msg_);
-      } catch (...) {
-        ++*errors_;  // never let an exception unwind through LCM's C dispatch
-      }
-    }
-    std::function<void(const Msg&)> fn_;
-    int64_t* errors_;
-    int64_t* decode_errors_;
-    Msg msg_{};  // decoded in place: the 5 kHz types are fixed-size, so no allocation per message
+    explicit Holder(std::function<void(const Msg&)> f) : fn(std::move(f)) {}
+    std::function<void(const Msg&)> fn;
+    Msg msg{};
   };
 
-  std::string url_;
-  lcm::LCM lcm_;
   std::vector<std::unique_ptr<HolderBase>> holders_;
+  std::vector<uint8_t> buffer_;
   int64_t publish_errors_ = 0;
   int64_t handler_errors_ = 0;
   int64_t decode_errors_ = 0;
   int64_t reported_decode_errors_ = 0;
   int64_t reported_handler_errors_ = 0;
   int64_t last_report_us_ = 0;
+};
+
+/// The bus over LCM. Every subscription gets a deep queue (LCM 1.3.1 silently drops beyond 30
+/// queued messages otherwise) and udpm:// URLs a receive buffer sized for 5 kHz bursts.
+class LcmBus final : public Bus {
+ public:
+  /// Queue depth for every subscription: 20 s of a 5 kHz channel. A stalled reader loses
+  /// messages only beyond this, and its sequence tracking reports the loss.
+  static constexpr int kQueueCapacity = 100000;
+
+  /// Throws lucid::ConfigError when LCM cannot be initialised with `url`.
+  explicit LcmBus(const std::string& url);
+  ~LcmBus() override;
+
+  int handle_for(int64_t timeout_us) override;
+  [[nodiscard]] int64_t now_us() const override { return monotonic_us(); }
+  [[nodiscard]] int64_t wall_us() const override { return wall_utime(); }
+  [[nodiscard]] const std::string& url() const override { return url_; }
+
+ protected:
+  void subscribe_raw(const std::string& channel, RawHandler handler) override;
+  int publish_raw(const std::string& channel, const uint8_t* data, std::size_t size) override;
+
+ private:
+  struct Impl;
+  std::string url_;
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace lucid

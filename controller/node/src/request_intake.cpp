@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "request_intake.hpp"
+#include "lucid/controller/node/request_intake.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -18,17 +18,29 @@ void copy_text(char (&dst)[200], const std::string& src) { std::snprintf(dst, si
 
 }  // namespace
 
-RequestIntake::RequestIntake(const SystemConfig& config, const std::string& url, const std::string& channel)
-    : config_(config),
-      bus_(url),
-      limit_(config.controller.request_rate_hz, config.controller.request_burst),
-      analysis_limit_(kAnalysesPerS, kAnalysesPerS) {
+std::unique_ptr<Bus> request_bus(const std::string& url) {
   if (url.rfind("memq://", 0) == 0) {
     throw ConfigError("--lcm-url '" + url +
                       "': the controller reads requests on an LCM instance of its own, and memq:// does not "
                       "reach across instances (use udpm://)");
   }
-  bus_.subscribe<Request>(channel, [this](const Request& r) { on_request(r); });
+  return std::make_unique<LcmBus>(url);
+}
+
+std::string modes_text(uint32_t mask) {
+  std::string out;
+  for (const auto m : {Mode::kFF, Mode::kFFAcc, Mode::kFull}) {
+    if (mask & mode_bit(m)) out += std::string(out.empty() ? "" : ", ") + to_string(m);
+  }
+  return out.empty() ? "none" : out;
+}
+
+RequestIntake::RequestIntake(const SystemConfig& config, std::unique_ptr<Bus> bus, const std::string& channel)
+    : config_(config),
+      bus_(std::move(bus)),
+      limit_(config.controller.request_rate_hz, config.controller.request_burst),
+      analysis_limit_(kAnalysesPerS, kAnalysesPerS) {
+  bus_->subscribe<Request>(channel, [this](const Request& r) { on_request(r); });
 }
 
 RequestIntake::~RequestIntake() { stop(); }
@@ -44,14 +56,16 @@ void RequestIntake::stop() {
 }
 
 void RequestIntake::run() {
-  while (!stop_.load(std::memory_order_relaxed)) {
-    bus_.handle_for(20000);
-    drain_outcomes();
-    const int64_t now = monotonic_us();
-    report_drops(now);
-    decode_errors_.store(bus_.decode_errors(), std::memory_order_relaxed);
-    bus_.report_errors(now);
-  }
+  while (!stop_.load(std::memory_order_relaxed)) step(20000);
+}
+
+void RequestIntake::step(int64_t timeout_us) {
+  bus_->handle_for(timeout_us);
+  drain_outcomes();
+  const int64_t now = bus_->now_us();
+  report_drops(now);
+  decode_errors_.store(bus_->decode_errors(), std::memory_order_relaxed);
+  bus_->report_errors(now);
 }
 
 void RequestIntake::report_drops(int64_t now_us) {
@@ -66,7 +80,7 @@ void RequestIntake::report_drops(int64_t now_us) {
 
 void RequestIntake::on_request(const Request& r) {
   received_.fetch_add(1, std::memory_order_relaxed);
-  const int64_t now = monotonic_us();
+  const int64_t now = bus_->now_us();
   const int64_t owner = owner_.load(std::memory_order_relaxed);
   if (r.kind == Request::KIND_DISARM && r.session_id != 0 && (owner == 0 || r.session_id == owner)) {
     CheckedRequest d{};

@@ -12,6 +12,7 @@
 #include <atomic>
 #include <cstdint>
 #include <lucid/controller_request_t.hpp>
+#include <memory>
 #include <string>
 #include <thread>
 
@@ -42,16 +43,26 @@ struct RequestOutcome {
   char text[200];
 };
 
+/// The intake's own bus: a second LcmBus on `url`. Throws ConfigError for memq://, which does
+/// not reach across LCM instances.
+[[nodiscard]] std::unique_ptr<Bus> request_bus(const std::string& url);
+
+/// "FF, FF_ACC, FULL" for a mask of Mode bits ("none" when empty).
+[[nodiscard]] std::string modes_text(uint32_t mask);
+
 class RequestIntake {
  public:
-  /// Opens its own LCM instance on `url` (a network URL: memq:// is per instance).
-  RequestIntake(const SystemConfig& config, const std::string& url, const std::string& channel);
+  /// Reads `channel` on `bus`, a bus of its own (the process gives it a second LcmBus on the
+  /// same network URL; tests a FakeBus). Without start(), step() runs it on the caller's thread.
+  RequestIntake(const SystemConfig& config, std::unique_ptr<Bus> bus, const std::string& channel);
   RequestIntake(const RequestIntake&) = delete;
   RequestIntake& operator=(const RequestIntake&) = delete;
   ~RequestIntake();
 
   void start();
   void stop();
+  /// One round of the intake thread: waits up to `timeout_us` for requests and checks them.
+  void step(int64_t timeout_us);
 
   // Loop thread:
   /// The next request: the newest pending owner's disarm first (older ones are coalesced).
@@ -79,7 +90,7 @@ class RequestIntake {
   void report_drops(int64_t now_us);
 
   SystemConfig config_;
-  Bus bus_;
+  std::unique_ptr<Bus> bus_;
   SpscQueue<CheckedRequest, 64> checked_;
   SpscQueue<CheckedRequest, 8> disarms_;  ///< the owner's disarms: never rate-limited
   SpscQueue<RequestOutcome, 64> outcomes_;

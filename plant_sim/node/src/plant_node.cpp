@@ -1,0 +1,240 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/plant_sim/node/plant_node.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "lucid/plant_sim/sample_message.hpp"
+#include "lucid/plant_sim/sim_setup.hpp"
+
+namespace lucid::plant_sim {
+
+namespace {
+int64_t to_us(double s) { return static_cast<int64_t>(s * 1e6); }
+}  // namespace
+
+PlantNode::PlantNode(const SystemConfig& config, Bus& bus, const Channels& channels)
+    : config_(config),
+      bus_(bus),
+      channels_(channels),
+      sim_(simulation_params(config)),
+      truth_f_i_(kTruthRing, std::nan("")),
+      stream_id_(new_random_id()),
+      gate_(stream_id_, std::max<int64_t>(1, std::llround(config.actuator.command_timeout_s * config.loop.rate_hz)),
+            std::llround(config.loop.stream_timeout_s * config.loop.rate_hz), config.actuator.force_limit_n),
+      schedule_(config.loop.rate_hz, bus.now_us(), kStallUs) {
+  bus_.subscribe<actuator_cmd_t>(channels_.command(), [this](const actuator_cmd_t& m) { on_command(m); });
+  bus_.subscribe<estimate_t>(channels_.estimate(), [this](const estimate_t& m) { on_estimate(m); });
+  spdlog::info(
+      "K = {} N/m, c = {} N*s/m, m_r = {} kg, m_h = {} kg, {} Hz, {} clock, {} s, seed {}; publishing {} and {} on {}",
+      config.coupling.stiffness_n_per_m, config.coupling.damping_n_s_per_m, config.robot.mass_kg, config.human.mass_kg,
+      config.loop.rate_hz, config.plant_sim.clock, config.plant_sim.duration_s, config.plant_sim.seed,
+      channels_.sensor(), channels_.sim_truth(), bus_.url());
+}
+
+int PlantNode::run(const std::function<bool()>& stop) {
+  const double rate = config_.loop.rate_hz;
+  const int64_t total = config_.plant_sim.duration_s > 0 ? std::llround(config_.plant_sim.duration_s * rate) : -1;
+  const bool lockstep = config_.plant_sim.clock == "lockstep";
+
+  publish_tick();
+  if (!wait_for_command(0, config_.plant_sim.startup_timeout_s, /*retry_s=*/0.05, stop)) {
+    if (stop()) return 0;
+    if (config_.plant_sim.startup_timeout_s > 0) {
+      spdlog::error(
+          "no command answered the first sample within {} s: are lucid-estimator and "
+          "lucid-controller running on {} with channel prefix '{}'?",
+          config_.plant_sim.startup_timeout_s, bus_.url(), channels_.prefix);
+      return 1;
+    }
+  }
+  spdlog::info("started ({} clock)", config_.plant_sim.clock);
+  const int64_t start_us = bus_.now_us();
+  schedule_ = TickSchedule(rate, start_us, kStallUs);
+  sim_.advance(command_for(0));
+  while (!stop() && (total < 0 || sim_.seq() < total)) {
+    const int64_t k = sim_.seq();
+    report(bus_.now_us());
+    if (lockstep) {
+      publish_tick();
+      if (!wait_for_command(k, config_.plant_sim.lockstep_timeout_s, /*retry_s=*/0.02, stop)) {
+        if (stop()) break;
+        ++metrics_.lockstep_timeouts;
+      }
+      sim_.advance(command_for(k));
+    } else {
+      const int64_t deadline = schedule_.deadline_us(k);
+      for (int64_t now = bus_.now_us(); now < deadline && !stop(); now = bus_.now_us()) {
+        bus_.handle_for(deadline - now);
+      }
+      schedule_.started(k, bus_.now_us());
+      bus_.handle_for(0);
+      // The command in effect over [t_k, t_k+1] is the newest one that has arrived by t_k.
+      if (gate_.latest_seq() < k - 1) ++metrics_.commands_late;
+      const double f = command_for(k - 1);
+      publish_tick();
+      sim_.advance(f);
+    }
+  }
+  // Let the last estimates arrive before the metrics are final.
+  const int64_t drain_until = bus_.now_us() + 100000;
+  for (int64_t now = bus_.now_us(); now < drain_until; now = bus_.now_us()) bus_.handle_for(drain_until - now);
+  const double wall_s = static_cast<double>(bus_.now_us() - start_us) * 1e-6;
+  spdlog::info("{} ticks ({:.3f} s simulated) in {:.3f} s wall clock", metrics_.ticks,
+               static_cast<double>(metrics_.ticks) / rate, wall_s);
+  return 0;
+}
+
+std::string PlantNode::summary_json() const {
+  const auto& m = metrics_;
+  const double n = static_cast<double>(std::max<int64_t>(m.metric_ticks, 1));
+  const double ne = static_cast<double>(std::max<int64_t>(m.estimates_scored, 1));
+  const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : std::string("null"); };
+  return fmt::format(
+      "{{\n  \"clock\": \"{}\",\n  \"seed\": {},\n  \"controller_mode_seen\": {},\n  \"ticks\": {},\n"
+      "  \"duration_s\": {},\n  \"metrics_start_s\": {},\n  \"rms_f_i_n\": {},\n  \"max_abs_f_i_n\": {},\n  "
+      "\"rms_f_h_n\": {},\n"
+      "  \"estimates_matched\": {},\n  \"estimates_missing\": {},\n  \"estimate_rmse_n\": {},\n"
+      "  \"estimate_max_abs_error_n\": {},\n  \"commands_received\": {},\n  \"command_seq_gaps\": {},\n"
+      "  \"commands_late\": {},\n  \"lockstep_timeouts\": {},\n  \"lockstep_retries\": {},\n"
+      "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {},\n  \"stalls\": {},\n  \"stalled_s\": {},\n"
+      "  \"stream_id\": {},\n  \"commands_rejected\": {},\n  \"commands_rejected_by_reason\": {{{}}},\n"
+      "  \"decode_errors\": {}\n}}\n",
+      config_.plant_sim.clock, config_.plant_sim.seed, static_cast<int>(last_mode_), m.ticks,
+      num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(config_.plant_sim.metrics_start_s),
+      num(std::sqrt(m.sum_f_i_sq / n)), num(m.max_abs_f_i), num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched,
+      m.ticks - m.estimates_matched, m.estimates_scored ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null",
+      num(m.max_abs_est_err), commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries,
+      m.watchdog_zero_ticks, schedule_.overruns(), schedule_.stalls(),
+      num(static_cast<double>(schedule_.stalled_us()) * 1e-6), stream_id_, gate_.rejected(), rejections_json(),
+      bus_.decode_errors());
+}
+
+void PlantNode::report(int64_t now_us) {
+  if (now_us - last_report_us_ < 1000000) return;
+  last_report_us_ = now_us;
+  bus_.report_errors(now_us);
+  if (gate_.rejected() == reported_rejected_) return;
+  std::string why;
+  for (int i = 0; i < CommandGate::kVerdicts; ++i) {
+    const auto v = static_cast<CommandGate::Verdict>(i);
+    if (v == CommandGate::Verdict::kAccepted || v == CommandGate::Verdict::kDuplicate) continue;
+    if (gate_.count(v) > 0)
+      why += fmt::format("{}{} {}", why.empty() ? "" : ", ", gate_.count(v), CommandGate::to_string(v));
+  }
+  spdlog::warn("{} commands refused since the last report (in all: {}); the drive applied none of them",
+               gate_.rejected() - reported_rejected_, why);
+  reported_rejected_ = gate_.rejected();
+}
+
+std::string PlantNode::rejections_json() const {
+  std::string out;
+  for (int i = 0; i < CommandGate::kVerdicts; ++i) {
+    const auto v = static_cast<CommandGate::Verdict>(i);
+    if (v == CommandGate::Verdict::kAccepted || v == CommandGate::Verdict::kDuplicate) continue;
+    out += fmt::format("{}\"{}\": {}", out.empty() ? "" : ", ", CommandGate::to_string(v), gate_.count(v));
+  }
+  return out;
+}
+
+void PlantNode::on_command(const actuator_cmd_t& c) {
+  const auto v = gate_.offer(c.stream_id, c.source_id, c.seq, c.f_r);
+  if (v != CommandGate::Verdict::kAccepted) {
+    if (v != CommandGate::Verdict::kDuplicate) rejected_since_sample_ = true;
+    return;
+  }
+  static_cast<void>(commands_.observe(c.seq));
+  last_mode_ = c.mode;
+}
+
+void PlantNode::on_estimate(const estimate_t& e) {
+  const auto r = estimates_.observe(e.seq);
+  if (r == SeqTracker::Result::kDuplicate || r == SeqTracker::Result::kOutOfOrder) return;
+  if (e.seq < 0 || e.seq >= sim_.seq() + 1 || sim_.seq() - e.seq >= static_cast<int64_t>(kTruthRing)) return;
+  const double truth = truth_f_i_[static_cast<std::size_t>(e.seq) % kTruthRing];
+  if (!std::isfinite(truth)) return;
+  const double err = e.f_i - truth;
+  ++metrics_.estimates_matched;
+  if (static_cast<double>(e.seq) / config_.loop.rate_hz < config_.plant_sim.metrics_start_s) return;
+  ++metrics_.estimates_scored;
+  metrics_.sum_est_err_sq += std::isfinite(err) ? err * err : 0.0;
+  metrics_.max_abs_est_err =
+      std::max(metrics_.max_abs_est_err, std::isfinite(err) ? std::fabs(err) : std::numeric_limits<double>::infinity());
+}
+
+double PlantNode::command_for(int64_t seq) {
+  const CommandGate::Applied a = gate_.force_for(seq);
+  drive_timeout_ = a.timeout;
+  if (a.timeout) ++metrics_.watchdog_zero_ticks;
+  return a.f_r_n;
+}
+
+bool PlantNode::wait_for_command(int64_t seq, double timeout_s, double retry_s, const std::function<bool()>& stop) {
+  LockstepWait wait(to_us(timeout_s), to_us(retry_s));
+  wait.start(seq, bus_.now_us());
+  while (!stop()) {
+    const int64_t now = bus_.now_us();
+    switch (wait.poll(gate_.latest_seq(), now)) {
+      case LockstepWait::Action::kAnswered:
+        return true;
+      case LockstepWait::Action::kTimedOut:
+        return false;
+      case LockstepWait::Action::kResend:
+        bus_.publish(channels_.sensor(), last_sample_);
+        bus_.publish(channels_.sim_truth(), last_truth_);
+        ++metrics_.retries;
+        break;
+      case LockstepWait::Action::kWait:
+        break;
+    }
+    bus_.handle_for(wait.wait_budget_us(now));
+  }
+  return gate_.latest_seq() >= seq;
+}
+
+void PlantNode::publish_tick() {
+  const auto m = sim_.measure();
+  const auto t = sim_.truth();
+  const int64_t now = bus_.wall_us();
+  sensor_sample_t& s = last_sample_;
+  s.utime = now;
+  s.sample_utime = now;
+  s.seq = t.seq;
+  s.stream_id = stream_id_;
+  s.drive = (drive_timeout_ ? sensor_sample_t::DRIVE_TIMEOUT : 0) |
+            (rejected_since_sample_ ? sensor_sample_t::DRIVE_REJECTED : 0) |
+            (gate_.conflict_recent(t.seq) ? sensor_sample_t::DRIVE_CONFLICT : 0);
+  rejected_since_sample_ = false;
+  fill_sample(m, s);
+  sim_truth_t& tr = last_truth_;
+  tr.utime = now;
+  tr.sample_utime = now;
+  tr.seq = t.seq;
+  tr.x_r = t.state.x_r;
+  tr.xd_r = t.state.xd_r;
+  tr.xdd_r = t.out.xdd_r;
+  tr.x_h = t.state.x_h;
+  tr.xd_h = t.state.xd_h;
+  tr.xdd_h = t.out.xdd_h;
+  tr.f_i = t.out.f_i;
+  tr.f_h = t.f_h;
+  tr.f_r_applied = t.out.f_r;
+  tr.f_r_commanded = t.f_cmd;
+  tr.commands_late = metrics_.commands_late + metrics_.lockstep_timeouts;
+  truth_f_i_[static_cast<std::size_t>(t.seq) % kTruthRing] = t.out.f_i;
+  ++metrics_.ticks;
+  if (t.t_s >= config_.plant_sim.metrics_start_s) {
+    ++metrics_.metric_ticks;
+    metrics_.sum_f_i_sq += t.out.f_i * t.out.f_i;
+    metrics_.sum_f_h_sq += t.f_h * t.f_h;
+    metrics_.max_abs_f_i = std::max(metrics_.max_abs_f_i, std::fabs(t.out.f_i));
+  }
+  gate_.published(t.seq);
+  bus_.publish(channels_.sensor(), s);
+  bus_.publish(channels_.sim_truth(), tr);
+}
+
+}  // namespace lucid::plant_sim
