@@ -31,6 +31,7 @@ find_program(LCM_GEN lcm-gen REQUIRED)
 set(LUCID_VENV "${CMAKE_CURRENT_SOURCE_DIR}/.venv" CACHE PATH "Python venv made by scripts/setup")
 
 add_subdirectory(lcmtypes)
+add_subdirectory(core)
 add_subdirectory(common)
 add_subdirectory(plant_sim)
 add_subdirectory(estimator)

@@ -7,5 +7,5 @@ add_library(lucid::common ALIAS lucid_common)
 target_include_directories(lucid_common PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_compile_definitions(lucid_common PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(lucid_common
-  PUBLIC PkgConfig::LCM CLI11::CLI11 spdlog::spdlog Threads::Threads
+  PUBLIC lucid::core PkgConfig::LCM CLI11::CLI11 spdlog::spdlog Threads::Threads
   PRIVATE lucid::build_flags)

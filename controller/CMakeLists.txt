@@ -3,11 +3,13 @@
 add_library(lucid_controller INTERFACE)
 add_library(lucid::controller ALIAS lucid_controller)
 target_include_directories(lucid_controller INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(lucid_controller INTERFACE lucid::estimator)  # sensor_bits.hpp
+target_link_libraries(lucid_controller INTERFACE lucid::core)
 
 # Host side: stability analysis, tuning and wiring from lucid's config.
 add_library(lucid_controller_setup STATIC src/stability.cpp src/setup.cpp)
 add_library(lucid::controller_setup ALIAS lucid_controller_setup)
+# Host-only headers (config, stability analysis, LCM message conversion) live in host/include.
+target_include_directories(lucid_controller_setup PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/host/include")
 target_link_libraries(lucid_controller_setup PUBLIC lucid::controller lucid::estimator lucid::common
                       PRIVATE lucid::build_flags)
 

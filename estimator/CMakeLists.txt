@@ -3,12 +3,14 @@
 add_library(lucid_estimator INTERFACE)
 add_library(lucid::estimator ALIAS lucid_estimator)
 target_include_directories(lucid_estimator INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(lucid_estimator INTERFACE Eigen3::Eigen)
+target_link_libraries(lucid_estimator INTERFACE Eigen3::Eigen lucid::core)
 
 # Host wiring from lucid's config.
 add_library(lucid_estimator_setup STATIC src/bench_setup.cpp src/agnostic_setup.cpp src/ekf_setup.cpp
                                          src/any_estimator.cpp)
 add_library(lucid::estimator_setup ALIAS lucid_estimator_setup)
+# Host-only headers (config, LCM messages, the model factory) live in host/include.
+target_include_directories(lucid_estimator_setup PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/host/include")
 target_link_libraries(lucid_estimator_setup PUBLIC lucid::estimator lucid::common PRIVATE lucid::build_flags)
 
 # The process as a node on the bus seam (host only: LCM types), shared with lucid replay.

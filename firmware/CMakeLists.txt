@@ -32,35 +32,29 @@ endforeach()
 
 find_program(LUCID_ARM_GXX arm-none-eabi-g++)
 if(LUCID_ARM_GXX)
+  # The target build is a CMake project of its own (firmware/target) on the toolchain file
+  # cmake/arm-none-eabi.cmake, run as an ExternalProject: its ninja tracks every header the
+  # firmware includes (depfiles), and BUILD_ALWAYS asks it on every host build, a no-op when
+  # nothing changed. (The hand-listed DEPENDS it replaces missed discretize.hpp and sensor_bits.hpp.)
+  include(ExternalProject)
   get_target_property(eigen_include Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
-  set(fw_elf "${CMAKE_CURRENT_BINARY_DIR}/lucid_fw_check.elf")
-  set(fw_sources src/estimator_check.cpp src/semihosting.cpp src/startup.S)
-  set(fw_arch -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard)
-  add_custom_command(
-    OUTPUT "${fw_elf}"
-    COMMAND "${LUCID_ARM_GXX}" ${fw_arch} -O2 -g ${LUCID_FW_EXACT_FLAGS} -std=c++17 -fno-exceptions -fno-rtti
-            -fno-threadsafe-statics -fno-use-cxa-atexit -ffunction-sections -fdata-sections
-            -Wall -Wextra -Wdouble-promotion -Werror
-            -DLUCID_FW_TARGET -DLUCID_FW_SCALAR=float -DEIGEN_NO_MALLOC -DEIGEN_NO_DEBUG -DEIGEN_NO_IO
-            -I "${CMAKE_CURRENT_SOURCE_DIR}/src" -I "${fw_gen}" -I "${PROJECT_SOURCE_DIR}/estimator/include"
-            -I "${PROJECT_SOURCE_DIR}/controller/include"
-            -isystem "${eigen_include}"
-            ${fw_sources} -T "${CMAKE_CURRENT_SOURCE_DIR}/src/stm32f405.ld"
-            -nostartfiles -specs=nano.specs -specs=nosys.specs -Wl,--gc-sections
-            # Proof of no heap: any reference to the allocator fails the link.
-            "-Wl,--wrap=malloc,--wrap=free,--wrap=calloc,--wrap=realloc,--wrap=_malloc_r,--wrap=_free_r,--wrap=_sbrk,--wrap=_sbrk_r"
-            -o "${fw_elf}"
-    DEPENDS ${fw_sources} src/platform.hpp src/stm32f405.ld "${fw_gen}/fw_input.hpp"
-            "${PROJECT_SOURCE_DIR}/estimator/include/lucid/estimator/bench_estimator.hpp"
-            "${PROJECT_SOURCE_DIR}/estimator/include/lucid/estimator/kalman_filter.hpp"
-            "${PROJECT_SOURCE_DIR}/estimator/include/lucid/estimator/bench_model.hpp"
-            "${PROJECT_SOURCE_DIR}/controller/include/lucid/controller/control_law.hpp"
-            "${PROJECT_SOURCE_DIR}/controller/include/lucid/controller/supervisor.hpp"
-    WORKING_DIRECTORY "${CMAKE_CURRENT_SOURCE_DIR}"
-    COMMENT "arm-none-eabi-g++: firmware check for the Cortex-M4F"
-    VERBATIM)
-  add_custom_target(lucid_fw_check_elf ALL DEPENDS "${fw_elf}")
+  set(fw_target_dir "${CMAKE_CURRENT_BINARY_DIR}/target")
+  set(fw_elf "${fw_target_dir}/lucid_fw_check.elf")
+  ExternalProject_Add(lucid_fw_target
+    SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}/target"
+    BINARY_DIR "${fw_target_dir}"
+    CMAKE_GENERATOR "${CMAKE_GENERATOR}"
+    CMAKE_ARGS "-DCMAKE_TOOLCHAIN_FILE=${PROJECT_SOURCE_DIR}/cmake/arm-none-eabi.cmake"
+               "-DLUCID_SOURCE_DIR=${PROJECT_SOURCE_DIR}" "-DLUCID_FW_GEN=${fw_gen}"
+               "-DLUCID_EIGEN_INCLUDE=${eigen_include}" -DCMAKE_BUILD_TYPE=
+    BUILD_ALWAYS ON
+    INSTALL_COMMAND ""
+    BUILD_BYPRODUCTS "${fw_elf}"
+    DEPENDS lucid_fw_input
+    USES_TERMINAL_BUILD OFF)
+  add_custom_target(lucid_fw_check_elf ALL DEPENDS lucid_fw_target)
   set(LUCID_FW_ELF "${fw_elf}" CACHE INTERNAL "")
+  set(LUCID_EIGEN_INCLUDE "${eigen_include}" CACHE INTERNAL "")
 else()
   message(WARNING "arm-none-eabi-g++ not found: the firmware check test will fail (run scripts/setup)")
   set(LUCID_FW_ELF "" CACHE INTERNAL "")

@@ -12,10 +12,15 @@ function(lucid_gtest name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 endfunction()
 
+# The portable cores: nothing but the core target (no host runtime, no LCM).
+lucid_gtest(core_test
+  SOURCES core/seq_tracker_test.cpp core/stream_guard_test.cpp core/command_gate_test.cpp core/rate_limiter_test.cpp
+          core/lockstep_test.cpp
+  LIBS lucid::core)
+
 lucid_gtest(common_test
-  SOURCES common/config_test.cpp common/seq_tracker_test.cpp common/histogram_test.cpp common/file_io_test.cpp
-          common/stream_guard_test.cpp common/command_gate_test.cpp common/rate_limiter_test.cpp
-          common/fake_bus_test.cpp common/lockstep_test.cpp
+  SOURCES common/config_test.cpp common/histogram_test.cpp common/file_io_test.cpp common/fake_bus_test.cpp
+          common/spsc_queue_test.cpp
   LIBS lucid::common lucid::lcmtypes
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -51,6 +56,8 @@ lucid_gtest(closed_loop_test
   SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp tools/sensitivity_test.cpp
   LIBS lucid::closed_loop lucid::plant_sim_setup lucid::controller_setup)
 
+lucid_gtest(analysis_test SOURCES tools/analysis/run_stats_test.cpp LIBS lucid::analysis)
+
 lucid_gtest(tools_test
   SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp tools/controller_cli_test.cpp tools/lcm_log_test.cpp
           tools/lcm_schema_test.cpp tools/export_test.cpp tools/sweep_test.cpp tools/replay_test.cpp
@@ -85,6 +92,11 @@ add_test(NAME system.log_decodes
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/log_decode_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
           "${LUCID_PYTHON}" "${LUCID_TYPES_JAR}" 17420)
 set_tests_properties(system.log_decodes PROPERTIES TIMEOUT 300)
+# The Python metrics equal the C++ analysis library's on one recorded run.
+add_test(NAME tools.python_metrics
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/tools/python_metrics_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
+          "${LUCID_PYTHON}" $<TARGET_FILE:lucid> 17421)
+set_tests_properties(tools.python_metrics PROPERTIES TIMEOUT 300)
 
 # Every lucid subcommand's --help, and its errors on bad use.
 add_test(NAME tools.lucid_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/lucid_cli_test.sh" $<TARGET_FILE:lucid>)
@@ -99,6 +111,11 @@ add_test(NAME system.sim_script
 set_tests_properties(system.sim_script PROPERTIES TIMEOUT 300)
 
 # .clang-format and .clang-tidy are part of the test suite.
+# MCU-portable headers include only portable headers (and the checker fails on a bad fixture).
+add_test(NAME lint.core_boundary COMMAND "${LUCID_PYTHON}" "${PROJECT_SOURCE_DIR}/scripts/core_boundary.py"
+                                          "${PROJECT_SOURCE_DIR}")
+add_test(NAME lint.core_boundary_self_test COMMAND "${LUCID_PYTHON}" "${PROJECT_SOURCE_DIR}/scripts/core_boundary.py"
+                                                    --self-test)
 add_test(NAME lint.format COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" format "${CMAKE_BINARY_DIR}")
 add_test(NAME lint.tidy COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}")
 set_tests_properties(lint.tidy PROPERTIES TIMEOUT 900)
@@ -113,6 +130,11 @@ add_test(NAME firmware.qemu_bit_exact
   COMMAND bash "${PROJECT_SOURCE_DIR}/firmware/run_check.sh" "${LUCID_FW_ELF}"
           $<TARGET_FILE:lucid-fw-check-host-float> $<TARGET_FILE:lucid-fw-check-host-double>)
 set_tests_properties(firmware.qemu_bit_exact PROPERTIES TIMEOUT 300)
+# Touching any core header the firmware includes rebuilds the ELF (on a copy of the sources).
+add_test(NAME firmware.elf_tracks_headers
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/firmware/elf_tracks_headers_test.sh" "${PROJECT_SOURCE_DIR}"
+          "${CMAKE_BINARY_DIR}/firmware/gen" "${LUCID_EIGEN_INCLUDE}")
+set_tests_properties(firmware.elf_tracks_headers PROPERTIES TIMEOUT 300)
 
 # README command 1: scripts/demo --lockstep end to end.
 add_test(NAME system.demo

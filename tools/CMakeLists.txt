@@ -1,11 +1,17 @@
 # SPDX-License-Identifier: MIT
+# The run metrics, computed one way for every tool (header-only; the Python module is checked
+# against it by tools.python_metrics).
+add_library(lucid_analysis INTERFACE)
+add_library(lucid::analysis ALIAS lucid_analysis)
+target_include_directories(lucid_analysis INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/analysis/include")
+
 # In-process closed loop and the estimator sensitivity study (tests, benchmarks, sweeps).
 add_library(lucid_closed_loop STATIC src/closed_loop.cpp src/sensitivity.cpp src/sweep.cpp)
 add_library(lucid::closed_loop ALIAS lucid_closed_loop)
 target_include_directories(lucid_closed_loop PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_closed_loop
   PUBLIC lucid::common
-  PRIVATE lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup lucid::build_flags)
+  PRIVATE lucid::analysis lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup lucid::build_flags)
 
 add_executable(lucid-closed-loop src/closed_loop_main.cpp)
 target_link_libraries(lucid-closed-loop PRIVATE lucid::closed_loop lucid::build_flags)
@@ -55,7 +61,7 @@ target_link_libraries(lucid_replay
 add_executable(lucid src/lucid_main.cpp src/calibrate_cmd.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
                      src/replay_cmd.cpp src/metrics_cmd.cpp src/plot_cmd.cpp src/sweep_cmd.cpp)
 target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
-target_link_libraries(lucid PRIVATE lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
+target_link_libraries(lucid PRIVATE lucid::analysis lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
 
 # scripts/bench transparency

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/estimator/ekf_setup.hpp"
 
+#include "lucid/common/spring_names.hpp"
 #include "lucid/estimator/bench_setup.hpp"
-#include "lucid/estimator/spring_names.hpp"
 
 namespace lucid::estimator {
 

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/plant_sim/sim_setup.hpp"
 
-#include "lucid/estimator/spring_names.hpp"
+#include "lucid/common/spring_names.hpp"
 
 namespace lucid::plant_sim {
 

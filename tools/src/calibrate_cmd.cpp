@@ -31,7 +31,7 @@
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
 
-#include "lucid/common/seq_tracker.hpp"
+#include "lucid/core/seq_tracker.hpp"
 #include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/estimator/any_estimator.hpp"
 #include "lucid/tools/csv.hpp"

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <memory>
 
+#include "lucid/analysis/run_stats.hpp"
 #include "lucid/controller/setup.hpp"
 #include "lucid/estimator/any_estimator.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
@@ -25,10 +26,8 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
   const auto total = static_cast<int64_t>(std::llround(c.plant_sim.duration_s * c.loop.rate_hz));
 
   ClosedLoopMetrics m;
-  double sum_fi = 0.0, sum_fh = 0.0, sum_err = 0.0;
-  int64_t scored = 0;
+  analysis::RunStats f_i, f_h, err_stats, step, fb_force;
   double previous_f_r = 0.0;
-  double sum_step = 0.0, sum_fb_force = 0.0;
   for (int64_t k = 0; k < total; ++k) {
     const auto meas = sim.measure();
     const auto truth = sim.truth();
@@ -52,14 +51,11 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
 
     const double err = e.f_i - truth.out.f_i;
     if (truth.t_s >= c.plant_sim.metrics_start_s) {  // the same window as lucid-plant-sim's metrics
-      ++scored;
-      sum_fi += truth.out.f_i * truth.out.f_i;
-      sum_fh += truth.f_h * truth.f_h;
-      sum_err += err * err;
-      sum_step += (cmd.f_r - previous_f_r) * (cmd.f_r - previous_f_r);
-      sum_fb_force += cmd.f_fb_force * cmd.f_fb_force;
-      m.max_abs_f_i_n = std::max(m.max_abs_f_i_n, std::fabs(truth.out.f_i));
-      m.estimate_max_abs_error_n = std::max(m.estimate_max_abs_error_n, std::fabs(err));
+      f_i.add(truth.out.f_i);
+      f_h.add(truth.f_h);
+      err_stats.add(err);
+      step.add(cmd.f_r - previous_f_r);
+      fb_force.add(cmd.f_fb_force);
     }
     previous_f_r = cmd.f_r;
     if (observer) {
@@ -69,12 +65,15 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
     sim.advance(cmd.f_r);
     ++m.ticks;
   }
-  const double n = static_cast<double>(std::max<int64_t>(scored, 1));
-  m.rms_f_i_n = std::sqrt(sum_fi / n);
-  m.rms_f_h_n = std::sqrt(sum_fh / n);
-  m.estimate_rmse_n = std::sqrt(sum_err / n);
-  m.rms_f_r_step_n = std::sqrt(sum_step / n);
-  m.rms_f_fb_force_n = std::sqrt(sum_fb_force / n);
+  // An empty window (metrics_start_s past the end) reports zeros, as before.
+  const auto rms = [](const analysis::RunStats& s) { return s.count() > 0 ? s.rms() : 0.0; };
+  m.rms_f_i_n = rms(f_i);
+  m.rms_f_h_n = rms(f_h);
+  m.estimate_rmse_n = rms(err_stats);
+  m.rms_f_r_step_n = rms(step);
+  m.rms_f_fb_force_n = rms(fb_force);
+  m.max_abs_f_i_n = f_i.max_abs();
+  m.estimate_max_abs_error_n = err_stats.max_abs();
   return m;
 }
 

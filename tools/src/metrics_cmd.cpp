@@ -23,6 +23,7 @@
 #include <sstream>
 
 #include "commands.hpp"
+#include "lucid/analysis/run_stats.hpp"
 #include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/tools/csv.hpp"
@@ -33,30 +34,9 @@ namespace lucid::tools {
 
 namespace {
 
-constexpr double kTimeEps = 1e-9;  // seq x period rounding at the window start, s
-
-struct Accumulator {
-  int64_t n = 0;
-  double sum = 0, sum_abs = 0, sum_sq = 0, max_abs = 0;
-  void add(double e) {
-    ++n;
-    sum += e;
-    sum_abs += std::fabs(e);
-    sum_sq += e * e;
-    max_abs = std::max(max_abs, std::fabs(e));
-  }
-  [[nodiscard]] double rms() const { return n > 0 ? std::sqrt(sum_sq / static_cast<double>(n)) : std::nan(""); }
-  [[nodiscard]] double mean() const { return n > 0 ? sum / static_cast<double>(n) : std::nan(""); }
-  [[nodiscard]] double mean_abs() const { return n > 0 ? sum_abs / static_cast<double>(n) : std::nan(""); }
-};
-
-double percentile(std::vector<double> v, double p) {
-  if (v.empty()) return std::nan("");
-  const auto k = static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(v.size()))) - 1;
-  const std::size_t i = std::min(k, v.size() - 1);
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(i), v.end());
-  return v[i];
-}
+using Accumulator = analysis::RunStats;
+using analysis::in_window;
+using analysis::percentile;
 
 /// Ordered key/value output: the table and the JSON say the same.
 class Report {
@@ -170,18 +150,18 @@ double rms_force(const LogData& d, double from_s) {
   Accumulator a;
   for (const auto& [seq, f] : d.truth_f_i) {
     const auto t = d.sample_time_s.find(seq);
-    if (t != d.sample_time_s.end() && t->second >= from_s - kTimeEps) a.add(f);
+    if (t != d.sample_time_s.end() && in_window(t->second, from_s)) a.add(f);
   }
   return a.rms();
 }
 
 void estimation(Report& rep, const Accumulator& err, const std::string& truth) {
   rep.text("truth", truth);
-  rep.number("estimate_samples", static_cast<double>(err.n), true);
+  rep.number("estimate_samples", static_cast<double>(err.count()), true);
   rep.number("estimate_rmse_n", err.rms());
   rep.number("estimate_mae_n", err.mean_abs());
   rep.number("estimate_bias_n", err.mean());
-  rep.number("estimate_max_abs_error_n", err.max_abs);
+  rep.number("estimate_max_abs_error_n", err.max_abs());
 }
 
 void damage_keys(Report& rep, const std::string& key, const LogDamage& d) {
@@ -205,7 +185,7 @@ int metrics_log(const std::string& path, const std::string& prefix, const std::s
   for (const auto& [seq, est] : d.estimate) {
     const auto t = truth.find(seq);
     const auto time = d.sample_time_s.find(seq);
-    if (t == truth.end() || time == d.sample_time_s.end() || time->second < from_s - kTimeEps || !std::isfinite(est))
+    if (t == truth.end() || time == d.sample_time_s.end() || !in_window(time->second, from_s) || !std::isfinite(est))
       continue;
     err.add(est - t->second);
   }
@@ -216,7 +196,7 @@ int metrics_log(const std::string& path, const std::string& prefix, const std::s
     Accumulator fh;
     for (const auto& [seq, f] : d.truth_f_h) {
       const auto t = d.sample_time_s.find(seq);
-      if (t != d.sample_time_s.end() && t->second >= from_s - kTimeEps) fh.add(f);
+      if (t != d.sample_time_s.end() && in_window(t->second, from_s)) fh.add(f);
     }
     rep.number("rms_f_i_n", rms_fi);
     rep.number("rms_f_h_n", fh.rms());
@@ -227,7 +207,7 @@ int metrics_log(const std::string& path, const std::string& prefix, const std::s
       damage_keys(rep, "passive_log", p.damage);
       const double rms_passive = rms_force(p, from_s);
       rep.number("passive_rms_f_i_n", rms_passive);
-      rep.number("transparency_ratio", rms_fi / rms_passive);
+      rep.number("transparency_ratio", analysis::transparency_ratio(rms_fi, rms_passive));
     }
   }
   // Sequences.
@@ -262,7 +242,7 @@ int metrics_log(const std::string& path, const std::string& prefix, const std::s
   rep.number("deadline_misses",
              static_cast<double>(std::count_if(latency.begin(), latency.end(), [&](double l) { return l > period; })),
              true);
-  if (err.n == 0 && latency.empty() && !d.sim_truth) {
+  if (err.count() == 0 && latency.empty() && !d.sim_truth) {
     std::fprintf(stderr, "lucid metrics: %s: no estimate with a truth, no SIM_TRUTH and no commands\n", path.c_str());
     return 1;
   }
@@ -279,7 +259,7 @@ int metrics_csv(const std::string& path, double from_s, Report& rep) {
   const auto& truth = t.data[static_cast<std::size_t>(truth_col)];
   Accumulator err;
   for (std::size_t k = 0; k < t.rows(); ++k) {
-    if (time[k] - time[0] < from_s - kTimeEps || !std::isfinite(est[k]) || !std::isfinite(truth[k])) continue;
+    if (!in_window(time[k] - time[0], from_s) || !std::isfinite(est[k]) || !std::isfinite(truth[k])) continue;
     err.add(est[k] - truth[k]);
   }
   rep.text("input", path);
@@ -287,7 +267,7 @@ int metrics_csv(const std::string& path, double from_s, Report& rep) {
   rep.number("rows_skipped", static_cast<double>(t.skipped), true);
   rep.number("rows_time_outliers", static_cast<double>(t.outliers), true);
   estimation(rep, err, t.columns[static_cast<std::size_t>(truth_col)]);
-  return err.n > 0 ? 0 : 1;
+  return err.count() > 0 ? 0 : 1;
 }
 
 }  // namespace

@@ -7,10 +7,10 @@
 #include <lucid/estimate_t.hpp>
 #include <lucid/sensor_sample_t.hpp>
 
-#include "lucid/common/seq_tracker.hpp"
-#include "lucid/common/stream_guard.hpp"
 #include "lucid/controller/command_message.hpp"
 #include "lucid/controller/setup.hpp"
+#include "lucid/core/seq_tracker.hpp"
+#include "lucid/core/stream_guard.hpp"
 #include "lucid/estimator/node/estimate_stream.hpp"
 
 namespace lucid::tools {

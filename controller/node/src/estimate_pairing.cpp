@@ -3,7 +3,7 @@
 
 #include <cmath>
 
-#include "lucid/common/same_bits.hpp"
+#include "lucid/core/same_bits.hpp"
 
 namespace lucid::controller {
 

@@ -90,8 +90,6 @@ int PlantNode::run(const std::function<bool()>& stop) {
 
 std::string PlantNode::summary_json() const {
   const auto& m = metrics_;
-  const double n = static_cast<double>(std::max<int64_t>(m.metric_ticks, 1));
-  const double ne = static_cast<double>(std::max<int64_t>(m.estimates_scored, 1));
   const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : std::string("null"); };
   return fmt::format(
       "{{\n  \"clock\": \"{}\",\n  \"seed\": {},\n  \"controller_mode_seen\": {},\n  \"ticks\": {},\n"
@@ -105,12 +103,11 @@ std::string PlantNode::summary_json() const {
       "  \"decode_errors\": {}\n}}\n",
       config_.plant_sim.clock, config_.plant_sim.seed, static_cast<int>(last_mode_), m.ticks,
       num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(config_.plant_sim.metrics_start_s),
-      num(std::sqrt(m.sum_f_i_sq / n)), num(m.max_abs_f_i), num(std::sqrt(m.sum_f_h_sq / n)), m.estimates_matched,
-      m.ticks - m.estimates_matched, m.estimates_scored ? num(std::sqrt(m.sum_est_err_sq / ne)) : "null",
-      num(m.max_abs_est_err), commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries,
-      m.watchdog_zero_ticks, schedule_.overruns(), schedule_.stalls(),
-      num(static_cast<double>(schedule_.stalled_us()) * 1e-6), stream_id_, gate_.rejected(), rejections_json(),
-      bus_.decode_errors());
+      num(m.f_i.count() > 0 ? m.f_i.rms() : 0.0), num(m.f_i.max_abs()), num(m.f_h.count() > 0 ? m.f_h.rms() : 0.0),
+      m.estimates_matched, m.ticks - m.estimates_matched, num(m.estimate_error.rms()), num(m.estimate_error.max_abs()),
+      commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries, m.watchdog_zero_ticks,
+      schedule_.overruns(), schedule_.stalls(), num(static_cast<double>(schedule_.stalled_us()) * 1e-6), stream_id_,
+      gate_.rejected(), rejections_json(), bus_.decode_errors());
 }
 
 void PlantNode::report(int64_t now_us) {
@@ -159,10 +156,7 @@ void PlantNode::on_estimate(const estimate_t& e) {
   const double err = e.f_i - truth;
   ++metrics_.estimates_matched;
   if (static_cast<double>(e.seq) / config_.loop.rate_hz < config_.plant_sim.metrics_start_s) return;
-  ++metrics_.estimates_scored;
-  metrics_.sum_est_err_sq += std::isfinite(err) ? err * err : 0.0;
-  metrics_.max_abs_est_err =
-      std::max(metrics_.max_abs_est_err, std::isfinite(err) ? std::fabs(err) : std::numeric_limits<double>::infinity());
+  metrics_.estimate_error.add(err);
 }
 
 double PlantNode::command_for(int64_t seq) {
@@ -227,10 +221,8 @@ void PlantNode::publish_tick() {
   truth_f_i_[static_cast<std::size_t>(t.seq) % kTruthRing] = t.out.f_i;
   ++metrics_.ticks;
   if (t.t_s >= config_.plant_sim.metrics_start_s) {
-    ++metrics_.metric_ticks;
-    metrics_.sum_f_i_sq += t.out.f_i * t.out.f_i;
-    metrics_.sum_f_h_sq += t.f_h * t.f_h;
-    metrics_.max_abs_f_i = std::max(metrics_.max_abs_f_i, std::fabs(t.out.f_i));
+    metrics_.f_i.add(t.out.f_i);
+    metrics_.f_h.add(t.f_h);
   }
   gate_.published(t.seq);
   bus_.publish(channels_.sensor(), s);

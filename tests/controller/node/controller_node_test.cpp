@@ -53,6 +53,14 @@ struct Fixture {
   Channels ch{"C_"};
   RequestIntake intake;
   ControllerNode node;
+  /// Samples [from, to) with their estimates, one loop round each.
+  void feed(int64_t from, int64_t to) {
+    for (int64_t k = from; k < to; ++k) {
+      bus.inject(ch.sensor(), sample(k));
+      bus.inject(ch.estimate(), estimate(k));
+      node.spin_once();
+    }
+  }
   std::vector<actuator_cmd_t> commands() const { return bus.published<actuator_cmd_t>(ch.command()); }
   controller_status_t status() const {
     const auto all = bus.published<controller_status_t>(ch.controller_status());
@@ -62,11 +70,7 @@ struct Fixture {
 
 TEST(ControllerNode, AnswersEverySampleOnceWithItsEstimateAndTheFollowedIdentities) {
   Fixture f;
-  for (int64_t k = 0; k < 100; ++k) {
-    f.bus.inject(f.ch.sensor(), sample(k));
-    f.bus.inject(f.ch.estimate(), estimate(k));
-    f.node.spin_once();
-  }
+  f.feed(0, 100);
   const auto cmds = f.commands();
   ASSERT_EQ(cmds.size(), 100U);
   for (std::size_t k = 0; k < cmds.size(); ++k) {
@@ -117,11 +121,7 @@ TEST(ControllerNode, ALockstepRetryGetsTheSameCommandAgainWithoutANewStep) {
 
 TEST(ControllerNode, ASilentStreamIsReportedLostAfterTheSampleTimeout) {
   Fixture f;
-  for (int64_t k = 0; k < 10; ++k) {
-    f.bus.inject(f.ch.sensor(), sample(k));
-    f.bus.inject(f.ch.estimate(), estimate(k));
-    f.node.spin_once();
-  }
+  f.feed(0, 10);
   f.node.publish_status();
   EXPECT_FALSE(f.status().sample_lost);
   const int64_t quiet_from = f.bus.now_us();
@@ -134,11 +134,7 @@ TEST(ControllerNode, ASilentStreamIsReportedLostAfterTheSampleTimeout) {
 
 TEST(ControllerNode, ASecondStreamIsAConflictAndTheNextCommandIsZero) {
   Fixture f;
-  for (int64_t k = 0; k < 10; ++k) {
-    f.bus.inject(f.ch.sensor(), sample(k));
-    f.bus.inject(f.ch.estimate(), estimate(k));
-    f.node.spin_once();
-  }
+  f.feed(0, 10);
   f.bus.inject(f.ch.sensor(), sample(10, kStream + 1));
   f.bus.inject(f.ch.sensor(), sample(10));
   f.bus.inject(f.ch.estimate(), estimate(10));
@@ -148,11 +144,7 @@ TEST(ControllerNode, ASecondStreamIsAConflictAndTheNextCommandIsZero) {
   EXPECT_EQ(cmds.back().f_r, 0.0);
   f.node.publish_status();
   EXPECT_EQ(f.status().stream_conflicts, 1);
-  for (int64_t k = 11; k < 30; ++k) {
-    f.bus.inject(f.ch.sensor(), sample(k));
-    f.bus.inject(f.ch.estimate(), estimate(k));
-    f.node.spin_once();
-  }
+  f.feed(11, 30);
   // The summary counts one safe stop, however many ticks it holds the drive at zero.
   const std::string json = f.node.summary_json();
   EXPECT_NE(json.find("\"safe_stops\": 1,"), std::string::npos) << json;

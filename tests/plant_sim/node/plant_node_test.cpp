@@ -66,12 +66,9 @@ TEST(PlantNode, ThreeNodesOnAFakeBusCloseTheLoopWithTheInProcessNumbers) {
     in_process_config.plant_sim.duration_s = kSeconds;
     in_process_config.controller.mode = mode;
     const auto reference = tools::run_closed_loop(in_process_config);
-    const double n = static_cast<double>(m.metric_ticks);
-    rms[i] = std::sqrt(m.sum_f_i_sq / n);
+    rms[i] = m.f_i.rms();
     EXPECT_NEAR(rms[i], reference.rms_f_i_n, 1e-9 * reference.rms_f_i_n) << mode;
-    EXPECT_NEAR(std::sqrt(m.sum_est_err_sq / static_cast<double>(m.estimates_scored)), reference.estimate_rmse_n,
-                1e-9 * reference.estimate_rmse_n)
-        << mode;
+    EXPECT_NEAR(m.estimate_error.rms(), reference.estimate_rmse_n, 1e-9 * reference.estimate_rmse_n) << mode;
     ++i;
   }
   const double ratio = rms[1] / rms[0];

@@ -12,6 +12,7 @@ import sys
 import numpy as np
 
 from .logs import load_log
+from .metrics import transparency_ratio
 from .plot import command_panel
 
 
@@ -78,7 +79,7 @@ def main(argv=None):
 
     p = _read_json(args.passive_summary)
     c = _read_json(args.controlled_summary)
-    ratio = c["rms_f_i_n"] / p["rms_f_i_n"] if p["rms_f_i_n"] > 0 else float("nan")
+    ratio = transparency_ratio(c["rms_f_i_n"], p["rms_f_i_n"])
     lost = {
         "estimates_missing": c["estimates_missing"],
         "command_seq_gaps": c["command_seq_gaps"],

@@ -24,6 +24,7 @@ import sys
 import numpy as np
 
 from .logs import load_log
+from .metrics import percentile, rms, transparency_ratio
 
 RATE_HZ = 5000.0
 
@@ -86,7 +87,7 @@ def plot_estimate(args):
     t, est, sigma, truth, name = _estimate_series(args.input, args.estimate_channel, args.rate_hz)
     ok = np.isfinite(est) & np.isfinite(truth)
     err = est - truth
-    rmse = float(np.sqrt(np.mean(err[ok] ** 2)))
+    rmse = rms(err[ok])
     plt = _plt()
     fig, ax = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True, constrained_layout=True,
                            gridspec_kw={"height_ratios": [2, 1]})
@@ -125,15 +126,15 @@ def plot_transparency(args):
     pt, ct = p["SIM_TRUTH"], c["SIM_TRUTH"]
     rate = args.rate_hz
     skip = int(args.from_s * rate)
-    rms_p = float(np.sqrt(np.mean(pt["f_i"][skip:] ** 2)))
-    rms_c = float(np.sqrt(np.mean(ct["f_i"][skip:] ** 2)))
+    rms_p = rms(pt["f_i"][skip:])
+    rms_c = rms(ct["f_i"][skip:])
     plt = _plt()
     n = 3 if "COMMAND" in c else 2
     fig, ax = plt.subplots(n, 1, figsize=(10, 3 * n), sharex=True, constrained_layout=True)
     ax[0].plot(pt["seq"] / rate, pt["f_i"], color="0.6", lw=0.8, label=f"passive robot (RMS {rms_p:.2f} N)")
     ax[0].plot(ct["seq"] / rate, ct["f_i"], color="C0", lw=0.8, label=f"transparency control (RMS {rms_c:.3f} N)")
     ax[0].set_ylabel("interaction force $f_i$ [N]")
-    ax[0].set_title(f"Controlled vs. passive: RMS ratio {rms_c / rms_p:.4f} (from {args.from_s:g} s)")
+    ax[0].set_title(f"Controlled vs. passive: RMS ratio {transparency_ratio(rms_c, rms_p):.4f} (from {args.from_s:g} s)")
     ax[0].legend(loc="upper right")
     ax[1].plot(ct["seq"] / rate, ct["f_h"], color="C2", lw=0.8, label="human force $f_h$ (controlled run)")
     ax[1].plot(pt["seq"] / rate, pt["f_h"], color="0.6", lw=0.6, ls="--", label="human force (passive run)")
@@ -143,7 +144,7 @@ def plot_transparency(args):
         command_panel(ax[2], c["COMMAND"], rate)
     ax[-1].set_xlabel("time [s]")
     fig.savefig(args.output, dpi=args.dpi)
-    print(f"lucid plot: {args.output} (ratio {rms_c / rms_p:.4f})")
+    print(f"lucid plot: {args.output} (ratio {transparency_ratio(rms_c, rms_p):.4f})")
 
 
 def plot_sensitivity(args):
@@ -213,11 +214,11 @@ def plot_latency(args):
     if len(common) == 0:
         _fail(f"{args.input}: no COMMAND answers a SENSOR sample")
     lat = (c["log_utime_us"][i_c] - s["log_utime_us"][i_s]).astype(float)
-    p50, p99 = np.percentile(lat, [50, 99])
+    p50, p99 = percentile(lat, 50), percentile(lat, 99)
     misses = int((lat > args.period_us).sum())
     plt = _plt()
     fig, ax = plt.subplots(figsize=(8, 4.5), constrained_layout=True)
-    hi = max(np.percentile(lat, 99.9), args.period_us) * 1.2
+    hi = max(percentile(lat, 99.9), args.period_us) * 1.2
     ax.hist(np.clip(lat, 0, hi), bins=120, range=(0, hi), color="C0")
     ax.axvline(args.period_us, color="C3", lw=1.2, label=f"deadline {args.period_us:g} µs ({misses} misses)")
     ax.axvline(p50, color="k", lw=0.8, ls="--", label=f"p50 {p50:.0f} µs")

@@ -12,6 +12,8 @@ import sys
 
 import numpy as np
 
+from .metrics import max_abs, rms
+
 
 def score(path, from_fraction=0.0):
     with open(path) as f:
@@ -28,11 +30,11 @@ def score(path, from_fraction=0.0):
     err = est[ok] - truth[ok]
     return {
         "rows": int(ok.sum()),
-        "rmse_n": float(np.sqrt(np.mean(err**2))),
+        "rmse_n": rms(err),
         "mae_n": float(np.mean(np.abs(err))),
         "bias_n": float(np.mean(err)),
-        "max_abs_error_n": float(np.max(np.abs(err))),
-        "rms_truth_n": float(np.sqrt(np.mean(truth[ok] ** 2))),
+        "max_abs_error_n": max_abs(err),
+        "rms_truth_n": rms(truth[ok]),
     }
 
 

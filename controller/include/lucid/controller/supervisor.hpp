@@ -28,7 +28,7 @@
 #include <cstdint>
 
 #include "lucid/controller/control_law.hpp"
-#include "lucid/estimator/sensor_bits.hpp"
+#include "lucid/core/sensor_bits.hpp"
 
 namespace lucid::controller {
 

@@ -8,9 +8,9 @@
 #include <cmath>
 #include <cstdint>
 
+#include "lucid/core/sensor_bits.hpp"
 #include "lucid/estimator/bench_model.hpp"
 #include "lucid/estimator/kalman_filter.hpp"
-#include "lucid/estimator/sensor_bits.hpp"
 
 namespace lucid::estimator::bench {
 

@@ -24,10 +24,10 @@
 #include <cmath>
 #include <cstdint>
 
+#include "lucid/core/sensor_bits.hpp"
+#include "lucid/core/spring.hpp"
 #include "lucid/estimator/bench_estimator.hpp"
 #include "lucid/estimator/kalman_filter.hpp"
-#include "lucid/estimator/sensor_bits.hpp"
-#include "lucid/estimator/spring.hpp"
 
 namespace lucid::estimator::ekf {
 

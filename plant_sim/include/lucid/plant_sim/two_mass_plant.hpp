@@ -13,7 +13,7 @@
 #include <cmath>
 #include <cstddef>
 
-#include "lucid/estimator/spring.hpp"
+#include "lucid/core/spring.hpp"
 
 namespace lucid::plant_sim {
 

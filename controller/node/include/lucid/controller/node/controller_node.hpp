@@ -21,11 +21,11 @@
 #include "lucid/common/bus.hpp"
 #include "lucid/common/config.hpp"
 #include "lucid/common/histogram.hpp"
-#include "lucid/common/stream_guard.hpp"
 #include "lucid/controller/command_message.hpp"
 #include "lucid/controller/node/estimate_pairing.hpp"
 #include "lucid/controller/node/request_intake.hpp"
 #include "lucid/controller/supervisor.hpp"
+#include "lucid/core/stream_guard.hpp"
 
 namespace lucid::controller {
 

@@ -16,8 +16,8 @@
 #include <lucid/sensor_sample_t.hpp>
 #include <vector>
 
-#include "lucid/common/seq_tracker.hpp"
 #include "lucid/controller/command_message.hpp"
+#include "lucid/core/seq_tracker.hpp"
 
 namespace lucid::controller {
 

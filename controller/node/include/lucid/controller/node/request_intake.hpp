@@ -18,9 +18,9 @@
 
 #include "lucid/common/bus.hpp"
 #include "lucid/common/config.hpp"
-#include "lucid/common/rate_limiter.hpp"
 #include "lucid/common/spsc_queue.hpp"
 #include "lucid/controller/supervisor.hpp"
+#include "lucid/core/rate_limiter.hpp"
 
 namespace lucid::controller {
 

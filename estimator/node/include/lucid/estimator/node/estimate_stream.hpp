@@ -15,7 +15,7 @@
 #include <memory>
 
 #include "lucid/common/config.hpp"
-#include "lucid/common/stream_guard.hpp"
+#include "lucid/core/stream_guard.hpp"
 #include "lucid/estimator/any_estimator.hpp"
 
 namespace lucid::estimator {

@@ -18,29 +18,26 @@
 #include <string>
 #include <vector>
 
+#include "lucid/analysis/run_stats.hpp"
 #include "lucid/common/bus.hpp"
-#include "lucid/common/command_gate.hpp"
 #include "lucid/common/config.hpp"
-#include "lucid/common/lockstep.hpp"
-#include "lucid/common/seq_tracker.hpp"
+#include "lucid/core/command_gate.hpp"
+#include "lucid/core/lockstep.hpp"
+#include "lucid/core/seq_tracker.hpp"
 #include "lucid/plant_sim/simulation.hpp"
 
 namespace lucid::plant_sim {
 
 struct PlantMetrics {
   int64_t ticks = 0;
-  int64_t metric_ticks = 0;  ///< ticks at or after plant_sim.metrics_start_s: the force metrics cover these
-  double sum_f_i_sq = 0.0;
-  double sum_f_h_sq = 0.0;
-  double max_abs_f_i = 0.0;
+  analysis::RunStats f_i;  ///< true interaction force at or after plant_sim.metrics_start_s, N
+  analysis::RunStats f_h;  ///< human force over the same ticks, N
   int64_t estimates_matched = 0;
-  int64_t estimates_scored = 0;  ///< matched and at or after metrics_start_s
-  double sum_est_err_sq = 0.0;
-  double max_abs_est_err = 0.0;
-  int64_t commands_late = 0;        ///< realtime: the command for the previous sample had not arrived
-  int64_t lockstep_timeouts = 0;    ///< lockstep: no command within the timeout
-  int64_t retries = 0;              ///< lockstep: samples re-sent
-  int64_t watchdog_zero_ticks = 0;  ///< ticks the drive applied zero force for want of a command
+  analysis::RunStats estimate_error;  ///< matched estimates at or after metrics_start_s, N
+  int64_t commands_late = 0;          ///< realtime: the command for the previous sample had not arrived
+  int64_t lockstep_timeouts = 0;      ///< lockstep: no command within the timeout
+  int64_t retries = 0;                ///< lockstep: samples re-sent
+  int64_t watchdog_zero_ticks = 0;    ///< ticks the drive applied zero force for want of a command
 };
 
 class PlantNode {

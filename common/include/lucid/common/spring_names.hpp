@@ -5,7 +5,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "lucid/estimator/spring.hpp"
+#include "lucid/core/spring.hpp"
 
 namespace lucid::estimator {
 

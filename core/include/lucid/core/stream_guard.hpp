@@ -17,7 +17,7 @@
 
 #include <cstdint>
 
-#include "lucid/common/seq_tracker.hpp"
+#include "lucid/core/seq_tracker.hpp"
 
 namespace lucid {
 

@@ -11,7 +11,7 @@
 #include <random>
 #include <vector>
 
-#include "lucid/estimator/sensor_bits.hpp"
+#include "lucid/core/sensor_bits.hpp"
 
 namespace lucid::plant_sim {
 

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "lucid/common/seq_tracker.hpp"
+#include "lucid/core/seq_tracker.hpp"
 
 #include <gtest/gtest.h>
 

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The sample side of the lockstep protocol and the real-time tick schedule, against
 // hand-computed timelines.
-#include "lucid/common/lockstep.hpp"
+#include "lucid/core/lockstep.hpp"
 
 #include <gtest/gtest.h>
 

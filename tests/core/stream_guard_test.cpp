@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // StreamGuard against hand-computed verdicts: the seq/identity rules of docs/SAFETY.md.
-#include "lucid/common/stream_guard.hpp"
+#include "lucid/core/stream_guard.hpp"
 
 #include <gtest/gtest.h>
 

@@ -21,7 +21,7 @@
 #include <cmath>
 #include <cstdint>
 
-#include "lucid/common/same_bits.hpp"
+#include "lucid/core/same_bits.hpp"
 
 namespace lucid {
 

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // CommandGate: what a drive applies, against hand-computed cases (docs/SAFETY.md, commands).
-#include "lucid/common/command_gate.hpp"
+#include "lucid/core/command_gate.hpp"
 
 #include <gtest/gtest.h>
 
