@@ -24,6 +24,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
 find_program(LCM_GEN lcm-gen REQUIRED)
 
 # The Python venv made by scripts/setup: its lcm-gen (1.5.3) generates the Python types,

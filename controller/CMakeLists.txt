@@ -20,7 +20,7 @@ add_library(lucid_controller_node STATIC node/src/estimate_pairing.cpp node/src/
 add_library(lucid::controller_node ALIAS lucid_controller_node)
 target_include_directories(lucid_controller_node PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/node/include")
 target_link_libraries(lucid_controller_node PUBLIC lucid::controller_setup lucid::common lucid::lcmtypes
-                      Threads::Threads PRIVATE lucid::build_flags)
+                      Threads::Threads PRIVATE nlohmann_json::nlohmann_json lucid::build_flags)
 
 add_executable(lucid-controller src/controller_main.cpp)
 target_link_libraries(lucid-controller PRIVATE lucid::controller_node lucid::build_flags)

@@ -16,7 +16,7 @@ add_library(lucid_plant_sim_node STATIC node/src/plant_node.cpp)
 add_library(lucid::plant_sim_node ALIAS lucid_plant_sim_node)
 target_include_directories(lucid_plant_sim_node PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/node/include")
 target_link_libraries(lucid_plant_sim_node PUBLIC lucid::plant_sim_setup lucid::common lucid::lcmtypes lucid::analysis
-                      PRIVATE lucid::build_flags)
+                      PRIVATE nlohmann_json::nlohmann_json lucid::build_flags)
 
 add_executable(lucid-plant-sim src/plant_sim_main.cpp)
 target_link_libraries(lucid-plant-sim PRIVATE lucid::plant_sim_node lucid::build_flags)

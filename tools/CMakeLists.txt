@@ -61,7 +61,7 @@ target_link_libraries(lucid_replay
 add_executable(lucid src/lucid_main.cpp src/calibrate_cmd.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
                      src/replay_cmd.cpp src/metrics_cmd.cpp src/plot_cmd.cpp src/sweep_cmd.cpp)
 target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
-target_link_libraries(lucid PRIVATE lucid::analysis lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
+target_link_libraries(lucid PRIVATE nlohmann_json::nlohmann_json lucid::analysis lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
 
 # scripts/bench transparency

@@ -13,6 +13,11 @@ trap 'rm -rf "$tmp"' EXIT
 LUCID_BUILD_DIR=$build "$src/scripts/sim" --lockstep --duration 1 --port "$port" --quiet \
   --log "$tmp/run.lcmlog" --summary "$tmp/summary.json"
 "$lucid" metrics "$tmp/run.lcmlog" --passive "$tmp/run.lcmlog" --from-s 0.5 --json "$tmp/metrics.json" >/dev/null
+# The JSON is valid whatever the path: it names the input, and a path may hold quotes.
+cp "$tmp/run.lcmlog" "$tmp/a \"quoted\" \\ name.lcmlog"
+"$lucid" metrics "$tmp/a \"quoted\" \\ name.lcmlog" --json - > "$tmp/quoted.json"
+"$python" -c 'import json, sys; d = json.load(open(sys.argv[1])); assert d["input"].endswith("a \"quoted\" \\ name.lcmlog"), d["input"]' \
+  "$tmp/quoted.json" || { echo "FAIL: lucid metrics --json is not valid JSON for a quoted path"; cat "$tmp/quoted.json"; exit 1; }
 PYTHONPATH="$src/tools/python:$build/python" "$python" - "$tmp/run.lcmlog" "$tmp/metrics.json" <<'PY'
 import json
 import sys

@@ -22,7 +22,9 @@
 #include <memory>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
 #include "commands.hpp"
+
 #include "lucid/analysis/run_stats.hpp"
 #include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
@@ -44,30 +46,30 @@ class Report {
   void number(const std::string& key, double v, bool integer = false) {
     char buf[64];
     if (std::isfinite(v)) {
+      std::snprintf(buf, sizeof buf, integer ? "%.0f" : "%.9g", v);
       if (integer) {
-        std::snprintf(buf, sizeof buf, "%.0f", v);
+        json_[key] = static_cast<int64_t>(std::llround(v));
       } else {
-        std::snprintf(buf, sizeof buf, "%.9g", v);
+        json_[key] = v;
       }
     } else {
       std::snprintf(buf, sizeof buf, "null");
+      json_[key] = nullptr;
     }
-    items_.emplace_back(key, buf);
+    table_.emplace_back(key, buf);
   }
-  void text(const std::string& key, const std::string& v) { items_.emplace_back(key, "\"" + v + "\""); }
-  [[nodiscard]] std::string json() const {
-    std::string out = "{\n";
-    for (std::size_t i = 0; i < items_.size(); ++i) {
-      out += "  \"" + items_[i].first + "\": " + items_[i].second + (i + 1 < items_.size() ? ",\n" : "\n");
-    }
-    return out + "}\n";
+  void text(const std::string& key, const std::string& v) {
+    json_[key] = v;  // escaped by the writer: a path may hold quotes or backslashes
+    table_.emplace_back(key, "\"" + v + "\"");
   }
+  [[nodiscard]] std::string json() const { return json_.dump(2) + "\n"; }
   void print() const {
-    for (const auto& [k, v] : items_) std::printf("  %-34s %s\n", k.c_str(), v.c_str());
+    for (const auto& [k, v] : table_) std::printf("  %-34s %s\n", k.c_str(), v.c_str());
   }
 
  private:
-  std::vector<std::pair<std::string, std::string>> items_;
+  std::vector<std::pair<std::string, std::string>> table_;
+  nlohmann::ordered_json json_ = nlohmann::ordered_json::object();
 };
 
 struct SeqCount {

@@ -3,6 +3,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cstdio>
 
@@ -179,24 +181,40 @@ void ControllerNode::publish_status() {
 
 std::string ControllerNode::summary_json() const {
   const auto& est = pairing_.estimates();
-  return fmt::format(
-      "{{\n  \"mode\": {},\n  \"faults\": {},\n  \"degraded\": {},\n  \"transitions\": {},\n"
-      "  \"commands\": {},\n  \"samples\": {},\n  \"samples_lost\": {},\n"
-      "  \"estimates\": {},\n  \"estimates_lost\": {},\n  \"answered_without_estimate\": {},\n"
-      "  \"degraded_ticks\": {},\n  \"fault_ticks\": {},\n"
-      "  \"saturated\": {},\n  \"safe_stops\": {},\n  \"compute_us_p50\": {},\n  \"compute_us_p99\": {},\n"
-      "  \"compute_us_max\": {},\n  \"latency_us_p50\": {},\n  \"latency_us_p99\": {},\n  \"latency_us_max\": {},\n"
-      "  \"deadline_misses\": {},\n  \"period_us\": {},\n  \"stream_conflicts\": {},\n  \"rejected_samples\": {},\n"
-      "  \"rejected_estimates\": {},\n  \"requests_received\": {},\n  \"requests_dropped\": {},\n"
-      "  \"drive_timeouts\": {},\n  \"drive_restarts\": {},\n  \"recoveries\": {},\n  \"sample_lost\": {},\n"
-      "  \"decode_errors\": {}\n}}\n",
-      static_cast<int>(supervisor_->mode()), supervisor_->faults(), supervisor_->degraded() ? 1 : 0, transitions_,
-      commands_, stream_.tracker().received(), stream_.tracker().lost(), est.received(), est.lost(), no_estimate_,
-      degraded_ticks_, fault_ticks_, saturated_, safe_stops_, compute_us_.quantile(0.5), compute_us_.quantile(0.99),
-      compute_us_.max(), latency_us_.quantile(0.5), latency_us_.quantile(0.99), latency_us_.max(),
-      latency_us_.count_above(period_us_), period_us_, conflicts(), refused_samples(), rejected_estimates_,
-      intake_.received(), intake_.dropped(), drive_timeouts_, supervisor_->drive_restarts(), supervisor_->recoveries(),
-      sample_lost_ ? 1 : 0, bus_.decode_errors() + intake_.decode_errors());
+  nlohmann::ordered_json j;
+  j["mode"] = static_cast<int>(supervisor_->mode());
+  j["faults"] = supervisor_->faults();
+  j["degraded"] = supervisor_->degraded() ? 1 : 0;
+  j["transitions"] = transitions_;
+  j["commands"] = commands_;
+  j["samples"] = stream_.tracker().received();
+  j["samples_lost"] = stream_.tracker().lost();
+  j["estimates"] = est.received();
+  j["estimates_lost"] = est.lost();
+  j["answered_without_estimate"] = no_estimate_;
+  j["degraded_ticks"] = degraded_ticks_;
+  j["fault_ticks"] = fault_ticks_;
+  j["saturated"] = saturated_;
+  j["safe_stops"] = safe_stops_;
+  j["compute_us_p50"] = compute_us_.quantile(0.5);
+  j["compute_us_p99"] = compute_us_.quantile(0.99);
+  j["compute_us_max"] = compute_us_.max();
+  j["latency_us_p50"] = latency_us_.quantile(0.5);
+  j["latency_us_p99"] = latency_us_.quantile(0.99);
+  j["latency_us_max"] = latency_us_.max();
+  j["deadline_misses"] = latency_us_.count_above(period_us_);
+  j["period_us"] = period_us_;
+  j["stream_conflicts"] = conflicts();
+  j["rejected_samples"] = refused_samples();
+  j["rejected_estimates"] = rejected_estimates_;
+  j["requests_received"] = intake_.received();
+  j["requests_dropped"] = intake_.dropped();
+  j["drive_timeouts"] = drive_timeouts_;
+  j["drive_restarts"] = supervisor_->drive_restarts();
+  j["recoveries"] = supervisor_->recoveries();
+  j["sample_lost"] = sample_lost_ ? 1 : 0;
+  j["decode_errors"] = bus_.decode_errors() + intake_.decode_errors();
+  return j.dump(2) + "\n";
 }
 
 void ControllerNode::log_summary() const {

@@ -3,6 +3,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -90,24 +92,40 @@ int PlantNode::run(const std::function<bool()>& stop) {
 
 std::string PlantNode::summary_json() const {
   const auto& m = metrics_;
-  const auto num = [](double v) { return std::isfinite(v) ? fmt::format("{:.9g}", v) : std::string("null"); };
-  return fmt::format(
-      "{{\n  \"clock\": \"{}\",\n  \"seed\": {},\n  \"controller_mode_seen\": {},\n  \"ticks\": {},\n"
-      "  \"duration_s\": {},\n  \"metrics_start_s\": {},\n  \"rms_f_i_n\": {},\n  \"max_abs_f_i_n\": {},\n  "
-      "\"rms_f_h_n\": {},\n"
-      "  \"estimates_matched\": {},\n  \"estimates_missing\": {},\n  \"estimate_rmse_n\": {},\n"
-      "  \"estimate_max_abs_error_n\": {},\n  \"commands_received\": {},\n  \"command_seq_gaps\": {},\n"
-      "  \"commands_late\": {},\n  \"lockstep_timeouts\": {},\n  \"lockstep_retries\": {},\n"
-      "  \"watchdog_zero_ticks\": {},\n  \"overruns\": {},\n  \"stalls\": {},\n  \"stalled_s\": {},\n"
-      "  \"stream_id\": {},\n  \"commands_rejected\": {},\n  \"commands_rejected_by_reason\": {{{}}},\n"
-      "  \"decode_errors\": {}\n}}\n",
-      config_.plant_sim.clock, config_.plant_sim.seed, static_cast<int>(last_mode_), m.ticks,
-      num(static_cast<double>(m.ticks) / config_.loop.rate_hz), num(config_.plant_sim.metrics_start_s),
-      num(m.f_i.count() > 0 ? m.f_i.rms() : 0.0), num(m.f_i.max_abs()), num(m.f_h.count() > 0 ? m.f_h.rms() : 0.0),
-      m.estimates_matched, m.ticks - m.estimates_matched, num(m.estimate_error.rms()), num(m.estimate_error.max_abs()),
-      commands_.received(), commands_.lost(), m.commands_late, m.lockstep_timeouts, m.retries, m.watchdog_zero_ticks,
-      schedule_.overruns(), schedule_.stalls(), num(static_cast<double>(schedule_.stalled_us()) * 1e-6), stream_id_,
-      gate_.rejected(), rejections_json(), bus_.decode_errors());
+  nlohmann::ordered_json j;  // NaN and infinity are written as null
+  j["clock"] = config_.plant_sim.clock;
+  j["seed"] = config_.plant_sim.seed;
+  j["controller_mode_seen"] = static_cast<int>(last_mode_);
+  j["ticks"] = m.ticks;
+  j["duration_s"] = static_cast<double>(m.ticks) / config_.loop.rate_hz;
+  j["metrics_start_s"] = config_.plant_sim.metrics_start_s;
+  j["rms_f_i_n"] = m.f_i.count() > 0 ? m.f_i.rms() : 0.0;
+  j["max_abs_f_i_n"] = m.f_i.max_abs();
+  j["rms_f_h_n"] = m.f_h.count() > 0 ? m.f_h.rms() : 0.0;
+  j["estimates_matched"] = m.estimates_matched;
+  j["estimates_missing"] = m.ticks - m.estimates_matched;
+  j["estimate_rmse_n"] = m.estimate_error.rms();
+  j["estimate_max_abs_error_n"] = m.estimate_error.max_abs();
+  j["commands_received"] = commands_.received();
+  j["command_seq_gaps"] = commands_.lost();
+  j["commands_late"] = m.commands_late;
+  j["lockstep_timeouts"] = m.lockstep_timeouts;
+  j["lockstep_retries"] = m.retries;
+  j["watchdog_zero_ticks"] = m.watchdog_zero_ticks;
+  j["overruns"] = schedule_.overruns();
+  j["stalls"] = schedule_.stalls();
+  j["stalled_s"] = static_cast<double>(schedule_.stalled_us()) * 1e-6;
+  j["stream_id"] = stream_id_;
+  j["commands_rejected"] = gate_.rejected();
+  nlohmann::ordered_json by_reason = nlohmann::ordered_json::object();
+  for (int i = 0; i < CommandGate::kVerdicts; ++i) {
+    const auto v = static_cast<CommandGate::Verdict>(i);
+    if (v == CommandGate::Verdict::kAccepted || v == CommandGate::Verdict::kDuplicate) continue;
+    by_reason[CommandGate::to_string(v)] = gate_.count(v);
+  }
+  j["commands_rejected_by_reason"] = by_reason;
+  j["decode_errors"] = bus_.decode_errors();
+  return j.dump(2) + "\n";
 }
 
 void PlantNode::report(int64_t now_us) {
@@ -125,16 +143,6 @@ void PlantNode::report(int64_t now_us) {
   spdlog::warn("{} commands refused since the last report (in all: {}); the drive applied none of them",
                gate_.rejected() - reported_rejected_, why);
   reported_rejected_ = gate_.rejected();
-}
-
-std::string PlantNode::rejections_json() const {
-  std::string out;
-  for (int i = 0; i < CommandGate::kVerdicts; ++i) {
-    const auto v = static_cast<CommandGate::Verdict>(i);
-    if (v == CommandGate::Verdict::kAccepted || v == CommandGate::Verdict::kDuplicate) continue;
-    out += fmt::format("{}\"{}\": {}", out.empty() ? "" : ", ", CommandGate::to_string(v), gate_.count(v));
-  }
-  return out;
 }
 
 void PlantNode::on_command(const actuator_cmd_t& c) {

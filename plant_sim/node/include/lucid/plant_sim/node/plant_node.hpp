@@ -60,7 +60,6 @@ class PlantNode {
   static constexpr std::size_t kTruthRing = 1U << 16;
 
   void report(int64_t now_us);
-  [[nodiscard]] std::string rejections_json() const;
   void on_command(const actuator_cmd_t& c);
   void on_estimate(const estimate_t& e);
   double command_for(int64_t seq);
