@@ -25,6 +25,7 @@ find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
+find_package(tomlplusplus 3 REQUIRED)  # the config reader
 find_program(LCM_GEN lcm-gen REQUIRED)
 
 # The Python venv made by scripts/setup: its lcm-gen (1.5.3) generates the Python types,

@@ -14,7 +14,7 @@
 #include <limits>
 #include <sstream>
 
-#include "lucid/common/toml_lite.hpp"
+#include "lucid/common/toml_reader.hpp"
 
 #ifndef LUCID_SOURCE_DIR
 #error "LUCID_SOURCE_DIR must be defined by the build"
@@ -110,7 +110,7 @@ std::vector<std::string> split_cli_array(const std::string& text) {
 }
 
 /// What kind of TOML value `item` is, for "got ..." in messages.
-std::string written_kind(const toml_lite::Item& item) {
+std::string written_kind(const toml_reader::Item& item) {
   if (item.is_array) return "an array";
   if (!item.quoted.empty() && item.quoted.front()) return "a string";
   const std::string& v = item.values.front();
@@ -118,7 +118,7 @@ std::string written_kind(const toml_lite::Item& item) {
 }
 
 /// Throws ConfigError (without the key) when `item` is not of `kind`.
-void check_kind(const toml_lite::Item& item, ConfigKind kind) {
+void check_kind(const toml_reader::Item& item, ConfigKind kind) {
   const bool array_wanted = kind == ConfigKind::kNumberArray || kind == ConfigKind::kStringArray;
   const bool quotes_wanted = kind == ConfigKind::kString || kind == ConfigKind::kStringArray;
   bool ok = item.is_array == array_wanted;
@@ -487,7 +487,7 @@ const ConfigEntry* ConfigSchema::find(const std::string& key) const {
 }
 
 void ConfigSchema::apply_text(const std::string& text, const std::string& origin) {
-  for (const auto& item : toml_lite::parse(text, origin)) {
+  for (const auto& item : toml_reader::parse(text, origin)) {
     const ConfigEntry* entry = find(item.key);
     const std::string where = origin + ":" + std::to_string(item.line) + ": ";
     if (entry == nullptr) {

@@ -124,11 +124,27 @@ TEST(Config, BadValuesAreErrors) {
   EXPECT_NE(error_of("[controller]\nmode = \"fast\"\n").find("one of: disabled, ff, ff_acc, full"), std::string::npos);
   EXPECT_NE(error_of("[estimator]\nmeasurements = [\"x_r\", \"x_q\"]\n").find("'x_q' is not allowed"),
             std::string::npos);
-  EXPECT_NE(error_of("[robot]\nmass_kg\n").find("expected 'key = value'"), std::string::npos);
-  EXPECT_NE(error_of("[robot]\nmass_kg = 1\nmass_kg = 2\n").find("set twice"), std::string::npos);
-  EXPECT_NE(error_of("[robot\n").find("malformed section"), std::string::npos);
+  // TOML syntax errors come from toml++, with the file and line.
+  EXPECT_NE(error_of("[robot]\nmass_kg\n").find("test.toml:2: Error while parsing key-value pair: expected '='"),
+            std::string::npos);
+  EXPECT_NE(error_of("[robot]\nmass_kg = 1\nmass_kg = 2\n").find("test.toml:3: "), std::string::npos);
+  EXPECT_NE(error_of("[robot]\nmass_kg = 1\nmass_kg = 2\n").find("cannot redefine existing integer 'mass_kg'"),
+            std::string::npos);
+  EXPECT_NE(error_of("[robot]\nmass_kg = 1\n[robot]\n").find("cannot redefine existing table 'robot'"),
+            std::string::npos);
+  EXPECT_NE(error_of("[robot\n").find("test.toml:1: Error while parsing table header"), std::string::npos);
   EXPECT_NE(error_of("[controller]\nmode = ff\n").find("strings need double quotes"), std::string::npos);
-  EXPECT_NE(error_of("[human_force]\namplitudes_n = [1, 2\n").find("not closed"), std::string::npos);
+  EXPECT_NE(error_of("[human_force]\namplitudes_n = [1, 2\n").find("end-of-file"), std::string::npos);
+  // What lucid's configs never use is refused by name, with its line.
+  EXPECT_NE(error_of("[robot]\nmass_kg = 2021-01-01\n").find("test.toml:2: 'robot.mass_kg' is a date or time"),
+            std::string::npos);
+  EXPECT_NE(error_of("[robot.arm]\nmass_kg = 1\n").find("[robot.arm] is a table in a table"), std::string::npos);
+  EXPECT_NE(error_of("[robot]\nmass_kg = {a = 1}\n").find("test.toml:2: [robot.mass_kg] is a table in a table"),
+            std::string::npos);
+  EXPECT_NE(error_of("mass_kg = 2021-01-01T00:00:00\n").find("test.toml:1: 'mass_kg' is a date or time"),
+            std::string::npos);
+  EXPECT_NE(error_of("[human_force]\namplitudes_n = [[1], [2]]\n").find("holds an array in its array"),
+            std::string::npos);
 }
 
 TEST(Config, CrossFieldValidation) {
@@ -288,11 +304,10 @@ TEST(Config, ALeadingByteOrderMarkIsSkipped) {
   ConfigSchema s(c);
   s.apply_text("\xEF\xBB\xBF[robot]\nmass_kg = 3.5\n", "bom.toml");
   EXPECT_EQ(c.robot.mass_kg, 3.5);
-  // Elsewhere the invisible bytes are shown.
+  // Elsewhere it is an error that shows the invisible character.
   const std::string e = error_of("[robot]\n\xEF\xBB\xBFmass_kg = 3.5\n");
-  EXPECT_NE(e.find("test.toml:2: invalid key '\\xEF\\xBB\\xBFmass_kg' (it contains invisible or non-ASCII bytes"),
-            std::string::npos)
-      << e;
+  EXPECT_NE(e.find("test.toml:2: "), std::string::npos) << e;
+  EXPECT_NE(e.find("\\uFEFF"), std::string::npos) << e;
 }
 
 }  // namespace
