@@ -6,7 +6,7 @@ add_library(lucid::analysis ALIAS lucid_analysis)
 target_include_directories(lucid_analysis INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/analysis/include")
 
 # In-process closed loop and the estimator sensitivity study (tests, benchmarks, sweeps).
-add_library(lucid_closed_loop STATIC src/closed_loop.cpp src/sensitivity.cpp src/sweep.cpp)
+add_library(lucid_closed_loop STATIC src/closed_loop.cpp src/sensitivity.cpp src/sweep.cpp src/studies.cpp)
 add_library(lucid::closed_loop ALIAS lucid_closed_loop)
 target_include_directories(lucid_closed_loop PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_closed_loop
@@ -64,10 +64,4 @@ target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}
 target_link_libraries(lucid PRIVATE nlohmann_json::nlohmann_json lucid::analysis lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
 
-# scripts/bench transparency
-add_executable(lucid-transparency src/transparency_main.cpp)
-target_link_libraries(lucid-transparency PRIVATE lucid::closed_loop lucid::common lucid::build_flags)
 
-# scripts/bench sensitivity
-add_executable(lucid-sensitivity src/sensitivity_main.cpp)
-target_link_libraries(lucid-sensitivity PRIVATE lucid::closed_loop lucid::common lucid::build_flags)

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/tools/sweep.hpp"
 
+#include "lucid/tools/parallel.hpp"
+
 #include <unistd.h>
 
 #include <atomic>
@@ -154,42 +156,37 @@ SweepOutcome run_sweep(const SweepSpec& spec, const std::string& csv_path, unsig
   std::mutex m;
   std::size_t done = out.resumed;
   if (progress) progress(done, spec.cases.size(), 0.0);
-  std::atomic<std::size_t> next{0};
   std::exception_ptr write_error;  // the first failed write: no more cases start after it
-  std::vector<std::thread> pool;
-  for (unsigned t = 0; t < std::max(1U, threads); ++t) {
-    pool.emplace_back([&] {
-      for (std::size_t k = next++; k < todo.size(); k = next++) {
-        const SweepCase& c = spec.cases[todo[k]];
-        std::vector<double> metrics;
-        std::string error;
-        try {
-          metrics = c.run();
-          if (metrics.size() != spec.metric_columns.size()) error = "returned a wrong number of metrics";
-        } catch (const std::exception& e) {
-          error = e.what();
-        }
-        const std::lock_guard<std::mutex> lock(m);
-        ++done;
-        if (!error.empty()) {
-          out.failures.push_back(c.id + ": " + error);
-        } else {
-          try {
-            f.write(row_line(c.id, c.labels, metrics) + "\n");
-            f.flush();  // a kill loses at most the cases in flight
-          } catch (const IoError&) {
-            if (!write_error) write_error = std::current_exception();
-            next = todo.size();
-            return;
-          }
-          out.rows[c.id] = {c.labels, metrics};
-          ++out.ran;
-        }
-        if (progress) progress(done, spec.cases.size(), elapsed());
+  std::atomic<bool> stop{false};
+  const auto run_one = [&](std::size_t k) {
+    const SweepCase& c = spec.cases[todo[k]];
+    std::vector<double> metrics;
+    std::string error;
+    try {
+      metrics = c.run();
+      if (metrics.size() != spec.metric_columns.size()) error = "returned a wrong number of metrics";
+    } catch (const std::exception& e) {
+      error = e.what();
+    }
+    const std::lock_guard<std::mutex> lock(m);
+    ++done;
+    if (!error.empty()) {
+      out.failures.push_back(c.id + ": " + error);
+    } else {
+      try {
+        f.write(row_line(c.id, c.labels, metrics) + "\n");
+        f.flush();  // a kill loses at most the cases in flight
+      } catch (const IoError&) {
+        if (!write_error) write_error = std::current_exception();
+        stop = true;
+        return;
       }
-    });
-  }
-  for (auto& t : pool) t.join();
+      out.rows[c.id] = {c.labels, metrics};
+      ++out.ran;
+    }
+    if (progress) progress(done, spec.cases.size(), elapsed());
+  };
+  (void)run_parallel(todo.size(), threads, run_one, [&] { return stop.load(); });
   if (write_error) std::rethrow_exception(write_error);
   f.close();
   // Rows in completion order -> the order of the cases (atomically: a kill keeps the old file).

@@ -1,7 +1,11 @@
 // SPDX-License-Identifier: MIT
 // `lucid sweep`: parameter studies in-process on all cores, resumable, with a progress bar.
 //   lucid sweep --study thesis            the thesis's estimator study (§3.2.1, Fig. 3.28):
-//                                         every condition x every model, open loop
+//                                         every condition x every model, open loop; ends
+//                                         with `RESULT sensitivity` (scripts/bench sensitivity)
+//   lucid sweep --study transparency      transparency ratio per condition and controller mode,
+//                                         averaged over --seeds; prints a table and ends with
+//                                         `RESULT transparency` (scripts/bench transparency)
 //   lucid sweep --param KEY=V1,V2,...     any config key over values (or KEY=START:STOP:N);
 //              [--param KEY2=...]         several --param: the full grid; each case runs the
 //                                         closed loop controlled and passive (same seed)
@@ -27,7 +31,9 @@
 #include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/tools/closed_loop.hpp"
+#include "lucid/tools/parallel.hpp"
 #include "lucid/tools/sensitivity.hpp"
+#include "lucid/tools/studies.hpp"
 #include "lucid/tools/sweep.hpp"
 
 namespace lucid::tools {
@@ -37,9 +43,12 @@ namespace {
 struct SweepArgs {
   std::string study, out;
   std::vector<std::string> params;
-  unsigned jobs = std::max(1U, std::thread::hardware_concurrency());
+  unsigned jobs = default_threads();
   bool fresh = false, no_plot = false;
   double score_from_s = 1.0;
+  double linear_over = 20.0, robust_under = 5.0;  ///< thesis study goal, %
+  int seeds = 3;                                  ///< transparency study
+  double goal = 0.03;                             ///< transparency study: full controller, bench condition
 };
 
 std::string format_value(double v) {
@@ -147,32 +156,23 @@ SweepSpec param_spec(const SystemConfig& base, const std::vector<std::string>& p
   return spec;
 }
 
-void thesis_goal(const SweepSpec& spec, const SweepOutcome& out) {
-  std::map<std::string, std::pair<double, double>> worst;  // condition -> (linear, robust)
+/// The thesis study's rows as sensitivity results, in the order of its cases (conditions outer).
+std::vector<SensitivityResult> thesis_results(const SweepSpec& spec, const SweepOutcome& out) {
+  std::vector<SensitivityResult> results;
   for (const auto& c : spec.cases) {
     const auto it = out.rows.find(c.id);
     if (it == out.rows.end()) continue;
-    auto& w = worst[c.labels[1]];
-    double& slot = c.labels[3] == "yes" ? w.second : w.first;
-    slot = std::max(slot, it->second.metrics[2]);
+    const auto& m = it->second.metrics;
+    results.push_back({m[0], m[1], m[2]});
   }
-  int hard = 0, met = 0;
-  double worst_robust = 0;
-  for (const auto& [name, w] : worst) {
-    if (w.first > 20.0) {
-      ++hard;
-      met += w.second < 5.0 ? 1 : 0;
-      worst_robust = std::max(worst_robust, w.second);
-    }
-  }
-  std::printf(
-      "goal: in the %d conditions where a linear filter exceeds 20 %%, every robust model under 5 %%: %s "
-      "(%d of %d; worst robust %.2f %%)\n",
-      hard, met == hard ? "met" : "NOT met", met, hard, worst_robust);
+  return results;
 }
 
 int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
-  if (a.study.empty() == a.params.empty()) throw ConfigError("sweep: give either --study thesis or --param KEY=...");
+  if (a.study.empty() == a.params.empty()) {
+    throw ConfigError("sweep: give either --study thesis|transparency or --param KEY=...");
+  }
+  if (a.study == "transparency") return transparency_study(base, a.seeds, a.goal, a.jobs);
   const SweepSpec spec = a.study.empty() ? param_spec(base, a.params) : thesis_spec(base, a.score_from_s);
   std::string dir = a.out;
   if (dir.empty()) {
@@ -207,7 +207,6 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
   std::printf("lucid sweep: %zu cases (%zu resumed from %s, %zu run now on %u threads)\n", spec.cases.size(),
               out.resumed, csv.c_str(), out.ran, a.jobs);
   std::printf("%s", sweep_markdown(spec, out).c_str());
-  if (!a.study.empty()) thesis_goal(spec, out);
   for (const auto& f : out.failures) std::fprintf(stderr, "lucid sweep: failed: %s\n", f.c_str());
   std::printf("lucid sweep: wrote %s, %s/sweep.md\n", csv.c_str(), dir.c_str());
   if (!a.no_plot && out.failures.empty()) {
@@ -234,6 +233,10 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
       std::fprintf(stderr, "lucid sweep: the plot failed (lucid plot)\n");
     }
   }
+  // Last: its RESULT line ends the output (scripts/bench).
+  if (!a.study.empty() && out.failures.empty()) {
+    sensitivity_report(base, thesis_results(spec, out), a.linear_over, a.robust_under, a.score_from_s);
+  }
   return out.failures.empty() ? 0 : 1;
 }
 
@@ -244,13 +247,22 @@ Subcommand add_sweep_command(CLI::App& parent) {
   auto args = std::make_shared<SweepArgs>();
   auto config = std::make_shared<SystemConfig>();
   auto cli = std::make_shared<CliConfig>(*app, *config, all_sections());
-  app->add_option("--study", args->study, "a predefined study")->check(CLI::IsMember({"thesis"}));
+  app->add_option("--study", args->study, "a predefined study")->check(CLI::IsMember({"thesis", "transparency"}));
   app->add_option("--param", args->params, "KEY=V1,V2,... or KEY=START:STOP:N (repeat: a grid)");
   app->add_option("-o,--output", args->out, "directory (default runs/sweep-DATE); the same one resumes");
   app->add_option("--jobs", args->jobs, "parallel runs")->check(CLI::Range(1U, 256U))->capture_default_str();
   app->add_flag("--fresh", args->fresh, "discard the cases already in the directory");
   app->add_flag("--no-plot", args->no_plot, "write no sweep.png");
   app->add_option("--score-from", args->score_from_s, "thesis study: score from this time, s")->capture_default_str();
+  app->add_option("--linear-over", args->linear_over, "thesis study goal: where a linear filter exceeds this %...")
+      ->capture_default_str();
+  app->add_option("--robust-under", args->robust_under, "... every robust model stays under this %")
+      ->capture_default_str();
+  app->add_option("--seeds", args->seeds, "transparency study: average over seeds 1..N")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  app->add_option("--goal", args->goal, "transparency study: goal for the full controller on the bench condition")
+      ->capture_default_str();
   return {app, [args, config, cli] {
             cli->resolve();
             return run_sweep_command(*args, *config);
