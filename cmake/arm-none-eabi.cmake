@@ -14,14 +14,9 @@ set(CMAKE_ASM_COMPILER "${LUCID_ARM_GCC}")
 # No operating system: CMake's compiler checks build a static library, not an executable.
 set(CMAKE_TRY_COMPILE_TARGET_TYPE STATIC_LIBRARY)
 
-# The arch flags go to compiler and linker alike (else the linker picks soft-float multilibs),
-# and so does newlib-nano (its headers differ from full newlib's).
-set(LUCID_ARM_ARCH_FLAGS "-mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -specs=nano.specs")
-set(CMAKE_C_FLAGS_INIT "${LUCID_ARM_ARCH_FLAGS}")
-set(CMAKE_CXX_FLAGS_INIT "${LUCID_ARM_ARCH_FLAGS}")
-set(CMAKE_ASM_FLAGS_INIT "${LUCID_ARM_ARCH_FLAGS}")
-# CMake puts CMAKE_CXX_FLAGS (the arch flags) on the link line too.
-set(CMAKE_EXE_LINKER_FLAGS_INIT "-nostartfiles -specs=nosys.specs")
+# The flags (-mcpu, -mfpu, newlib-nano, ...) are set on the target in firmware/target, not
+# here: *_FLAGS_INIT apply only at the first configure, so an edit would never reach an
+# existing build tree.
 
 set(CMAKE_FIND_ROOT_PATH_MODE_PROGRAM NEVER)
 set(CMAKE_FIND_ROOT_PATH_MODE_LIBRARY ONLY)

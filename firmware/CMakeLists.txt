@@ -38,6 +38,7 @@ if(LUCID_ARM_GXX)
   # nothing changed. (The hand-listed DEPENDS it replaces missed discretize.hpp and sensor_bits.hpp.)
   include(ExternalProject)
   get_target_property(eigen_include Eigen3::Eigen INTERFACE_INCLUDE_DIRECTORIES)
+  list(GET eigen_include 0 eigen_include)  # one directory (Eigen/Core under it): no list through CMAKE_ARGS
   set(fw_target_dir "${CMAKE_CURRENT_BINARY_DIR}/target")
   set(fw_elf "${fw_target_dir}/lucid_fw_check.elf")
   ExternalProject_Add(lucid_fw_target

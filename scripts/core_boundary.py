@@ -3,7 +3,8 @@
 """The core/host boundary (docs/design.md, "packages"): every header in a core include folder
 must be MCU-portable. It may include only
   - Eigen (<Eigen/...>),
-  - C library headers in their C++ form (<cstdint>, <cmath>, ...),
+  - the freestanding-friendly C library headers in their C++ form (C_HEADERS: no I/O, no
+    clocks, no signals),
   - a few header-only C++ headers that need no heap, no exceptions and no OS (ALLOWED_STD),
   - other core headers ("lucid/..." found in a core include folder).
 Anything else (the generated LCM types, <vector>, <string>, spdlog, the host runtime in
@@ -22,6 +23,7 @@ CORE_FOLDERS = ["core/include", "estimator/include", "controller/include", "plan
 # clamp, std::array, numeric_limits, type traits); the firmware build proves it by linking
 # with -fno-exceptions and the allocator wrapped away.
 ALLOWED_STD = {"algorithm", "array", "limits", "type_traits", "utility"}
+C_HEADERS = {"cassert", "cfloat", "cinttypes", "climits", "cmath", "cstddef", "cstdint", "cstring"}
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
 
 
@@ -49,14 +51,14 @@ def violations(root):
                 name = m.group(2)
                 if name.startswith("Eigen/"):
                     continue
-                if m.group(1) == "<" and (re.fullmatch(r"c[a-z]+", name) or name in ALLOWED_STD):
+                if m.group(1) == "<" and (name in C_HEADERS or name in ALLOWED_STD):
                     continue
                 if name in headers:
                     continue
                 why = ("a host header (not in " + ", ".join(CORE_FOLDERS) + ")") if name.startswith(
                     "lucid/") else "not portable to the MCU"
-                out.append(f"{path}:{number}: includes <{name}>: {why}; allowed: Eigen, <c...> headers, "
-                           f"<{'>, <'.join(sorted(ALLOWED_STD))}> and core headers")
+                allowed = ", ".join(f"<{h}>" for h in sorted(C_HEADERS | ALLOWED_STD))
+                out.append(f"{path}:{number}: includes <{name}>: {why}; allowed: Eigen, {allowed} and core headers")
     return out, len(headers)
 
 
@@ -68,12 +70,12 @@ def self_test():
             f.write('#include <cstdint>\n#include <Eigen/Core>\n#include <algorithm>\n')
         with open(os.path.join(d, "estimator/include/lucid/estimator/bad.hpp"), "w") as f:
             f.write('#include "lucid/core/ok.hpp"\n#include <vector>\n#include <lucid/estimate_t.hpp>\n'
-                    '#include "lucid/common/config.hpp"\n')
+                    '#include "lucid/common/config.hpp"\n#include <chrono>\n#include <cstdio>\n')
         found, n = violations(d)
         assert n == 2, n
-        assert len(found) == 3, found
+        assert len(found) == 5, found
         assert all("bad.hpp" in v for v in found), found
-    print("core_boundary: self-test ok (a bad fixture fails with 3 violations)")
+    print("core_boundary: self-test ok (a bad fixture fails with 5 violations)")
 
 
 def main():

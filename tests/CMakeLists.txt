@@ -61,9 +61,11 @@ lucid_gtest(analysis_test SOURCES tools/analysis/run_stats_test.cpp LIBS lucid::
 lucid_gtest(tools_test
   SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp tools/controller_cli_test.cpp tools/lcm_log_test.cpp
           tools/lcm_schema_test.cpp tools/export_test.cpp tools/sweep_test.cpp tools/replay_test.cpp
-          tools/golden_test.cpp tools/io_errors_test.cpp tools/damaged_log_test.cpp
+          tools/golden_test.cpp tools/io_errors_test.cpp tools/damaged_log_test.cpp tools/parallel_test.cpp
+          tools/log_replayer_test.cpp
           testing/process.cpp
-  LIBS lucid::csv lucid::closed_loop lucid::plant_sim_setup lucid::estimator_setup lucid::lcmtypes PkgConfig::MATIO
+  LIBS lucid::replay lucid::csv lucid::closed_loop lucid::plant_sim_setup lucid::estimator_setup lucid::lcmtypes
+       PkgConfig::MATIO
   DEFINITIONS LUCID_EXE="$<TARGET_FILE:lucid>" LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(tools_test lucid)
 

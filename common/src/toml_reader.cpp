@@ -116,21 +116,45 @@ std::vector<Item> parse(const std::string& text, const std::string& origin) {
     fail(origin, static_cast<int64_t>(e.source().begin.line), what);
   }
   std::vector<Item> items;
+  // toml++ walks keys in sorted order: keep the error of the earliest line, not the first found.
+  int error_line = 0;
+  std::string error;
+  const auto refuse = [&](int line, const std::string& what) {
+    if (error.empty() || line < error_line) {
+      error_line = line;
+      error = what;
+    }
+  };
+  const auto add = [&](const std::string& key, const toml::node& n) {
+    try {
+      items.push_back(item_of(key, n, origin));
+    } catch (const ConfigError& e) {
+      refuse(line_of(n), e.what());
+    }
+  };
+  const auto where = [&](const toml::node& n) { return origin + ":" + std::to_string(line_of(n)) + ": "; };
   for (const auto& [key, node] : root) {
     const std::string name(key.str());
-    if (const auto* section = node.as_table()) {
-      for (const auto& [sub, value] : *section) {
-        const std::string full = name + "." + std::string(sub.str());
-        if (value.is_table()) {
-          fail(origin, line_of(value),
-               "[" + full + "] is a table in a table: lucid's configs have one level of [section]");
-        }
-        items.push_back(item_of(full, value, origin));
+    const auto* section = node.as_table();
+    if (section == nullptr) {
+      add(name, node);
+      continue;
+    }
+    if (section->is_inline()) {
+      refuse(line_of(node), where(node) + "'" + name + "' is an inline table: write it as a [" + name + "] section");
+      continue;
+    }
+    for (const auto& [sub, value] : *section) {
+      const std::string full = name + "." + std::string(sub.str());
+      if (value.is_table()) {
+        refuse(line_of(value),
+               where(value) + "[" + full + "] is a table in a table: lucid's configs have one level of [section]");
+        continue;
       }
-    } else {
-      items.push_back(item_of(name, node, origin));
+      add(full, value);
     }
   }
+  if (!error.empty()) throw ConfigError(error);
   std::stable_sort(items.begin(), items.end(), [](const Item& a, const Item& b) { return a.line < b.line; });
   return items;
 }

@@ -46,6 +46,7 @@ int main(int argc, char** argv) {
     }
     node.run(lucid::stop_requested);
     intake.stop();
+    node.publish_status();  // after the intake stopped: its counters are final
     node.log_summary();
     if (!summary_path.empty()) lucid::write_text_file(summary_path, node.summary_json());  // IoError: exit 3
     return 0;

@@ -23,14 +23,18 @@ target_include_directories(lucid_fw_check.elf PRIVATE "${fw_src}" "${LUCID_FW_GE
 target_include_directories(lucid_fw_check.elf SYSTEM PRIVATE "${LUCID_EIGEN_INCLUDE}")
 target_compile_definitions(lucid_fw_check.elf PRIVATE LUCID_FW_TARGET LUCID_FW_SCALAR=float EIGEN_NO_MALLOC
                                                       EIGEN_NO_DEBUG EIGEN_NO_IO)
+# The Cortex-M4F with its single-precision FPU and the hard-float ABI, and newlib-nano: for
+# compiler and linker alike (else the linker picks soft-float multilibs, and newlib-nano's
+# headers differ from full newlib's).
+set(fw_arch -mcpu=cortex-m4 -mthumb -mfpu=fpv4-sp-d16 -mfloat-abi=hard -specs=nano.specs)
 # -ffp-contract=off -fno-math-errno: the flags that make host and target float results identical.
 target_compile_options(lucid_fw_check.elf PRIVATE
-  -O2 -g -ffp-contract=off -fno-math-errno
+  ${fw_arch} -O2 -g -ffp-contract=off -fno-math-errno
   $<$<COMPILE_LANGUAGE:CXX>:-std=c++17 -fno-exceptions -fno-rtti -fno-threadsafe-statics -fno-use-cxa-atexit
                             -Wall -Wextra -Wdouble-promotion -Werror>
   -ffunction-sections -fdata-sections)
 target_link_options(lucid_fw_check.elf PRIVATE
-  "-T${fw_src}/stm32f405.ld" -Wl,--gc-sections
+  ${fw_arch} -nostartfiles -specs=nosys.specs "-T${fw_src}/stm32f405.ld" -Wl,--gc-sections
   # Proof of no heap: any reference to the allocator fails the link.
   "-Wl,--wrap=malloc,--wrap=free,--wrap=calloc,--wrap=realloc,--wrap=_malloc_r,--wrap=_free_r,--wrap=_sbrk,--wrap=_sbrk_r")
 set_target_properties(lucid_fw_check.elf PROPERTIES LINK_DEPENDS "${fw_src}/stm32f405.ld" SUFFIX "")

@@ -145,6 +145,10 @@ TEST(Config, BadValuesAreErrors) {
             std::string::npos);
   EXPECT_NE(error_of("[human_force]\namplitudes_n = [[1], [2]]\n").find("holds an array in its array"),
             std::string::npos);
+  EXPECT_NE(error_of("robot = {mass_kg = 3.5}\n").find("test.toml:1: 'robot' is an inline table"), std::string::npos);
+  // Of two errors, the one on the earlier line (toml++ walks keys in sorted order).
+  EXPECT_NE(error_of("[robot]\nz_key = 2021-01-01\na_key = 2021-01-01\n").find("test.toml:2: 'robot.z_key'"),
+            std::string::npos);
 }
 
 TEST(Config, CrossFieldValidation) {

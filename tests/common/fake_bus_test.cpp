@@ -64,7 +64,7 @@ TEST(FakeBus, HandlesAtMostOneBatchPerCallAndMovesTimeOnlyWhenIdle) {
   EXPECT_EQ(bus.handle_for(1000), 0);
   EXPECT_EQ(bus.now_us(), 6000);  // idle: waited the whole timeout
   EXPECT_EQ(n, Bus::kMaxBatch + 10);
-  EXPECT_EQ(bus.wall_us() - bus.now_us(), FakeBus().wall_us() - FakeBus().now_us());
+  EXPECT_EQ(FakeBus(0, 1000).wall_us(), 1000);  // the wall clock is the fake clock plus its offset
 }
 
 }  // namespace

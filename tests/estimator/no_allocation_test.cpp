@@ -120,7 +120,7 @@ TEST(NoAllocation, EveryEstimatorModelAndTheNodeHotPathsDoNotAllocate) {
       controller::EstimatePairing::Due due{};
       while (pairing.pop_due(due)) {
         bool mismatch = false;
-        (void)pairing.estimate_for(pairing.sample(due.seq).sample, mismatch);
+        (void)pairing.estimate_for(due.stored.sample, mismatch);
       }
       sim.advance(std::sin(1e-3 * k));
     }

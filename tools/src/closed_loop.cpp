@@ -28,6 +28,7 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
   ClosedLoopMetrics m;
   analysis::RunStats f_i, f_h, err_stats, step, fb_force;
   double previous_f_r = 0.0;
+  bool in_safe_stop = false;
   for (int64_t k = 0; k < total; ++k) {
     const auto meas = sim.measure();
     const auto truth = sim.truth();
@@ -46,7 +47,9 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
     const controller::TickOutput<double> out = supervisor.step(in);
     const controller::Command<double>& cmd = out.command;
     if (cmd.flags & controller::flag::kSaturated) ++m.saturated;
-    if (cmd.flags & controller::flag::kSafeStop) ++m.safe_stops;
+    const bool safe_stop = (cmd.flags & controller::flag::kSafeStop) != 0U;
+    if (safe_stop && !in_safe_stop) ++m.safe_stops;  // safe stops begun, as lucid-controller counts them
+    in_safe_stop = safe_stop;
     if (controller::is_running(out.mode)) ++m.running_ticks;
 
     const double err = e.f_i - truth.out.f_i;

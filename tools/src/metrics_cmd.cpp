@@ -40,7 +40,7 @@ using Accumulator = analysis::RunStats;
 using analysis::in_window;
 using analysis::percentile;
 
-/// Ordered key/value output: the table and the JSON say the same.
+/// Ordered key/value output: the table (9 digits) and the JSON (every digit) hold the same values.
 class Report {
  public:
   void number(const std::string& key, double v, bool integer = false) {

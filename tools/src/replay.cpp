@@ -45,21 +45,26 @@ double& sample_field(sensor_sample_t& s, std::size_t i) {
 }  // namespace
 
 struct LogReplayer::Impl {
-  /// The replay's estimates carry this as source_id (it answers the recorded stream).
-  static constexpr int64_t kReplaySourceId = 1;
+  /// The replay's estimates and commands carry source_id 0: inert on a live set (the
+  /// controller refuses such estimates, the drive's command gate such commands), even when
+  /// republished onto the recorded channels.
+  static constexpr int64_t kReplaySourceId = 0;
 
   Impl(const SystemConfig& c, ReplayOptions o) : config(c), options(std::move(o)), estimates(c, kReplaySourceId) {
-    if (options.controller) {
-      SystemConfig autostart = c;  // a replay, like a simulation, runs in controller.mode by itself
-      autostart.controller.autostart = true;
-      supervisor = std::make_unique<controller::Supervisor<double>>(controller::supervisor_config(autostart));
-    }
+    restart_supervisor();
     sensor_channel = options.input_prefix + "SENSOR";
     run_info_channel = options.input_prefix + "RUN_INFO";
     estimate_channel = options.output_prefix + options.input_prefix + "ESTIMATE";
     command_channel = options.output_prefix + options.input_prefix + "COMMAND";
     use_estimate_signals = c.controller.signal_source == "estimate";
     bounds = controller::plausibility(c.controller);
+  }
+
+  void restart_supervisor() {
+    if (!options.controller) return;
+    SystemConfig autostart = config;  // a replay, like a simulation, runs in controller.mode by itself
+    autostart.controller.autostart = true;
+    supervisor = std::make_unique<controller::Supervisor<double>>(controller::supervisor_config(autostart));
   }
 
   /// The estimate (already made by `estimates`) of a new sample, then the controller's
@@ -103,6 +108,7 @@ struct LogReplayer::Impl {
   bool use_estimate_signals = true;
   controller::Plausibility bounds{};  ///< the live controller's plausibility bounds, once
   SeqTracker seqs;                    ///< decode_only: the seqs seen
+  int64_t lost_base = 0, duplicates_base = 0, out_of_order_base = 0;  ///< counted before stream restarts
   ReplayStats stats;
   actuator_cmd_t command{};
   std::vector<uint8_t> buffer;
@@ -116,9 +122,9 @@ const ReplayStats& LogReplayer::stats() const {
   Impl& m = *impl_;
   if (!m.options.decode_only) {
     const StreamGuard& g = m.estimates.stream();
-    m.stats.duplicates = g.tracker().duplicates();
-    m.stats.out_of_order = g.tracker().out_of_order();
-    m.stats.lost = g.tracker().lost();
+    m.stats.duplicates = m.duplicates_base + g.tracker().duplicates();
+    m.stats.out_of_order = m.out_of_order_base + g.tracker().out_of_order();
+    m.stats.lost = m.lost_base + g.tracker().lost();
     m.stats.refused = m.estimates.refused_total();
   }
   return m.stats;
@@ -148,13 +154,27 @@ void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
     m.stats.lost = m.seqs.lost();
     return;
   }
-  // The log's timestamps are the clock, as the live estimator's receive times were. A repeated
-  // sample is answered again live; the replay has that answer already and emits nothing.
-  const int64_t lost_before = m.estimates.stream().tracker().lost();
+  // The logger's receive times are the clock, as the live estimator's were (a logger that
+  // stalled longer than loop.stream_timeout_s can make the replay resync where live did not).
+  // A repeated sample is answered again live; the replay has that answer already and emits
+  // nothing.
+  const SeqTracker before = m.estimates.stream().tracker();
   if (m.estimates.on_sample(s, ev.timestamp_us, ev.timestamp_us) != estimator::EstimateStream::Action::kNew) return;
-  // Ticks since the previous sample, as the live controller counts them (its seq gap + 1).
-  const int64_t elapsed = 1 + std::max<int64_t>(0, m.estimates.stream().tracker().lost() - lost_before);
-  m.emit(s, elapsed, ev.timestamp_us, sink);
+  using V = StreamGuard::Verdict;
+  const V v = m.estimates.last_verdict();
+  int64_t seq_gap = 0;  // as the live controller counts it
+  if (v == V::kGap) seq_gap = m.estimates.stream().tracker().lost() - before.lost();
+  if (v == V::kTakeover || v == V::kResync) {
+    // The tracker starts again: keep what it counted (stats), and do what the live controller
+    // does: a takeover is a new experiment (supervisor afresh), a resync a gap beyond any limit.
+    m.lost_base += before.lost();
+    m.duplicates_base += before.duplicates();
+    m.out_of_order_base += before.out_of_order();
+    ++m.stats.stream_restarts;
+    if (v == V::kTakeover) m.restart_supervisor();
+    if (v == V::kResync) seq_gap = m.config.controller.max_seq_gap + 1;
+  }
+  m.emit(s, 1 + seq_gap, ev.timestamp_us, sink);
 }
 
 CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const std::string& origin,

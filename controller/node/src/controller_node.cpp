@@ -77,15 +77,19 @@ ControllerNode::ControllerNode(const SystemConfig& c, Bus& bus, const Channels& 
 
 void ControllerNode::run(const std::function<bool()>& stop) {
   while (!stop()) spin_once();
-  publish_status();
 }
 
 void ControllerNode::spin_once() {
   poll();
   const int64_t now = bus_.now_us();
-  const bool due = status_due_;
-  status_due_ = false;
-  if (now >= next_status_us_ || due) {
+  // As before the node split: a mode change noted while the periodic status is due is
+  // published once more on the next round.
+  const auto take_due = [this] {
+    const bool due = status_due_;
+    status_due_ = false;
+    return due;
+  };
+  if (now >= next_status_us_ || take_due()) {
     publish_status();
     next_status_us_ = now + status_period_us_;
     bus_.report_errors(now);
@@ -238,6 +242,7 @@ void ControllerNode::restart_stream() {
   pairing_.restart();
   answered_ = false;
   sample_lost_ = false;
+  in_safe_stop_ = false;
   last_sample_conflict_us_ = 0;
   last_cmd_ = Cmd{};
   supervisor_ = std::make_unique<Supervisor<double>>(supervisor_config_);
@@ -309,7 +314,7 @@ void ControllerNode::on_estimate(const estimate_t& e) {
 
 void ControllerNode::answer_due() {
   EstimatePairing::Due d{};
-  while (pairing_.pop_due(d)) answer(pairing_.sample(d.seq), d.arrival_us);
+  while (pairing_.pop_due(d)) answer(d.stored, d.arrival_us);
 }
 
 void ControllerNode::apply_request(const CheckedRequest& c) {

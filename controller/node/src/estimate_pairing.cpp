@@ -44,9 +44,13 @@ EstimatePairing::Repeat EstimatePairing::on_repeated_sample(const sensor_sample_
   return stored.sample.seq == s.seq && !same_sample(stored.sample, s) ? Repeat::kConflict : Repeat::kRetry;
 }
 
-void EstimatePairing::make_due(int64_t seq, int64_t arrival_us) {
+void EstimatePairing::make_due(const StoredSample& stored, int64_t arrival_us) {
   if (due_next_ == due_count_) due_count_ = due_next_ = 0;
-  due_[due_count_++] = Due{seq, arrival_us};  // at most two per event: see due_
+  if (due_count_ == due_.size()) {
+    ++due_overflows_;  // not drained: fail safe, never answer with the wrong sample
+    return;
+  }
+  due_[due_count_++] = Due{stored, arrival_us};
 }
 
 bool EstimatePairing::pop_due(Due& out) {
@@ -60,7 +64,7 @@ void EstimatePairing::on_new_sample(const sensor_sample_t& s, int64_t arrival_us
   if (pending_) {  // the previous sample is still waiting: answer it now, its estimate is late
     pending_ = false;
     estimate_lost_ = true;
-    make_due(pending_seq_, pending_arrival_us_);
+    make_due(samples_[slot(pending_seq_)], pending_arrival_us_);  // copied before s may take its slot
   }
   StoredSample& stored = samples_[slot(s.seq)];
   stored.sample = s;
@@ -70,7 +74,7 @@ void EstimatePairing::on_new_sample(const sensor_sample_t& s, int64_t arrival_us
       have_estimate_ && estimates_ring_[slot(s.seq)].seq == s.seq && estimates_.last() >= s.seq;
   // Answer now if its estimate came first, or if the estimator is not answering (do not wait).
   if (estimate_came_first || estimate_lost_ || c_.wait_us == 0) {
-    make_due(s.seq, arrival_us);
+    make_due(stored, arrival_us);
   } else {
     pending_ = true;
     pending_seq_ = s.seq;
@@ -83,7 +87,7 @@ void EstimatePairing::poll(int64_t now_us) {
   if (pending_ && now_us >= pending_deadline_us_) {
     pending_ = false;
     estimate_lost_ = true;  // until one catches up, do not wait again
-    make_due(pending_seq_, pending_arrival_us_);
+    make_due(samples_[slot(pending_seq_)], pending_arrival_us_);
   }
 }
 
@@ -138,7 +142,7 @@ EstimatePairing::EstimateVerdict EstimatePairing::on_estimate(const estimate_t& 
   if (e.seq >= newest_seq) estimate_lost_ = false;  // caught up
   if (pending_ && pending_seq_ == e.seq) {
     pending_ = false;
-    make_due(e.seq, arrival_us);
+    make_due(samples_[slot(e.seq)], arrival_us);
   }
   return EstimateVerdict::kStored;
 }

@@ -14,14 +14,15 @@ constexpr int64_t kJumpMarginTicks = 50;
 
 EstimateStream::EstimateStream(const SystemConfig& config, int64_t source_id)
     : estimator_(make_estimator(config)),
-      stale_after_us_(static_cast<int64_t>(std::llround(config.estimator.stale_after_s * 1e6))),
+      stale_after_us_(static_cast<int64_t>(config.estimator.stale_after_s * 1e6)),
       source_id_(source_id),
       stream_(StreamGuardConfig{config.loop.rate_hz, kJumpMarginTicks,
-                                static_cast<int64_t>(std::llround(config.loop.stream_timeout_s * 1e6))}) {}
+                                static_cast<int64_t>(config.loop.stream_timeout_s * 1e6)}) {}
 
 EstimateStream::Action EstimateStream::on_sample(const sensor_sample_t& s, int64_t now_us, int64_t utime) {
   using V = StreamGuard::Verdict;
   const V seen = stream_.observe(s.stream_id, s.seq, now_us);
+  verdict_ = seen;
   switch (seen) {
     case V::kInvalid:
     case V::kFutureSeq:

@@ -33,7 +33,8 @@ EstimatorNode::EstimatorNode(const SystemConfig& config, Bus& bus, const Channel
 }
 
 void EstimatorNode::on_sample(const sensor_sample_t& s) {
-  if (stream_.on_sample(s, bus_.now_us(), bus_.wall_us()) != EstimateStream::Action::kNone) {
+  if (stream_.on_sample(s, bus_.now_us(), 0) != EstimateStream::Action::kNone) {
+    stream_.stamp(bus_.wall_us());  // publication time: after the filter step
     bus_.publish(channels_.estimate(), stream_.estimate());
   }
 }

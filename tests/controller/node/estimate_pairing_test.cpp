@@ -51,7 +51,7 @@ estimate_t estimate(int64_t seq, double f_i = 0.5, int64_t source = kEstimator) 
 std::vector<int64_t> due(EstimatePairing& p) {
   std::vector<int64_t> out;
   EstimatePairing::Due d{};
-  while (p.pop_due(d)) out.push_back(d.seq);
+  while (p.pop_due(d)) out.push_back(d.stored.sample.seq);
   return out;
 }
 
@@ -157,6 +157,28 @@ TEST(EstimatePairing, ForeignFarAheadMalformedAndImplausibleEstimatesAreRefused)
   ASSERT_EQ(p.on_estimate(estimate(0, 0.5), kStream, 0, 100), EV::kStored);
   EXPECT_EQ(p.on_estimate(estimate(1, 0.5 + 10.5), kStream, 1, 300), EV::kImplausible);  // > 10 N in one tick
   EXPECT_EQ(p.on_estimate(estimate(2, 0.5 + 19.0), kStream, 2, 500), EV::kStored);       // 19 N in two ticks
+}
+
+TEST(EstimatePairing, AWaitingSampleIsAnsweredWithItsOwnDataWhenANewOneTakesItsRingSlot) {
+  EstimatePairing p(config());
+  p.on_new_sample(sample(5), 100, 0, 0);  // waits for its estimate
+  const int64_t same_slot = 5 + static_cast<int64_t>(EstimatePairing::kRing);
+  p.on_new_sample(sample(same_slot), 300, 0, 0);
+  EstimatePairing::Due d{};
+  ASSERT_TRUE(p.pop_due(d));
+  EXPECT_EQ(d.stored.sample.seq, 5);
+  EXPECT_EQ(d.stored.sample.x_r, sample(5).x_r);  // not the newer sample's values
+  ASSERT_TRUE(p.pop_due(d));
+  EXPECT_EQ(d.stored.sample.seq, same_slot);
+}
+
+TEST(EstimatePairing, UndrainedDueSamplesAreDroppedAndCountedNeverOverwritten) {
+  PairingConfig c = config();
+  c.wait_us = 0;  // every sample due at once
+  EstimatePairing p(c);
+  for (int64_t k = 0; k < 3; ++k) p.on_new_sample(sample(k), 100, 0, 0);  // no drain in between
+  EXPECT_EQ(due(p), (std::vector<int64_t>{0, 1}));
+  EXPECT_EQ(p.due_overflows(), 1);
 }
 
 TEST(EstimatePairing, ARestartForgetsTheOldStream) {

@@ -21,7 +21,7 @@ TEST(RunStats, RmsMeanAndMaxOfAKnownSignal) {
   EXPECT_EQ(s.max_abs(), 4.0);
 }
 
-TEST(RunStats, EmptyIsNanAndANonFiniteValueCountsAndMakesTheMaxInfinite) {
+TEST(RunStats, EmptyIsNanAndANonFiniteValueMakesTheRmsNanAndTheMaxInfinite) {
   RunStats empty;
   EXPECT_TRUE(std::isnan(empty.rms()));
   EXPECT_EQ(empty.max_abs(), 0.0);
@@ -29,7 +29,9 @@ TEST(RunStats, EmptyIsNanAndANonFiniteValueCountsAndMakesTheMaxInfinite) {
   s.add(2.0);
   s.add(std::numeric_limits<double>::quiet_NaN());
   EXPECT_EQ(s.count(), 2);
-  EXPECT_DOUBLE_EQ(s.rms(), std::sqrt(4.0 / 2.0));  // the NaN adds nothing but is counted
+  EXPECT_EQ(s.nonfinite(), 1);
+  EXPECT_TRUE(std::isnan(s.rms()));  // never a finite, smaller RMS: the run must not look better
+  EXPECT_TRUE(std::isnan(s.mean()));
   EXPECT_TRUE(std::isinf(s.max_abs()));
 }
 

@@ -18,16 +18,16 @@ def in_window(t_s, from_s):
 
 
 def rms(x):
-    """Root mean square; NaN for no values. A non-finite value makes it NaN-free but counted
-    (as RunStats: it adds nothing to the sum)."""
+    """Root mean square; NaN for no values, and NaN when a value is not finite (as RunStats:
+    a run with a NaN must not look better than it was)."""
     x = np.asarray(x, dtype=float)
-    if x.size == 0:
+    if x.size == 0 or not np.all(np.isfinite(x)):
         return float("nan")
-    finite = x[np.isfinite(x)]
-    return float(math.sqrt(float(np.sum(finite * finite)) / x.size))
+    return float(math.sqrt(float(np.sum(x * x)) / x.size))
 
 
 def max_abs(x):
+    """Largest |x|; 0 for no values, infinity when a value is not finite."""
     x = np.asarray(x, dtype=float)
     if x.size == 0:
         return 0.0

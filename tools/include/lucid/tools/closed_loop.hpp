@@ -23,7 +23,7 @@ struct ClosedLoopMetrics {
   double rms_f_r_step_n = 0.0;    ///< RMS of f_r[k] - f_r[k-1]: command roughness (vibration), N
   double rms_f_fb_force_n = 0.0;  ///< RMS of the force-feedback term, N
   int64_t saturated = 0;
-  int64_t safe_stops = 0;
+  int64_t safe_stops = 0;     ///< safe stops begun (not ticks in one), as lucid-controller counts them
   int64_t running_ticks = 0;  ///< ticks in FF, FF_ACC or FULL (0: the supervisor never ran, e.g. unstable gains)
 };
 

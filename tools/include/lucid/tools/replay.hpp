@@ -27,14 +27,15 @@ struct ReplayOptions {
 };
 
 struct ReplayStats {
-  int64_t events = 0;                 ///< input events
-  int64_t samples = 0;                ///< SENSOR samples estimated
-  int64_t duplicates = 0;             ///< repeated seqs (lockstep retries): not estimated again
-  int64_t out_of_order = 0;           ///< older seqs: skipped
-  int64_t lost = 0;                   ///< seqs missing between samples
-  int64_t undecodable = 0;            ///< SENSOR events that are not sensor_sample_t
-  int64_t refused = 0;                ///< samples the live estimator refuses too (docs/SAFETY.md)
-  int64_t commands = 0;               ///< commands computed
+  int64_t events = 0;           ///< input events
+  int64_t samples = 0;          ///< SENSOR samples estimated
+  int64_t duplicates = 0;       ///< repeated seqs (lockstep retries): not estimated again
+  int64_t out_of_order = 0;     ///< older seqs: skipped
+  int64_t lost = 0;             ///< seqs missing between samples
+  int64_t undecodable = 0;      ///< SENSOR events that are not sensor_sample_t
+  int64_t refused = 0;          ///< samples the live estimator refuses too (docs/SAFETY.md)
+  int64_t stream_restarts = 0;  ///< takeovers and resyncs: the filter (and on a takeover the supervisor) restarted
+  int64_t commands = 0;         ///< commands computed
   std::vector<std::string> problems;  ///< the first undecodable events, with their position
 };
 

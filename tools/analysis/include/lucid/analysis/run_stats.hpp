@@ -22,13 +22,15 @@ constexpr double kWindowEpsS = 1e-9;
 /// A sample at `t_s` is scored when it is at or after the window start `from_s`.
 [[nodiscard]] inline bool in_window(double t_s, double from_s) { return t_s >= from_s - kWindowEpsS; }
 
-/// Count, mean, mean |x|, RMS and max |x| of a signal. A non-finite value counts, adds nothing
-/// to the sums and makes max |x| infinite (a run with a NaN estimate must not look perfect).
+/// Count, mean, mean |x|, RMS and max |x| of a signal. A non-finite value makes mean, RMS and
+/// max |x| non-finite (NaN, NaN, infinity): a run with a NaN estimate must not look better than
+/// it was. nonfinite() counts such values.
 class RunStats {
  public:
   void add(double x) {
     ++n_;
     if (!std::isfinite(x)) {
+      ++nonfinite_;
       max_abs_ = std::numeric_limits<double>::infinity();
       return;
     }
@@ -39,16 +41,19 @@ class RunStats {
   }
 
   [[nodiscard]] int64_t count() const { return n_; }
-  /// NaN when empty.
-  [[nodiscard]] double rms() const { return n_ > 0 ? std::sqrt(sum_sq_ / static_cast<double>(n_)) : nan(); }
-  [[nodiscard]] double mean() const { return n_ > 0 ? sum_ / static_cast<double>(n_) : nan(); }
-  [[nodiscard]] double mean_abs() const { return n_ > 0 ? sum_abs_ / static_cast<double>(n_) : nan(); }
+  [[nodiscard]] int64_t nonfinite() const { return nonfinite_; }
+  /// NaN when empty or when a value was not finite.
+  [[nodiscard]] double rms() const { return ok() ? std::sqrt(sum_sq_ / static_cast<double>(n_)) : nan(); }
+  [[nodiscard]] double mean() const { return ok() ? sum_ / static_cast<double>(n_) : nan(); }
+  [[nodiscard]] double mean_abs() const { return ok() ? sum_abs_ / static_cast<double>(n_) : nan(); }
   /// 0 when empty.
   [[nodiscard]] double max_abs() const { return max_abs_; }
 
  private:
   static double nan() { return std::numeric_limits<double>::quiet_NaN(); }
+  [[nodiscard]] bool ok() const { return n_ > 0 && nonfinite_ == 0; }
   int64_t n_ = 0;
+  int64_t nonfinite_ = 0;
   double sum_ = 0.0;
   double sum_abs_ = 0.0;
   double sum_sq_ = 0.0;

@@ -39,7 +39,8 @@ class ControllerNode {
   ControllerNode(const SystemConfig& config, Bus& bus, const Channels& channels, RequestIntake& intake);
 
   /// One round of the process loop: due answers, requests, the sample timeout, the status,
-  /// then traffic for up to 5 ms. Runs until `stop()`, then publishes the final status.
+  /// then traffic for up to 5 ms. Runs until `stop()` (the process then stops the intake and
+  /// publishes the final status).
   void run(const std::function<bool()>& stop);
   void spin_once();
 

@@ -38,9 +38,9 @@ class EstimatePairing {
     int64_t arrival_wall_us = 0;
     int64_t seq_gap = 0;  ///< seqs missing before this one (beyond any limit after a resync)
   };
-  /// A sample to answer now.
+  /// A sample to answer now: a copy, so a later sample in its ring slot cannot change it.
   struct Due {
-    int64_t seq = -1;
+    StoredSample stored{};
     int64_t arrival_us = 0;  ///< when the sample arrived (for the compute time)
   };
   enum class Repeat : uint8_t {
@@ -71,8 +71,11 @@ class EstimatePairing {
   EstimateVerdict on_estimate(const estimate_t& e, int64_t stream_id, int64_t newest_seq, int64_t arrival_us);
   /// The waiting sample is due once its deadline passed.
   void poll(int64_t now_us);
-  /// The next sample to answer, oldest first.
+  /// The next sample to answer, oldest first. Drain after every event: at most two become due
+  /// per event (the waiting one and the new one); a third is dropped and counted (never
+  /// answered: the drive's watchdog then applies zero).
   [[nodiscard]] bool pop_due(Due& out);
+  [[nodiscard]] int64_t due_overflows() const { return due_overflows_; }
 
   [[nodiscard]] const StoredSample& sample(int64_t seq) const { return samples_[slot(seq)]; }
   /// The freshest estimate at or before `s` (nullptr: none). `mismatch`: one was found but it is
@@ -91,7 +94,7 @@ class EstimatePairing {
 
  private:
   static std::size_t slot(int64_t seq) { return static_cast<std::size_t>(seq) % kRing; }
-  void make_due(int64_t seq, int64_t arrival_us);
+  void make_due(const StoredSample& stored, int64_t arrival_us);
   [[nodiscard]] bool steps_plausibly(const estimate_t& e) const;
 
   PairingConfig c_;
@@ -112,6 +115,7 @@ class EstimatePairing {
   std::array<Due, 2> due_{};  ///< at most the waiting sample and the new one per event
   std::size_t due_count_ = 0;
   std::size_t due_next_ = 0;
+  int64_t due_overflows_ = 0;
 };
 
 }  // namespace lucid::controller

@@ -41,7 +41,7 @@ class EstimateStream {
   EstimateStream(const SystemConfig& config, int64_t source_id);
 
   /// One sample received at `now_us` (any monotonic clock: the process's, or a log's
-  /// timestamps); the answer is stamped `utime`.
+  /// timestamps); the answer is stamped `utime` (restamp it with stamp() after the step).
   Action on_sample(const sensor_sample_t& s, int64_t now_us, int64_t utime);
 
   /// The filter step alone, for inputs without a stream (CSV rows): `elapsed_ticks` since the
@@ -49,6 +49,10 @@ class EstimateStream {
   const estimate_t& step(const sensor_sample_t& s, int64_t elapsed_ticks, int64_t utime);
 
   [[nodiscard]] const estimate_t& estimate() const { return last_; }
+  /// Stamps the current estimate's utime (the publisher, after the step).
+  void stamp(int64_t utime) { last_.utime = utime; }
+  /// The stream guard's verdict on the last sample (kTakeover, kResync: the filter restarted).
+  [[nodiscard]] StreamGuard::Verdict last_verdict() const { return verdict_; }
   [[nodiscard]] const StreamGuard& stream() const { return stream_; }
   [[nodiscard]] const EstimateStreamStats& stats() const { return stats_; }
   [[nodiscard]] int64_t filter_resets() const { return estimator_->resets(); }
@@ -63,6 +67,7 @@ class EstimateStream {
   int64_t stale_after_us_;
   int64_t source_id_;
   StreamGuard stream_;
+  StreamGuard::Verdict verdict_ = StreamGuard::Verdict::kInvalid;
   estimate_t last_{};
   bool have_last_ = false;
   EstimateStreamStats stats_;
