@@ -141,7 +141,9 @@ std::vector<Item> parse(const std::string& text, const std::string& origin) {
       continue;
     }
     if (section->is_inline()) {
-      refuse(line_of(node), where(node) + "'" + name + "' is an inline table: write it as a [" + name + "] section");
+      std::string what = where(node);
+      what.append("'").append(name).append("' is an inline table: write it as a [").append(name).append("] section");
+      refuse(line_of(node), what);
       continue;
     }
     for (const auto& [sub, value] : *section) {

@@ -21,7 +21,7 @@ check() {  # expected-rc pattern command...
 check 2 "unknown subcommand 'nosuch' (allowed: record, replay," "$lucid" nosuch
 check 2 "File does not exist: /nonexistent.lcmlog" "$lucid" replay /nonexistent.lcmlog
 check 2 "--format: nope not in {csv,mat}" "$lucid" export /dev/null -o /tmp/x --format nope
-check 2 "give either --study thesis or --param KEY=..." "$lucid" sweep --no-plot
+check 2 "give either --study thesis|transparency or --param KEY=..." "$lucid" sweep --no-plot
 check 2 "--param 'robot.mass_kg': expected KEY=V1,V2,... or KEY=START:STOP:N" "$lucid" sweep --param robot.mass_kg
 check 2 "START:STOP:N needs numbers and 2 <= N <= 10000" "$lucid" sweep --param robot.mass_kg=1:2:1
 check 2 "--allow-commands only matters with --speed or --realtime" "$lucid" replay /dev/null --allow-commands
