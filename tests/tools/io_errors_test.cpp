@@ -115,5 +115,18 @@ TEST(IoErrors, SweepOutputs) {
                   "sweep");
 }
 
+TEST(IoErrors, AnOutputDirectoryThatCannotBeCreatedIsAnIoErrorNamingPathAndReason) {
+  // /dev/null is not a directory: mkdir under it fails with ENOTDIR. An I/O error (exit 3),
+  // not a configuration error (exit 2).
+  for (const auto& [name, args] : std::vector<std::pair<std::string, std::vector<std::string>>>{
+           {"sweep_dir", {"sweep", "--param", "robot.mass_kg=10", "--no-plot", "-o", "/dev/null/sweep"}},
+           {"export_dir", {"export", small_log(), "-o", "/dev/null/export"}}}) {
+    testing::ChildProcess p(LUCID_EXE, args, temp(name + ".out"));
+    EXPECT_EQ(p.wait(120.0), 3) << p.output();
+    EXPECT_NE(p.output().find("I/O error: /dev/null/"), std::string::npos) << p.output();
+    EXPECT_NE(p.output().find("Not a directory (create directory)"), std::string::npos) << p.output();
+  }
+}
+
 }  // namespace
 }  // namespace lucid

@@ -65,7 +65,7 @@ class CsvExport {
   explicit CsvExport(std::string dir) : dir_(std::move(dir)) {
     std::error_code ec;
     std::filesystem::create_directories(dir_, ec);
-    if (ec) throw ConfigError("export: cannot create directory '" + dir_ + "': " + ec.message());
+    if (ec) throw IoError(dir_, ec.value(), "create directory");
   }
   CsvExport(const CsvExport&) = delete;
   CsvExport& operator=(const CsvExport&) = delete;

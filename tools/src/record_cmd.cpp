@@ -23,6 +23,7 @@
 #include "commands.hpp"
 #include "lucid/common/bus.hpp"
 #include "lucid/common/config.hpp"
+#include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/tools/lcm_log.hpp"
 #include "lucid/tools/lcm_schema.hpp"
@@ -68,7 +69,7 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
   std::error_code ec;
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
-  if (ec) throw ConfigError("record: cannot create directory '" + parent.string() + "': " + ec.message());
+  if (ec) throw IoError(parent.string(), ec.value(), "create directory");
   if (std::filesystem::exists(path) && !a.force) {
     throw ConfigError("record: '" + path + "' exists (give --force to overwrite, or another name)");
   }

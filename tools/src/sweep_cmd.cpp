@@ -183,7 +183,7 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
   }
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw ConfigError("sweep: cannot create '" + dir + "': " + ec.message());
+  if (ec) throw IoError(dir, ec.value(), "create directory");
   // The case list identifies the sweep: resuming another one into this directory is refused.
   std::string cases;
   for (const auto& c : spec.cases) cases += c.id + "\n";
