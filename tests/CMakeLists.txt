@@ -56,7 +56,8 @@ lucid_gtest(closed_loop_test
   SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp tools/sensitivity_test.cpp
   LIBS lucid::closed_loop lucid::plant_sim_setup lucid::controller_setup)
 
-lucid_gtest(analysis_test SOURCES tools/analysis/run_stats_test.cpp LIBS lucid::analysis)
+lucid_gtest(analysis_test SOURCES tools/analysis/run_stats_test.cpp tools/analysis/calibration_fits_test.cpp
+  LIBS lucid::analysis lucid::calibration_fits)
 
 lucid_gtest(tools_test
   SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp tools/controller_cli_test.cpp tools/lcm_log_test.cpp

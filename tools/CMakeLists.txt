@@ -5,6 +5,11 @@ add_library(lucid_analysis INTERFACE)
 add_library(lucid::analysis ALIAS lucid_analysis)
 target_include_directories(lucid_analysis INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/analysis/include")
 
+# The calibration fits of lucid calibrate (Eigen least squares), unit-tested directly.
+add_library(lucid_calibration_fits STATIC analysis/src/calibration_fits.cpp)
+add_library(lucid::calibration_fits ALIAS lucid_calibration_fits)
+target_link_libraries(lucid_calibration_fits PUBLIC lucid::analysis Eigen3::Eigen PRIVATE lucid::build_flags)
+
 # In-process closed loop and the estimator sensitivity study (tests, benchmarks, sweeps).
 add_library(lucid_closed_loop STATIC src/closed_loop.cpp src/sensitivity.cpp src/sweep.cpp src/studies.cpp)
 add_library(lucid::closed_loop ALIAS lucid_closed_loop)
@@ -61,7 +66,7 @@ target_link_libraries(lucid_replay
 add_executable(lucid src/lucid_main.cpp src/calibrate_cmd.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
                      src/replay_cmd.cpp src/metrics_cmd.cpp src/plot_cmd.cpp src/sweep_cmd.cpp)
 target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
-target_link_libraries(lucid PRIVATE nlohmann_json::nlohmann_json lucid::analysis lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
+target_link_libraries(lucid PRIVATE nlohmann_json::nlohmann_json lucid::analysis lucid::calibration_fits lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
                       lucid::lcmtypes lucid::build_flags)
 
 

@@ -27,6 +27,7 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "lucid/analysis/calibration_fits.hpp"
 #include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
@@ -62,24 +63,10 @@ void report_skipped(const CsvTable& t, const std::string& path) {
   for (const auto& p : t.problems) std::fprintf(stderr, "  %s\n", p.c_str());
 }
 
-struct Fit {
-  Eigen::VectorXd coef;
-  double residual_rms = 0.0;
-  double r_squared = 0.0;
-  std::size_t samples = 0;
-};
-
-Fit least_squares(const Eigen::MatrixXd& a, const Eigen::VectorXd& y) {
-  Fit f;
-  f.coef = a.colPivHouseholderQr().solve(y);
-  const Eigen::VectorXd r = y - a * f.coef;
-  f.samples = static_cast<std::size_t>(y.size());
-  f.residual_rms = std::sqrt(r.squaredNorm() / static_cast<double>(y.size()));
-  const double mean = y.mean();
-  const double total = (y.array() - mean).square().sum();
-  f.r_squared = total > 0 ? 1.0 - r.squaredNorm() / total : 0.0;
-  return f;
-}
+using lucid::analysis::fit_robot_dynamics;
+using lucid::analysis::fit_strap;
+using lucid::analysis::least_squares;
+using lucid::analysis::LinearFit;
 
 struct RunResult {
   std::vector<double> f_i_est;
@@ -184,7 +171,7 @@ void fit_regression(const std::vector<CsvTable>& tables, const std::vector<std::
       y(row) = col(kFi, k);
     }
   }
-  const Fit fit = least_squares(a, y);
+  const LinearFit fit = least_squares(a, y);
   cal.regression_coefficients.assign(agn::kRegressionTerms, 0.0);
   for (std::size_t j = 0; j < terms.size(); ++j) {
     cal.regression_coefficients[static_cast<std::size_t>(terms[j])] = fit.coef(static_cast<Eigen::Index>(j));
@@ -214,11 +201,11 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
     total += static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(tables.back().rows())));
   }
   if (total < 100) throw ConfigError("calibrate: only " + std::to_string(total) + " rows to fit (need at least 100)");
-  // Robot dynamics: f_r - f_i = m xdd_r + b xd_r + F_c tanh(xd_r / v_c) + f_0.
-  Eigen::MatrixXd a(static_cast<Eigen::Index>(total), 4);
-  Eigen::VectorXd y(static_cast<Eigen::Index>(total));
-  Eigen::MatrixXd sa(static_cast<Eigen::Index>(total), 3);
-  Eigen::VectorXd sy(static_cast<Eigen::Index>(total));
+  // Robot dynamics: f_r - f_i = m xdd_r + b xd_r + F_c tanh(xd_r / v_c) + f_0; the strap:
+  // f_i = K (x_r - x_h) + c (xd_r - xd_h) + f_0. The training rows of every file, in order.
+  const auto rows_total = static_cast<Eigen::Index>(total);
+  Eigen::VectorXd xdd_r(rows_total), xd_r(rows_total), f_r(rows_total), f_i(rows_total);
+  Eigen::VectorXd deflection(rows_total), deflection_rate(rows_total);
   Eigen::Index row = 0;
   std::printf("lucid calibrate: attachment-agnostic model, first %.0f %% of each file\n", 100 * train_fraction);
   for (std::size_t fi = 0; fi < tables.size(); ++fi) {
@@ -231,20 +218,25 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
     const auto& xr = t.data[t.require(kXr, files[fi])];
     const Eigen::Index first = row;
     for (std::size_t k = 0; k < n; ++k, ++row) {
-      a.row(row) << acc[k], v[k], std::tanh(v[k] / coulomb_velocity), 1.0;
-      y(row) = fr[k] - fint[k];
+      xdd_r(row) = acc[k];
+      xd_r(row) = v[k];
+      f_r(row) = fr[k];
+      f_i(row) = fint[k];
       if (strap) {
         const auto& xh = t.data[t.require(kXh, files[fi])];
         const auto& vh = t.data[t.require(kXdH, files[fi])];
-        sa.row(row) << xr[k] - xh[k], v[k] - vh[k], 1.0;
-        sy(row) = fint[k];
+        deflection(row) = xr[k] - xh[k];
+        deflection_rate(row) = v[k] - vh[k];
       }
     }
-    const Fit own = least_squares(a.middleRows(first, row - first), y.segment(first, row - first));
+    const Eigen::Index m = row - first;
+    const LinearFit own = fit_robot_dynamics(xdd_r.segment(first, m), xd_r.segment(first, m), f_r.segment(first, m),
+                                             f_i.segment(first, m), coulomb_velocity)
+                              .fit;
     std::printf("  %-40s %7zu rows: m %7.3f kg  b %8.2f N*s/m  F_c %6.2f N  f_0 %7.2f N  residual %.3f N\n",
                 files[fi].c_str(), n, own.coef(0), own.coef(1), own.coef(2), own.coef(3), own.residual_rms);
   }
-  const Fit fit = least_squares(a, y);
+  const LinearFit fit = fit_robot_dynamics(xdd_r, xd_r, f_r, f_i, coulomb_velocity).fit;
   std::printf("  joint fit over %zu rows: m %.4f kg, b %.3f N*s/m, F_c %.3f N, f_0 %.3f N; residual %.3f N, R^2 %.4f\n",
               fit.samples, fit.coef(0), fit.coef(1), fit.coef(2), fit.coef(3), fit.residual_rms, fit.r_squared);
   if (!(fit.coef(0) > 0.0)) {
@@ -271,7 +263,7 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
   cal.force_jerk_std = 1e4;
   cal.strap_enabled = strap;
   if (strap) {
-    const Fit s = least_squares(sa, sy);
+    const LinearFit s = fit_strap(deflection, deflection_rate, f_i).fit;
     cal.strap_stiffness_n_per_m = s.coef(0);
     cal.strap_damping_n_s_per_m = s.coef(1);
     cal.strap_offset_n = s.coef(2);
