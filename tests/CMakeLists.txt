@@ -50,11 +50,11 @@ lucid_gtest(controller_test
 lucid_gtest(node_test
   SOURCES estimator/node/estimate_stream_test.cpp controller/node/estimate_pairing_test.cpp
           controller/node/controller_node_test.cpp plant_sim/node/plant_node_test.cpp
-  LIBS lucid::estimator_node lucid::controller_node lucid::plant_sim_node lucid::closed_loop)
+  LIBS lucid::estimator_node lucid::controller_node lucid::plant_sim_node lucid::studies)
 
 lucid_gtest(closed_loop_test
   SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp tools/sensitivity_test.cpp
-  LIBS lucid::closed_loop lucid::plant_sim_setup lucid::controller_setup)
+  LIBS lucid::studies lucid::plant_sim_setup lucid::controller_setup)
 
 lucid_gtest(analysis_test SOURCES tools/analysis/run_stats_test.cpp tools/analysis/calibration_fits_test.cpp
   LIBS lucid::analysis lucid::calibration_fits)
@@ -65,7 +65,7 @@ lucid_gtest(tools_test
           tools/golden_test.cpp tools/io_errors_test.cpp tools/damaged_log_test.cpp tools/parallel_test.cpp
           tools/log_replayer_test.cpp
           testing/process.cpp
-  LIBS lucid::replay lucid::csv lucid::closed_loop lucid::plant_sim_setup lucid::estimator_setup lucid::lcmtypes
+  LIBS lucid::replay lucid::logio lucid::studies lucid::plant_sim_setup lucid::estimator_setup lucid::lcmtypes
        PkgConfig::MATIO
   DEFINITIONS LUCID_EXE="$<TARGET_FILE:lucid>" LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(tools_test lucid)
@@ -75,7 +75,7 @@ lucid_gtest(system_test
   SOURCES system/lcm_lockstep_test.cpp system/controller_fault_test.cpp system/record_replay_test.cpp
           system/safety_test.cpp
           testing/process.cpp
-  LIBS lucid::closed_loop lucid::common lucid::lcmtypes lucid::csv
+  LIBS lucid::studies lucid::common lucid::lcmtypes lucid::logio
   DEFINITIONS
     LUCID_EXE="$<TARGET_FILE:lucid>"
     LUCID_PLANT_SIM_EXE="$<TARGET_FILE:lucid-plant-sim>"

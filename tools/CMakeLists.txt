@@ -1,36 +1,22 @@
 # SPDX-License-Identifier: MIT
-# The run metrics, computed one way for every tool (header-only; the Python module is checked
-# against it by tools.python_metrics).
+# The offline side of lucid, one folder per layer:
+#   logio/     logs, CSVs, the schema decoder, the run record      (lucid::logio)
+#   analysis/  run metrics and calibration fits                    (lucid::analysis, lucid::calibration_fits)
+#   replay/    recordings through the estimator and controller     (lucid::replay)
+#   studies/   closed loop, sweeps, the predefined studies, runner (lucid::studies)
+#   cli/       the `lucid` subcommands and the small executables: parse, call, print
+#   shim/      the LD_PRELOAD queue shim for lcm-logger; python/ the analysis and figures
+
+# --- analysis
 add_library(lucid_analysis INTERFACE)
 add_library(lucid::analysis ALIAS lucid_analysis)
 target_include_directories(lucid_analysis INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/analysis/include")
-
-# The calibration fits of lucid calibrate (Eigen least squares), unit-tested directly.
 add_library(lucid_calibration_fits STATIC analysis/src/calibration_fits.cpp)
 add_library(lucid::calibration_fits ALIAS lucid_calibration_fits)
 target_link_libraries(lucid_calibration_fits PUBLIC lucid::analysis Eigen3::Eigen PRIVATE lucid::build_flags)
 
-# In-process closed loop and the estimator sensitivity study (tests, benchmarks, sweeps).
-add_library(lucid_closed_loop STATIC src/closed_loop.cpp src/sensitivity.cpp src/sweep.cpp src/studies.cpp)
-add_library(lucid::closed_loop ALIAS lucid_closed_loop)
-target_include_directories(lucid_closed_loop PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(lucid_closed_loop
-  PUBLIC lucid::common
-  PRIVATE lucid::analysis lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup lucid::build_flags)
-
-add_executable(lucid-closed-loop src/closed_loop_main.cpp)
-target_link_libraries(lucid-closed-loop PRIVATE lucid::closed_loop lucid::build_flags)
-
-add_executable(lucid-lcm-ping src/lcm_ping_main.cpp)
-target_link_libraries(lucid-lcm-ping PRIVATE lucid::common lucid::lcmtypes lucid::build_flags)
-
-# LD_PRELOAD shim that sizes lcm-logger's subscription queue (see the source).
-add_library(lucid_lcm_queue_shim SHARED shim/lcm_queue_shim.c)
-target_link_libraries(lucid_lcm_queue_shim PRIVATE PkgConfig::LCM ${CMAKE_DL_LIBS})
-set_target_properties(lucid_lcm_queue_shim PROPERTIES OUTPUT_NAME lucid_lcm_queue_shim)
-
-# Offline I/O: CSV, LCM logs, the schema-driven decoder over the embedded lcmtypes/*.lcm, and
-# the build's source revision (both generated into the build tree).
+# --- logio: CSV, LCM logs, the schema-driven decoder over the embedded lcmtypes/*.lcm, and the
+# build's source revision (both generated into the build tree).
 set(tools_gen "${CMAKE_CURRENT_BINARY_DIR}/gen")
 file(GLOB lucid_lcm_files CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/lcmtypes/*.lcm")
 add_custom_command(
@@ -47,26 +33,48 @@ add_custom_target(lucid_git_revision
   BYPRODUCTS "${tools_gen}/git_revision.cpp"
   COMMENT "Source revision"
   VERBATIM)
-add_library(lucid_csv STATIC src/csv.cpp src/lcm_log.cpp src/lcm_schema.cpp src/decoded_log.cpp src/run_info.cpp
-                             "${tools_gen}/lcm_sources.cpp"
-                             "${tools_gen}/git_revision.cpp")
-add_dependencies(lucid_csv lucid_git_revision)
-add_library(lucid::csv ALIAS lucid_csv)
-target_include_directories(lucid_csv PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
-target_link_libraries(lucid_csv PUBLIC lucid::common lucid::lcmtypes PRIVATE lucid::build_flags)
-target_compile_definitions(lucid_csv PRIVATE LUCID_VERSION="${PROJECT_VERSION}")
+add_library(lucid_logio STATIC logio/src/csv.cpp logio/src/lcm_log.cpp logio/src/lcm_schema.cpp
+                               logio/src/decoded_log.cpp logio/src/run_info.cpp
+                               "${tools_gen}/lcm_sources.cpp" "${tools_gen}/git_revision.cpp")
+add_dependencies(lucid_logio lucid_git_revision)
+add_library(lucid::logio ALIAS lucid_logio)
+target_include_directories(lucid_logio PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/logio/include")
+target_link_libraries(lucid_logio PUBLIC lucid::common lucid::lcmtypes PRIVATE lucid::build_flags)
+target_compile_definitions(lucid_logio PRIVATE LUCID_VERSION="${PROJECT_VERSION}")
 
-# Replay of logs and CSVs through the estimator and controller cores (lucid replay, the golden test).
-add_library(lucid_replay STATIC src/replay.cpp)
+# --- replay: logs and CSVs through the estimator and controller cores (lucid replay, the golden test).
+add_library(lucid_replay STATIC replay/src/replay.cpp)
 add_library(lucid::replay ALIAS lucid_replay)
+target_include_directories(lucid_replay PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/replay/include")
 target_link_libraries(lucid_replay
-  PUBLIC lucid::csv
+  PUBLIC lucid::logio
   PRIVATE lucid::estimator_node lucid::controller_setup lucid::lcmtypes lucid::build_flags)
 
-add_executable(lucid src/lucid_main.cpp src/calibrate_cmd.cpp src/tune_cmd.cpp src/request_cmd.cpp src/export_cmd.cpp src/record_cmd.cpp
-                     src/replay_cmd.cpp src/metrics_cmd.cpp src/plot_cmd.cpp src/sweep_cmd.cpp)
+# --- studies: the in-process closed loop, the sensitivity runs, sweeps, the predefined studies
+# and their one parallel runner (tests, benchmarks, lucid sweep).
+add_library(lucid_studies STATIC studies/src/closed_loop.cpp studies/src/sensitivity.cpp studies/src/sweep.cpp
+                                 studies/src/studies.cpp)
+add_library(lucid::studies ALIAS lucid_studies)
+target_include_directories(lucid_studies PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/studies/include")
+target_link_libraries(lucid_studies
+  PUBLIC lucid::common
+  PRIVATE lucid::analysis lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup lucid::build_flags)
+
+# --- cli
+add_executable(lucid cli/lucid_main.cpp cli/calibrate_cmd.cpp cli/tune_cmd.cpp cli/request_cmd.cpp cli/export_cmd.cpp
+                     cli/record_cmd.cpp cli/replay_cmd.cpp cli/metrics_cmd.cpp cli/plot_cmd.cpp cli/sweep_cmd.cpp)
 target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
-target_link_libraries(lucid PRIVATE nlohmann_json::nlohmann_json lucid::analysis lucid::calibration_fits lucid::replay lucid::closed_loop PkgConfig::MATIO lucid::csv lucid::estimator_setup lucid::controller_setup lucid::common
-                      lucid::lcmtypes lucid::build_flags)
+target_link_libraries(lucid PRIVATE nlohmann_json::nlohmann_json lucid::analysis lucid::calibration_fits lucid::replay
+                      lucid::studies PkgConfig::MATIO lucid::logio lucid::estimator_setup lucid::controller_setup
+                      lucid::common lucid::lcmtypes lucid::build_flags)
 
+add_executable(lucid-closed-loop cli/closed_loop_main.cpp)
+target_link_libraries(lucid-closed-loop PRIVATE lucid::studies lucid::build_flags)
 
+add_executable(lucid-lcm-ping cli/lcm_ping_main.cpp)
+target_link_libraries(lucid-lcm-ping PRIVATE lucid::common lucid::lcmtypes lucid::build_flags)
+
+# --- shim: LD_PRELOAD shim that sizes lcm-logger's subscription queue (see the source).
+add_library(lucid_lcm_queue_shim SHARED shim/lcm_queue_shim.c)
+target_link_libraries(lucid_lcm_queue_shim PRIVATE PkgConfig::LCM ${CMAKE_DL_LIBS})
+set_target_properties(lucid_lcm_queue_shim PROPERTIES OUTPUT_NAME lucid_lcm_queue_shim)

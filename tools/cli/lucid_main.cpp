@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // lucid: one CLI for recordings, analysis and the controller. Each subcommand lives in its own
-// file (tools/src/*_cmd.cpp) and adds itself here; `lucid SUBCOMMAND --help` lists its options.
+// file (tools/cli/*_cmd.cpp) and adds itself here; `lucid SUBCOMMAND --help` lists its options.
 
 #include <CLI/CLI.hpp>
 
