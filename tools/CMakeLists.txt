@@ -34,12 +34,12 @@ add_custom_target(lucid_git_revision
   COMMENT "Source revision"
   VERBATIM)
 add_library(lucid_logio STATIC logio/src/csv.cpp logio/src/lcm_log.cpp logio/src/lcm_schema.cpp
-                               logio/src/decoded_log.cpp logio/src/run_info.cpp
+                               logio/src/decoded_log.cpp logio/src/run_info.cpp logio/src/export_writers.cpp
                                "${tools_gen}/lcm_sources.cpp" "${tools_gen}/git_revision.cpp")
 add_dependencies(lucid_logio lucid_git_revision)
 add_library(lucid::logio ALIAS lucid_logio)
 target_include_directories(lucid_logio PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/logio/include")
-target_link_libraries(lucid_logio PUBLIC lucid::common lucid::lcmtypes PRIVATE lucid::build_flags)
+target_link_libraries(lucid_logio PUBLIC lucid::common lucid::lcmtypes PRIVATE PkgConfig::MATIO lucid::build_flags)
 target_compile_definitions(lucid_logio PRIVATE LUCID_VERSION="${PROJECT_VERSION}")
 
 # --- replay: logs and CSVs through the estimator and controller cores (lucid replay, the golden test).
