@@ -53,7 +53,7 @@ target_link_libraries(lucid_replay
 # --- studies: the in-process closed loop, the sensitivity runs, sweeps, the predefined studies
 # and their one parallel runner (tests, benchmarks, lucid sweep).
 add_library(lucid_studies STATIC studies/src/closed_loop.cpp studies/src/sensitivity.cpp studies/src/sweep.cpp
-                                 studies/src/studies.cpp)
+                                 studies/src/sweep_specs.cpp studies/src/studies.cpp)
 add_library(lucid::studies ALIAS lucid_studies)
 target_include_directories(lucid_studies PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/studies/include")
 target_link_libraries(lucid_studies
