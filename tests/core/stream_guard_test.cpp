@@ -115,5 +115,13 @@ TEST(StreamGuard, IdZeroAndNegativeSeqsAreInvalid) {
   EXPECT_EQ(g.invalid(), 2);
 }
 
+TEST(SeqGapFor, AGapPassesItsLostSeqsAResyncIsBeyondAnyLimitTheRestIsNone) {
+  EXPECT_EQ(seq_gap_for(V::kGap, 7, 10), 7);
+  EXPECT_EQ(seq_gap_for(V::kResync, 0, 10), 11);
+  EXPECT_EQ(seq_gap_for(V::kNext, 0, 10), 0);
+  EXPECT_EQ(seq_gap_for(V::kTakeover, -3, 10), 0);  // a new stream: its tracker starts again
+  EXPECT_EQ(seq_gap_for(V::kFirst, 0, 10), 0);
+}
+
 }  // namespace
 }  // namespace lucid

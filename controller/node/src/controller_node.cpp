@@ -18,8 +18,6 @@ using Cmd = actuator_cmd_t;
 using Status = controller_status_t;
 using Request = controller_request_t;
 
-int64_t to_us(double s) { return static_cast<int64_t>(s * 1e6); }
-
 static_assert(Cmd::FLAG_SATURATED == static_cast<int32_t>(flag::kSaturated) &&
                   Cmd::FLAG_SLEW_LIMITED == static_cast<int32_t>(flag::kSlewLimited) &&
                   Cmd::FLAG_SAFE_STOP == static_cast<int32_t>(flag::kSafeStop) &&
@@ -62,14 +60,14 @@ ControllerNode::ControllerNode(const SystemConfig& c, Bus& bus, const Channels& 
       supervisor_(std::make_unique<Supervisor<double>>(supervisor_config_)),
       use_estimate_signals_(c.controller.signal_source == "estimate"),
       period_us_(static_cast<int64_t>(1e6 / c.loop.rate_hz)),
-      stream_timeout_us_(to_us(c.loop.stream_timeout_s)),
-      sample_timeout_us_(to_us(c.controller.sample_timeout_s)),
+      stream_timeout_us_(seconds_to_us(c.loop.stream_timeout_s)),
+      sample_timeout_us_(seconds_to_us(c.controller.sample_timeout_s)),
       status_period_us_(static_cast<int64_t>(1e6 / c.controller.status_rate_hz)),
       stream_(StreamGuardConfig{c.loop.rate_hz, kJumpMarginTicks, stream_timeout_us_}),
       source_id_(new_random_id()),
       plausibility_(plausibility(c.controller)),
-      pairing_(
-          PairingConfig{to_us(c.controller.estimate_wait_s), sample_timeout_us_, kJumpMarginTicks, plausibility_}) {
+      pairing_(PairingConfig{seconds_to_us(c.controller.estimate_wait_s), sample_timeout_us_, kJumpMarginTicks,
+                             plausibility_}) {
   bus_.subscribe<sensor_sample_t>(channels_.sensor(), [this](const sensor_sample_t& s) { on_sample(s); });
   bus_.subscribe<estimate_t>(channels_.estimate(), [this](const estimate_t& e) { on_estimate(e); });
   next_status_us_ = bus_.now_us();
@@ -285,9 +283,7 @@ void ControllerNode::on_sample(const sensor_sample_t& s) {
   sample_lost_ = false;
   // A resynchronised stream (silent, then elsewhere) counts as a gap beyond any limit: engaged,
   // it faults and stays latched; nothing restarts.
-  const int64_t seq_gap = v == V::kGap      ? stream_.tracker().lost() - lost_before
-                          : v == V::kResync ? config_.controller.max_seq_gap + 1
-                                            : 0;
+  const int64_t seq_gap = seq_gap_for(v, stream_.tracker().lost() - lost_before, config_.controller.max_seq_gap);
   pairing_.on_new_sample(s, arrival_us, bus_.wall_us(), seq_gap);
   answer_due();
 }

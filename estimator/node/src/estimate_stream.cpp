@@ -3,21 +3,16 @@
 
 #include <cmath>
 
+#include "lucid/common/bus.hpp"
 #include "lucid/estimator/estimate_message.hpp"
 
 namespace lucid::estimator {
 
-namespace {
-/// Forward jumps always allowed on top of the elapsed time (docs/SAFETY.md).
-constexpr int64_t kJumpMarginTicks = 50;
-}  // namespace
-
 EstimateStream::EstimateStream(const SystemConfig& config, int64_t source_id)
     : estimator_(make_estimator(config)),
-      stale_after_us_(static_cast<int64_t>(config.estimator.stale_after_s * 1e6)),
+      stale_after_us_(seconds_to_us(config.estimator.stale_after_s)),
       source_id_(source_id),
-      stream_(StreamGuardConfig{config.loop.rate_hz, kJumpMarginTicks,
-                                static_cast<int64_t>(config.loop.stream_timeout_s * 1e6)}) {}
+      stream_(StreamGuardConfig{config.loop.rate_hz, kJumpMarginTicks, seconds_to_us(config.loop.stream_timeout_s)}) {}
 
 EstimateStream::Action EstimateStream::on_sample(const sensor_sample_t& s, int64_t now_us, int64_t utime) {
   using V = StreamGuard::Verdict;

@@ -14,10 +14,6 @@
 
 namespace lucid::plant_sim {
 
-namespace {
-int64_t to_us(double s) { return static_cast<int64_t>(s * 1e6); }
-}  // namespace
-
 PlantNode::PlantNode(const SystemConfig& config, Bus& bus, const Channels& channels)
     : config_(config),
       bus_(bus),
@@ -175,7 +171,7 @@ double PlantNode::command_for(int64_t seq) {
 }
 
 bool PlantNode::wait_for_command(int64_t seq, double timeout_s, double retry_s, const std::function<bool()>& stop) {
-  LockstepWait wait(to_us(timeout_s), to_us(retry_s));
+  LockstepWait wait(seconds_to_us(timeout_s), seconds_to_us(retry_s));
   wait.start(seq, bus_.now_us());
   while (!stop()) {
     const int64_t now = bus_.now_us();

@@ -162,8 +162,9 @@ void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
   if (m.estimates.on_sample(s, ev.timestamp_us, ev.timestamp_us) != estimator::EstimateStream::Action::kNew) return;
   using V = StreamGuard::Verdict;
   const V v = m.estimates.last_verdict();
-  int64_t seq_gap = 0;  // as the live controller counts it
-  if (v == V::kGap) seq_gap = m.estimates.stream().tracker().lost() - before.lost();
+  // The seq gap as the live controller counts it (seq_gap_for), read before a restart resets the tracker.
+  const int64_t seq_gap =
+      seq_gap_for(v, m.estimates.stream().tracker().lost() - before.lost(), m.config.controller.max_seq_gap);
   if (v == V::kTakeover || v == V::kResync) {
     // The tracker starts again: keep what it counted (stats), and do what the live controller
     // does: a takeover is a new experiment (supervisor afresh), a resync a gap beyond any limit.
@@ -172,7 +173,6 @@ void LogReplayer::process(const LogEvent& ev, const EventSink& sink) {
     m.out_of_order_base += before.out_of_order();
     ++m.stats.stream_restarts;
     if (v == V::kTakeover) m.restart_supervisor();
-    if (v == V::kResync) seq_gap = m.config.controller.max_seq_gap + 1;
   }
   m.emit(s, 1 + seq_gap, ev.timestamp_us, sink);
 }

@@ -37,6 +37,8 @@ struct Channels {
 [[nodiscard]] int64_t wall_utime();
 /// Monotonic time in microseconds (for durations and deadlines).
 [[nodiscard]] int64_t monotonic_us();
+/// A configured duration in seconds as microseconds (truncated, as every process converts it).
+[[nodiscard]] inline int64_t seconds_to_us(double s) { return static_cast<int64_t>(s * 1e6); }
 /// A fresh nonzero random 63-bit id (stream_id, source_id) from the OS's entropy: two
 /// processes, or one process started twice, never share one in practice.
 [[nodiscard]] int64_t new_random_id();

@@ -21,11 +21,15 @@
 
 namespace lucid {
 
+/// Forward seq jump always allowed on top of the elapsed time, for samples and for estimates
+/// (docs/SAFETY.md): one value for every consumer.
+constexpr int64_t kJumpMarginTicks = 50;
+
 struct StreamGuardConfig {
-  double rate_hz = 5000.0;             ///< the producer's sample rate, Hz
-  int64_t jump_margin_ticks = 50;      ///< forward jump always allowed on top of the elapsed time, ticks
-  int64_t takeover_after_us = 500000;  ///< a stream silent this long is dead, us
-  int64_t confirm_ticks = 3;           ///< consecutive seqs that confirm a refused forward jump
+  double rate_hz = 5000.0;                       ///< the producer's sample rate, Hz
+  int64_t jump_margin_ticks = kJumpMarginTicks;  ///< forward jump always allowed on top of the elapsed time, ticks
+  int64_t takeover_after_us = 500000;            ///< a stream silent this long is dead, us
+  int64_t confirm_ticks = 3;                     ///< consecutive seqs that confirm a refused forward jump
 };
 
 class StreamGuard {
@@ -152,5 +156,12 @@ class StreamGuard {
   int64_t jump_seq_ = -1;  ///< the last refused forward jump (or its continuation)
   int64_t jump_run_ = 0;
 };
+
+/// The seq gap a consumer passes on for a new sample of verdict `v`: kGap, the seqs the tracker
+/// found missing (`lost_delta`); kResync, beyond any limit, so an engaged controller faults and
+/// stays latched; otherwise 0. Shared by lucid-controller and lucid replay.
+[[nodiscard]] constexpr int64_t seq_gap_for(StreamGuard::Verdict v, int64_t lost_delta, int64_t max_seq_gap) {
+  return v == StreamGuard::Verdict::kGap ? lost_delta : v == StreamGuard::Verdict::kResync ? max_seq_gap + 1 : 0;
+}
 
 }  // namespace lucid

@@ -31,8 +31,6 @@ namespace lucid::controller {
 
 class ControllerNode {
  public:
-  /// Forward jumps of samples and estimates always allowed on top of the elapsed time, ticks.
-  static constexpr int64_t kJumpMarginTicks = 50;
   /// Checked requests applied per poll (the rest wait for the next one, 5 ms at most).
   static constexpr int kRequestsPerPoll = 2;
 

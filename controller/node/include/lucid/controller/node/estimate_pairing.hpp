@@ -18,14 +18,15 @@
 
 #include "lucid/controller/command_message.hpp"
 #include "lucid/core/seq_tracker.hpp"
+#include "lucid/core/stream_guard.hpp"
 
 namespace lucid::controller {
 
 struct PairingConfig {
-  int64_t wait_us = 0;              ///< how long a sample waits for its estimate (0: never), us
-  int64_t estimator_silent_us = 0;  ///< a followed estimator silent this long may be replaced, us
-  int64_t jump_margin_ticks = 50;   ///< estimates at most this far ahead of the newest sample
-  Plausibility bounds{};            ///< values and step bounds of an estimate
+  int64_t wait_us = 0;                           ///< how long a sample waits for its estimate (0: never), us
+  int64_t estimator_silent_us = 0;               ///< a followed estimator silent this long may be replaced, us
+  int64_t jump_margin_ticks = kJumpMarginTicks;  ///< estimates at most this far ahead of the newest sample
+  Plausibility bounds{};                         ///< values and step bounds of an estimate
 };
 
 class EstimatePairing {
