@@ -20,7 +20,7 @@ lucid_gtest(core_test
 
 lucid_gtest(common_test
   SOURCES common/config_test.cpp common/histogram_test.cpp common/file_io_test.cpp common/fake_bus_test.cpp
-          common/spsc_queue_test.cpp
+          common/spsc_queue_test.cpp common/process_test.cpp
   LIBS lucid::common lucid::lcmtypes
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -56,14 +56,17 @@ lucid_gtest(closed_loop_test
   SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp tools/sensitivity_test.cpp
   LIBS lucid::studies lucid::plant_sim_setup lucid::controller_setup)
 
-lucid_gtest(analysis_test SOURCES tools/analysis/run_stats_test.cpp tools/analysis/calibration_fits_test.cpp
-  LIBS lucid::analysis lucid::calibration_fits)
+lucid_gtest(analysis_test
+  SOURCES tools/analysis/run_stats_test.cpp tools/analysis/calibration_fits_test.cpp tools/analysis/calibration_test.cpp
+          tools/analysis/log_metrics_test.cpp
+  LIBS lucid::analysis lucid::calibration lucid::log_metrics lucid::lcmtypes PkgConfig::LCM)
 
 lucid_gtest(tools_test
   SOURCES tools/csv_test.cpp tools/calibrate_estimate_test.cpp tools/controller_cli_test.cpp tools/lcm_log_test.cpp
           tools/lcm_schema_test.cpp tools/export_test.cpp tools/sweep_test.cpp tools/replay_test.cpp
           tools/golden_test.cpp tools/io_errors_test.cpp tools/damaged_log_test.cpp tools/parallel_test.cpp
           tools/log_replayer_test.cpp tools/export_writers_test.cpp tools/sweep_specs_test.cpp
+          tools/replay/log_replay_test.cpp
           testing/process.cpp
   LIBS lucid::replay lucid::logio lucid::studies lucid::plant_sim_setup lucid::estimator_setup lucid::lcmtypes
        PkgConfig::MATIO

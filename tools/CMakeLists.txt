@@ -1,19 +1,11 @@
 # SPDX-License-Identifier: MIT
 # The offline side of lucid, one folder per layer:
 #   logio/     logs, CSVs, the schema decoder, the run record      (lucid::logio)
-#   analysis/  run metrics and calibration fits                    (lucid::analysis, lucid::calibration_fits)
+#   analysis/  run metrics, the calibration and its fits           (lucid::analysis, calibration, log_metrics)
 #   replay/    recordings through the estimator and controller     (lucid::replay)
 #   studies/   closed loop, sweeps, the predefined studies, runner (lucid::studies)
 #   cli/       the `lucid` subcommands and the small executables: parse, call, print
 #   shim/      the LD_PRELOAD queue shim for lcm-logger; python/ the analysis and figures
-
-# --- analysis
-add_library(lucid_analysis INTERFACE)
-add_library(lucid::analysis ALIAS lucid_analysis)
-target_include_directories(lucid_analysis INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/analysis/include")
-add_library(lucid_calibration_fits STATIC analysis/src/calibration_fits.cpp)
-add_library(lucid::calibration_fits ALIAS lucid_calibration_fits)
-target_link_libraries(lucid_calibration_fits PUBLIC lucid::analysis Eigen3::Eigen PRIVATE lucid::build_flags)
 
 # --- logio: CSV, LCM logs, the schema-driven decoder over the embedded lcmtypes/*.lcm, and the
 # build's source revision (both generated into the build tree).
@@ -42,13 +34,28 @@ target_include_directories(lucid_logio PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/logio
 target_link_libraries(lucid_logio PUBLIC lucid::common lucid::lcmtypes PRIVATE PkgConfig::MATIO lucid::build_flags)
 target_compile_definitions(lucid_logio PRIVATE LUCID_VERSION="${PROJECT_VERSION}")
 
+# --- analysis: run statistics (header-only), the calibration procedure and its fits, and the
+# metrics of a recorded run.
+add_library(lucid_analysis INTERFACE)
+add_library(lucid::analysis ALIAS lucid_analysis)
+target_include_directories(lucid_analysis INTERFACE "${CMAKE_CURRENT_SOURCE_DIR}/analysis/include")
+add_library(lucid_calibration STATIC analysis/src/calibration_fits.cpp analysis/src/calibration.cpp)
+add_library(lucid::calibration ALIAS lucid_calibration)
+target_link_libraries(lucid_calibration PUBLIC lucid::analysis lucid::logio Eigen3::Eigen
+                      PRIVATE lucid::estimator_setup lucid::build_flags)
+add_library(lucid_log_metrics STATIC analysis/src/log_metrics.cpp)
+add_library(lucid::log_metrics ALIAS lucid_log_metrics)
+target_link_libraries(lucid_log_metrics PUBLIC lucid::analysis lucid::logio nlohmann_json::nlohmann_json
+                      PRIVATE lucid::lcmtypes lucid::build_flags)
+
 # --- replay: logs and CSVs through the estimator and controller cores (lucid replay, the golden test).
-add_library(lucid_replay STATIC replay/src/replay.cpp)
+add_library(lucid_replay STATIC replay/src/replay.cpp replay/src/estimate_log.cpp replay/src/log_replay.cpp
+                               replay/src/republisher.cpp)
 add_library(lucid::replay ALIAS lucid_replay)
 target_include_directories(lucid_replay PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/replay/include")
 target_link_libraries(lucid_replay
   PUBLIC lucid::logio
-  PRIVATE lucid::estimator_node lucid::controller_setup lucid::lcmtypes lucid::build_flags)
+  PRIVATE lucid::estimator_node lucid::estimator_setup lucid::controller_setup lucid::lcmtypes lucid::build_flags)
 
 # --- studies: the in-process closed loop, the sensitivity runs, sweeps, the predefined studies
 # and their one parallel runner (tests, benchmarks, lucid sweep).
@@ -61,10 +68,10 @@ target_link_libraries(lucid_studies
   PRIVATE lucid::analysis lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup lucid::build_flags)
 
 # --- cli
-add_executable(lucid cli/lucid_main.cpp cli/calibrate_cmd.cpp cli/tune_cmd.cpp cli/request_cmd.cpp cli/export_cmd.cpp
+add_executable(lucid cli/lucid_main.cpp cli/cli_common.cpp cli/calibrate_cmd.cpp cli/estimate_cmd.cpp cli/tune_cmd.cpp cli/request_cmd.cpp cli/export_cmd.cpp
                      cli/record_cmd.cpp cli/replay_cmd.cpp cli/metrics_cmd.cpp cli/plot_cmd.cpp cli/sweep_cmd.cpp)
 target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
-target_link_libraries(lucid PRIVATE nlohmann_json::nlohmann_json lucid::analysis lucid::calibration_fits lucid::replay
+target_link_libraries(lucid PRIVATE lucid::log_metrics lucid::calibration lucid::replay
                       lucid::studies PkgConfig::MATIO lucid::logio lucid::estimator_setup lucid::controller_setup
                       lucid::common lucid::lcmtypes lucid::build_flags)
 

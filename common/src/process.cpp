@@ -6,8 +6,15 @@
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <climits>
 #include <csignal>
 #include <cstdio>
+#include <ctime>
+#include <filesystem>
 
 #include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
@@ -79,6 +86,63 @@ int run_process(const std::string& name, const std::function<int()>& body) {
     std::fprintf(stderr, "%s: error: %s\n", name.c_str(), e.what());
     return 1;
   }
+}
+
+std::string executable_dir() {
+  char buf[PATH_MAX];
+  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof buf - 1);
+  if (n <= 0) return ".";
+  buf[n] = '\0';
+  return std::filesystem::path(buf).parent_path().string();
+}
+
+int run_child(const std::vector<std::string>& args) {
+  if (args.empty()) return -1;
+  std::vector<std::string> copy = args;  // execv wants char*, not const char*
+  std::vector<char*> argv;
+  argv.reserve(copy.size() + 1);
+  for (auto& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::fflush(stdout);  // the child must not repeat buffered output
+  std::fflush(stderr);
+  const pid_t pid = ::fork();
+  if (pid < 0) return -1;
+  if (pid == 0) {
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  int status = 0;
+  pid_t waited = -1;
+  do {
+    waited = ::waitpid(pid, &status, 0);
+  } while (waited < 0 && errno == EINTR);
+  if (waited != pid || !WIFEXITED(status)) return -1;
+  return WEXITSTATUS(status);
+}
+
+namespace {
+std::tm now_parts(bool utc) {
+  const std::time_t now = std::time(nullptr);
+  std::tm parts{};
+  if (utc) {
+    ::gmtime_r(&now, &parts);
+  } else {
+    ::localtime_r(&now, &parts);
+  }
+  return parts;
+}
+}  // namespace
+
+std::string local_time_stamp() {
+  const std::tm parts = now_parts(false);
+  char text[32];
+  return std::strftime(text, sizeof text, "%Y%m%d-%H%M%S", &parts) > 0 ? std::string(text) : std::string();
+}
+
+std::string utc_time_text() {
+  const std::tm parts = now_parts(true);
+  char text[32];
+  return std::strftime(text, sizeof text, "%Y-%m-%d %H:%M:%S", &parts) > 0 ? std::string(text) : std::string();
 }
 
 }  // namespace lucid

@@ -3,8 +3,11 @@
 // cases and how its rows become sensitivity results.
 #include "lucid/tools/sweep_specs.hpp"
 
+#include "lucid/tools/sweep.hpp"
+
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -62,6 +65,35 @@ TEST(SweepSpecs, TheThesisStudyIsEveryConditionTimesEveryModelAndItsRowsMapBack)
   EXPECT_EQ(r[3].rmse_n, 3.0);
   EXPECT_EQ(r[3].rms_f_h_n, 20.0);
   EXPECT_EQ(r[3].percent, 15.0);
+}
+
+}  // namespace
+}  // namespace lucid::tools
+
+namespace lucid::tools {
+namespace {
+
+TEST(SweepDir, ADirectoryBelongsToOneSweepUnlessFresh) {
+  const std::string dir = ::testing::TempDir() + "/sweep_dir_test";
+  std::filesystem::remove_all(dir);
+  SweepSpec a;
+  a.cases = {{"m=1", {}, {}}, {"m=2", {}, {}}};
+  SweepSpec b = a;
+  b.cases.pop_back();
+  claim_sweep_dir(dir, a, false);
+  EXPECT_TRUE(std::filesystem::is_regular_file(dir + "/cases.txt"));
+  claim_sweep_dir(dir, a, false);  // the same sweep resumes
+  try {
+    claim_sweep_dir(dir, b, false);
+    FAIL() << "another sweep was let into the directory";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("holds another sweep"), std::string::npos) << e.what();
+  }
+  claim_sweep_dir(dir, b, true);  // --fresh takes it over
+  claim_sweep_dir(dir, b, false);
+  std::filesystem::remove(dir + "/cases.txt");
+  std::filesystem::create_directory(dir + "/cases.txt");
+  EXPECT_THROW(claim_sweep_dir(dir, b, false), ConfigError);
 }
 
 }  // namespace

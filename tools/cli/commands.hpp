@@ -7,12 +7,17 @@
 #include <functional>
 #include <string>
 
+#include "lucid/tools/csv.hpp"
+
 namespace lucid::tools {
 
 struct Subcommand {
   CLI::App* app;
   std::function<int()> run;
 };
+
+/// Prints to stderr how many rows of `path` were skipped, and the first few (nothing when none).
+void report_skipped_rows(const std::string& tool, const CsvTable& table, const std::string& path);
 
 /// `lucid tune`: critically damped gains (thesis eq. 2.8) and stability verdicts.
 Subcommand add_tune_command(CLI::App& parent);

@@ -12,9 +12,7 @@
 #include <CLI/CLI.hpp>
 
 #include <chrono>
-#include <climits>
 #include <cstdio>
-#include <ctime>
 #include <filesystem>
 #include <lucid/run_info_t.hpp>
 #include <memory>
@@ -33,30 +31,6 @@ namespace lucid::tools {
 
 namespace {
 
-std::string self_dir() {
-  char buf[PATH_MAX];
-  const ssize_t n = readlink("/proc/self/exe", buf, sizeof buf - 1);
-  if (n <= 0) return ".";
-  buf[n] = '\0';
-  return std::filesystem::path(buf).parent_path().string();
-}
-
-std::string dated_path(const std::string& dir, const std::string& name) {
-  const std::time_t now = std::time(nullptr);
-  char date[32];
-  std::strftime(date, sizeof date, "%Y%m%d-%H%M%S", std::localtime(&now));
-  return dir + "/" + date + (name.empty() ? "" : "-" + name) + ".lcmlog";
-}
-
-/// Events on RUN_INFO in the file so far.
-int run_info_events(const std::string& path) {
-  LogReader r(path);
-  LogEvent ev;
-  int n = 0;
-  while (r.next(ev)) n += ev.channel.size() >= 8 && ev.channel.compare(ev.channel.size() - 8, 8, "RUN_INFO") == 0;
-  return n;
-}
-
 struct RecordArgs {
   std::string output, dir = "runs", name, channels = ".*";
   double duration_s = 0.0;
@@ -65,7 +39,8 @@ struct RecordArgs {
 };
 
 int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig& cli) {
-  const std::string path = a.output.empty() ? dated_path(a.dir, a.name) : a.output;
+  const std::string path =
+      a.output.empty() ? a.dir + "/" + local_time_stamp() + (a.name.empty() ? "" : "-" + a.name) + ".lcmlog" : a.output;
   std::error_code ec;
   const auto parent = std::filesystem::path(path).parent_path();
   if (!parent.empty()) std::filesystem::create_directories(parent, ec);
@@ -82,7 +57,7 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
   }
 
   const std::string url = lcm_url_with_buffers(common.lcm_url);
-  const std::string shim = self_dir() + "/liblucid_lcm_queue_shim.so";
+  const std::string shim = executable_dir() + "/liblucid_lcm_queue_shim.so";
   const std::string url_arg = "--lcm-url=" + url;
   const std::string channel_arg = "--channel=" + a.channels;
   install_stop_signals();

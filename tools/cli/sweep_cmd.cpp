@@ -12,24 +12,15 @@
 // Writes DIR/sweep.csv (one row per case, appended as each finishes: rerun the same command to
 // resume), DIR/sweep.md and DIR/sweep.png (lucid plot). Config options set the base of every
 // case (--plant_sim.duration_s 5, --config FILE, ...).
-#include <sys/wait.h>
-#include <unistd.h>
 #include <CLI/CLI.hpp>
 
-#include <algorithm>
-#include <cmath>
 #include <cstdio>
-#include <ctime>
-#include <filesystem>
-#include <fstream>
-#include <map>
 #include <memory>
-#include <sstream>
-#include <thread>
 
 #include "commands.hpp"
 #include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
+#include "lucid/common/process.hpp"
 #include "lucid/tools/closed_loop.hpp"
 #include "lucid/tools/parallel.hpp"
 #include "lucid/tools/sensitivity.hpp"
@@ -58,33 +49,8 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
   }
   if (a.study == "transparency") return transparency_study(base, a.seeds, a.goal, a.jobs);
   const SweepSpec spec = a.study.empty() ? param_spec(base, a.params) : thesis_spec(base, a.score_from_s);
-  std::string dir = a.out;
-  if (dir.empty()) {
-    const std::time_t now = std::time(nullptr);
-    char date[32];
-    std::strftime(date, sizeof date, "%Y%m%d-%H%M%S", std::localtime(&now));
-    dir = std::string("runs/sweep-") + date;
-  }
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  if (ec) throw IoError(dir, ec.value(), "create directory");
-  // The case list identifies the sweep: resuming another one into this directory is refused.
-  std::string cases;
-  for (const auto& c : spec.cases) cases += c.id + "\n";
-  const std::string spec_path = dir + "/cases.txt";
-  if (!a.fresh && std::filesystem::exists(spec_path)) {
-    if (!std::filesystem::is_regular_file(spec_path)) {
-      throw ConfigError("sweep: " + spec_path + " is not a regular file: use another -o or --fresh");
-    }
-    std::ifstream in(spec_path);
-    std::stringstream buffer;
-    buffer << in.rdbuf();
-    const std::string old = buffer.str();
-    if (old != cases) {
-      throw ConfigError("sweep: " + dir + " holds another sweep (its cases.txt differs): use another -o or --fresh");
-    }
-  }
-  write_text_file(spec_path, cases);
+  const std::string dir = a.out.empty() ? "runs/sweep-" + local_time_stamp() : a.out;
+  claim_sweep_dir(dir, spec, a.fresh);
   const std::string csv = dir + "/sweep.csv";
   const SweepOutcome out = run_sweep(spec, csv, a.jobs, a.fresh, stderr_progress_bar("lucid sweep"));
   write_text_file(dir + "/sweep.md", sweep_markdown(spec, out));
@@ -102,20 +68,7 @@ int run_sweep_command(const SweepArgs& a, const SystemConfig& base) {
       args.insert(args.end(), {"sensitivity", csv});
     }
     args.insert(args.end(), {"-o", dir + "/sweep.png"});
-    std::fflush(stdout);
-    const pid_t pid = fork();
-    if (pid == 0) {
-      std::vector<char*> argv;
-      argv.reserve(args.size() + 1);
-      for (auto& s : args) argv.push_back(s.data());
-      argv.push_back(nullptr);
-      execv(argv[0], argv.data());
-      _exit(127);
-    }
-    int status = 0;
-    if (pid < 0 || waitpid(pid, &status, 0) != pid || !WIFEXITED(status) || WEXITSTATUS(status) != 0) {
-      std::fprintf(stderr, "lucid sweep: the plot failed (lucid plot)\n");
-    }
+    if (run_child(args) != 0) std::fprintf(stderr, "lucid sweep: the plot failed (lucid plot)\n");
   }
   // Last: its RESULT line ends the output (scripts/bench).
   if (!a.study.empty() && out.failures.empty()) {

@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include "lucid/common/bus.hpp"
+#include "lucid/tools/lcm_log.hpp"
 #include "lucid/tools/lcm_schema.hpp"
 
 namespace lucid::tools {
@@ -46,6 +47,33 @@ bool decode_run_info(const uint8_t* data, std::size_t size, run_info_t& out, std
     return false;
   }
   return true;
+}
+
+bool recorded_run_info(const std::string& path, const std::string& prefix, run_info_t& info,
+                       std::vector<std::string>& damaged) {
+  constexpr int kSearchedEvents = 16;
+  LogReader r(path);
+  LogEvent ev;
+  for (int i = 0; i < kSearchedEvents && r.next(ev); ++i) {
+    if (ev.channel != prefix + "RUN_INFO") continue;
+    std::string error;
+    if (decode_run_info(ev.data.data(), ev.data.size(), info, error)) return true;
+    damaged.push_back("RUN_INFO at event " + std::to_string(ev.number) + " (byte " + std::to_string(ev.offset) +
+                      ") is damaged: " + error);
+  }
+  return false;
+}
+
+int run_info_events(const std::string& path) {
+  const std::string suffix = "RUN_INFO";
+  LogReader r(path);
+  LogEvent ev;
+  int n = 0;
+  while (r.next(ev)) {
+    n += ev.channel.size() >= suffix.size() &&
+         ev.channel.compare(ev.channel.size() - suffix.size(), suffix.size(), suffix) == 0;
+  }
+  return n;
 }
 
 }  // namespace lucid::tools

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/estimate_t.hpp>
 #include <lucid/sensor_sample_t.hpp>
@@ -17,7 +18,7 @@ namespace lucid::tools {
 
 namespace {
 
-// CSV column names: sensor_sample_t's first, then the IC2D dataset's.
+// CSV columns of the sensor_sample_t fields (csv.hpp's aliases).
 struct Column {
   const char* field;
   std::vector<std::string> names;
@@ -25,14 +26,10 @@ struct Column {
 };
 const std::vector<Column>& sensor_columns() {
   static const std::vector<Column> c = {
-      {"x_r", {"x_r"}, sensor_sample_t::X_R},
-      {"xd_r", {"xd_r", "v_r"}, sensor_sample_t::XD_R},
-      {"xdd_r", {"xdd_r", "a_r"}, sensor_sample_t::XDD_R},
-      {"f_r", {"f_r"}, sensor_sample_t::F_R},
-      {"x_h", {"x_h"}, sensor_sample_t::X_H},
-      {"xd_h", {"xd_h", "v_h"}, sensor_sample_t::XD_H},
-      {"xdd_h", {"xdd_h", "a_h"}, sensor_sample_t::XDD_H},
-      {"f_i", {"f_i", "f_int"}, sensor_sample_t::F_I},
+      {"x_r", columns::kXr, sensor_sample_t::X_R},       {"xd_r", columns::kXdR, sensor_sample_t::XD_R},
+      {"xdd_r", columns::kXddR, sensor_sample_t::XDD_R}, {"f_r", columns::kFr, sensor_sample_t::F_R},
+      {"x_h", columns::kXh, sensor_sample_t::X_H},       {"xd_h", columns::kXdH, sensor_sample_t::XD_H},
+      {"xdd_h", columns::kXddH, sensor_sample_t::XDD_H}, {"f_i", columns::kFi, sensor_sample_t::F_I},
   };
   return c;
 }
@@ -252,6 +249,19 @@ CsvTable replay_csv(const CsvTable& in, SystemConfig c, bool controller, const s
     }
   }
   return out;
+}
+
+std::string replay_summary(const ReplayStats& st, double seconds) {
+  char line[400];
+  std::snprintf(line, sizeof line,
+                "%lld events, %lld samples (%lld lost, %lld duplicates, %lld out of order, %lld undecodable, "
+                "%lld refused), %lld commands in %.3f s: %.0f samples/s",
+                static_cast<long long>(st.events), static_cast<long long>(st.samples), static_cast<long long>(st.lost),
+                static_cast<long long>(st.duplicates), static_cast<long long>(st.out_of_order),
+                static_cast<long long>(st.undecodable), static_cast<long long>(st.refused),
+                static_cast<long long>(st.commands), seconds,
+                static_cast<double>(st.samples) / std::max(seconds, 1e-9));
+  return line;
 }
 
 }  // namespace lucid::tools

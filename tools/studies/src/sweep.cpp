@@ -249,4 +249,25 @@ SweepProgress stderr_progress_bar(const std::string& what) {
   };
 }
 
+void claim_sweep_dir(const std::string& dir, const SweepSpec& spec, bool fresh) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) throw IoError(dir, ec.value(), "create directory");
+  std::string cases;
+  for (const auto& c : spec.cases) cases += c.id + "\n";
+  const std::string spec_path = dir + "/cases.txt";
+  if (!fresh && std::filesystem::exists(spec_path)) {
+    if (!std::filesystem::is_regular_file(spec_path)) {
+      throw ConfigError("sweep: " + spec_path + " is not a regular file: use another -o or --fresh");
+    }
+    std::ifstream in(spec_path);
+    std::stringstream buffer;
+    buffer << in.rdbuf();
+    if (buffer.str() != cases) {
+      throw ConfigError("sweep: " + dir + " holds another sweep (its cases.txt differs): use another -o or --fresh");
+    }
+  }
+  write_text_file(spec_path, cases);
+}
+
 }  // namespace lucid::tools

@@ -93,6 +93,14 @@ class Bus {
     }
   }
 
+  /// Sends bytes that are already an encoded message (a log's event, republished as recorded).
+  /// Returns false (and counts a publish error) when they were not sent.
+  bool forward(const std::string& channel, const uint8_t* data, std::size_t size) {
+    if (publish_raw(channel, data, size) == 0) return true;
+    ++publish_errors_;
+    return false;
+  }
+
   /// Waits up to timeout_us for traffic, then dispatches what was already received (at most
   /// kMaxBatch). Returns the number of messages handled (0 on timeout or signal).
   virtual int handle_for(int64_t timeout_us) = 0;

@@ -5,6 +5,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 namespace CLI {
 class App;
@@ -29,6 +30,19 @@ void install_stop_signals();
 [[nodiscard]] bool stop_requested();
 /// For tests and for processes that decide to stop by themselves.
 void request_stop();
+
+/// The directory of this process's executable (where the build puts its siblings); "." when
+/// /proc/self/exe cannot be read.
+[[nodiscard]] std::string executable_dir();
+
+/// Runs `argv` (argv[0] a path, not searched in PATH) as a child process and waits for it.
+/// Returns its exit status, or -1 when it could not be started or did not exit normally.
+int run_child(const std::vector<std::string>& argv);
+
+/// Local time as YYYYmmdd-HHMMSS (dated file names).
+[[nodiscard]] std::string local_time_stamp();
+/// UTC as "YYYY-mm-dd HH:MM:SS" (file headers).
+[[nodiscard]] std::string utc_time_text();
 
 /// Parses the command line; --help prints usage and ends the process with 0, a bad option
 /// prints CLI11's message and ends it with 2 (through run_process).

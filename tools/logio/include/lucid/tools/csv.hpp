@@ -29,6 +29,19 @@ struct CsvTable {
   [[nodiscard]] std::size_t require(const std::vector<std::string>& names, const std::string& origin) const;
 };
 
+/// Column names of a recording, each lucid's own first, then the IC2D dataset's.
+namespace columns {
+inline const std::vector<std::string> kTime{"t"};
+inline const std::vector<std::string> kXr{"x_r"};
+inline const std::vector<std::string> kXdR{"xd_r", "v_r"};
+inline const std::vector<std::string> kXddR{"xdd_r", "a_r"};
+inline const std::vector<std::string> kFr{"f_r"};
+inline const std::vector<std::string> kXh{"x_h"};
+inline const std::vector<std::string> kXdH{"xd_h", "v_h"};
+inline const std::vector<std::string> kXddH{"xdd_h", "a_h"};
+inline const std::vector<std::string> kFi{"f_i", "f_int"};
+}  // namespace columns
+
 /// Reads `path`. If `time_column` is set (and present), time outliers are skipped (see above).
 [[nodiscard]] CsvTable read_csv(const std::string& path, const std::string& time_column = "t");
 

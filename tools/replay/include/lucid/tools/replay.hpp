@@ -39,6 +39,9 @@ struct ReplayStats {
   std::vector<std::string> problems;  ///< the first undecodable events, with their position
 };
 
+/// "N events, N samples (N lost, ...), N commands in S s: R samples/s" for a replay of `seconds`.
+[[nodiscard]] std::string replay_summary(const ReplayStats& stats, double seconds);
+
 /// Output event: log timestamp (us), channel, encoded message.
 using EventSink =
     std::function<void(int64_t timestamp_us, const std::string& channel, const uint8_t* data, std::size_t size)>;

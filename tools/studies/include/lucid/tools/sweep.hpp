@@ -40,6 +40,12 @@ struct SweepOutcome {
 /// Progress: cases done (resumed ones included), total, seconds since the start.
 using SweepProgress = std::function<void(std::size_t done, std::size_t total, double elapsed_s)>;
 
+/// Makes `dir` the home of the sweep `spec`: creates it, and writes DIR/cases.txt (the case ids,
+/// one per line), which identifies the sweep. A directory whose cases.txt names other cases is
+/// refused (resuming another sweep into it would mix them) unless `fresh`. Throws ConfigError,
+/// or IoError when the directory cannot be created.
+void claim_sweep_dir(const std::string& dir, const SweepSpec& spec, bool fresh);
+
 /// Runs the cases of `spec` that `csv_path` does not hold yet on `threads` threads. `fresh`
 /// discards the file first. A cut last line (a killed sweep) is dropped and rerun.
 [[nodiscard]] SweepOutcome run_sweep(const SweepSpec& spec, const std::string& csv_path, unsigned threads, bool fresh,

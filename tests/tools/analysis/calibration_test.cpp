@@ -1,0 +1,157 @@
+// SPDX-License-Identifier: MIT
+// The calibration procedure against recordings built from the model's own equations with known
+// parameters (no simulator, no noise): the fit must give them back, the TOML it writes must load
+// back to the same values, and bad recordings must be refused with a message naming why.
+#include "lucid/analysis/calibration.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+#include <vector>
+
+namespace lucid::analysis {
+namespace {
+
+struct Truth {
+  double mass_kg = 7.5;
+  double viscous_n_s_per_m = 12.0;
+  double coulomb_n = 3.0;
+  double offset_n = -4.0;
+  double stiffness_n_per_m = 2500.0;
+  double damping_n_s_per_m = 30.0;
+  double strap_offset_n = 1.5;
+};
+constexpr double kCoulombVelocity = 0.01;
+constexpr double kRateHz = 1000.0;
+
+/// x_r, x_h: sums of sines; f_i from the strap, f_r from the robot's dynamics, exactly.
+tools::CsvTable recording(const Truth& p, std::size_t rows, double mass_scale = 1.0) {
+  tools::CsvTable t;
+  t.columns = {"t", "x_r", "v_r", "a_r", "x_h", "v_h", "a_h", "f_r", "f_int"};
+  t.data.assign(t.columns.size(), {});
+  for (std::size_t k = 0; k < rows; ++k) {
+    const double s = static_cast<double>(k) / kRateHz;
+    const double w1 = 2 * M_PI * 0.7, w2 = 2 * M_PI * 2.3;
+    const double x_r = 0.05 * std::sin(w1 * s) + 0.01 * std::sin(w2 * s + 1.0);
+    const double v_r = 0.05 * w1 * std::cos(w1 * s) + 0.01 * w2 * std::cos(w2 * s + 1.0);
+    const double a_r = -0.05 * w1 * w1 * std::sin(w1 * s) - 0.01 * w2 * w2 * std::sin(w2 * s + 1.0);
+    const double x_h = 0.048 * std::sin(w1 * s - 0.05);
+    const double v_h = 0.048 * w1 * std::cos(w1 * s - 0.05);
+    const double a_h = -0.048 * w1 * w1 * std::sin(w1 * s - 0.05);
+    const double f_i = p.stiffness_n_per_m * (x_r - x_h) + p.damping_n_s_per_m * (v_r - v_h) + p.strap_offset_n;
+    const double f_r = f_i + mass_scale * p.mass_kg * a_r + p.viscous_n_s_per_m * v_r +
+                       p.coulomb_n * std::tanh(v_r / kCoulombVelocity) + p.offset_n;
+    const double row[] = {s, x_r, v_r, a_r, x_h, v_h, a_h, f_r, f_i};
+    for (std::size_t i = 0; i < t.columns.size(); ++i) t.data[i].push_back(row[i]);
+    t.lines.push_back(k + 2);
+  }
+  return t;
+}
+
+CalibrationOptions options(bool strap) {
+  CalibrationOptions o;
+  o.coulomb_velocity_m_per_s = kCoulombVelocity;
+  o.strap = strap;
+  o.train_fraction = 0.5;
+  o.lead_steps = 3;
+  return o;
+}
+
+TEST(Calibration, RecoversTheRobotAndTheStrapFromTheirOwnEquations) {
+  const Truth p;
+  const Calibration cal = calibrate_agnostic({recording(p, 8000)}, {"a.csv"}, options(true));
+  EXPECT_NEAR(cal.params.effective_mass_kg, p.mass_kg, 1e-6);
+  EXPECT_NEAR(cal.params.viscous_n_s_per_m, p.viscous_n_s_per_m, 1e-6);
+  EXPECT_NEAR(cal.params.coulomb_n, p.coulomb_n, 1e-6);
+  EXPECT_NEAR(cal.params.force_offset_n, p.offset_n, 1e-6);
+  EXPECT_NEAR(cal.params.strap_stiffness_n_per_m, p.stiffness_n_per_m, 1e-4);
+  EXPECT_NEAR(cal.params.strap_damping_n_s_per_m, p.damping_n_s_per_m, 1e-4);
+  EXPECT_NEAR(cal.params.strap_offset_n, p.strap_offset_n, 1e-6);
+  EXPECT_TRUE(cal.params.strap_enabled);
+  EXPECT_EQ(cal.params.fit_samples, 4000);  // the first half of 8000 rows
+  ASSERT_EQ(cal.files.size(), 1U);
+  EXPECT_EQ(cal.files[0].rows, 4000U);
+  EXPECT_LT(cal.joint.residual_rms, 1e-6);
+  ASSERT_TRUE(cal.regression.has_value());
+  EXPECT_TRUE(cal.regression->human_side);
+  EXPECT_EQ(cal.regression->terms, 11U);
+  EXPECT_TRUE(cal.params.regression_enabled);
+  // The lead chosen is the best of those tried, in sample periods of the recording.
+  ASSERT_EQ(cal.lead_rmse_n.size(), 4U);
+  EXPECT_NEAR(cal.lead_step_s, 1.0 / kRateHz, 1e-12);
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < cal.lead_rmse_n.size(); ++i) best = cal.lead_rmse_n[i] < cal.lead_rmse_n[best] ? i : best;
+  EXPECT_DOUBLE_EQ(cal.params.output_lead_s, static_cast<double>(best) * cal.lead_step_s);
+}
+
+TEST(Calibration, PerFileFitsSeeEachFilesOwnDynamics) {
+  Truth heavy;
+  heavy.mass_kg = 9.0;
+  CalibrationOptions o = options(false);
+  o.regression = false;
+  const Calibration cal = calibrate_agnostic({recording(Truth{}, 4000), recording(heavy, 4000)}, {"a", "b"}, o);
+  ASSERT_EQ(cal.files.size(), 2U);
+  EXPECT_NEAR(cal.files[0].fit.coef(0), 7.5, 1e-6);
+  EXPECT_NEAR(cal.files[1].fit.coef(0), 9.0, 1e-6);
+  EXPECT_GT(cal.params.effective_mass_kg, 7.5);  // the joint fit lies between
+  EXPECT_LT(cal.params.effective_mass_kg, 9.0);
+  EXPECT_FALSE(cal.regression.has_value());
+  EXPECT_FALSE(cal.strap.has_value());
+}
+
+TEST(Calibration, TheWrittenTomlLoadsBackToTheSameValues) {
+  const Calibration cal = calibrate_agnostic({recording(Truth{}, 4000)}, {"a.csv"}, options(true));
+  const std::string toml = calibration_toml(cal.params, {"a.csv"}, 0.5, "2026-12-15 12:00:00");
+  EXPECT_NE(toml.find("# from: a.csv"), std::string::npos);
+  SystemConfig loaded;
+  ConfigSchema schema(loaded);
+  schema.apply_text(toml, "cal.toml");
+  EXPECT_EQ(loaded.estimator.model, "agnostic");
+  SystemConfig expected;
+  expected.calibration = cal.params;
+  const ConfigSchema expected_schema(expected);
+  for (const auto& e : expected_schema.entries()) {
+    if (e.key.rfind("calibration.", 0) != 0) continue;
+    EXPECT_EQ(schema.find(e.key)->show(), e.show()) << e.key;
+  }
+}
+
+TEST(Calibration, TheCalibratedEstimatorTracksTheForceWithoutTheLoadCell) {
+  const tools::CsvTable t = recording(Truth{}, 8000);
+  const Calibration cal = calibrate_agnostic({t}, {"a.csv"}, options(false));
+  SystemConfig c;
+  c.estimator.model = "agnostic";
+  c.controller.signal_source = "sensor";
+  c.calibration = cal.params;
+  const AgnosticRun run = run_agnostic(t, c, "a.csv");
+  ASSERT_EQ(run.f_i_est.size(), t.rows());
+  EXPECT_NEAR(run.dt_s, 1.0 / kRateHz, 1e-12);
+  const auto& f_i = t.data[8];
+  double sse = 0.0, ss = 0.0;
+  for (std::size_t k = t.rows() / 2; k < t.rows(); ++k) {  // the held-out half
+    sse += (run.f_i_est[k] - f_i[k]) * (run.f_i_est[k] - f_i[k]);
+    ss += f_i[k] * f_i[k];
+  }
+  EXPECT_LT(std::sqrt(sse / ss), 0.05);  // within 5 % of the force's RMS
+}
+
+TEST(Calibration, RefusesRecordingsItCannotFit) {
+  const auto message = [](const std::vector<tools::CsvTable>& tables, const CalibrationOptions& o) {
+    try {
+      std::vector<std::string> paths(tables.size(), "bad.csv");
+      (void)calibrate_agnostic(tables, paths, o);
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message({recording(Truth{}, 150)}, options(false)).find("only 75 rows to fit"), std::string::npos);
+  tools::CsvTable no_force = recording(Truth{}, 1000);
+  no_force.columns.back() = "load";
+  EXPECT_NE(message({no_force}, options(false)).find("f_i"), std::string::npos);
+  EXPECT_NE(message({recording(Truth{}, 4000, -1.0)}, options(false)).find("non-positive mass"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace lucid::analysis

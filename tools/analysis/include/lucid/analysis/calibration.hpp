@@ -1,0 +1,72 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The calibration procedure of `lucid calibrate`, testable without the executable: the
+// attachment-agnostic model's robot dynamics (and optionally its strap and the regression
+// pseudo-measurement) fitted on the training rows of recordings with a load cell, and the
+// output lead chosen on those rows; plus the calibrated estimator over a recording, which
+// `lucid estimate` runs on a CSV. Setup-time code (allocates, throws lucid::ConfigError).
+
+#include <cstddef>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "lucid/analysis/calibration_fits.hpp"
+#include "lucid/common/config.hpp"
+#include "lucid/tools/csv.hpp"
+
+namespace lucid::analysis {
+
+/// The calibrated attachment-agnostic estimator over a recording (its load cell unused).
+struct AgnosticRun {
+  std::vector<double> f_i_est;  ///< per row, N; NaN until the estimator is initialised
+  std::vector<double> var_f_i;  ///< per row, N^2; NaN likewise
+  double dt_s = 0.0;            ///< the median sample period, s
+  std::size_t rejected = 0;     ///< rows with a rejected (non-finite or gated) value
+};
+/// Columns by name (csv.hpp aliases): t, x_r, f_r required; xd_r, xdd_r, x_h, xd_h, xdd_h used
+/// when present (x_h, xd_h required with a strap). `path` names the recording in errors.
+[[nodiscard]] AgnosticRun run_agnostic(const tools::CsvTable& table, const SystemConfig& config,
+                                       const std::string& path);
+
+struct CalibrationOptions {
+  double train_fraction = 1.0;             ///< fit on the first fraction of each file's rows
+  double coulomb_velocity_m_per_s = 0.01;  ///< v_c of tanh(xd_r / v_c)
+  bool strap = false;                      ///< also fit a linear strap (x_h, xd_h needed)
+  bool regression = true;                  ///< also fit f_i on every measured signal
+  int lead_steps = 10;                     ///< output leads tried: 0 .. lead_steps sample periods
+};
+
+struct FileDynamicsFit {
+  std::string path;
+  std::size_t rows = 0;  ///< training rows
+  LinearFit fit;         ///< coef: m, b, F_c, f_0
+};
+
+struct RegressionFit {
+  std::size_t terms = 0;    ///< basis terms fitted
+  bool human_side = false;  ///< every file had x_h, xd_h and xdd_h
+  LinearFit fit;
+};
+
+struct Calibration {
+  CalibrationParams params;            ///< what `lucid estimate` loads
+  std::vector<FileDynamicsFit> files;  ///< each file's own dynamics fit (a report)
+  LinearFit joint;                     ///< the dynamics over every file: the one used
+  std::optional<LinearFit> strap;      ///< coef: K, c, offset
+  std::optional<RegressionFit> regression;
+  std::vector<double> lead_rmse_n;  ///< RMSE on the training rows per lead step
+  double lead_step_s = 0.0;         ///< one lead step (the last file's mean period), s
+};
+
+/// Fits the model on the first train_fraction of each table's rows (in order). Throws
+/// ConfigError for a missing column, fewer than 100 training rows, or a non-positive mass.
+[[nodiscard]] Calibration calibrate_agnostic(const std::vector<tools::CsvTable>& tables,
+                                             const std::vector<std::string>& paths, const CalibrationOptions& options);
+
+/// The TOML fragment `lucid estimate --calibration` (and --config) loads: estimator.model =
+/// "agnostic" and every calibration key, under a comment naming the sources and the date.
+[[nodiscard]] std::string calibration_toml(const CalibrationParams& params, const std::vector<std::string>& sources,
+                                           double train_fraction, const std::string& utc_date);
+
+}  // namespace lucid::analysis

@@ -1,0 +1,262 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/analysis/calibration.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "lucid/estimator/agnostic_setup.hpp"
+
+namespace lucid::analysis {
+
+namespace {
+
+namespace agn = estimator::agnostic;
+namespace col = tools::columns;
+using tools::CsvTable;
+
+std::size_t training_rows(const CsvTable& t, double train_fraction) {
+  return static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(t.rows())));
+}
+
+/// The regression pseudo-measurement (agnostic_model.hpp): f_i on every measured signal, fitted
+/// on the training rows. Human-side terms only when every file has x_h, xd_h and xdd_h.
+RegressionFit fit_regression(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
+                             const CalibrationOptions& o, CalibrationParams& cal) {
+  bool human = true;
+  for (const auto& t : tables)
+    human = human && t.find(col::kXh) >= 0 && t.find(col::kXdH) >= 0 && t.find(col::kXddH) >= 0;
+  std::vector<int> terms = {agn::kTermFr,  agn::kTermXddR, agn::kTermXdR, agn::kTermCoulomb,
+                            agn::kTermOne, agn::kTermP,    agn::kTermP2,  agn::kTermP3};
+  if (human) terms.insert(terms.end(), {agn::kTermXdH, agn::kTermXddH, agn::kTermDeflection});
+  // Position normalisation over the training rows.
+  double sum = 0.0, sum_sq = 0.0;
+  double lo = std::numeric_limits<double>::infinity(), hi = -std::numeric_limits<double>::infinity();
+  std::size_t rows = 0;
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    const auto& x = tables[fi].data[tables[fi].require(col::kXr, paths[fi])];
+    const std::size_t n = training_rows(tables[fi], o.train_fraction);
+    for (std::size_t k = 0; k < n; ++k, ++rows) {
+      sum += x[k];
+      sum_sq += x[k] * x[k];
+      lo = std::min(lo, x[k]);
+      hi = std::max(hi, x[k]);
+    }
+  }
+  agn::Regression<double> reg{};
+  reg.position_mean_m = sum / static_cast<double>(rows);
+  reg.position_scale_m = std::max(
+      1e-6, std::sqrt(std::max(0.0, sum_sq / static_cast<double>(rows) - reg.position_mean_m * reg.position_mean_m)));
+  reg.position_min_m = lo;
+  reg.position_max_m = hi;
+  reg.coulomb_velocity_m_per_s = o.coulomb_velocity_m_per_s;
+  Eigen::MatrixXd a(static_cast<Eigen::Index>(rows), static_cast<Eigen::Index>(terms.size()));
+  Eigen::VectorXd y(static_cast<Eigen::Index>(rows));
+  Eigen::Index row = 0;
+  const double nan = std::nan("");
+  for (const auto& t : tables) {
+    const auto value = [&](const std::vector<std::string>& names, std::size_t k) {
+      const int i = t.find(names);
+      return i >= 0 ? t.data[static_cast<std::size_t>(i)][k] : nan;
+    };
+    const std::size_t n = training_rows(t, o.train_fraction);
+    for (std::size_t k = 0; k < n; ++k, ++row) {
+      const agn::Sample<double> s{value(col::kXr, k), value(col::kXdR, k), value(col::kXddR, k), value(col::kFr, k),
+                                  value(col::kXh, k), value(col::kXdH, k), value(col::kXddH, k)};
+      double phi[agn::kRegressionTerms];
+      agn::regression_basis(s, reg, phi);
+      for (std::size_t j = 0; j < terms.size(); ++j) a(row, static_cast<Eigen::Index>(j)) = phi[terms[j]];
+      y(row) = value(col::kFi, k);
+    }
+  }
+  RegressionFit out;
+  out.terms = terms.size();
+  out.human_side = human;
+  out.fit = least_squares(a, y);
+  cal.regression_coefficients.assign(agn::kRegressionTerms, 0.0);
+  for (std::size_t j = 0; j < terms.size(); ++j) {
+    cal.regression_coefficients[static_cast<std::size_t>(terms[j])] = out.fit.coef(static_cast<Eigen::Index>(j));
+  }
+  cal.regression_enabled = true;
+  cal.regression_replaces_dynamics = true;
+  cal.regression_position_mean_m = reg.position_mean_m;
+  cal.regression_position_scale_m = reg.position_scale_m;
+  cal.regression_position_min_m = reg.position_min_m;
+  cal.regression_position_max_m = reg.position_max_m;
+  cal.regression_std_n = std::max(out.fit.residual_rms, 1e-3);
+  return out;
+}
+
+/// The robot-side signals may lag the load cell (filters, transport): the lead that predicts
+/// the estimate best, on the training rows only (their first 10 % skipped: convergence).
+void fit_output_lead(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
+                     const CalibrationOptions& o, SystemConfig& trial, Calibration& out) {
+  trial.controller.signal_source = "sensor";
+  double best_sse = std::numeric_limits<double>::infinity();
+  double best_lead = 0.0;
+  for (int step = 0; step <= o.lead_steps; ++step) {
+    double sse = 0.0;
+    std::size_t count = 0;
+    double dt = 0.0;
+    for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+      const auto& t = tables[fi];
+      const auto& time = t.data[t.require(col::kTime, paths[fi])];
+      dt = (time.back() - time.front()) / static_cast<double>(t.rows() - 1);
+      trial.calibration.output_lead_s = step * dt;
+      const AgnosticRun r = run_agnostic(t, trial, paths[fi]);
+      const auto& fint = t.data[t.require(col::kFi, paths[fi])];
+      const std::size_t n = training_rows(t, o.train_fraction);
+      for (std::size_t k = n / 10; k < n; ++k) {
+        if (!std::isfinite(r.f_i_est[k])) continue;
+        sse += (r.f_i_est[k] - fint[k]) * (r.f_i_est[k] - fint[k]);
+        ++count;
+      }
+    }
+    out.lead_rmse_n.push_back(std::sqrt(sse / static_cast<double>(std::max<std::size_t>(count, 1))));
+    out.lead_step_s = dt;
+    if (sse < best_sse) {
+      best_sse = sse;
+      best_lead = step * dt;
+    }
+  }
+  out.params.output_lead_s = best_lead;
+}
+
+}  // namespace
+
+AgnosticRun run_agnostic(const CsvTable& t, const SystemConfig& c, const std::string& path) {
+  const auto& time = t.data[t.require(col::kTime, path)];
+  const auto& xr = t.data[t.require(col::kXr, path)];
+  const auto& fr = t.data[t.require(col::kFr, path)];
+  const int iv = t.find(col::kXdR), ia = t.find(col::kXddR), ixh = t.find(col::kXh), ivh = t.find(col::kXdH),
+            iah = t.find(col::kXddH);
+  if (c.calibration.strap_enabled) {
+    (void)t.require(col::kXh, path);
+    (void)t.require(col::kXdH, path);
+  }
+  if (t.rows() < 2) throw ConfigError("estimate: " + path + " has fewer than 2 valid rows");
+  std::vector<double> dts;
+  dts.reserve(t.rows() - 1);
+  for (std::size_t k = 1; k < t.rows(); ++k) dts.push_back(time[k] - time[k - 1]);
+  std::nth_element(dts.begin(), dts.begin() + static_cast<std::ptrdiff_t>(dts.size() / 2), dts.end());
+  AgnosticRun r;
+  r.dt_s = dts[dts.size() / 2];
+
+  agn::Config<double> cfg = estimator::agnostic_config(c, r.dt_s);
+  cfg.initial_force_std_n = 100.0;  // offline: start from a wide prior
+  agn::Estimator<double> est(cfg);
+  const double nan = std::nan("");
+  r.f_i_est.resize(t.rows());
+  r.var_f_i.resize(t.rows());
+  for (std::size_t k = 0; k < t.rows(); ++k) {
+    const auto value = [&](int i) { return i >= 0 ? t.data[static_cast<std::size_t>(i)][k] : nan; };
+    agn::Output<double> out{};
+    est.step({xr[k], value(iv), value(ia), fr[k], value(ixh), value(ivh), value(iah)}, out);
+    r.f_i_est[k] = est.initialised() ? out.f_i : nan;
+    r.var_f_i[k] = est.initialised() ? out.var_f_i : nan;
+    if (out.rejected) ++r.rejected;
+  }
+  return r;
+}
+
+Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
+                               const CalibrationOptions& o) {
+  if (tables.size() != paths.size()) throw ConfigError("calibrate: one path per table");
+  std::size_t total = 0;
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    for (const auto* names : {&col::kTime, &col::kXr, &col::kXdR, &col::kXddR, &col::kFr, &col::kFi}) {
+      (void)tables[fi].require(*names, paths[fi]);
+    }
+    if (o.strap) {
+      for (const auto* names : {&col::kXh, &col::kXdH}) (void)tables[fi].require(*names, paths[fi]);
+    }
+    total += training_rows(tables[fi], o.train_fraction);
+  }
+  if (total < 100) throw ConfigError("calibrate: only " + std::to_string(total) + " rows to fit (need at least 100)");
+  // Robot dynamics: f_r - f_i = m xdd_r + b xd_r + F_c tanh(xd_r / v_c) + f_0; the strap:
+  // f_i = K (x_r - x_h) + c (xd_r - xd_h) + f_0. The training rows of every file, in order.
+  const auto rows_total = static_cast<Eigen::Index>(total);
+  Eigen::VectorXd xdd_r(rows_total), xd_r(rows_total), f_r(rows_total), f_i(rows_total);
+  Eigen::VectorXd deflection(rows_total), deflection_rate(rows_total);
+  Eigen::Index row = 0;
+  Calibration out;
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    const auto& t = tables[fi];
+    const std::size_t n = training_rows(t, o.train_fraction);
+    const auto& v = t.data[t.require(col::kXdR, paths[fi])];
+    const auto& acc = t.data[t.require(col::kXddR, paths[fi])];
+    const auto& fr = t.data[t.require(col::kFr, paths[fi])];
+    const auto& fint = t.data[t.require(col::kFi, paths[fi])];
+    const auto& xr = t.data[t.require(col::kXr, paths[fi])];
+    const Eigen::Index first = row;
+    for (std::size_t k = 0; k < n; ++k, ++row) {
+      xdd_r(row) = acc[k];
+      xd_r(row) = v[k];
+      f_r(row) = fr[k];
+      f_i(row) = fint[k];
+      if (o.strap) {
+        const auto& xh = t.data[t.require(col::kXh, paths[fi])];
+        const auto& vh = t.data[t.require(col::kXdH, paths[fi])];
+        deflection(row) = xr[k] - xh[k];
+        deflection_rate(row) = v[k] - vh[k];
+      }
+    }
+    const Eigen::Index m = row - first;
+    out.files.push_back({paths[fi], n,
+                         fit_robot_dynamics(xdd_r.segment(first, m), xd_r.segment(first, m), f_r.segment(first, m),
+                                            f_i.segment(first, m), o.coulomb_velocity_m_per_s)
+                             .fit});
+  }
+  out.joint = fit_robot_dynamics(xdd_r, xd_r, f_r, f_i, o.coulomb_velocity_m_per_s).fit;
+  const LinearFit& fit = out.joint;
+  if (!(fit.coef(0) > 0.0)) {
+    throw ConfigError("calibrate: the fit gave a non-positive mass (" + std::to_string(fit.coef(0)) +
+                      " kg): the recording does not excite the robot's dynamics");
+  }
+  SystemConfig c;
+  c.estimator.model = "agnostic";
+  auto& cal = c.calibration;
+  cal.effective_mass_kg = fit.coef(0);
+  cal.viscous_n_s_per_m = fit.coef(1);
+  cal.coulomb_n = fit.coef(2);
+  cal.force_offset_n = fit.coef(3);
+  cal.coulomb_velocity_m_per_s = o.coulomb_velocity_m_per_s;
+  cal.acceleration_std_m_per_s2 = fit.residual_rms / fit.coef(0);
+  cal.fit_residual_rms_n = fit.residual_rms;
+  cal.fit_samples = static_cast<int64_t>(fit.samples);
+  cal.force_jerk_std = 1e4;
+  cal.strap_enabled = o.strap;
+  if (o.strap) {
+    const LinearFit s = fit_strap(deflection, deflection_rate, f_i).fit;
+    cal.strap_stiffness_n_per_m = s.coef(0);
+    cal.strap_damping_n_s_per_m = s.coef(1);
+    cal.strap_offset_n = s.coef(2);
+    cal.strap_std_n = std::max(s.residual_rms, 1e-3);
+    out.strap = s;
+  }
+  if (o.regression) out.regression = fit_regression(tables, paths, o, cal);
+  out.params = cal;
+  fit_output_lead(tables, paths, o, c, out);
+  return out;
+}
+
+std::string calibration_toml(const CalibrationParams& params, const std::vector<std::string>& sources,
+                             double train_fraction, const std::string& utc_date) {
+  SystemConfig c;
+  c.calibration = params;
+  const ConfigSchema schema(c);
+  std::ostringstream out;
+  out << "# lucid calibration, written by `lucid calibrate` at " << utc_date << " UTC\n# from:";
+  for (const auto& f : sources) out << " " << f;
+  out << "\n# train fraction " << train_fraction << "; load with `lucid estimate --calibration` or --config\n\n";
+  out << "[estimator]\nmodel = \"agnostic\"\n\n[calibration]\n";
+  const std::string section = "calibration.";
+  for (const auto& e : schema.entries()) {
+    if (e.key.rfind(section, 0) == 0) out << e.key.substr(section.size()) << " = " << e.show() << "\n";
+  }
+  return out.str();
+}
+
+}  // namespace lucid::analysis
