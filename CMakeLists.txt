@@ -38,6 +38,7 @@ add_subdirectory(common)
 add_subdirectory(plant_sim)
 add_subdirectory(estimator)
 add_subdirectory(controller)
+add_subdirectory(config)
 add_subdirectory(tools)
 add_subdirectory(firmware)
 

@@ -6,18 +6,24 @@ target_include_directories(lucid_estimator INTERFACE "${CMAKE_CURRENT_SOURCE_DIR
 target_link_libraries(lucid_estimator INTERFACE Eigen3::Eigen lucid::core)
 
 # Host wiring from lucid's config.
+# The [estimator] and [calibration] parameter tables (host: lucid::config gathers every package's).
+add_library(lucid_estimator_params STATIC src/params.cpp)
+add_library(lucid::estimator_params ALIAS lucid_estimator_params)
+target_include_directories(lucid_estimator_params PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/host/include")
+target_link_libraries(lucid_estimator_params PUBLIC lucid::common PRIVATE lucid::build_flags)
+
 add_library(lucid_estimator_setup STATIC src/bench_setup.cpp src/agnostic_setup.cpp src/ekf_setup.cpp
                                          src/any_estimator.cpp)
 add_library(lucid::estimator_setup ALIAS lucid_estimator_setup)
 # Host-only headers (config, LCM messages, the model factory) live in host/include.
 target_include_directories(lucid_estimator_setup PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/host/include")
-target_link_libraries(lucid_estimator_setup PUBLIC lucid::estimator lucid::common PRIVATE lucid::build_flags)
+target_link_libraries(lucid_estimator_setup PUBLIC lucid::estimator lucid::config PRIVATE lucid::build_flags)
 
 # The process as a node on the bus seam (host only: LCM types), shared with lucid replay.
 add_library(lucid_estimator_node STATIC node/src/estimate_stream.cpp node/src/estimator_node.cpp)
 add_library(lucid::estimator_node ALIAS lucid_estimator_node)
 target_include_directories(lucid_estimator_node PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/node/include")
-target_link_libraries(lucid_estimator_node PUBLIC lucid::estimator_setup lucid::common lucid::lcmtypes
+target_link_libraries(lucid_estimator_node PUBLIC lucid::estimator_setup lucid::config lucid::lcmtypes
                       PRIVATE lucid::build_flags)
 
 add_executable(lucid-estimator src/estimator_main.cpp)

@@ -70,7 +70,7 @@ def self_test():
             f.write('#include <cstdint>\n#include <Eigen/Core>\n#include <algorithm>\n')
         with open(os.path.join(d, "estimator/include/lucid/estimator/bad.hpp"), "w") as f:
             f.write('#include "lucid/core/ok.hpp"\n#include <vector>\n#include <lucid/estimate_t.hpp>\n'
-                    '#include "lucid/common/config.hpp"\n#include <chrono>\n#include <cstdio>\n')
+                    '#include "lucid/config/config.hpp"\n#include <chrono>\n#include <cstdio>\n')
         found, n = violations(d)
         assert n == 2, n
         assert len(found) == 5, found

@@ -19,9 +19,9 @@ lucid_gtest(core_test
   LIBS lucid::core)
 
 lucid_gtest(common_test
-  SOURCES common/config_test.cpp common/histogram_test.cpp common/file_io_test.cpp common/fake_bus_test.cpp
-          common/spsc_queue_test.cpp common/process_test.cpp
-  LIBS lucid::common lucid::lcmtypes
+  SOURCES config/config_test.cpp common/params_test.cpp common/histogram_test.cpp common/file_io_test.cpp
+          common/fake_bus_test.cpp common/spsc_queue_test.cpp common/process_test.cpp
+  LIBS lucid::config lucid::lcmtypes
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 lucid_gtest(estimator_test
@@ -78,7 +78,7 @@ lucid_gtest(system_test
   SOURCES system/lcm_lockstep_test.cpp system/controller_fault_test.cpp system/record_replay_test.cpp
           system/safety_test.cpp
           testing/process.cpp
-  LIBS lucid::studies lucid::common lucid::lcmtypes lucid::logio
+  LIBS lucid::studies lucid::config lucid::lcmtypes lucid::logio
   DEFINITIONS
     LUCID_EXE="$<TARGET_FILE:lucid>"
     LUCID_PLANT_SIM_EXE="$<TARGET_FILE:lucid-plant-sim>"
@@ -122,6 +122,10 @@ add_test(NAME lint.core_boundary COMMAND "${LUCID_PYTHON}" "${PROJECT_SOURCE_DIR
                                           "${PROJECT_SOURCE_DIR}")
 add_test(NAME lint.core_boundary_self_test COMMAND "${LUCID_PYTHON}" "${PROJECT_SOURCE_DIR}/scripts/core_boundary.py"
                                                     --self-test)
+# docs/parameters.md is `lucid params`: the reference comes from the parameter tables.
+add_test(NAME docs.parameters_current
+  COMMAND bash -c "diff -u \"$1\" <(\"$0\" params) || { echo 'docs/parameters.md is stale: lucid params > docs/parameters.md'; exit 1; }"
+          $<TARGET_FILE:lucid> "${PROJECT_SOURCE_DIR}/docs/parameters.md")
 add_test(NAME lint.format COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" format "${CMAKE_BINARY_DIR}")
 add_test(NAME lint.tidy COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}")
 set_tests_properties(lint.tidy PROPERTIES TIMEOUT 900)

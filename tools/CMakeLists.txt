@@ -31,7 +31,7 @@ add_library(lucid_logio STATIC logio/src/csv.cpp logio/src/lcm_log.cpp logio/src
 add_dependencies(lucid_logio lucid_git_revision)
 add_library(lucid::logio ALIAS lucid_logio)
 target_include_directories(lucid_logio PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/logio/include")
-target_link_libraries(lucid_logio PUBLIC lucid::common lucid::lcmtypes PRIVATE PkgConfig::MATIO lucid::build_flags)
+target_link_libraries(lucid_logio PUBLIC lucid::config lucid::lcmtypes PRIVATE PkgConfig::MATIO lucid::build_flags)
 target_compile_definitions(lucid_logio PRIVATE LUCID_VERSION="${PROJECT_VERSION}")
 
 # --- analysis: run statistics (header-only), the calibration procedure and its fits, and the
@@ -64,22 +64,22 @@ add_library(lucid_studies STATIC studies/src/closed_loop.cpp studies/src/sensiti
 add_library(lucid::studies ALIAS lucid_studies)
 target_include_directories(lucid_studies PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/studies/include")
 target_link_libraries(lucid_studies
-  PUBLIC lucid::common
+  PUBLIC lucid::config
   PRIVATE lucid::analysis lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup lucid::build_flags)
 
 # --- cli
-add_executable(lucid cli/lucid_main.cpp cli/cli_common.cpp cli/calibrate_cmd.cpp cli/estimate_cmd.cpp cli/tune_cmd.cpp cli/request_cmd.cpp cli/export_cmd.cpp
+add_executable(lucid cli/lucid_main.cpp cli/cli_common.cpp cli/calibrate_cmd.cpp cli/estimate_cmd.cpp cli/params_cmd.cpp cli/tune_cmd.cpp cli/request_cmd.cpp cli/export_cmd.cpp
                      cli/record_cmd.cpp cli/replay_cmd.cpp cli/metrics_cmd.cpp cli/plot_cmd.cpp cli/sweep_cmd.cpp)
 target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_link_libraries(lucid PRIVATE lucid::log_metrics lucid::calibration lucid::replay
                       lucid::studies PkgConfig::MATIO lucid::logio lucid::estimator_setup lucid::controller_setup
-                      lucid::common lucid::lcmtypes lucid::build_flags)
+                      lucid::config lucid::lcmtypes lucid::build_flags)
 
 add_executable(lucid-closed-loop cli/closed_loop_main.cpp)
 target_link_libraries(lucid-closed-loop PRIVATE lucid::studies lucid::build_flags)
 
 add_executable(lucid-lcm-ping cli/lcm_ping_main.cpp)
-target_link_libraries(lucid-lcm-ping PRIVATE lucid::common lucid::lcmtypes lucid::build_flags)
+target_link_libraries(lucid-lcm-ping PRIVATE lucid::config lucid::lcmtypes lucid::build_flags)
 
 # --- shim: LD_PRELOAD shim that sizes lcm-logger's subscription queue (see the source).
 add_library(lucid_lcm_queue_shim SHARED shim/lcm_queue_shim.c)

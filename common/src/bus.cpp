@@ -10,7 +10,7 @@
 
 #include <lcm/lcm-cpp.hpp>
 
-#include "lucid/common/config.hpp"
+#include "lucid/common/config_error.hpp"
 
 namespace lucid {
 

@@ -16,7 +16,7 @@
 #include <ctime>
 #include <filesystem>
 
-#include "lucid/common/config.hpp"
+#include "lucid/common/config_error.hpp"
 #include "lucid/common/file_io.hpp"
 
 namespace lucid {

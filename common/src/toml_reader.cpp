@@ -8,7 +8,7 @@
 #include <string_view>
 #include <system_error>
 
-#include "lucid/common/config.hpp"
+#include "lucid/common/config_error.hpp"
 
 namespace lucid::toml_reader {
 namespace {

@@ -6,8 +6,8 @@
 #include <CLI/CLI.hpp>
 
 #include "lucid/common/bus.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/estimator/node/estimator_node.hpp"
 
 int main(int argc, char** argv) {

@@ -8,9 +8,9 @@
 #include <CLI/CLI.hpp>
 
 #include "lucid/common/bus.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/plant_sim/node/plant_node.hpp"
 
 int main(int argc, char** argv) {

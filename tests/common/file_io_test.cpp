@@ -12,8 +12,8 @@
 #include <string>
 #include <type_traits>
 
-#include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid {
 namespace {

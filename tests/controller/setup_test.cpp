@@ -5,7 +5,7 @@
 #include <cmath>
 #include <limits>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/controller/setup.hpp"
 
 namespace lucid::controller {

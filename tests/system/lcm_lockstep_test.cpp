@@ -9,7 +9,7 @@
 #include <string>
 #include <thread>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/closed_loop.hpp"
 #include "testing/process.hpp"
 

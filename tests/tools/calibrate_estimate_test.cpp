@@ -7,7 +7,7 @@
 #include <cmath>
 #include <cstdio>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 #include "lucid/tools/csv.hpp"
 #include "testing/process.hpp"

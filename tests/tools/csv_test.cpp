@@ -6,7 +6,7 @@
 #include <cmath>
 #include <fstream>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid::tools {
 namespace {

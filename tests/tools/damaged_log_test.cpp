@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/plant_sim/sample_message.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 #include "lucid/tools/csv.hpp"

@@ -15,7 +15,7 @@
 #include <lucid/sim_truth_t.hpp>
 #include <vector>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/estimator/any_estimator.hpp"
 #include "lucid/plant_sim/sample_message.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"

@@ -10,7 +10,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "testing/process.hpp"
 
 namespace lucid::tools {

@@ -5,8 +5,8 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 
-#include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/closed_loop.hpp"
 
 int main(int argc, char** argv) {

@@ -19,6 +19,9 @@ struct Subcommand {
 /// Prints to stderr how many rows of `path` were skipped, and the first few (nothing when none).
 void report_skipped_rows(const std::string& tool, const CsvTable& table, const std::string& path);
 
+/// `lucid params`: every configuration key (the reference, the defaults, the resolved config).
+Subcommand add_params_command(CLI::App& parent);
+
 /// `lucid tune`: critically damped gains (thesis eq. 2.8) and stability verdicts.
 Subcommand add_tune_command(CLI::App& parent);
 

@@ -14,7 +14,7 @@
 
 #include "commands.hpp"
 #include "lucid/analysis/calibration.hpp"
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/csv.hpp"
 #include "lucid/tools/estimate_log.hpp"
 #include "lucid/tools/lcm_log.hpp"

@@ -8,7 +8,7 @@
 #include <regex>
 
 #include "commands.hpp"
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/decoded_log.hpp"
 #include "lucid/tools/export_writers.hpp"
 

@@ -8,14 +8,15 @@
 #include <vector>
 
 #include "commands.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/config/config.hpp"
 
 int main(int argc, char** argv) {
   return lucid::run_process("lucid", [&] {
     CLI::App app{
-        "lucid: record, replay, export, metrics, plot and sweep recordings; calibrate and estimate; tune and "
-        "request the controller."};
+        "lucid: record, replay, export, metrics, plot and sweep recordings; calibrate and estimate; list the "
+        "parameters; "
+        "tune and request the controller."};
     app.require_subcommand(1);
     namespace t = lucid::tools;
     std::string command_line;  // for the run records of record and replay
@@ -29,6 +30,7 @@ int main(int argc, char** argv) {
         t::add_sweep_command(app),
         t::add_calibrate_command(app),
         t::add_estimate_command(app),
+        t::add_params_command(app),
         t::add_tune_command(app),
         t::add_request_command(app),
     };

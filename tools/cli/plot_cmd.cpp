@@ -12,7 +12,7 @@
 #include <memory>
 
 #include "commands.hpp"
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid::tools {
 

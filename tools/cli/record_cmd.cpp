@@ -20,9 +20,9 @@
 
 #include "commands.hpp"
 #include "lucid/common/bus.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/lcm_log.hpp"
 #include "lucid/tools/lcm_schema.hpp"
 #include "lucid/tools/run_info.hpp"

@@ -14,8 +14,8 @@
 
 #include "commands.hpp"
 #include "lucid/common/bus.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/log_replay.hpp"
 #include "lucid/tools/replay.hpp"
 #include "lucid/tools/republisher.hpp"

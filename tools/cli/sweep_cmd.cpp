@@ -18,9 +18,9 @@
 #include <memory>
 
 #include "commands.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/closed_loop.hpp"
 #include "lucid/tools/parallel.hpp"
 #include "lucid/tools/sensitivity.hpp"

@@ -7,8 +7,8 @@
 #include <string>
 
 #include "commands.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/controller/stability.hpp"
 
 namespace lucid::tools {

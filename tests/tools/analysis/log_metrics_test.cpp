@@ -12,7 +12,7 @@
 #include <lucid/sensor_sample_t.hpp>
 #include <lucid/sim_truth_t.hpp>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "testing/lcm_log_file.hpp"
 
 namespace lucid::analysis {

@@ -7,7 +7,7 @@
 #include <lucid/sensor_sample_t.hpp>
 
 #include "lucid/analysis/run_stats.hpp"
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/decoded_log.hpp"
 
 namespace lucid::analysis {

@@ -10,8 +10,8 @@
 #include <limits>
 #include <sstream>
 
-#include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid::tools {
 namespace {

@@ -14,8 +14,8 @@
 #include <memory>
 #include <regex>
 
-#include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/decoded_log.hpp"
 
 namespace lucid::tools {

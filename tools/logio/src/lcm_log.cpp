@@ -9,7 +9,7 @@
 #include <cstring>
 #include <stdexcept>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid::tools {
 

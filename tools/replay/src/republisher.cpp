@@ -4,7 +4,7 @@
 #include <cmath>
 #include <thread>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/lcm_schema.hpp"
 
 namespace lucid::tools {

@@ -18,8 +18,8 @@
 #include <sstream>
 #include <thread>
 
-#include "lucid/common/config.hpp"
 #include "lucid/common/file_io.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid::tools {
 

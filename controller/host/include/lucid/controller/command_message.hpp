@@ -10,7 +10,7 @@
 
 #include <cmath>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/controller/supervisor.hpp"
 
 namespace lucid::controller {

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <string>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/controller/supervisor.hpp"
 
 namespace lucid::controller {

@@ -23,7 +23,7 @@
 #include <string>
 #include <vector>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/controller/control_law.hpp"
 
 namespace lucid::controller {

@@ -3,7 +3,7 @@
 // Host-side wiring: the attachment-agnostic estimator's configuration from lucid's SystemConfig
 // (its [calibration] section, written by `lucid calibrate`).
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/estimator/agnostic_model.hpp"
 
 namespace lucid::estimator {

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <memory>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/estimator/bench_estimator.hpp"
 
 namespace lucid::estimator {

@@ -2,7 +2,7 @@
 #pragma once
 // Host-side wiring: the bench estimator's configuration from lucid's SystemConfig.
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/estimator/bench_estimator.hpp"
 
 namespace lucid::estimator {

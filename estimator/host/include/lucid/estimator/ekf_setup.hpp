@@ -5,7 +5,7 @@
 //   adaptive           linear spring; stiffness scale, damping and offset adapt (3d)
 //   nonlinear          estimator.spring_model's shape; its scale, damping and offset adapt (3e)
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/estimator/interaction_ekf.hpp"
 
 namespace lucid::estimator {

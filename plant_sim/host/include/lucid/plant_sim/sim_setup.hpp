@@ -2,7 +2,7 @@
 #pragma once
 // Host-side wiring: simulation parameters from lucid's SystemConfig.
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/plant_sim/simulation.hpp"
 
 namespace lucid::plant_sim {

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "lucid/analysis/calibration_fits.hpp"
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/csv.hpp"
 
 namespace lucid::analysis {

@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid::tools {
 

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/csv.hpp"
 #include "lucid/tools/lcm_log.hpp"
 

@@ -8,7 +8,7 @@
 #include <functional>
 #include <string>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid::tools {
 

@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 
 namespace lucid::tools {
 

@@ -9,7 +9,7 @@
 
 #include <vector>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/sensitivity.hpp"
 
 namespace lucid::tools {

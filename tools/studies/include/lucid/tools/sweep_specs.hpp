@@ -8,7 +8,7 @@
 #include <utility>
 #include <vector>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/tools/sensitivity.hpp"
 #include "lucid/tools/sweep.hpp"
 

@@ -19,8 +19,8 @@
 #include <string>
 
 #include "lucid/common/bus.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/histogram.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/controller/command_message.hpp"
 #include "lucid/controller/node/estimate_pairing.hpp"
 #include "lucid/controller/node/request_intake.hpp"

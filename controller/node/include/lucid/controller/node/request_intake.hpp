@@ -17,8 +17,8 @@
 #include <thread>
 
 #include "lucid/common/bus.hpp"
-#include "lucid/common/config.hpp"
 #include "lucid/common/spsc_queue.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/controller/supervisor.hpp"
 #include "lucid/core/rate_limiter.hpp"
 

@@ -14,7 +14,7 @@
 #include <lucid/sensor_sample_t.hpp>
 #include <memory>
 
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/core/stream_guard.hpp"
 #include "lucid/estimator/any_estimator.hpp"
 

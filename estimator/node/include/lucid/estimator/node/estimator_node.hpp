@@ -9,7 +9,7 @@
 #include <string>
 
 #include "lucid/common/bus.hpp"
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/estimator/node/estimate_stream.hpp"
 
 namespace lucid::estimator {

@@ -20,7 +20,7 @@
 
 #include "lucid/analysis/run_stats.hpp"
 #include "lucid/common/bus.hpp"
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 #include "lucid/core/command_gate.hpp"
 #include "lucid/core/lockstep.hpp"
 #include "lucid/core/seq_tracker.hpp"

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "lucid/common/config.hpp"
+#include "lucid/config/config.hpp"
 
 #include <gtest/gtest.h>
 #include <CLI/CLI.hpp>
@@ -34,6 +34,34 @@ TEST(Config, CompiledDefaultsEqualBenchToml) {
   ConfigSchema file_schema(from_file);
   file_schema.apply_file(std::string(LUCID_SOURCE_DIR) + "/config/bench.toml");
   EXPECT_EQ(default_schema.to_toml(), file_schema.to_toml());
+}
+
+TEST(Config, EveryDefaultIsAllowedByItsOwnRow) {
+  // The tables' defaults go through the same checks as a file's values: a default outside its
+  // own range, or defaults that break a section's check, fail here.
+  SystemConfig defaults;
+  const std::string text = ConfigSchema(defaults).to_toml();
+  SystemConfig loaded;
+  ConfigSchema schema(loaded);
+  EXPECT_NO_THROW(schema.apply_text(text, "defaults"));
+  EXPECT_NO_THROW(validate(loaded));
+  for (const auto& e : schema.entries()) EXPECT_EQ(e.show(), e.default_value) << e.key;
+}
+
+TEST(Config, EachPackageOwnsItsSections) {
+  // The sections, in file order, each from its package's table, and each key exactly once.
+  EXPECT_EQ(all_sections(),
+            (std::vector<std::string>{"robot", "human", "coupling", "actuator", "loop", "sensors", "human_force",
+                                      "plant_sim", "estimator", "controller", "calibration"}));
+  EXPECT_EQ(estimator_table().section(), "estimator");
+  EXPECT_EQ(calibration_table().section(), "calibration");
+  EXPECT_EQ(controller_table().section(), "controller");
+  EXPECT_EQ(plant_sim_table().section(), "plant_sim");
+  SystemConfig c;
+  const ConfigSchema schema(c);
+  std::size_t rows = 0;
+  for_each_section(c, [&rows](const auto& table, auto&) { rows += table.rows().size(); });
+  EXPECT_EQ(schema.entries().size(), rows);
 }
 
 TEST(Config, ToTomlReadsBackAsTheSameConfiguration) {
