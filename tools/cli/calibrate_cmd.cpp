@@ -19,19 +19,21 @@ namespace lucid::tools {
 
 namespace {
 
-void print_fits(const analysis::Calibration& cal, std::size_t files) {
-  for (const auto& f : cal.files) {
+void print_dynamics(const std::vector<analysis::FileDynamicsFit>& files, const analysis::LinearFit& j) {
+  for (const auto& f : files) {
     const auto& c = f.fit.coef;
     std::printf("  %-40s %7zu rows: m %7.3f kg  b %8.2f N*s/m  F_c %6.2f N  f_0 %7.2f N  residual %.3f N\n",
                 f.path.c_str(), f.rows, c(0), c(1), c(2), c(3), f.fit.residual_rms);
   }
-  const auto& j = cal.joint;
   std::printf("  joint fit over %zu rows: m %.4f kg, b %.3f N*s/m, F_c %.3f N, f_0 %.3f N; residual %.3f N, R^2 %.4f\n",
               j.samples, j.coef(0), j.coef(1), j.coef(2), j.coef(3), j.residual_rms, j.r_squared);
-  if (files > 1) {
+  if (files.size() > 1) {
     std::printf(
         "  note: force offsets usually differ between runs; per-file calibration (one file) fits each run's own\n");
   }
+}
+
+void print_rest(const analysis::Calibration& cal) {
   if (cal.strap) {
     const auto& s = *cal.strap;
     std::printf("  strap fit: K %.1f N/m, c %.2f N*s/m, offset %.2f N; residual %.3f N, R^2 %.4f\n", s.coef(0),
@@ -56,9 +58,13 @@ int calibrate(const std::vector<std::string>& files, const std::string& out_path
     tables.push_back(read_csv(f));
     report_skipped_rows("lucid", tables.back(), f);
   }
-  std::printf("lucid calibrate: attachment-agnostic model, first %.0f %% of each file\n", 100 * o.train_fraction);
-  const analysis::Calibration cal = analysis::calibrate_agnostic(tables, files, o);
-  print_fits(cal, files.size());
+  analysis::CalibrationOptions options = o;
+  options.on_dynamics_fit = [&o](const auto& per_file, const auto& joint) {
+    std::printf("lucid calibrate: attachment-agnostic model, first %.0f %% of each file\n", 100 * o.train_fraction);
+    print_dynamics(per_file, joint);
+  };
+  const analysis::Calibration cal = analysis::calibrate_agnostic(tables, files, options);
+  print_rest(cal);
   write_text_file(out_path, analysis::calibration_toml(cal.params, files, o.train_fraction, utc_time_text()));
   std::printf("  wrote %s\n", out_path.c_str());
   return 0;

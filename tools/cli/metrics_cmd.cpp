@@ -35,9 +35,11 @@ analysis::RunLog read_checked(const std::string& path, const MetricsArgs& a, int
 int metrics_log(const MetricsArgs& a, analysis::MetricsReport& rep) {
   int rc = 0;
   const analysis::RunLog d = read_checked(a.input, a, rc);
+  // The passive run only scores the transparency, which needs the controlled run's truth.
+  const bool use_passive = !a.passive.empty() && d.sim_truth;
   analysis::RunLog passive;
-  if (!a.passive.empty()) passive = read_checked(a.passive, a, rc);
-  if (!analysis::log_metrics(d, a.passive.empty() ? nullptr : &passive, a.options, rep)) {
+  if (use_passive) passive = read_checked(a.passive, a, rc);
+  if (!analysis::log_metrics(d, use_passive ? &passive : nullptr, a.options, rep)) {
     std::fprintf(stderr, "lucid metrics: %s: no estimate with a truth, no SIM_TRUTH and no commands\n",
                  a.input.c_str());
     return 1;

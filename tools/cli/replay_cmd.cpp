@@ -93,7 +93,7 @@ int replay_csv_file(const ReplayArgs& a, CliConfig& cli, const SystemConfig& con
   const CsvTable out = replay_csv(t, config, a.options.controller, a.input, notes);
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   for (const auto& n : notes) std::printf("lucid replay: %s\n", n.c_str());
-  const std::string out_path = replay_output_path(a.input, a.output, ".replay.csv");
+  const std::string out_path = a.no_output ? std::string() : replay_output_path(a.input, a.output, ".replay.csv");
   if (!a.no_output) write_csv(out_path, out);
   std::printf("lucid replay: %s: %zu rows, model %s, %.0f rows/s%s%s\n", a.input.c_str(), out.rows(),
               config.estimator.model.c_str(), static_cast<double>(out.rows()) / std::max(seconds, 1e-9),

@@ -151,6 +151,20 @@ TEST(Calibration, RefusesRecordingsItCannotFit) {
   no_force.columns.back() = "load";
   EXPECT_NE(message({no_force}, options(false)).find("f_i"), std::string::npos);
   EXPECT_NE(message({recording(Truth{}, 4000, -1.0)}, options(false)).find("non-positive mass"), std::string::npos);
+  // A file with a single valid row among good ones: the rows in all would do, that file not.
+  EXPECT_NE(message({recording(Truth{}, 4000), recording(Truth{}, 1)}, options(false)).find("has 1 valid rows"),
+            std::string::npos);
+}
+
+TEST(Calibration, TheDynamicsFitIsShownAlsoWhenItIsRefused) {
+  CalibrationOptions o = options(false);
+  double shown_mass = 0.0;
+  o.on_dynamics_fit = [&shown_mass](const std::vector<FileDynamicsFit>& files, const LinearFit& joint) {
+    EXPECT_EQ(files.size(), 1U);
+    shown_mass = joint.coef(0);
+  };
+  EXPECT_THROW((void)calibrate_agnostic({recording(Truth{}, 4000, -1.0)}, {"a.csv"}, o), ConfigError);
+  EXPECT_NEAR(shown_mass, -7.5, 1e-6);
 }
 
 }  // namespace

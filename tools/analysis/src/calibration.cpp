@@ -172,6 +172,10 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
     if (o.strap) {
       for (const auto* names : {&col::kXh, &col::kXdH}) (void)tables[fi].require(*names, paths[fi]);
     }
+    if (tables[fi].rows() < 2) {
+      throw ConfigError("calibrate: " + paths[fi] + " has " + std::to_string(tables[fi].rows()) +
+                        " valid rows (allowed: at least 2 in every file)");
+    }
     total += training_rows(tables[fi], o.train_fraction);
   }
   if (total < 100) throw ConfigError("calibrate: only " + std::to_string(total) + " rows to fit (need at least 100)");
@@ -210,6 +214,7 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
                              .fit});
   }
   out.joint = fit_robot_dynamics(xdd_r, xd_r, f_r, f_i, o.coulomb_velocity_m_per_s).fit;
+  if (o.on_dynamics_fit) o.on_dynamics_fit(out.files, out.joint);
   const LinearFit& fit = out.joint;
   if (!(fit.coef(0) > 0.0)) {
     throw ConfigError("calibrate: the fit gave a non-positive mass (" + std::to_string(fit.coef(0)) +

@@ -165,6 +165,10 @@ class ParamTable {
   ParamTable(std::string section, std::string title, std::vector<ParamRow<S>> rows,
              std::function<void(const S&)> check = {})
       : section_(std::move(section)), title_(std::move(title)), rows_(std::move(rows)), check_(std::move(check)) {}
+  /// Bound entries point at the rows: a table lives as long as its bindings (a function-local
+  /// static, as every package's), so it is neither copied nor moved.
+  ParamTable(const ParamTable&) = delete;
+  ParamTable& operator=(const ParamTable&) = delete;
 
   [[nodiscard]] const std::string& section() const { return section_; }
   [[nodiscard]] const std::string& title() const { return title_; }
@@ -227,8 +231,8 @@ class ParamRegistry {
 
   /// Every bound key as TOML, sections in the order they were added.
   [[nodiscard]] std::string to_toml() const;
-  /// The reference of every key (Markdown): per section its title, then key, default, allowed
-  /// values, unit and help.
+  /// The reference of every key (Markdown): per section its title, then per key its default,
+  /// its allowed values (with the unit) and its help.
   [[nodiscard]] std::string reference_markdown() const;
 
  private:

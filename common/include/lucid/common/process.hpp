@@ -36,7 +36,8 @@ void request_stop();
 [[nodiscard]] std::string executable_dir();
 
 /// Runs `argv` (argv[0] a path, not searched in PATH) as a child process and waits for it.
-/// Returns its exit status, or -1 when it could not be started or did not exit normally.
+/// Returns its exit status (127 when argv[0] could not be executed), or -1 when no child could
+/// be forked or it did not exit normally (a signal).
 int run_child(const std::vector<std::string>& argv);
 
 /// Local time as YYYYmmdd-HHMMSS (dated file names).

@@ -7,6 +7,7 @@
 // `lucid estimate` runs on a CSV. Setup-time code (allocates, throws lucid::ConfigError).
 
 #include <cstddef>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -29,12 +30,17 @@ struct AgnosticRun {
 [[nodiscard]] AgnosticRun run_agnostic(const tools::CsvTable& table, const SystemConfig& config,
                                        const std::string& path);
 
+struct FileDynamicsFit;
+
 struct CalibrationOptions {
   double train_fraction = 1.0;             ///< fit on the first fraction of each file's rows
   double coulomb_velocity_m_per_s = 0.01;  ///< v_c of tanh(xd_r / v_c)
   bool strap = false;                      ///< also fit a linear strap (x_h, xd_h needed)
   bool regression = true;                  ///< also fit f_i on every measured signal
   int lead_steps = 10;                     ///< output leads tried: 0 .. lead_steps sample periods
+  /// Called with each file's and the joint dynamics fit as soon as they exist, before they are
+  /// checked: a caller can show them also when the calibration is then refused.
+  std::function<void(const std::vector<FileDynamicsFit>& files, const LinearFit& joint)> on_dynamics_fit;
 };
 
 struct FileDynamicsFit {
@@ -60,7 +66,8 @@ struct Calibration {
 };
 
 /// Fits the model on the first train_fraction of each table's rows (in order). Throws
-/// ConfigError for a missing column, fewer than 100 training rows, or a non-positive mass.
+/// ConfigError for a missing column, a table of fewer than 2 rows, fewer than 100 training rows
+/// in all, or a non-positive mass.
 [[nodiscard]] Calibration calibrate_agnostic(const std::vector<tools::CsvTable>& tables,
                                              const std::vector<std::string>& paths, const CalibrationOptions& options);
 
