@@ -18,7 +18,7 @@ import re
 import sys
 import tempfile
 
-CORE_FOLDERS = ["core/include", "estimator/include", "controller/include", "plant_sim/include"]
+CORE_FOLDERS = ["core/include", "estimator/include", "controller/include", "plant_sim/include", "hw_bridge/include"]
 # Header-only, allocation-free and exception-free in the parts the cores use (std::min/max/
 # clamp, std::array, numeric_limits, type traits); the firmware build proves it by linking
 # with -fno-exceptions and the allocator wrapped away.

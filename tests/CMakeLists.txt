@@ -18,6 +18,13 @@ lucid_gtest(core_test
           core/lockstep_test.cpp
   LIBS lucid::core)
 
+# The board link's codec: portable, so nothing but its own target.
+lucid_gtest(link_test SOURCES hw_bridge/link/codec_test.cpp LIBS lucid::link)
+# libFuzzer on the decoder (clang-14, ASan + UBSan), briefly; `scripts/bench fuzz-link` runs it long.
+add_test(NAME link.fuzz
+  COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/fuzz-link" --seconds 5 --out "${CMAKE_BINARY_DIR}/fuzz-link-ctest")
+set_tests_properties(link.fuzz PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+
 lucid_gtest(common_test
   SOURCES config/config_test.cpp common/params_test.cpp common/histogram_test.cpp common/file_io_test.cpp
           common/fake_bus_test.cpp common/spsc_queue_test.cpp common/process_test.cpp
@@ -126,6 +133,10 @@ add_test(NAME lint.core_boundary_self_test COMMAND "${LUCID_PYTHON}" "${PROJECT_
 add_test(NAME docs.parameters_current
   COMMAND bash -c "diff -u \"$1\" <(\"$0\" params) || { echo 'docs/parameters.md is stale: lucid params > docs/parameters.md'; exit 1; }"
           $<TARGET_FILE:lucid> "${PROJECT_SOURCE_DIR}/docs/parameters.md")
+# docs/link-budget.md is `lucid link-budget`: the frame sizes come from the codec.
+add_test(NAME docs.link_budget_current
+  COMMAND bash -c "diff -u \"$1\" <(\"$0\" link-budget) || { echo 'docs/link-budget.md is stale: lucid link-budget > docs/link-budget.md'; exit 1; }"
+          $<TARGET_FILE:lucid> "${PROJECT_SOURCE_DIR}/docs/link-budget.md")
 add_test(NAME lint.format COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" format "${CMAKE_BINARY_DIR}")
 add_test(NAME lint.tidy COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}")
 set_tests_properties(lint.tidy PROPERTIES TIMEOUT 900)

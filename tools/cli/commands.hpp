@@ -22,6 +22,9 @@ void report_skipped_rows(const std::string& tool, const CsvTable& table, const s
 /// `lucid params`: every configuration key (the reference, the defaults, the resolved config).
 Subcommand add_params_command(CLI::App& parent);
 
+/// `lucid link-budget`: the board link's bytes per second against USART and USB links.
+Subcommand add_link_budget_command(CLI::App& parent);
+
 /// `lucid tune`: critically damped gains (thesis eq. 2.8) and stability verdicts.
 Subcommand add_tune_command(CLI::App& parent);
 

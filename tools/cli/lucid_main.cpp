@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
         t::add_calibrate_command(app),
         t::add_estimate_command(app),
         t::add_params_command(app),
+        t::add_link_budget_command(app),
         t::add_tune_command(app),
         t::add_request_command(app),
     };

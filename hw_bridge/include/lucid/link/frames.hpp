@@ -1,0 +1,404 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The board link's frames, one codec for the interface board's firmware and the host bridge.
+//
+// On the wire a frame is 0x00, COBS(header | payload | CRC-32C), 0x00: a delimiter on both
+// sides, so damage to one delimiter costs only its own frame, never the next one:
+//   header   8 bytes: protocol version u8, frame type u8, payload length u16, seq u32
+//   payload  0 .. kMaxPayload bytes, the frame type's fields in order, little-endian
+//   CRC-32C  4 bytes over header and payload (crc32c.hpp says why CRC-32C)
+// Board -> host: TELEMETRY (per tick, or every n-th), STATUS (counters, identity), ACK (with a
+// reason: kOk acknowledges, anything else is a NACK). Host -> board: HEARTBEAT, REQUEST,
+// CONFIG, HOST_COMMAND (host-loop mode), PIL_SENSOR (processor in the loop).
+// Each payload lists its fields once (visit()); the writer, the reader and the static_asserted
+// wire size all come from that list. Portable: no heap, no exceptions; floats are binary32 (the
+// board computes in float). What the values mean and whether they are acceptable is the
+// receiver's business (the board validates CONFIG and REQUEST); the codec checks the framing.
+
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+
+#include "lucid/link/cobs.hpp"
+#include "lucid/link/crc32c.hpp"
+#include "lucid/link/wire.hpp"
+
+namespace lucid::link {
+
+constexpr uint8_t kProtocolVersion = 1;
+constexpr std::size_t kHeaderSize = 8;
+constexpr std::size_t kCrcSize = 4;
+constexpr std::size_t kMaxPayload = 160;
+constexpr std::size_t kMaxFrameSize = kHeaderSize + kMaxPayload + kCrcSize;
+/// Encoded frame plus its two delimiters: the most a frame takes on the wire.
+constexpr std::size_t kMaxWireSize = cobs_max_encoded_size(kMaxFrameSize) + 2;
+/// A frame with `payload` bytes on the wire.
+constexpr std::size_t wire_frame_size(std::size_t payload) {
+  return cobs_max_encoded_size(kHeaderSize + payload + kCrcSize) + 2;
+}
+
+enum class FrameType : uint8_t {
+  kTelemetry = 0x01,
+  kStatus = 0x02,
+  kAck = 0x03,
+  kHeartbeat = 0x10,
+  kRequest = 0x11,
+  kConfig = 0x12,
+  kHostCommand = 0x13,
+  kPilSensor = 0x14,
+};
+
+/// Why the board refused a frame (AckPayload::reason); kOk acknowledges it.
+enum class AckReason : uint8_t {
+  kOk = 0,
+  kBadPayload = 1,    ///< the payload does not have its type's size
+  kUnknownType = 2,   ///< a frame type the board does not take
+  kOutOfRange = 3,    ///< a value outside its allowed range (AckPayload::detail: the field's index)
+  kNonFinite = 4,     ///< a NaN or infinite value (detail: the field's index)
+  kUnstable = 5,      ///< CONFIG whose closed loop fails the stability check; the old one is kept
+  kWrongSession = 6,  ///< REQUEST or HOST_COMMAND of another session than the armed one
+  kWrongState = 7,    ///< a request the supervisor does not take in its state
+  kWrongMode = 8,     ///< HOST_COMMAND in board-loop mode, PIL_SENSOR without PIL
+};
+
+/// The sensor values of one tick (sensor_sample_t's, in float).
+struct SensorBlock {
+  float x_r = 0, xd_r = 0, xdd_r = 0, f_r = 0, x_h = 0, xd_h = 0, xdd_h = 0, f_i = 0;
+  uint16_t valid = 0;  ///< sensor_bits.hpp's bits
+  uint16_t fresh = 0;
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.x_r), v(s.xd_r), v(s.xdd_r), v(s.f_r), v(s.x_h), v(s.xd_h), v(s.xdd_h), v(s.f_i), v(s.valid), v(s.fresh);
+  }
+};
+
+/// Board -> host, per tick (header seq: the board's tick).
+struct TelemetryPayload {
+  static constexpr FrameType kType = FrameType::kTelemetry;
+  uint32_t stream_id = 0;       ///< the board's boot nonce: a new one is a new stream
+  uint32_t sample_time_us = 0;  ///< board clock at the sample
+  SensorBlock sensor;
+  float f_i = 0, fd_i = 0, var_f_i = 0, xd_r = 0, xdd_r = 0, xd_h = 0, xdd_h = 0;  ///< the board's estimate
+  uint16_t estimate_status = 0;                                                    ///< sensor_bits.hpp's estimate bits
+  float f_cmd = 0;                                                                 ///< the force applied this tick, N
+  uint8_t state = 0;                                                               ///< supervisor state
+  uint8_t mode = 0;                                                                ///< control mode in effect
+  uint16_t fault_bits = 0;    ///< why the supervisor faulted (0: none)
+  uint16_t loop_time_us = 0;  ///< computation time of this tick
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.stream_id), v(s.sample_time_us);
+    SensorBlock::visit(s.sensor, v);
+    v(s.f_i), v(s.fd_i), v(s.var_f_i), v(s.xd_r), v(s.xdd_r), v(s.xd_h), v(s.xdd_h), v(s.estimate_status);
+    v(s.f_cmd), v(s.state), v(s.mode), v(s.fault_bits), v(s.loop_time_us);
+  }
+};
+
+/// Board -> host, a few times a second and on connect: counters and identity (the handshake).
+struct StatusPayload {
+  static constexpr FrameType kType = FrameType::kStatus;
+  uint8_t protocol_version = kProtocolVersion;
+  uint8_t loop_mode = 0;            ///< board loop, host loop
+  uint8_t state = 0;                ///< supervisor state
+  uint8_t pil = 0;                  ///< 1: the sensors come from PIL_SENSOR
+  uint32_t firmware_build = 0;      ///< build id of the firmware
+  uint32_t config_fingerprint = 0;  ///< CRC-32C of the CONFIG payload in effect
+  uint32_t uptime_ms = 0;
+  uint32_t frames_rx = 0, crc_errors = 0, cobs_errors = 0, length_errors = 0;
+  uint32_t overruns = 0;  ///< ticks whose computation missed the period
+  uint16_t max_loop_us = 0;
+  uint32_t heartbeat_misses = 0;   ///< heartbeat timeouts since boot
+  uint64_t heartbeat_echo_us = 0;  ///< host_time_us of the last heartbeat (the host's round trip)
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.protocol_version), v(s.loop_mode), v(s.state), v(s.pil), v(s.firmware_build), v(s.config_fingerprint);
+    v(s.uptime_ms), v(s.frames_rx), v(s.crc_errors), v(s.cobs_errors), v(s.length_errors), v(s.overruns);
+    v(s.max_loop_us), v(s.heartbeat_misses), v(s.heartbeat_echo_us);
+  }
+};
+
+/// Board -> host: the answer to a REQUEST, CONFIG, HOST_COMMAND or unknown frame.
+struct AckPayload {
+  static constexpr FrameType kType = FrameType::kAck;
+  uint8_t acked_type = 0;
+  uint32_t acked_seq = 0;
+  uint8_t reason = 0;  ///< AckReason
+  int32_t detail = 0;  ///< e.g. the index of the offending field
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.acked_type), v(s.acked_seq), v(s.reason), v(s.detail);
+  }
+};
+
+/// Host -> board, at least every heartbeat timeout: the host is alive.
+struct HeartbeatPayload {
+  static constexpr FrameType kType = FrameType::kHeartbeat;
+  uint32_t session = 0;       ///< the host's session (a REQUEST's session must match)
+  uint64_t host_time_us = 0;  ///< echoed in STATUS
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.session), v(s.host_time_us);
+  }
+};
+
+enum class RequestAction : uint8_t { kDisarm = 0, kArm = 1, kRun = 2, kReset = 3 };
+
+/// Host -> board: controller_request_t's content, for the live session only.
+struct RequestPayload {
+  static constexpr FrameType kType = FrameType::kRequest;
+  uint32_t session = 0;
+  uint8_t action = 0;  ///< RequestAction
+  uint8_t mode = 0;    ///< the mode to run in
+  uint8_t has_gains = 0;
+  float f_des = 0, kp_acc_kg = 0, ki_acc_n_s_per_m = 0, kp_force = 0, kd_force_s = 0;
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.session), v(s.action), v(s.mode), v(s.has_gains);
+    v(s.f_des), v(s.kp_acc_kg), v(s.ki_acc_n_s_per_m), v(s.kp_force), v(s.kd_force_s);
+  }
+};
+
+/// Host -> board: the model, gains and limits. The board validates every field (ranges, the
+/// stability check) and NACKs with the old configuration kept.
+struct ConfigPayload {
+  static constexpr FrameType kType = FrameType::kConfig;
+  float robot_mass_kg = 0, human_mass_kg = 0, stiffness_n_per_m = 0, damping_n_s_per_m = 0;
+  float loop_rate_hz = 0, force_limit_n = 0, fault_ramp_s = 0, mode_ramp_s = 0;
+  float heartbeat_timeout_s = 0, command_timeout_s = 0;
+  float kp_acc_kg = 0, ki_acc_n_s_per_m = 0, kp_force = 0, kd_force_s = 0;
+  float position_std_m = 0, velocity_std_m_per_s = 0, acceleration_std_m_per_s2 = 0;
+  float human_force_rate_std_n_per_s = 0, acceleration_process_std_m_per_s2 = 0, initial_force_std_n = 0;
+  float max_estimate_n = 0, max_speed_m_per_s = 0, max_acceleration_m_per_s2 = 0;
+  uint8_t loop_mode = 0;              ///< board loop, host loop
+  uint16_t telemetry_decimation = 1;  ///< TELEMETRY every n-th tick
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.robot_mass_kg), v(s.human_mass_kg), v(s.stiffness_n_per_m), v(s.damping_n_s_per_m);
+    v(s.loop_rate_hz), v(s.force_limit_n), v(s.fault_ramp_s), v(s.mode_ramp_s);
+    v(s.heartbeat_timeout_s), v(s.command_timeout_s);
+    v(s.kp_acc_kg), v(s.ki_acc_n_s_per_m), v(s.kp_force), v(s.kd_force_s);
+    v(s.position_std_m), v(s.velocity_std_m_per_s), v(s.acceleration_std_m_per_s2);
+    v(s.human_force_rate_std_n_per_s), v(s.acceleration_process_std_m_per_s2), v(s.initial_force_std_n);
+    v(s.max_estimate_n), v(s.max_speed_m_per_s), v(s.max_acceleration_m_per_s2);
+    v(s.loop_mode), v(s.telemetry_decimation);
+  }
+};
+
+/// Host -> board, host-loop mode: the force for one tick.
+struct HostCommandPayload {
+  static constexpr FrameType kType = FrameType::kHostCommand;
+  uint32_t session = 0;
+  uint32_t tick = 0;  ///< the TELEMETRY seq this answers
+  float f_cmd = 0;
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.session), v(s.tick), v(s.f_cmd);
+  }
+};
+
+/// Host -> board, processor in the loop: the sensor values of one tick.
+struct PilSensorPayload {
+  static constexpr FrameType kType = FrameType::kPilSensor;
+  uint32_t tick = 0;
+  SensorBlock sensor;
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.tick);
+    SensorBlock::visit(s.sensor, v);
+  }
+};
+
+namespace detail {
+struct SizeVisitor {
+  std::size_t bytes = 0;
+  template <class T>
+  constexpr void operator()(const T&) {
+    static_assert(std::is_arithmetic_v<T>, "a payload field is a fixed-size number");
+    bytes += sizeof(T);
+  }
+};
+struct WriteVisitor {
+  WireWriter& w;
+  void operator()(uint8_t v) { w.u8(v); }
+  void operator()(uint16_t v) { w.u16(v); }
+  void operator()(uint32_t v) { w.u32(v); }
+  void operator()(uint64_t v) { w.u64(v); }
+  void operator()(int32_t v) { w.i32(v); }
+  void operator()(float v) { w.f32(v); }
+};
+struct ReadVisitor {
+  WireReader& r;
+  void operator()(uint8_t& v) { v = r.u8(); }
+  void operator()(uint16_t& v) { v = r.u16(); }
+  void operator()(uint32_t& v) { v = r.u32(); }
+  void operator()(uint64_t& v) { v = r.u64(); }
+  void operator()(int32_t& v) { v = r.i32(); }
+  void operator()(float& v) { v = r.f32(); }
+};
+}  // namespace detail
+
+/// A payload's size on the wire: the sum of its fields.
+template <class P>
+constexpr std::size_t wire_size() {
+  P p{};
+  detail::SizeVisitor v;
+  P::visit(p, v);
+  return v.bytes;
+}
+
+static_assert(wire_size<SensorBlock>() == 36);
+static_assert(wire_size<TelemetryPayload>() == 84);
+static_assert(wire_size<StatusPayload>() == 50);
+static_assert(wire_size<AckPayload>() == 10);
+static_assert(wire_size<HeartbeatPayload>() == 12);
+static_assert(wire_size<RequestPayload>() == 27);
+static_assert(wire_size<ConfigPayload>() == 95);
+static_assert(wire_size<HostCommandPayload>() == 12);
+static_assert(wire_size<PilSensorPayload>() == 40);
+static_assert(wire_size<TelemetryPayload>() <= kMaxPayload && wire_size<ConfigPayload>() <= kMaxPayload &&
+              wire_size<StatusPayload>() <= kMaxPayload);
+
+/// Encodes one frame of payload type P with `seq` into `out`, both delimiters included. Returns
+/// the bytes written, or 0 when `capacity` is too small (kMaxWireSize always suffices).
+template <class P>
+std::size_t encode_frame(const P& payload, uint32_t seq, uint8_t* out, std::size_t capacity) {
+  constexpr std::size_t kPayload = wire_size<P>();
+  uint8_t raw[kHeaderSize + kPayload + kCrcSize];
+  WireWriter w(raw, sizeof raw);
+  w.u8(kProtocolVersion);
+  w.u8(static_cast<uint8_t>(P::kType));
+  w.u16(static_cast<uint16_t>(kPayload));
+  w.u32(seq);
+  detail::WriteVisitor visitor{w};
+  P::visit(payload, visitor);
+  w.u32(crc32c(raw, kHeaderSize + kPayload));
+  if (!w.ok() || capacity < 2) return 0;
+  out[0] = 0U;
+  const std::size_t n = cobs_encode(raw, sizeof raw, out + 1, capacity - 2);
+  if (n == 0) return 0;
+  out[n + 1] = 0U;
+  return n + 2;
+}
+
+struct FrameHeader {
+  uint8_t version = 0;
+  uint8_t type = 0;  ///< FrameType, as received (an unknown value stays what it was)
+  uint16_t length = 0;
+  uint32_t seq = 0;
+};
+
+enum class DecodeStatus : uint8_t {
+  kNeedMore,    ///< no complete frame yet
+  kFrame,       ///< a valid frame: header() and payload()
+  kCobsError,   ///< the bytes between two delimiters are not COBS
+  kCrcError,    ///< the CRC does not match
+  kBadLength,   ///< shorter than a header and CRC, or the header's length disagrees
+  kBadVersion,  ///< another protocol version (the CRC matched)
+  kOverflow,    ///< more bytes without a delimiter than a frame can have: dropped up to the next one
+};
+
+/// Counters of a FrameDecoder since its start (each wraps at 2^32, as STATUS carries them).
+struct DecodeCounters {
+  uint32_t bytes = 0, frames = 0, cobs_errors = 0, crc_errors = 0, length_errors = 0, version_errors = 0;
+  uint32_t overflows = 0;
+};
+
+/// Assembles frames from a byte stream, one byte at a time (an interrupt or a read loop may
+/// feed it). After any damage it resynchronises at the next delimiter.
+class FrameDecoder {
+ public:
+  DecodeStatus push(uint8_t byte) {
+    ++counters_.bytes;
+    if (byte != 0U) {
+      if (dropping_) return DecodeStatus::kNeedMore;
+      if (size_ == sizeof wire_) {  // no delimiter where one must have been
+        dropping_ = true;
+        size_ = 0;
+        ++counters_.overflows;
+        return DecodeStatus::kOverflow;
+      }
+      wire_[size_++] = byte;
+      return DecodeStatus::kNeedMore;
+    }
+    const std::size_t n = size_;
+    size_ = 0;
+    if (dropping_) {
+      dropping_ = false;
+      return DecodeStatus::kNeedMore;
+    }
+    if (n == 0) return DecodeStatus::kNeedMore;  // back-to-back delimiters: every frame leads with one
+    return finish(n);
+  }
+
+  /// True from a kFrame until the next push() that ends a frame (valid or not): only then do
+  /// header() and payload() describe a frame.
+  [[nodiscard]] bool has_frame() const { return has_frame_; }
+  [[nodiscard]] const FrameHeader& header() const { return header_; }
+  [[nodiscard]] const uint8_t* payload() const { return frame_ + kHeaderSize; }
+  [[nodiscard]] std::size_t payload_size() const { return header_.length; }
+  [[nodiscard]] const DecodeCounters& counters() const { return counters_; }
+
+ private:
+  DecodeStatus finish(std::size_t n) {
+    has_frame_ = false;  // frame_ is overwritten below, valid or not
+    header_ = FrameHeader{};
+    std::size_t decoded = 0;
+    if (cobs_decode(wire_, n, frame_, sizeof frame_, decoded) != CobsStatus::kOk) {
+      ++counters_.cobs_errors;
+      return DecodeStatus::kCobsError;
+    }
+    if (decoded < kHeaderSize + kCrcSize) {
+      ++counters_.length_errors;
+      return DecodeStatus::kBadLength;
+    }
+    WireReader crc_reader(frame_ + decoded - kCrcSize, kCrcSize);
+    if (crc_reader.u32() != crc32c(frame_, decoded - kCrcSize)) {
+      ++counters_.crc_errors;
+      return DecodeStatus::kCrcError;
+    }
+    WireReader r(frame_, kHeaderSize);
+    FrameHeader h;
+    h.version = r.u8();
+    h.type = r.u8();
+    h.length = r.u16();
+    h.seq = r.u32();
+    if (h.version != kProtocolVersion) {
+      ++counters_.version_errors;
+      return DecodeStatus::kBadVersion;
+    }
+    if (static_cast<std::size_t>(h.length) != decoded - kHeaderSize - kCrcSize) {
+      ++counters_.length_errors;
+      return DecodeStatus::kBadLength;
+    }
+    header_ = h;
+    has_frame_ = true;
+    ++counters_.frames;
+    return DecodeStatus::kFrame;
+  }
+
+  uint8_t wire_[kMaxWireSize - 2]{};
+  uint8_t frame_[kMaxFrameSize]{};
+  std::size_t size_ = 0;
+  bool dropping_ = false;
+  bool has_frame_ = false;
+  FrameHeader header_{};
+  DecodeCounters counters_{};
+};
+
+/// The payload of the decoder's last frame as P: false when the frame is of another type or its
+/// payload does not have P's size (then `out` is unchanged).
+template <class P>
+bool decode_payload(const FrameDecoder& d, P& out) {
+  if (!d.has_frame() || d.header().type != static_cast<uint8_t>(P::kType) || d.payload_size() != wire_size<P>()) {
+    return false;
+  }
+  WireReader r(d.payload(), d.payload_size());
+  P p{};
+  detail::ReadVisitor visitor{r};
+  P::visit(p, visitor);
+  if (!r.ok()) return false;
+  out = p;
+  return true;
+}
+
+}  // namespace lucid::link
