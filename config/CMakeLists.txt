@@ -8,4 +8,5 @@ target_include_directories(lucid_config PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_compile_definitions(lucid_config PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 target_link_libraries(lucid_config
   PUBLIC lucid::common lucid::estimator_params lucid::controller_params lucid::plant_sim_params
+         lucid::hw_bridge_params
   PRIVATE lucid::build_flags)

@@ -20,6 +20,8 @@ lucid_gtest(core_test
 
 # The board link's codec: portable, so nothing but its own target.
 lucid_gtest(link_test SOURCES hw_bridge/link/codec_test.cpp LIBS lucid::link)
+# The board's checks against the host's tables and stability analysis.
+lucid_gtest(board_test SOURCES hw_bridge/board/config_check_test.cpp hw_bridge/board/heartbeat_test.cpp LIBS lucid::hw_bridge lucid::controller_setup)
 # libFuzzer on the decoder (clang-14, ASan + UBSan), briefly; `scripts/bench fuzz-link` runs it long.
 add_test(NAME link.fuzz
   COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/fuzz-link" --seconds 5 --out "${CMAKE_BINARY_DIR}/fuzz-link-ctest")

@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/controller/stability.hpp"
 
+#include "lucid/controller/continuous_stability.hpp"
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -16,13 +18,7 @@ constexpr double kStableBelow = 1.0 - 1e-12;
 constexpr int kMaxDelayMarginTicks = 256;  // search limit: the loop grows by a state per tick
 
 /// Effective gains with the switched-off terms zeroed.
-Gains<double> active(const LoopModel& m) {
-  Gains<double> g = m.gains;
-  if (!m.terms.feedforward) g.robot_mass_kg = 0.0;
-  if (!m.terms.acceleration) g.kp_acc_kg = g.ki_acc_n_s_per_m = 0.0;
-  if (!m.terms.force) g.kp_force = g.kd_force_s = 0.0;
-  return g;
-}
+Gains<double> active(const LoopModel& m) { return active_gains(m.gains, m.terms); }
 
 /// Row vectors giving the law's output from (z, f_a): v = gz z + ga f_a.
 struct LawRows {
@@ -100,13 +96,12 @@ LoopModel loop_model(const SystemConfig& c) {
 }
 
 ContinuousVerdict continuous_verdict(const LoopModel& m) {
-  const Gains<double> g = active(m);
-  const double k = m.stiffness_n_per_m, c = m.damping_n_s_per_m;
-  const double gain = 1.0 + g.kp_force + (m.robot_mass_kg - g.robot_mass_kg) / m.human_mass_kg;
+  const Quadratic<double> q =
+      closed_loop_polynomial(m.robot_mass_kg, m.human_mass_kg, m.stiffness_n_per_m, m.damping_n_s_per_m, active(m));
   ContinuousVerdict v;
-  v.a2 = m.robot_mass_kg + g.kp_acc_kg + g.kd_force_s * c;
-  v.a1 = g.ki_acc_n_s_per_m + gain * c + k * g.kd_force_s;
-  v.a0 = gain * k;
+  v.a2 = q.a2;
+  v.a1 = q.a1;
+  v.a0 = q.a0;
   const std::complex<double> disc = std::sqrt(std::complex<double>(v.a1 * v.a1 - 4.0 * v.a2 * v.a0));
   if (v.a2 != 0.0) {
     v.roots[0] = (-v.a1 + disc) / (2.0 * v.a2);
@@ -116,9 +111,7 @@ ContinuousVerdict continuous_verdict(const LoopModel& m) {
     v.natural_hz = std::sqrt(v.a0 / v.a2) / (2.0 * M_PI);
     v.damping_ratio = v.a1 / (2.0 * std::sqrt(v.a2 * v.a0));
   }
-  const bool pos = v.a2 > 0 && v.a1 > 0 && v.a0 > 0;
-  const bool neg = v.a2 < 0 && v.a1 < 0 && v.a0 < 0;
-  v.stable = pos || neg;
+  v.stable = q.stable();
   if (!v.stable) {
     if (v.a2 <= 0) {
       v.reason = "a2 = m_r + K_pa + K_df c = " + fmt(v.a2) + " <= 0";

@@ -52,11 +52,12 @@ TEST(Config, EachPackageOwnsItsSections) {
   // The sections, in file order, each from its package's table, and each key exactly once.
   EXPECT_EQ(all_sections(),
             (std::vector<std::string>{"robot", "human", "coupling", "actuator", "loop", "sensors", "human_force",
-                                      "plant_sim", "estimator", "controller", "calibration"}));
+                                      "plant_sim", "estimator", "controller", "calibration", "board"}));
   EXPECT_EQ(estimator_table().section(), "estimator");
   EXPECT_EQ(calibration_table().section(), "calibration");
   EXPECT_EQ(controller_table().section(), "controller");
   EXPECT_EQ(plant_sim_table().section(), "plant_sim");
+  EXPECT_EQ(board_table().section(), "board");
   SystemConfig c;
   const ConfigSchema schema(c);
   std::size_t rows = 0;

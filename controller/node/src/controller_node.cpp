@@ -36,13 +36,15 @@ static_assert(Status::FAULT_NAN_INPUT == static_cast<int32_t>(fault::kNanInput) 
                   Status::FAULT_SAMPLE_STALE == static_cast<int32_t>(fault::kSampleStale) &&
                   Status::FAULT_SEQ_GAP == static_cast<int32_t>(fault::kSeqGap) &&
                   Status::FAULT_SAMPLE_LOST == static_cast<int32_t>(fault::kSampleLost) &&
-                  Status::FAULT_STREAM_CONFLICT == static_cast<int32_t>(fault::kStreamConflict),
+                  Status::FAULT_STREAM_CONFLICT == static_cast<int32_t>(fault::kStreamConflict) &&
+                  Status::FAULT_HOST_LOST == static_cast<int32_t>(fault::kHostLost),
               "fault bits of the core and of controller_status_t differ");
 static_assert(Status::REASON_ESTIMATE_DIVERGED == static_cast<int8_t>(Reason::kEstimateDiverged) &&
                   Status::REASON_SAMPLE_LOST == static_cast<int8_t>(Reason::kSampleLost) &&
                   Status::REASON_STREAM_CONFLICT == static_cast<int8_t>(Reason::kStreamConflict) &&
                   Status::REASON_ESTIMATE_IMPLAUSIBLE == static_cast<int8_t>(Reason::kEstimateImplausible) &&
                   Status::REASON_RECOVERED == static_cast<int8_t>(Reason::kRecovered) &&
+                  Status::REASON_HOST_LOST == static_cast<int8_t>(Reason::kHostLost) &&
                   Status::REFUSAL_RUNNING == static_cast<int8_t>(Refusal::kRunning) &&
                   Status::REFUSAL_RATE_LIMITED == static_cast<int8_t>(Refusal::kRateLimited) &&
                   Status::REFUSAL_STREAM_CONFLICT == static_cast<int8_t>(Refusal::kStreamConflict) &&

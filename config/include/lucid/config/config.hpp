@@ -3,7 +3,8 @@
 // The one configuration of a lucid process set. Every process reads the same TOML file(s)
 // (config/bench.toml), so physical parameters are written once. Each package owns the table
 // of its sections (lucid/common/bench_params.hpp, lucid/plant_sim/params.hpp,
-// lucid/estimator/params.hpp, lucid/controller/params.hpp): every key's default, range, unit
+// lucid/estimator/params.hpp, lucid/controller/params.hpp, lucid/hw_bridge/params.hpp): every
+// key's default, range, unit
 // and help; unknown keys and bad values are errors that name the key, the value and what is
 // allowed. Command-line options `--section.key VALUE` override the files. Setup-time only:
 // this header throws lucid::ConfigError, never on a hot path.
@@ -17,6 +18,7 @@
 #include "lucid/common/params.hpp"
 #include "lucid/controller/params.hpp"
 #include "lucid/estimator/params.hpp"
+#include "lucid/hw_bridge/params.hpp"
 #include "lucid/plant_sim/params.hpp"
 
 namespace CLI {
@@ -38,6 +40,7 @@ struct SystemConfig {
   EstimatorParams estimator;
   ControllerParams controller;
   CalibrationParams calibration;
+  BoardParams board;
 };
 
 /// Calls f(table, section) for every section of `c` (a SystemConfig, const or not), in file order.
@@ -54,6 +57,7 @@ void for_each_section(Config& c, F&& f) {
   f(estimator_table(), c.estimator);
   f(controller_table(), c.controller);
   f(calibration_table(), c.calibration);
+  f(board_table(), c.board);
 }
 
 /// The registry of every key of a SystemConfig (bound to one instance).

@@ -70,6 +70,7 @@ constexpr uint32_t kSampleStale = 4U;
 constexpr uint32_t kSeqGap = 8U;
 constexpr uint32_t kSampleLost = 16U;      ///< no sensor sample for the sample timeout
 constexpr uint32_t kStreamConflict = 32U;  ///< a second publisher of samples or estimates
+constexpr uint32_t kHostLost = 64U;        ///< the host's heartbeat stopped (the interface board's watchdog)
 }  // namespace fault
 
 /// Why the mode (or the degraded flag) changed.
@@ -86,6 +87,7 @@ enum class Reason : uint8_t {
   kStreamConflict,       ///< a second publisher of samples or estimates
   kEstimateImplausible,  ///< the estimate failed the plausibility checks
   kRecovered,            ///< the estimate was healthy for recover_ticks: force feedback fades back in
+  kHostLost,             ///< no heartbeat from the supervising host within its timeout
 };
 
 /// Why a request was refused.
@@ -151,6 +153,8 @@ enum class Refusal : uint8_t {
       return "estimate implausible";
     case Reason::kRecovered:
       return "estimate healthy again: force feedback fades back in";
+    case Reason::kHostLost:
+      return "no heartbeat from the host within the timeout";
   }
   return "?";
 }
@@ -287,6 +291,18 @@ class Supervisor {
     reported_mode_ = mode_;
     reported_degraded_ = degraded_;
     return Reason::kSampleLost;
+  }
+
+  /// The host that supervises this loop went silent (the interface board's heartbeat
+  /// watchdog). Faults when engaged; unlike a lost sample the loop still runs, so the command
+  /// ramps to zero within fault_ramp_s over the next steps. Returns the transition reason, or
+  /// kNone when nothing changed.
+  [[nodiscard]] Reason host_lost() {
+    if (!engaged() || mode_ == Mode::kFault) return Reason::kNone;
+    enter_fault(fault::kHostLost, Reason::kHostLost, /*ramp=*/true);
+    reported_mode_ = mode_;
+    reported_degraded_ = degraded_;
+    return Reason::kHostLost;
   }
 
   [[nodiscard]] RequestOut request(const RequestIn<Scalar>& r) {

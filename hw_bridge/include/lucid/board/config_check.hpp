@@ -1,0 +1,150 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// What the board checks before it takes a CONFIG (docs/SAFETY.md: "treat every input as
+// possibly forged or absurd"): every field finite and inside its range, the loop mode and
+// decimation known, and the closed loop stable (continuous_stability.hpp, thesis eq. 2.7b) in
+// every running mode with the CONFIG's gains. The answer is an ACK, or a NACK whose reason and
+// detail (the field's index in ConfigPayload::visit order, or the unstable mode) say why; the
+// caller keeps its old configuration on a NACK. The ranges equal the host's parameter tables
+// (tests/hw_bridge/board checks each). Portable: no heap, no exceptions.
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <type_traits>
+
+#include "lucid/controller/continuous_stability.hpp"
+#include "lucid/controller/supervisor.hpp"
+#include "lucid/link/frames.hpp"
+
+namespace lucid::board {
+
+/// An allowed interval: [min, max], or (min, max] when min_open.
+struct FieldRange {
+  double min;
+  double max;
+  bool min_open;
+  [[nodiscard]] constexpr bool contains(double v) const { return (min_open ? v > min : v >= min) && v <= max; }
+};
+
+/// The ranges of ConfigPayload's fields, in its visit() order (the NACK's detail indexes this).
+inline constexpr FieldRange kConfigRanges[] = {
+    {0.01, 1000, false},  // robot_mass_kg         robot.mass_kg
+    {0, 1000, true},      // human_mass_kg         human.mass_kg
+    {0, 1e7, true},       // stiffness_n_per_m     coupling.stiffness_n_per_m
+    {0, 1e5, false},      // damping_n_s_per_m     coupling.damping_n_s_per_m
+    {10, 100000, false},  // loop_rate_hz          loop.rate_hz
+    {0, 1e5, true},       // force_limit_n         actuator.force_limit_n
+    {1e-4, 1, false},     // fault_ramp_s          controller.fault_ramp_s
+    {1e-4, 10, false},    // mode_ramp_s           controller.mode_ramp_s
+    {0.001, 1, false},    // heartbeat_timeout_s   board.heartbeat_timeout_s
+    {0, 10, true},        // command_timeout_s     actuator.command_timeout_s
+    {-1e6, 1e6, false},   // kp_acc_kg             controller.kp_acc_kg
+    {0, 1e6, false},      // ki_acc_n_s_per_m      controller.ki_acc_n_s_per_m
+    {0, 1e6, false},      // kp_force              controller.kp_force
+    {0, 1e6, false},      // kd_force_s            controller.kd_force_s
+    {0, 1, true},         // position_std_m        estimator.position_std_m
+    {0, 100, true},       // velocity_std_m_per_s  estimator.velocity_std_m_per_s
+    {0, 1000, true},      // acceleration_std_m_per_s2
+    {0, 1e6, true},       // human_force_rate_std_n_per_s
+    {0, 1e6, false},      // acceleration_process_std_m_per_s2
+    {0, 1e6, true},       // initial_force_std_n
+    {1, 1e6, false},      // max_estimate_n        controller.max_estimate_n
+    {0.01, 1e4, false},   // max_speed_m_per_s     controller.max_speed_m_per_s
+    {0.1, 1e6, false},    // max_acceleration_m_per_s2
+    {0, 1, false},        // loop_mode             board.loop: 0 board, 1 host
+    {1, 1000, false},     // telemetry_decimation  board.telemetry_decimation
+};
+inline constexpr std::size_t kConfigFields = sizeof kConfigRanges / sizeof kConfigRanges[0];
+
+/// The NACK detail of an unstable CONFIG: 100 + the supervisor's Mode of the first unstable mode.
+inline constexpr int32_t kUnstableDetailBase = 100;
+
+namespace detail {
+/// Finds the first field that is not finite or not in its range.
+struct RangeVisitor {
+  std::size_t index = 0;
+  link::AckReason reason = link::AckReason::kOk;
+  int32_t detail = 0;
+  template <class T>
+  void operator()(const T& v) {
+    if (reason == link::AckReason::kOk) {
+      const auto x = static_cast<double>(v);
+      if (std::is_floating_point_v<T> && !std::isfinite(x)) {
+        reason = link::AckReason::kNonFinite;
+        detail = static_cast<int32_t>(index);
+      } else if (index >= kConfigFields || !kConfigRanges[index].contains(x)) {
+        reason = link::AckReason::kOutOfRange;
+        detail = static_cast<int32_t>(index);
+      }
+    }
+    ++index;
+  }
+};
+}  // namespace detail
+
+/// The terms of a running mode (FF, FF + acc, full).
+[[nodiscard]] constexpr controller::Terms terms_of(controller::Mode m) {
+  return {true, m == controller::Mode::kFFAcc || m == controller::Mode::kFull, m == controller::Mode::kFull};
+}
+
+/// The supervisor's stable_modes for a CONFIG: mode_bit() of each running mode whose closed loop
+/// is stable with its gains.
+[[nodiscard]] inline uint32_t stable_modes(const link::ConfigPayload& c) {
+  const controller::Gains<double> gains{c.robot_mass_kg, c.kp_acc_kg, c.ki_acc_n_s_per_m, c.kp_force, c.kd_force_s};
+  uint32_t mask = 0U;
+  for (const controller::Mode m : {controller::Mode::kFF, controller::Mode::kFFAcc, controller::Mode::kFull}) {
+    const auto q =
+        controller::closed_loop_polynomial<double>(c.robot_mass_kg, c.human_mass_kg, c.stiffness_n_per_m,
+                                                   c.damping_n_s_per_m, controller::active_gains(gains, terms_of(m)));
+    if (q.stable()) mask |= controller::mode_bit(m);
+  }
+  return mask;
+}
+
+/// The board's answer to a CONFIG with header seq `seq`.
+[[nodiscard]] inline link::AckPayload check_config(const link::ConfigPayload& c, uint32_t seq) {
+  link::AckPayload ack{};
+  ack.acked_type = static_cast<uint8_t>(link::FrameType::kConfig);
+  ack.acked_seq = seq;
+  detail::RangeVisitor ranges;
+  link::ConfigPayload::visit(c, ranges);
+  if (ranges.reason != link::AckReason::kOk) {
+    ack.reason = static_cast<uint8_t>(ranges.reason);
+    ack.detail = ranges.detail;
+    return ack;
+  }
+  const uint32_t stable = stable_modes(c);
+  for (const controller::Mode m : {controller::Mode::kFF, controller::Mode::kFFAcc, controller::Mode::kFull}) {
+    if ((stable & controller::mode_bit(m)) == 0U) {
+      ack.reason = static_cast<uint8_t>(link::AckReason::kUnstable);
+      ack.detail = kUnstableDetailBase + static_cast<int32_t>(m);
+      return ack;
+    }
+  }
+  ack.reason = static_cast<uint8_t>(link::AckReason::kOk);
+  return ack;
+}
+
+/// The CONFIG the board holds: a new one replaces it only when check_config() acknowledges it.
+class ConfigHolder {
+ public:
+  /// Returns the ACK or NACK to send; on a NACK the configuration in force is unchanged.
+  link::AckPayload offer(const link::ConfigPayload& c, uint32_t seq) {
+    const link::AckPayload ack = check_config(c, seq);
+    if (ack.reason == static_cast<uint8_t>(link::AckReason::kOk)) {
+      config_ = c;
+      valid_ = true;
+    }
+    return ack;
+  }
+  /// False until a CONFIG was acknowledged: the board does not arm without one.
+  [[nodiscard]] bool valid() const { return valid_; }
+  [[nodiscard]] const link::ConfigPayload& config() const { return config_; }
+
+ private:
+  link::ConfigPayload config_{};
+  bool valid_ = false;
+};
+
+}  // namespace lucid::board
