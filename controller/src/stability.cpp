@@ -2,6 +2,7 @@
 #include "lucid/controller/stability.hpp"
 
 #include "lucid/controller/continuous_stability.hpp"
+#include "lucid/controller/setup.hpp"
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
@@ -86,8 +87,7 @@ LoopModel loop_model(const SystemConfig& c) {
   m.damping_n_s_per_m = c.coupling.damping_n_s_per_m;
   m.gains = {c.robot.mass_kg, c.controller.kp_acc_kg, c.controller.ki_acc_n_s_per_m, c.controller.kp_force,
              c.controller.kd_force_s};
-  const std::string& mode = c.controller.mode;
-  m.terms = {mode != "disabled", mode == "ff_acc" || mode == "full", mode == "full"};
+  m.terms = terms_of(mode_from_name(c.controller.mode));
   m.dt_s = 1.0 / c.loop.rate_hz;
   m.delay_ticks = static_cast<int>(std::lround(c.sensors.delay_s * c.loop.rate_hz));
   m.actuator_bandwidth_hz = c.actuator.bandwidth_hz;

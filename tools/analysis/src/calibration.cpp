@@ -249,18 +249,12 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
 
 std::string calibration_toml(const CalibrationParams& params, const std::vector<std::string>& sources,
                              double train_fraction, const std::string& utc_date) {
-  SystemConfig c;
-  c.calibration = params;
-  const ConfigSchema schema(c);
   std::ostringstream out;
   out << "# lucid calibration, written by `lucid calibrate` at " << utc_date << " UTC\n# from:";
   for (const auto& f : sources) out << " " << f;
   out << "\n# train fraction " << train_fraction << "; load with `lucid estimate --calibration` or --config\n\n";
   out << "[estimator]\nmodel = \"agnostic\"\n\n[calibration]\n";
-  const std::string section = "calibration.";
-  for (const auto& e : schema.entries()) {
-    if (e.key.rfind(section, 0) == 0) out << e.key.substr(section.size()) << " = " << e.show() << "\n";
-  }
+  for (const auto& row : calibration_table().rows()) out << row.key << " = " << row.show(params) << "\n";
   return out.str();
 }
 

@@ -183,8 +183,7 @@ class ParamTable {
   }
   /// Every row bound to `s`, keyed "section.key", appended to `out`.
   void bind(S& s, std::vector<ConfigEntry>& out) const {
-    S defaults;
-    set_defaults(defaults);
+    const S defaults;  // S's constructor applies this table's defaults
     for (const auto& r : rows_) {
       S* const target = &s;
       const ParamRow<S>* const row = &r;  // the table is static: rows outlive every binding

@@ -12,6 +12,7 @@
 #include <cstdint>
 
 #include "lucid/controller/control_law.hpp"
+#include "lucid/controller/supervisor.hpp"
 
 namespace lucid::controller {
 
@@ -22,6 +23,11 @@ template <typename Scalar>
   if (!terms.acceleration) g.kp_acc_kg = g.ki_acc_n_s_per_m = Scalar(0);
   if (!terms.force) g.kp_force = g.kd_force_s = Scalar(0);
   return g;
+}
+
+/// The terms a mode runs: FF; FF + acc; FF + acc + force; none when not running.
+[[nodiscard]] constexpr Terms terms_of(Mode m) {
+  return {is_running(m), m == Mode::kFFAcc || m == Mode::kFull, m == Mode::kFull};
 }
 
 template <typename Scalar>

@@ -83,20 +83,15 @@ struct RangeVisitor {
 };
 }  // namespace detail
 
-/// The terms of a running mode (FF, FF + acc, full).
-[[nodiscard]] constexpr controller::Terms terms_of(controller::Mode m) {
-  return {true, m == controller::Mode::kFFAcc || m == controller::Mode::kFull, m == controller::Mode::kFull};
-}
-
 /// The supervisor's stable_modes for a CONFIG: mode_bit() of each running mode whose closed loop
 /// is stable with its gains.
 [[nodiscard]] inline uint32_t stable_modes(const link::ConfigPayload& c) {
   const controller::Gains<double> gains{c.robot_mass_kg, c.kp_acc_kg, c.ki_acc_n_s_per_m, c.kp_force, c.kd_force_s};
   uint32_t mask = 0U;
   for (const controller::Mode m : {controller::Mode::kFF, controller::Mode::kFFAcc, controller::Mode::kFull}) {
-    const auto q =
-        controller::closed_loop_polynomial<double>(c.robot_mass_kg, c.human_mass_kg, c.stiffness_n_per_m,
-                                                   c.damping_n_s_per_m, controller::active_gains(gains, terms_of(m)));
+    const auto q = controller::closed_loop_polynomial<double>(c.robot_mass_kg, c.human_mass_kg, c.stiffness_n_per_m,
+                                                              c.damping_n_s_per_m,
+                                                              controller::active_gains(gains, controller::terms_of(m)));
     if (q.stable()) mask |= controller::mode_bit(m);
   }
   return mask;
