@@ -139,6 +139,8 @@ add_test(NAME docs.parameters_current
 add_test(NAME docs.link_budget_current
   COMMAND bash -c "diff -u \"$1\" <(\"$0\" link-budget) || { echo 'docs/link-budget.md is stale: lucid link-budget > docs/link-budget.md'; exit 1; }"
           $<TARGET_FILE:lucid> "${PROJECT_SOURCE_DIR}/docs/link-budget.md")
+# Thin mains and subcommand files (issue 17): logic lives in the tested libraries.
+add_test(NAME lint.thin_mains COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/thin_mains.sh" "${PROJECT_SOURCE_DIR}")
 add_test(NAME lint.format COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" format "${CMAKE_BINARY_DIR}")
 add_test(NAME lint.tidy COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}")
 set_tests_properties(lint.tidy PROPERTIES TIMEOUT 900)
