@@ -22,7 +22,8 @@ CORE_FOLDERS = ["core/include", "estimator/include", "controller/include", "plan
 # Header-only, allocation-free and exception-free in the parts the cores use (std::min/max/
 # clamp, std::array, numeric_limits, type traits); the firmware build proves it by linking
 # with -fno-exceptions and the allocator wrapped away.
-ALLOWED_STD = {"algorithm", "array", "limits", "type_traits", "utility"}
+# <optional>: an in-place value and a flag (the board builds its filter in place on a CONFIG).
+ALLOWED_STD = {"algorithm", "array", "limits", "optional", "type_traits", "utility"}
 C_HEADERS = {"cassert", "cfloat", "cinttypes", "climits", "cmath", "cstddef", "cstdint", "cstring"}
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
 

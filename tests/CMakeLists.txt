@@ -21,7 +21,10 @@ lucid_gtest(core_test
 # The board link's codec: portable, so nothing but its own target.
 lucid_gtest(link_test SOURCES hw_bridge/link/codec_test.cpp LIBS lucid::link)
 # The board's checks against the host's tables and stability analysis.
-lucid_gtest(board_test SOURCES hw_bridge/board/config_check_test.cpp hw_bridge/board/heartbeat_test.cpp LIBS lucid::hw_bridge lucid::controller_setup)
+lucid_gtest(board_test SOURCES hw_bridge/board/config_check_test.cpp hw_bridge/board/heartbeat_test.cpp
+  hw_bridge/board/board_loop_test.cpp LIBS lucid::hw_bridge lucid::controller_setup lucid::plant_sim_setup)
+# lucid-hw-bridge against lucid-board-emu over a real pty, in one process.
+lucid_gtest(bridge_test SOURCES hw_bridge/node/bridge_node_test.cpp LIBS lucid::hw_bridge_node lucid::board_emu)
 # libFuzzer on the decoder (clang-14, ASan + UBSan), briefly; `scripts/bench fuzz-link` runs it long.
 add_test(NAME link.fuzz
   COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/fuzz-link" --seconds 5 --out "${CMAKE_BINARY_DIR}/fuzz-link-ctest")
@@ -165,6 +168,11 @@ set_tests_properties(firmware.elf_tracks_headers PROPERTIES TIMEOUT 300)
 add_test(NAME system.demo
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17490)
 set_tests_properties(system.demo PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir)
+
+# The bench path over the emulated board link: scripts/demo --board emu (ratio <= 0.03, 0 lost).
+add_test(NAME system.demo_board
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_board_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17542)
+set_tests_properties(system.demo_board PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir)
 
 # Ctrl-C during scripts/demo: "interrupted: partial logs in DIR", exit 130, nothing left running.
 # Both demo tests run scripts/build on the build directory: never at the same time.

@@ -86,6 +86,8 @@ void Bus::report_errors(int64_t now_us, int64_t min_interval_us) {
   last_report_us_ = now_us;
 }
 
+int LcmBus::fileno() const { return impl_->lcm.getFileno(); }
+
 int LcmBus::handle_for(int64_t timeout_us) {
   lcm::LCM& lcm = impl_->lcm;
   const int fd = lcm.getFileno();

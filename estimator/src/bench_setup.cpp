@@ -1,34 +1,12 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/estimator/bench_setup.hpp"
 
-#include <algorithm>
 #include <cmath>
 #include <map>
 
-namespace lucid::estimator {
+#include "lucid/estimator/bench_config.hpp"
 
-double chi_square_quantile(int dof, double probability) {
-  // CDF of chi-square(k) = P(k/2, x/2), the regularised lower incomplete gamma function, by its
-  // series P(a, y) = e^{-y} y^a sum_n y^n / Gamma(a + n + 1); the quantile by bisection.
-  const double a = 0.5 * dof;
-  const auto cdf = [a](double x) {
-    const double y = 0.5 * x;
-    if (y <= 0.0) return 0.0;
-    double term = std::exp(-y + a * std::log(y) - std::lgamma(a + 1.0));
-    double sum = term;
-    for (int n = 1; n < 2000 && term > 1e-17 * sum; ++n) {
-      term *= y / (a + n);
-      sum += term;
-    }
-    return std::min(sum, 1.0);
-  };
-  double lo = 0.0, hi = 1000.0;
-  for (int i = 0; i < 200; ++i) {
-    const double mid = 0.5 * (lo + hi);
-    (cdf(mid) < probability ? lo : hi) = mid;
-  }
-  return 0.5 * (lo + hi);
-}
+namespace lucid::estimator {
 
 uint32_t measurement_bits(const std::vector<std::string>& names) {
   static const std::map<std::string, uint32_t> bits = {
@@ -55,26 +33,15 @@ bench::Noise<double> bench_noise(const SystemConfig& c) {
 }
 
 bench::Config<double> bench_config(const SystemConfig& c) {
-  bench::Config<double> out{};
-  out.physical = bench_physical(c);
-  out.model = bench::discrete<double>(out.physical, bench_noise(c), 1.0 / c.loop.rate_hz);
-  out.use_bits = measurement_bits(c.estimator.measurements);
-  if ((out.use_bits & sensor_bit::kXr) == 0U) {
+  const uint32_t use_bits = measurement_bits(c.estimator.measurements);
+  if ((use_bits & sensor_bit::kXr) == 0U) {
     throw ConfigError("estimator.measurements must include \"x_r\" (the bench model needs the robot position)");
   }
-  out.initial_position_std_m = 0.01;
-  out.initial_velocity_std_m_per_s = 0.1;
-  out.initial_force_std_n = c.estimator.initial_force_std_n;
-  for (int dof = 0; dof <= bench::kRowCount; ++dof) {
-    out.nis_gate_by_dof[dof] = c.estimator.nis_gate_probability > 0.0 && dof > 0
-                                   ? chi_square_quantile(dof, 1.0 - c.estimator.nis_gate_probability)
-                                   : 0.0;
-  }
-  out.max_prediction_ticks = static_cast<int>(c.estimator.stale_after_s * c.loop.rate_hz) + 1;
-  out.output_lead_ticks = static_cast<int>(std::lround(c.estimator.measurement_delay_s * c.loop.rate_hz));
-  out.limits = bench::Limits<double>{};
-  // Known per-row delays: map each late row back to the state of then (bench_estimator.hpp).
   const auto& e = c.estimator;
+  bench::Config<double> out =
+      bench::make_config<double>({bench_physical(c), bench_noise(c), c.loop.rate_hz, use_bits, e.initial_force_std_n,
+                                  e.nis_gate_probability, e.stale_after_s, e.measurement_delay_s});
+  // Known per-row delays: map each late row back to the state of then (bench_estimator.hpp).
   const double group_delay_s[bench::kRowCount] = {e.position_delay_s, e.velocity_delay_s, e.acceleration_delay_s,
                                                   e.position_delay_s, e.velocity_delay_s, e.acceleration_delay_s,
                                                   e.force_delay_s};

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // lucid-estimator: subscribes SENSOR, runs the configured estimator on every sample and
-// publishes one estimate_t per sample on ESTIMATE (lucid::estimator::EstimatorNode).
+// publishes one estimate_t per sample on ESTIMATE (lucid::estimator::EstimatorNode), or with
+// --estimate-channel on another channel: shadow mode beside an interface board's own estimate.
 
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
@@ -17,7 +18,12 @@ int main(int argc, char** argv) {
         "Subscribes SENSOR, publishes ESTIMATE (one estimate_t per sample)."};
     lucid::CommonOptions common;
     lucid::SystemConfig config;
+    lucid::Channels channels;
     lucid::add_common_options(app, common);
+    app.add_option("--estimate-channel", channels.estimate_name,
+                   "publish on this channel (after the prefix) instead of ESTIMATE: shadow mode next to an "
+                   "interface board's own estimate, for comparison")
+        ->check([](const std::string& v) { return v.empty() ? std::string("must not be empty") : std::string(); });
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
@@ -25,7 +31,7 @@ int main(int argc, char** argv) {
     lucid::install_stop_signals();
 
     lucid::LcmBus bus(common.lcm_url);
-    const lucid::Channels channels{common.channel_prefix};
+    channels.prefix = common.channel_prefix;
     lucid::estimator::EstimatorNode node(config, bus, channels);
     spdlog::info("model {}, K = {} N/m, m_r = {} kg, m_h = {} kg, {} Hz; {} -> {} on {}", config.estimator.model,
                  config.coupling.stiffness_n_per_m, config.robot.mass_kg, config.human.mass_kg, config.loop.rate_hz,

@@ -1,9 +1,88 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/hw_bridge/config_payload.hpp"
 
+#include <string>
+
+#include "lucid/controller/setup.hpp"
+#include "lucid/estimator/bench_setup.hpp"
+
 namespace lucid::hw_bridge {
 
+namespace {
+
+constexpr const char* kFieldKeys[] = {"robot.mass_kg",
+                                      "human.mass_kg",
+                                      "coupling.stiffness_n_per_m",
+                                      "coupling.damping_n_s_per_m",
+                                      "loop.rate_hz",
+                                      "actuator.force_limit_n",
+                                      "controller.fault_ramp_s",
+                                      "controller.mode_ramp_s",
+                                      "board.heartbeat_timeout_s",
+                                      "actuator.command_timeout_s",
+                                      "controller.kp_acc_kg",
+                                      "controller.ki_acc_n_s_per_m",
+                                      "controller.kp_force",
+                                      "controller.kd_force_s",
+                                      "estimator.position_std_m",
+                                      "estimator.velocity_std_m_per_s",
+                                      "estimator.acceleration_std_m_per_s2",
+                                      "estimator.human_force_rate_std_n_per_s",
+                                      "estimator.acceleration_process_std_m_per_s2",
+                                      "estimator.initial_force_std_n",
+                                      "controller.max_estimate_n",
+                                      "controller.max_speed_m_per_s",
+                                      "controller.max_acceleration_m_per_s2",
+                                      "board.loop",
+                                      "board.telemetry_decimation",
+                                      "robot.viscous_friction_n_s_per_m",
+                                      "estimator.force_std_n",
+                                      "controller.slew_rate_n_per_s",
+                                      "estimator.nis_gate_probability",
+                                      "estimator.stale_after_s",
+                                      "estimator.measurement_delay_s",
+                                      "controller.recover_after_s",
+                                      "board.status_rate_hz",
+                                      "controller.max_seq_gap",
+                                      "estimator.measurements",
+                                      "controller.on_estimate_loss",
+                                      "controller.mode",
+                                      "controller.signal_source",
+                                      "controller.max_estimate_step_n",
+                                      "controller.max_estimate_rate_n_per_s"};
+constexpr int32_t kFieldCount = sizeof kFieldKeys / sizeof kFieldKeys[0];
+
+/// What protocol version 1 cannot carry: refused with the key, its value and what is allowed.
+void check_representable(const SystemConfig& c) {
+  const auto refuse = [](const std::string& key, const std::string& value, const std::string& allowed) {
+    throw ConfigError(key + " = " + value + ": the interface board (link protocol " +
+                      std::to_string(link::kProtocolVersion) + ") takes " + allowed);
+  };
+  if (c.board.loop == "board" && c.estimator.model != "bench_random_walk") {
+    refuse("estimator.model", "\"" + c.estimator.model + "\"",
+           "only \"bench_random_walk\" in board-loop mode (or set board.loop = \"host\")");
+  }
+  const auto& e = c.estimator;
+  const std::pair<const char*, double> delays[] = {{"estimator.position_delay_s", e.position_delay_s},
+                                                   {"estimator.velocity_delay_s", e.velocity_delay_s},
+                                                   {"estimator.acceleration_delay_s", e.acceleration_delay_s},
+                                                   {"estimator.force_delay_s", e.force_delay_s}};
+  for (const auto& [key, value] : delays) {
+    if (value != 0.0) refuse(key, std::to_string(value), "0 only (no per-row delay compensation on the board)");
+  }
+  if (c.board.telemetry_decimation > 65535) {
+    refuse("board.telemetry_decimation", std::to_string(c.board.telemetry_decimation), "at most 65535");
+  }
+}
+
+}  // namespace
+
+const char* config_field_key(int32_t index) { return index >= 0 && index < kFieldCount ? kFieldKeys[index] : ""; }
+
+int32_t config_field_count() { return kFieldCount; }
+
 link::ConfigPayload config_payload(const SystemConfig& c) {
+  check_representable(c);
   const auto f = [](double v) { return static_cast<float>(v); };
   link::ConfigPayload p;
   p.robot_mass_kg = f(c.robot.mass_kg);
@@ -31,6 +110,21 @@ link::ConfigPayload config_payload(const SystemConfig& c) {
   p.max_acceleration_m_per_s2 = f(c.controller.max_acceleration_m_per_s2);
   p.loop_mode = c.board.loop == "host" ? 1 : 0;
   p.telemetry_decimation = static_cast<uint16_t>(c.board.telemetry_decimation);
+  p.robot_friction_n_s_per_m = f(c.robot.viscous_friction_n_s_per_m);
+  p.force_std_n = f(c.estimator.force_std_n);
+  p.slew_rate_n_per_s = f(c.controller.slew_rate_n_per_s);
+  p.nis_gate_probability = f(c.estimator.nis_gate_probability);
+  p.stale_after_s = f(c.estimator.stale_after_s);
+  p.measurement_delay_s = f(c.estimator.measurement_delay_s);
+  p.recover_after_s = f(c.controller.recover_after_s);
+  p.status_rate_hz = f(c.board.status_rate_hz);
+  p.max_seq_gap = static_cast<uint32_t>(c.controller.max_seq_gap);
+  p.measurement_bits = static_cast<uint8_t>(estimator::measurement_bits(c.estimator.measurements));
+  p.on_estimate_loss = c.controller.on_estimate_loss == "stop" ? 1 : 0;
+  p.autostart = c.controller.autostart ? static_cast<uint8_t>(controller::mode_from_name(c.controller.mode)) : 0;
+  p.signal_source = c.controller.signal_source == "sensor" ? 1 : 0;
+  p.max_estimate_step_n = f(c.controller.max_estimate_step_n);
+  p.max_estimate_rate_n_per_s = f(c.controller.max_estimate_rate_n_per_s);
   return p;
 }
 

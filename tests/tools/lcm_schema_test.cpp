@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <lucid/actuator_cmd_t.hpp>
+#include <lucid/bridge_status_t.hpp>
 #include <lucid/controller_request_t.hpp>
 #include <lucid/controller_status_t.hpp>
 #include <lucid/estimate_t.hpp>
@@ -39,7 +40,8 @@ void expect_fingerprint(const char* name) {
 }
 
 TEST(LcmSchema, FingerprintsEqualLcmGen) {
-  EXPECT_EQ(LcmTypeRegistry::embedded().types().size(), 7U);
+  EXPECT_EQ(LcmTypeRegistry::embedded().types().size(), 8U);
+  expect_fingerprint<bridge_status_t>("lucid.bridge_status_t");
   expect_fingerprint<sensor_sample_t>("lucid.sensor_sample_t");
   expect_fingerprint<estimate_t>("lucid.estimate_t");
   expect_fingerprint<actuator_cmd_t>("lucid.actuator_cmd_t");

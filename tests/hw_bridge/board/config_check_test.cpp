@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -20,33 +21,6 @@
 namespace lucid::board {
 namespace {
 
-/// The host key of each CONFIG field, in visit order ("" for loop_mode: a choice, not a number).
-const std::vector<std::string> kHostKeys = {"robot.mass_kg",
-                                            "human.mass_kg",
-                                            "coupling.stiffness_n_per_m",
-                                            "coupling.damping_n_s_per_m",
-                                            "loop.rate_hz",
-                                            "actuator.force_limit_n",
-                                            "controller.fault_ramp_s",
-                                            "controller.mode_ramp_s",
-                                            "board.heartbeat_timeout_s",
-                                            "actuator.command_timeout_s",
-                                            "controller.kp_acc_kg",
-                                            "controller.ki_acc_n_s_per_m",
-                                            "controller.kp_force",
-                                            "controller.kd_force_s",
-                                            "estimator.position_std_m",
-                                            "estimator.velocity_std_m_per_s",
-                                            "estimator.acceleration_std_m_per_s2",
-                                            "estimator.human_force_rate_std_n_per_s",
-                                            "estimator.acceleration_process_std_m_per_s2",
-                                            "estimator.initial_force_std_n",
-                                            "controller.max_estimate_n",
-                                            "controller.max_speed_m_per_s",
-                                            "controller.max_acceleration_m_per_s2",
-                                            "board.loop",
-                                            "board.telemetry_decimation"};
-
 /// Sets field `index` (visit order) of a CONFIG to `value`.
 struct SetField {
   std::size_t index;
@@ -58,25 +32,54 @@ struct SetField {
   }
 };
 
+/// Whether field `index` (visit order) is a float.
+struct IsFloat {
+  std::size_t index;
+  bool is_float = false;
+  std::size_t at = 0;
+  template <class T>
+  void operator()(const T&) {
+    if (at++ == index) is_float = std::is_floating_point_v<T>;
+  }
+};
+
+bool field_is_float(std::size_t index) {
+  IsFloat v{index};
+  const link::ConfigPayload c{};
+  link::ConfigPayload::visit(c, v);
+  return v.is_float;
+}
+
 link::ConfigPayload bench() { return hw_bridge::config_payload(SystemConfig{}); }
 
+std::string key(std::size_t i) { return hw_bridge::config_field_key(static_cast<int32_t>(i)); }
+
 TEST(ConfigCheck, TheBoardsRangesAreTheHostsParameterTables) {
-  ASSERT_EQ(kHostKeys.size(), kConfigFields);
+  ASSERT_EQ(static_cast<std::size_t>(hw_bridge::config_field_count()), kConfigFields);
   SystemConfig c;
   const ConfigSchema schema(c);
   for (std::size_t i = 0; i < kConfigFields; ++i) {
-    const ConfigEntry* e = schema.find(kHostKeys[i]);
-    ASSERT_NE(e, nullptr) << kHostKeys[i];
+    const ConfigEntry* e = schema.find(key(i));
+    ASSERT_NE(e, nullptr) << key(i);
     const FieldRange& r = kConfigRanges[i];
     if (e->kind == ConfigKind::kNumber) {
-      EXPECT_EQ(params::allowed_range({r.min, r.max, r.min_open}, e->unit), e->allowed) << kHostKeys[i];
+      EXPECT_TRUE(field_is_float(i)) << key(i);
+      EXPECT_EQ(params::allowed_range({r.min, r.max, r.min_open}, e->unit), e->allowed) << key(i);
     } else if (e->kind == ConfigKind::kInteger) {
+      EXPECT_FALSE(field_is_float(i)) << key(i);
       EXPECT_EQ(params::allowed_integers(static_cast<int64_t>(r.min), static_cast<int64_t>(r.max)), e->allowed)
-          << kHostKeys[i];
-    } else {
-      EXPECT_EQ(e->allowed, "one of: board, host");  // 0 board, 1 host
-      EXPECT_EQ(r.min, 0.0);
-      EXPECT_EQ(r.max, 1.0);
+          << key(i);
+    } else if (static_cast<int32_t>(i) == kMeasurementBitsField) {
+      EXPECT_EQ(e->allowed, "array of distinct names from: x_r, xd_r, xdd_r, x_h, xd_h, xdd_h, f_i");  // 7 bits
+      EXPECT_EQ(r.max, 255.0);
+    } else if (static_cast<int32_t>(i) == kAutostartField) {
+      EXPECT_EQ(e->allowed, "one of: disabled, ff, ff_acc, full");  // Mode 0, 2, 3, 4
+      EXPECT_EQ(r.max, static_cast<double>(controller::Mode::kFull));
+    } else {  // a choice: its index
+      EXPECT_FALSE(field_is_float(i)) << key(i);
+      EXPECT_EQ(r.min, 0.0) << key(i);
+      const auto commas = static_cast<double>(std::count(e->allowed.begin(), e->allowed.end(), ','));
+      EXPECT_EQ(r.max, commas) << key(i) << ": " << e->allowed;
     }
   }
 }
@@ -89,20 +92,24 @@ TEST(ConfigCheck, TheBenchConfigurationIsAcknowledged) {
 }
 
 TEST(ConfigCheck, EveryFieldRefusesNaNAndAValuePastItsRangeByIndex) {
-  constexpr std::size_t kFloatFields = kConfigFields - 2;  // loop_mode, telemetry_decimation: integers
   for (std::size_t i = 0; i < kConfigFields; ++i) {
     const FieldRange& r = kConfigRanges[i];
-    std::vector<double> bad = {r.max * 2.0 + 1.0};
-    if (i < kFloatFields) bad.insert(bad.end(), {r.min - std::fabs(r.min) - 1.0, std::nan("")});
-    if (i >= kFloatFields && r.min >= 1.0) bad.push_back(r.min - 1.0);  // an integer field's value below it
+    std::vector<double> bad;
+    if (field_is_float(i)) {
+      bad = {r.max * 2.0 + 1.0, r.min - std::fabs(r.min) - 1.0, std::nan("")};
+    } else {
+      if (r.max < 255.0) bad.push_back(r.max + 1.0);  // u8 fields up to 255 cannot hold more
+      if (r.min >= 1.0) bad.push_back(r.min - 1.0);   // an integer field's value below it
+    }
+    if (static_cast<int32_t>(i) == kMeasurementBitsField) bad = {0.0};
     for (const double v : bad) {
       link::ConfigPayload c = bench();
       SetField set{i, v};
       link::ConfigPayload::visit(c, set);
       const link::AckPayload ack = check_config(c, 1);
       const auto expected = std::isnan(v) ? link::AckReason::kNonFinite : link::AckReason::kOutOfRange;
-      EXPECT_EQ(ack.reason, static_cast<uint8_t>(expected)) << kHostKeys[i] << " = " << v;
-      EXPECT_EQ(ack.detail, static_cast<int32_t>(i)) << kHostKeys[i];
+      EXPECT_EQ(ack.reason, static_cast<uint8_t>(expected)) << key(i) << " = " << v;
+      EXPECT_EQ(ack.detail, static_cast<int32_t>(i)) << key(i);
     }
   }
   link::ConfigPayload c = bench();
@@ -114,6 +121,34 @@ TEST(ConfigCheck, EveryFieldRefusesNaNAndAValuePastItsRangeByIndex) {
   c = bench();
   c.kp_force = INFINITY;
   EXPECT_EQ(check_config(c, 1).reason, static_cast<uint8_t>(link::AckReason::kNonFinite));
+  // In range, still refused: no robot position, the actuator force as a measurement, autostart in ARMED.
+  for (const uint8_t bits : {uint8_t{sensor_bit::kXdR}, uint8_t{sensor_bit::kXr | sensor_bit::kFr}}) {
+    c = bench();
+    c.measurement_bits = bits;
+    EXPECT_EQ(check_config(c, 1).reason, static_cast<uint8_t>(link::AckReason::kOutOfRange)) << int{bits};
+    EXPECT_EQ(check_config(c, 1).detail, kMeasurementBitsField);
+  }
+  c = bench();
+  c.autostart = static_cast<uint8_t>(controller::Mode::kArmed);
+  EXPECT_EQ(check_config(c, 1).detail, kAutostartField);
+  c.autostart = static_cast<uint8_t>(controller::Mode::kFull);
+  EXPECT_EQ(check_config(c, 1).reason, static_cast<uint8_t>(link::AckReason::kOk));
+}
+
+TEST(ConfigCheck, TheHostRefusesWhatTheProtocolCannotCarry) {
+  SystemConfig c;
+  c.estimator.acceleration_delay_s = 0.002;
+  try {
+    (void)hw_bridge::config_payload(c);
+    ADD_FAILURE() << "a per-row delay was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("estimator.acceleration_delay_s"), std::string::npos) << e.what();
+  }
+  c = SystemConfig{};
+  c.estimator.model = "agnostic";
+  EXPECT_THROW((void)hw_bridge::config_payload(c), ConfigError);
+  c.board.loop = "host";  // the board's own estimate is then only telemetry
+  EXPECT_NO_THROW((void)hw_bridge::config_payload(c));
 }
 
 TEST(ConfigCheck, UnstableGainsAreRefusedWhereTheHostsDiscreteCheckAgrees) {

@@ -143,7 +143,7 @@ TEST(Frames, EveryFrameTypeComesBackFieldForField) {
   TelemetryPayload t;
   t.stream_id = 0xDEADBEEF, t.sample_time_us = 123456789, t.sensor = sensor_values();
   t.f_i = 1.5F, t.fd_i = -2.5F, t.var_f_i = 0.25F, t.xd_r = 1, t.xdd_r = 2, t.xd_h = 3, t.xdd_h = 4;
-  t.estimate_status = 0x8001, t.f_cmd = -33.5F, t.state = 3, t.mode = 2, t.fault_bits = 0x0102, t.loop_time_us = 41;
+  t.estimate_status = 0x8001, t.f_cmd = -33.5F, t.mode = 3, t.flags = 2, t.fault_bits = 0x0102, t.loop_time_us = 41;
   const auto t2 = through_the_wire(t, 0xFFFFFFFEU);
   expect_same(t2.sensor, t.sensor);
   EXPECT_EQ(t2.stream_id, t.stream_id);
@@ -154,13 +154,13 @@ TEST(Frames, EveryFrameTypeComesBackFieldForField) {
   EXPECT_EQ(t2.xdd_h, t.xdd_h);
   EXPECT_EQ(t2.estimate_status, t.estimate_status);
   EXPECT_EQ(t2.f_cmd, t.f_cmd);
-  EXPECT_EQ(t2.state, t.state);
   EXPECT_EQ(t2.mode, t.mode);
+  EXPECT_EQ(t2.flags, t.flags);
   EXPECT_EQ(t2.fault_bits, t.fault_bits);
   EXPECT_EQ(t2.loop_time_us, t.loop_time_us);
 
   StatusPayload s;
-  s.loop_mode = 1, s.state = 2, s.pil = 1, s.firmware_build = 77, s.config_fingerprint = 0xABCDEF01U;
+  s.loop_mode = 1, s.mode = 2, s.pil = 1, s.firmware_build = 77, s.config_fingerprint = 0xABCDEF01U;
   s.uptime_ms = 5, s.frames_rx = 6, s.crc_errors = 7, s.cobs_errors = 8, s.length_errors = 9, s.overruns = 10;
   s.max_loop_us = 11, s.heartbeat_misses = 12, s.heartbeat_echo_us = 0x0123456789ABCDEFULL;
   const auto s2 = through_the_wire(s, 1);
@@ -187,10 +187,11 @@ TEST(Frames, EveryFrameTypeComesBackFieldForField) {
   EXPECT_EQ(h2.host_time_us, 1ULL << 60U);
 
   RequestPayload r;
-  r.session = 9, r.action = static_cast<uint8_t>(RequestAction::kRun), r.mode = 3, r.has_gains = 1;
+  r.session = 9, r.client_session = 10, r.action = static_cast<uint8_t>(RequestAction::kRun), r.mode = 3;
   r.f_des = 0.5F, r.kp_acc_kg = -4.5F, r.ki_acc_n_s_per_m = 300.0F, r.kp_force = 8.0F, r.kd_force_s = 0.01F;
   const auto r2 = through_the_wire(r, 4);
   EXPECT_EQ(r2.session, 9U);
+  EXPECT_EQ(r2.client_session, 10U);
   EXPECT_EQ(r2.action, r.action);
   EXPECT_EQ(r2.mode, 3);
   EXPECT_EQ(r2.kp_acc_kg, -4.5F);

@@ -435,6 +435,7 @@ const std::map<std::string, std::string>& lucid_channel_types() {
       {"CONTROLLER_STATUS", "lucid.controller_status_t"},
       {"CONTROLLER_REQUEST", "lucid.controller_request_t"},
       {"RUN_INFO", "lucid.run_info_t"},
+      {"BRIDGE_STATUS", "lucid.bridge_status_t"},
   };
   return m;
 }

@@ -75,6 +75,7 @@ def main(argv=None):
     ap.add_argument("--rate-hz", type=float, default=5000.0)
     ap.add_argument("--plot", help="PNG to write")
     ap.add_argument("--json", help="write the summary numbers as JSON here")
+    ap.add_argument("--link-summary", help="lucid-hw-bridge's link statistics (a run over the board link)")
     args = ap.parse_args(argv)
 
     p = _read_json(args.passive_summary)
@@ -87,6 +88,9 @@ def main(argv=None):
         "commands_late": c["commands_late"],
         "watchdog_zero_ticks": c["watchdog_zero_ticks"],
     }
+    link = _read_json(args.link_summary) if args.link_summary else None
+    if link is not None:
+        lost["telemetry_seq_gaps"] = link["seq_gaps"]
     plog = load_log(args.passive_log)
     clog = load_log(args.controlled_log)
 
@@ -106,6 +110,15 @@ def main(argv=None):
         print(f"  real-time effects: {c['commands_late']} ticks whose command came after the next tick, "
               f"{c['watchdog_zero_ticks']} ticks at zero force (drive watchdog), "
               f"{c['stalls']} simulator stalls ({c['stalled_s']:.3f} s paused)")
+    if link is not None:
+        board = c.get("board", "device")
+        rtt = link["heartbeat_rtt_us"]
+        rtt_text = f"{rtt:.0f} us" if rtt is not None else "none measured"
+        print(f"  board link ({board}, controlled run): {link['telemetry']} telemetry frames, "
+              f"{link['seq_gaps']} missing, {link['crc_errors']} CRC errors, {link['resyncs']} resyncs, "
+              f"{link['reconnects']} reconnects; heartbeat round trip {rtt_text}; "
+              f"board max loop {link['board_max_loop_us']} us, {link['board_overruns']} overruns; "
+              f"link at the end: {link['state']}")
     print(f"  logs: {args.controlled_log} ({clog.events} events: {_log_completeness(clog, c['ticks'])})")
     print(f"        {args.passive_log} ({plog.events} events)")
     if args.plot:
@@ -113,7 +126,8 @@ def main(argv=None):
         print(f"  plot: {args.plot}")
     if args.json:
         with open(args.json, "w") as f:
-            json.dump({"passive": p, "controlled": c, "transparency_ratio": ratio, "lost": lost}, f, indent=2)
+            json.dump({"passive": p, "controlled": c, "transparency_ratio": ratio, "lost": lost, "link": link}, f,
+                      indent=2)
     return 0
 
 

@@ -23,11 +23,13 @@ namespace lucid {
 struct Channels {
   std::string prefix;
   [[nodiscard]] std::string sensor() const { return prefix + "SENSOR"; }
-  [[nodiscard]] std::string estimate() const { return prefix + "ESTIMATE"; }
+  std::string estimate_name = "ESTIMATE";  ///< e.g. ESTIMATE_SHADOW for an estimator that only compares
+  [[nodiscard]] std::string estimate() const { return prefix + estimate_name; }
   [[nodiscard]] std::string command() const { return prefix + "COMMAND"; }
   [[nodiscard]] std::string sim_truth() const { return prefix + "SIM_TRUTH"; }
   [[nodiscard]] std::string controller_status() const { return prefix + "CONTROLLER_STATUS"; }
   [[nodiscard]] std::string controller_request() const { return prefix + "CONTROLLER_REQUEST"; }
+  [[nodiscard]] std::string bridge_status() const { return prefix + "BRIDGE_STATUS"; }
 };
 
 /// For udpm:// URLs without recv_buf_size, adds one large enough for 5 kHz bursts.
@@ -109,6 +111,9 @@ class Bus {
   /// This bus's wall clock in microseconds since the Unix epoch (message utime stamps).
   [[nodiscard]] virtual int64_t wall_us() const = 0;
   [[nodiscard]] virtual const std::string& url() const = 0;
+  /// A file descriptor that is readable when handle_for(0) has traffic to dispatch, for a
+  /// caller that poll()s it together with its own (a serial device); -1 when there is none.
+  [[nodiscard]] virtual int fileno() const { return -1; }
 
   [[nodiscard]] int64_t publish_errors() const { return publish_errors_; }
   [[nodiscard]] int64_t handler_errors() const { return handler_errors_; }
@@ -161,6 +166,7 @@ class LcmBus final : public Bus {
   [[nodiscard]] int64_t now_us() const override { return monotonic_us(); }
   [[nodiscard]] int64_t wall_us() const override { return wall_utime(); }
   [[nodiscard]] const std::string& url() const override { return url_; }
+  [[nodiscard]] int fileno() const override;
 
  protected:
   void subscribe_raw(const std::string& channel, RawHandler handler) override;

@@ -17,6 +17,8 @@ constexpr uint32_t kXh = 16U;
 constexpr uint32_t kXdH = 32U;
 constexpr uint32_t kXddH = 64U;
 constexpr uint32_t kFi = 128U;
+/// The channels an estimator may take as measurements (f_r is its input).
+constexpr uint32_t kMeasured = kXr | kXdR | kXddR | kXh | kXdH | kXddH | kFi;
 }  // namespace sensor_bit
 
 namespace estimate_status {

@@ -15,6 +15,7 @@
 
 #include "lucid/controller/continuous_stability.hpp"
 #include "lucid/controller/supervisor.hpp"
+#include "lucid/core/sensor_bits.hpp"
 #include "lucid/link/frames.hpp"
 
 namespace lucid::board {
@@ -54,8 +55,27 @@ inline constexpr FieldRange kConfigRanges[] = {
     {0.1, 1e6, false},    // max_acceleration_m_per_s2
     {0, 1, false},        // loop_mode             board.loop: 0 board, 1 host
     {1, 1000, false},     // telemetry_decimation  board.telemetry_decimation
+    {0, 10000, false},    // robot_friction_n_s_per_m  robot.viscous_friction_n_s_per_m
+    {0, 10000, true},     // force_std_n           estimator.force_std_n
+    {0, 1e9, false},      // slew_rate_n_per_s     controller.slew_rate_n_per_s
+    {0, 0.5, false},      // nis_gate_probability  estimator.nis_gate_probability
+    {0, 10, true},        // stale_after_s         estimator.stale_after_s
+    {0, 0.1, false},      // measurement_delay_s   estimator.measurement_delay_s
+    {0, 60, false},       // recover_after_s       controller.recover_after_s
+    {0.1, 1000, false},   // status_rate_hz        board.status_rate_hz
+    {0, 1e6, false},      // max_seq_gap           controller.max_seq_gap
+    {1, 255, false},      // measurement_bits      estimator.measurements (x_r among them: checked below)
+    {0, 1, false},        // on_estimate_loss      controller.on_estimate_loss: 0 degrade, 1 stop
+    {0, 4, false},        // autostart             controller.autostart + mode: 0 none, 2 FF, 3 FF_ACC, 4 FULL
+    {0, 1, false},        // signal_source         controller.signal_source: 0 estimate, 1 sensors
+    {0.01, 1e6, false},   // max_estimate_step_n   controller.max_estimate_step_n
+    {1, 1e9, false},      // max_estimate_rate_n_per_s
 };
 inline constexpr std::size_t kConfigFields = sizeof kConfigRanges / sizeof kConfigRanges[0];
+
+/// Indices (visit order) of the fields with a check beyond their range.
+inline constexpr int32_t kMeasurementBitsField = 34;
+inline constexpr int32_t kAutostartField = 36;
 
 /// The NACK detail of an unstable CONFIG: 100 + the supervisor's Mode of the first unstable mode.
 inline constexpr int32_t kUnstableDetailBase = 100;
@@ -107,6 +127,18 @@ struct RangeVisitor {
   if (ranges.reason != link::AckReason::kOk) {
     ack.reason = static_cast<uint8_t>(ranges.reason);
     ack.detail = ranges.detail;
+    return ack;
+  }
+  // Inside their ranges but still meaningless: no robot position for the estimator, or
+  // "autostart in ARMED" (autostart runs a mode).
+  if ((c.measurement_bits & sensor_bit::kXr) == 0U || (c.measurement_bits & ~sensor_bit::kMeasured) != 0U) {
+    ack.reason = static_cast<uint8_t>(link::AckReason::kOutOfRange);
+    ack.detail = kMeasurementBitsField;
+    return ack;
+  }
+  if (c.autostart == static_cast<uint8_t>(controller::Mode::kArmed)) {
+    ack.reason = static_cast<uint8_t>(link::AckReason::kOutOfRange);
+    ack.detail = kAutostartField;
     return ack;
   }
   const uint32_t stable = stable_modes(c);

@@ -59,6 +59,9 @@ enum class AckReason : uint8_t {
   kWrongSession = 6,  ///< REQUEST or HOST_COMMAND of another session than the armed one
   kWrongState = 7,    ///< a request the supervisor does not take in its state
   kWrongMode = 8,     ///< HOST_COMMAND in board-loop mode, PIL_SENSOR without PIL
+  kRefused = 9,       ///< a REQUEST the supervisor refused (detail: controller::Refusal)
+  kNoConfig = 10,     ///< a REQUEST before any CONFIG was acknowledged
+  kRateLimited = 11,  ///< more REQUEST/CONFIG frames than the board takes per second
 };
 
 /// The sensor values of one tick (sensor_sample_t's, in float).
@@ -81,16 +84,16 @@ struct TelemetryPayload {
   float f_i = 0, fd_i = 0, var_f_i = 0, xd_r = 0, xdd_r = 0, xd_h = 0, xdd_h = 0;  ///< the board's estimate
   uint16_t estimate_status = 0;                                                    ///< sensor_bits.hpp's estimate bits
   float f_cmd = 0;                                                                 ///< the force applied this tick, N
-  uint8_t state = 0;                                                               ///< supervisor state
-  uint8_t mode = 0;                                                                ///< control mode in effect
-  uint16_t fault_bits = 0;    ///< why the supervisor faulted (0: none)
-  uint16_t loop_time_us = 0;  ///< computation time of this tick
+  uint8_t mode = 0;           ///< supervisor mode (controller::Mode; actuator_cmd_t.MODE_*)
+  uint8_t flags = 0;          ///< the command's flags (controller flag::*; actuator_cmd_t.FLAG_*)
+  uint16_t fault_bits = 0;    ///< why the supervisor faulted (controller fault::*; 0: none)
+  uint16_t loop_time_us = 0;  ///< computation time of the previous tick
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
     v(s.stream_id), v(s.sample_time_us);
     SensorBlock::visit(s.sensor, v);
     v(s.f_i), v(s.fd_i), v(s.var_f_i), v(s.xd_r), v(s.xdd_r), v(s.xd_h), v(s.xdd_h), v(s.estimate_status);
-    v(s.f_cmd), v(s.state), v(s.mode), v(s.fault_bits), v(s.loop_time_us);
+    v(s.f_cmd), v(s.mode), v(s.flags), v(s.fault_bits), v(s.loop_time_us);
   }
 };
 
@@ -99,7 +102,7 @@ struct StatusPayload {
   static constexpr FrameType kType = FrameType::kStatus;
   uint8_t protocol_version = kProtocolVersion;
   uint8_t loop_mode = 0;            ///< board loop, host loop
-  uint8_t state = 0;                ///< supervisor state
+  uint8_t mode = 0;                 ///< supervisor mode (controller::Mode)
   uint8_t pil = 0;                  ///< 1: the sensors come from PIL_SENSOR
   uint32_t firmware_build = 0;      ///< build id of the firmware
   uint32_t config_fingerprint = 0;  ///< CRC-32C of the CONFIG payload in effect
@@ -109,11 +112,30 @@ struct StatusPayload {
   uint16_t max_loop_us = 0;
   uint32_t heartbeat_misses = 0;   ///< heartbeat timeouts since boot
   uint64_t heartbeat_echo_us = 0;  ///< host_time_us of the last heartbeat (the host's round trip)
+  uint32_t stream_id = 0;          ///< TELEMETRY's stream_id
+  uint32_t session = 0;            ///< the link session the board follows (the last HEARTBEAT's)
+  uint32_t owner = 0;              ///< client session that armed the supervisor (0: none)
+  uint16_t faults = 0;             ///< latched fault bits (controller fault::*)
+  uint8_t transition_reason = 0;   ///< controller::Reason of the last mode change
+  uint8_t degraded = 0;            ///< 1: force feedback dropped (estimate lost)
+  float f_des = 0;                 ///< force target in effect, N
+  float kp_acc_kg = 0, ki_acc_n_s_per_m = 0, kp_force = 0, kd_force_s = 0, robot_mass_kg = 0;  ///< gains in effect
+  uint32_t stale_frames = 0;         ///< host frames dropped: seq not after the session's last one
+  uint32_t requests_dropped = 0;     ///< REQUEST/CONFIG frames over the rate limit
+  uint32_t commands_rejected = 0;    ///< HOST_COMMANDs the board's command gate refused
+  uint32_t tx_dropped = 0;           ///< board frames that found the transmit buffer full
+  uint32_t watchdog_zero_ticks = 0;  ///< host loop: ticks at zero for want of a fresh HOST_COMMAND
+  uint32_t heartbeat_age_us = 0;     ///< board time since heartbeat_echo_us arrived: the host's round trip is
+                                     ///< (now - heartbeat_echo_us) - heartbeat_age_us
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
-    v(s.protocol_version), v(s.loop_mode), v(s.state), v(s.pil), v(s.firmware_build), v(s.config_fingerprint);
+    v(s.protocol_version), v(s.loop_mode), v(s.mode), v(s.pil), v(s.firmware_build), v(s.config_fingerprint);
     v(s.uptime_ms), v(s.frames_rx), v(s.crc_errors), v(s.cobs_errors), v(s.length_errors), v(s.overruns);
     v(s.max_loop_us), v(s.heartbeat_misses), v(s.heartbeat_echo_us);
+    v(s.stream_id), v(s.session), v(s.owner), v(s.faults), v(s.transition_reason), v(s.degraded), v(s.f_des);
+    v(s.kp_acc_kg), v(s.ki_acc_n_s_per_m), v(s.kp_force), v(s.kd_force_s), v(s.robot_mass_kg);
+    v(s.stale_frames), v(s.requests_dropped), v(s.commands_rejected), v(s.tx_dropped), v(s.watchdog_zero_ticks);
+    v(s.heartbeat_age_us);
   }
 };
 
@@ -141,20 +163,22 @@ struct HeartbeatPayload {
   }
 };
 
-enum class RequestAction : uint8_t { kDisarm = 0, kArm = 1, kRun = 2, kReset = 3 };
+/// Values equal controller::RequestKind and controller_request_t.KIND_*.
+enum class RequestAction : uint8_t { kArm = 1, kRun = 2, kDisarm = 3, kReset = 4, kSetGains = 5, kSetForceTarget = 6 };
 
 /// Host -> board: controller_request_t's content, for the live session only.
 struct RequestPayload {
   static constexpr FrameType kType = FrameType::kRequest;
-  uint32_t session = 0;
-  uint8_t action = 0;  ///< RequestAction
-  uint8_t mode = 0;    ///< the mode to run in
-  uint8_t has_gains = 0;
-  float f_des = 0, kp_acc_kg = 0, ki_acc_n_s_per_m = 0, kp_force = 0, kd_force_s = 0;
+  uint32_t session = 0;         ///< the link session (the HEARTBEAT's): another is refused
+  uint32_t client_session = 0;  ///< the requesting client (controller_request_t.session_id's low 32 bits)
+  uint8_t action = 0;           ///< RequestAction
+  uint8_t mode = 0;             ///< kRun: the mode to run in (controller::Mode)
+  float f_des = 0;              ///< kSetForceTarget, N
+  float robot_mass_kg = 0, kp_acc_kg = 0, ki_acc_n_s_per_m = 0, kp_force = 0, kd_force_s = 0;  ///< kSetGains
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
-    v(s.session), v(s.action), v(s.mode), v(s.has_gains);
-    v(s.f_des), v(s.kp_acc_kg), v(s.ki_acc_n_s_per_m), v(s.kp_force), v(s.kd_force_s);
+    v(s.session), v(s.client_session), v(s.action), v(s.mode);
+    v(s.f_des), v(s.robot_mass_kg), v(s.kp_acc_kg), v(s.ki_acc_n_s_per_m), v(s.kp_force), v(s.kd_force_s);
   }
 };
 
@@ -171,6 +195,14 @@ struct ConfigPayload {
   float max_estimate_n = 0, max_speed_m_per_s = 0, max_acceleration_m_per_s2 = 0;
   uint8_t loop_mode = 0;              ///< board loop, host loop
   uint16_t telemetry_decimation = 1;  ///< TELEMETRY every n-th tick
+  float robot_friction_n_s_per_m = 0, force_std_n = 0, slew_rate_n_per_s = 0, nis_gate_probability = 0;
+  float stale_after_s = 0, measurement_delay_s = 0, recover_after_s = 0, status_rate_hz = 0;
+  uint32_t max_seq_gap = 0;
+  uint8_t measurement_bits = 0;  ///< sensor_bit::* the estimator may use (x_r among them)
+  uint8_t on_estimate_loss = 0;  ///< controller::OnEstimateLoss
+  uint8_t autostart = 0;         ///< controller::Mode to arm and run in when healthy (0: none)
+  uint8_t signal_source = 0;     ///< 0: the law's accelerations and velocities from the estimate; 1: the sensors
+  float max_estimate_step_n = 0, max_estimate_rate_n_per_s = 0;  ///< the estimate's plausibility bounds
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
     v(s.robot_mass_kg), v(s.human_mass_kg), v(s.stiffness_n_per_m), v(s.damping_n_s_per_m);
@@ -181,6 +213,10 @@ struct ConfigPayload {
     v(s.human_force_rate_std_n_per_s), v(s.acceleration_process_std_m_per_s2), v(s.initial_force_std_n);
     v(s.max_estimate_n), v(s.max_speed_m_per_s), v(s.max_acceleration_m_per_s2);
     v(s.loop_mode), v(s.telemetry_decimation);
+    v(s.robot_friction_n_s_per_m), v(s.force_std_n), v(s.slew_rate_n_per_s), v(s.nis_gate_probability);
+    v(s.stale_after_s), v(s.measurement_delay_s), v(s.recover_after_s), v(s.status_rate_hz);
+    v(s.max_seq_gap), v(s.measurement_bits), v(s.on_estimate_loss), v(s.autostart), v(s.signal_source);
+    v(s.max_estimate_step_n), v(s.max_estimate_rate_n_per_s);
   }
 };
 
@@ -248,11 +284,11 @@ constexpr std::size_t wire_size() {
 
 static_assert(wire_size<SensorBlock>() == 36);
 static_assert(wire_size<TelemetryPayload>() == 84);
-static_assert(wire_size<StatusPayload>() == 50);
+static_assert(wire_size<StatusPayload>() == 114);
 static_assert(wire_size<AckPayload>() == 10);
 static_assert(wire_size<HeartbeatPayload>() == 12);
-static_assert(wire_size<RequestPayload>() == 27);
-static_assert(wire_size<ConfigPayload>() == 95);
+static_assert(wire_size<RequestPayload>() == 34);
+static_assert(wire_size<ConfigPayload>() == 143);
 static_assert(wire_size<HostCommandPayload>() == 12);
 static_assert(wire_size<PilSensorPayload>() == 40);
 static_assert(wire_size<TelemetryPayload>() <= kMaxPayload && wire_size<ConfigPayload>() <= kMaxPayload &&
@@ -278,6 +314,16 @@ std::size_t encode_frame(const P& payload, uint32_t seq, uint8_t* out, std::size
   if (n == 0) return 0;
   out[n + 1] = 0U;
   return n + 2;
+}
+
+/// CRC-32C of a payload's wire bytes: STATUS's config_fingerprint, and the host's expectation.
+template <class P>
+uint32_t payload_crc(const P& payload) {
+  uint8_t raw[wire_size<P>()];
+  WireWriter w(raw, sizeof raw);
+  detail::WriteVisitor visitor{w};
+  P::visit(payload, visitor);
+  return crc32c(raw, sizeof raw);
 }
 
 struct FrameHeader {

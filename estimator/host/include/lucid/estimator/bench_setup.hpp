@@ -4,11 +4,9 @@
 
 #include "lucid/config/config.hpp"
 #include "lucid/estimator/bench_estimator.hpp"
+#include "lucid/estimator/chi_square.hpp"
 
 namespace lucid::estimator {
-
-/// Quantile of the chi-square distribution with `dof` degrees of freedom (series + bisection).
-[[nodiscard]] double chi_square_quantile(int dof, double probability);
 
 /// sensor_bit::* set for the names in EstimatorParams::measurements.
 [[nodiscard]] uint32_t measurement_bits(const std::vector<std::string>& names);

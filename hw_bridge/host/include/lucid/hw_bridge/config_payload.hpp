@@ -8,6 +8,16 @@
 namespace lucid::hw_bridge {
 
 /// The model, gains, limits and [board] keys of `c` as a CONFIG payload (floats).
+/// Throws ConfigError naming the key when a value cannot be carried (the board runs the bench
+/// model only in board-loop mode, and compensates no per-row delays).
 [[nodiscard]] link::ConfigPayload config_payload(const SystemConfig& c);
+
+/// The configuration key CONFIG field `index` (visit order, a NACK's detail) stands for; ""
+/// past the end. Choices are sent as their index, estimator.measurements as sensor bits, and
+/// controller.mode as the autostart mode (0 when controller.autostart is false).
+[[nodiscard]] const char* config_field_key(int32_t index);
+
+/// How many fields a CONFIG has.
+[[nodiscard]] int32_t config_field_count();
 
 }  // namespace lucid::hw_bridge

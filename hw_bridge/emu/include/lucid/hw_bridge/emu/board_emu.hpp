@@ -1,0 +1,84 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// lucid-board-emu: the interface board without hardware. The board's own loop (BoardLoop: the
+// codec, the bench estimator, the supervisor and control law, the safety layer - the code the
+// firmware runs) in float around the simulated bench (plant_sim::Simulation), behind a
+// pseudo-terminal that lucid-hw-bridge opens like a USB serial device. The pty's name is
+// published as a symlink (like udev's /dev/serial/by-id links); unplug() removes both, plug()
+// makes a new pair, so the bridge's reconnect runs as it would on a real cable.
+//
+// Real time at loop.rate_hz (TickSchedule: a stall of the emulator itself pauses simulated
+// time). The board ticks from the start; simulated time starts once a host has configured it
+// (as lucid-plant-sim waits for its first command), so runs with one seed are comparable. The command computed for
+// sample k acts from sample k, as on the board. SIM_TRUTH is published on the bus for lucid metrics and plots;
+// summary_json() has the ground-truth metrics the demo prints (the keys of lucid-plant-sim's summary).
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "lucid/analysis/run_stats.hpp"
+#include "lucid/board/board_loop.hpp"
+#include "lucid/common/bus.hpp"
+#include "lucid/config/config.hpp"
+#include "lucid/core/lockstep.hpp"
+#include "lucid/plant_sim/simulation.hpp"
+
+namespace lucid::hw_bridge {
+
+struct EmuOptions {
+  std::string link_path;                  ///< the symlink to the pty the bridge opens
+  uint32_t firmware_build = 0x1E0C0001U;  ///< what STATUS reports
+  double unplug_at_s = -1.0;              ///< simulated time of a cable pull (< 0: never)
+  double unplug_for_s = 0.0;              ///< ... and how long it lasts
+};
+
+class BoardEmu {
+ public:
+  /// Throws std::runtime_error when no pty can be made or the link cannot be written.
+  BoardEmu(const SystemConfig& config, Bus& bus, const Channels& channels, const EmuOptions& options);
+  ~BoardEmu();
+  BoardEmu(const BoardEmu&) = delete;
+  BoardEmu& operator=(const BoardEmu&) = delete;
+
+  void plug();
+  void unplug();
+  [[nodiscard]] bool plugged() const { return master_ >= 0; }
+  [[nodiscard]] const std::string& pty_name() const { return pty_name_; }
+
+  /// Runs until plant_sim.duration_s of simulated time or `stop()`.
+  void run(const std::function<bool()>& stop);
+  /// One tick at `now_us` (monotonic): link in, sample, board tick, plant step, link out.
+  void tick(int64_t now_us);
+  /// A board tick before the experiment: the plant stands still (no SIM_TRUTH).
+  void idle_tick(int64_t now_us);
+
+  [[nodiscard]] std::string summary_json() const;
+  [[nodiscard]] const board::BoardLoop<float>& board() const { return board_; }
+  [[nodiscard]] int64_t ticks() const { return sim_.seq(); }
+
+ private:
+  void exchange(int64_t now_us);
+
+  SystemConfig config_;
+  Bus& bus_;
+  Channels channels_;
+  EmuOptions options_;
+  plant_sim::Simulation sim_;
+  board::BoardLoop<float> board_;
+  TickSchedule schedule_;
+  int64_t start_us_ = 0;
+  int master_ = -1;
+  int slave_ = -1;
+  std::string pty_name_;
+  int64_t unplugs_ = 0;
+  int64_t write_blocked_ = 0;
+  int last_mode_ = -1;
+  int64_t ticks_configured_ = 0;
+  int64_t ticks_unconfigured_after_config_ = 0;
+  analysis::RunStats f_i_;
+  analysis::RunStats f_h_;
+  analysis::RunStats estimate_error_;
+};
+
+}  // namespace lucid::hw_bridge

@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// The board's estimator and supervisor from an acknowledged CONFIG: the same settings the host
+// derives from its configuration (bench_config.hpp, controller/setup), so the board's loop is
+// the host's loop. Computed in double once per CONFIG (off the loop's path), then cast to the
+// board's scalar. Portable: no heap, no exceptions.
+
+#include <cmath>
+#include <cstdint>
+
+#include "lucid/board/config_check.hpp"
+#include "lucid/controller/supervisor.hpp"
+#include "lucid/estimator/bench_config.hpp"
+#include "lucid/link/frames.hpp"
+
+namespace lucid::board {
+
+/// CONFIG's loop_mode.
+enum class LoopMode : uint8_t { kBoard = 0, kHost = 1 };
+
+template <typename Scalar>
+[[nodiscard]] estimator::bench::Config<Scalar> estimator_config(const link::ConfigPayload& c) {
+  namespace bench = estimator::bench;
+  const bench::Physical<double> physical{c.robot_mass_kg, c.human_mass_kg, c.stiffness_n_per_m, c.damping_n_s_per_m,
+                                         c.robot_friction_n_s_per_m};
+  const bench::Noise<double> noise{
+      c.position_std_m, c.velocity_std_m_per_s,         c.acceleration_std_m_per_s2,
+      c.force_std_n,    c.human_force_rate_std_n_per_s, c.acceleration_process_std_m_per_s2};
+  const bench::Settings<double> s{physical,
+                                  noise,
+                                  c.loop_rate_hz,
+                                  c.measurement_bits,
+                                  c.initial_force_std_n,
+                                  c.nis_gate_probability,
+                                  c.stale_after_s,
+                                  c.measurement_delay_s};
+  return bench::cast_config<Scalar>(bench::make_config<double>(s));
+}
+
+template <typename Scalar>
+[[nodiscard]] controller::SupervisorConfig<Scalar> supervisor_config(const link::ConfigPayload& c) {
+  namespace ctl = controller;
+  const auto S = [](double v) { return static_cast<Scalar>(v); };
+  ctl::SupervisorConfig<Scalar> out{};
+  out.gains = {S(c.robot_mass_kg), S(c.kp_acc_kg), S(c.ki_acc_n_s_per_m), S(c.kp_force), S(c.kd_force_s)};
+  out.stable_modes = stable_modes(c);
+  out.limits = {S(c.force_limit_n), S(c.slew_rate_n_per_s)};
+  out.dt_s = S(1.0 / static_cast<double>(c.loop_rate_hz));
+  out.mode_ramp_s = S(c.mode_ramp_s);
+  out.fault_ramp_s = S(c.fault_ramp_s);
+  out.max_sample_age_s = Scalar(0);  // the board samples its own sensors: never late on arrival
+  out.max_seq_gap = static_cast<int64_t>(c.max_seq_gap);
+  out.on_estimate_loss = c.on_estimate_loss == 1 ? ctl::OnEstimateLoss::kStop : ctl::OnEstimateLoss::kDegrade;
+  out.estimate_signals = c.signal_source == 0;
+  out.autostart = static_cast<ctl::Mode>(c.autostart);
+  out.recover_ticks =
+      static_cast<int64_t>(std::llround(static_cast<double>(c.recover_after_s) * static_cast<double>(c.loop_rate_hz)));
+  return out;
+}
+
+/// Whole ticks of `seconds` at the CONFIG's loop rate, at least 1.
+[[nodiscard]] inline int64_t ticks_of(const link::ConfigPayload& c, double seconds) {
+  const auto n = static_cast<int64_t>(std::llround(seconds * static_cast<double>(c.loop_rate_hz)));
+  return n < 1 ? 1 : n;
+}
+
+}  // namespace lucid::board

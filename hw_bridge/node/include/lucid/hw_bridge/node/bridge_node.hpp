@@ -1,0 +1,188 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// lucid-hw-bridge as a node on a lucid::Bus: the host's end of the board link.
+//
+//   device   opened non-blocking (SerialPort); lost (unplugged, emulator gone) or silent for
+//            link_timeout_s -> closed and opened again with exponential backoff.
+//   handshake on connect: HEARTBEATs of a fresh link session; the board's STATUS names its
+//            protocol, firmware build and the fingerprint of the CONFIG it holds; a different
+//            fingerprint -> CONFIG; the ACK and a STATUS with our fingerprint -> READY. A build
+//            other than --expect-build, or a NACKed CONFIG -> REFUSED: nothing is forwarded
+//            that could arm the board, and BRIDGE_STATUS says why.
+//   telemetry -> SENSOR (stream = the board's stream id, seq = the board's tick), the board's
+//            estimate on ESTIMATE, and in board-loop mode the applied force on COMMAND and the
+//            board supervisor's state on CONTROLLER_STATUS: lcm-spy, lucid record, replay,
+//            metrics and plot work as with the simulator.
+//   requests CONTROLLER_REQUEST -> REQUEST, only live ones: rate limited, utime within
+//            kMaxRequestAgeUs of now and after the bridge started (a replayed log is refused),
+//            request_id growing per session, and only when READY (a fault reset also before,
+//            so a board left in FAULT can be recovered). The board's ACK is the answer.
+//   host loop COMMAND of the board's stream -> HOST_COMMAND (the board's gate decides).
+//   BRIDGE_STATUS at 10 Hz and on every link state change.
+// One thread; no allocation per frame once the buffers have grown.
+
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <lucid/actuator_cmd_t.hpp>
+#include <lucid/bridge_status_t.hpp>
+#include <lucid/controller_request_t.hpp>
+#include <lucid/controller_status_t.hpp>
+#include <lucid/estimate_t.hpp>
+#include <lucid/sensor_sample_t.hpp>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "lucid/common/bus.hpp"
+#include "lucid/config/config.hpp"
+#include "lucid/core/rate_limiter.hpp"
+#include "lucid/hw_bridge/config_payload.hpp"
+#include "lucid/hw_bridge/serial_port.hpp"
+#include "lucid/link/frames.hpp"
+
+namespace lucid::hw_bridge {
+
+struct BridgeOptions {
+  std::string device;            ///< serial device or pty path
+  int64_t baud = 2000000;        ///< termios rate (a pty ignores it)
+  uint32_t expect_build = 0;     ///< firmware build the board must report (0: any, reported)
+  std::string estimate_channel;  ///< where the board's estimate goes ("": the ESTIMATE channel)
+  double link_timeout_s = 0.5;   ///< no frame for this long: the link is lost, reconnect
+  double backoff_min_s = 0.05;   ///< first reopen delay; doubles per failure
+  double backoff_max_s = 2.0;    ///< ... up to this
+  double status_period_s = 0.1;  ///< BRIDGE_STATUS (and CONTROLLER_STATUS) period
+  bool publish_estimate = true;  ///< false: a host estimator owns the estimate channel
+};
+
+enum class LinkState : int8_t {
+  kDisconnected = bridge_status_t::STATE_DISCONNECTED,
+  kConnecting = bridge_status_t::STATE_CONNECTING,
+  kConfiguring = bridge_status_t::STATE_CONFIGURING,
+  kReady = bridge_status_t::STATE_READY,
+  kRefused = bridge_status_t::STATE_REFUSED,
+};
+
+[[nodiscard]] const char* to_string(LinkState s);
+[[nodiscard]] const char* to_string(link::AckReason r);
+
+class BridgeNode {
+ public:
+  /// A request more than this away from the bridge's wall clock is not live (a replayed log).
+  static constexpr int64_t kMaxRequestAgeUs = 1000000;
+
+  /// Throws ConfigError when the configuration cannot be sent (config_payload()).
+  BridgeNode(const SystemConfig& config, Bus& bus, const Channels& channels, const BridgeOptions& options);
+
+  /// One pass: (re)opens the device when due, waits up to `timeout_us` for the device or the
+  /// bus, handles what arrived, sends heartbeats, publishes the status when due.
+  void poll_once(int64_t timeout_us);
+  void run(const std::function<bool()>& stop);
+
+  [[nodiscard]] LinkState state() const { return state_; }
+  [[nodiscard]] const std::string& state_text() const { return state_text_; }
+  [[nodiscard]] bridge_status_t bridge_status() const;
+  [[nodiscard]] std::string summary_json() const;
+  [[nodiscard]] uint32_t session() const { return session_; }
+
+ private:
+  struct Pending {
+    uint32_t frame_seq;
+    int64_t request_id;
+    int64_t session_id;
+    int8_t kind;
+  };
+
+  void open_device(int64_t now);
+  void lose_link(int64_t now, const std::string& why);
+  void set_state(LinkState s, const std::string& text);
+  void read_device(int64_t now);
+  void flush_tx();
+  template <class P>
+  void send(const P& payload);
+  void on_frame(int64_t now);
+  void on_telemetry(const link::TelemetryPayload& t, uint32_t seq, int64_t now);
+  void on_status(const link::StatusPayload& s, int64_t now);
+  void on_ack(const link::AckPayload& a);
+  void on_request(const controller_request_t& r);
+  void on_command(const actuator_cmd_t& c);
+  void answer(const controller_request_t& r, bool accepted, int8_t refusal, const std::string& text);
+  void answer(const Pending& p, bool accepted, int8_t refusal, const std::string& text);
+  void publish_controller_status(int64_t now);
+  void publish_bridge_status(int64_t now);
+  void send_config(int64_t now);
+  [[nodiscard]] bool board_loop() const { return payload_.loop_mode == 0; }
+
+  SystemConfig config_;
+  Bus& bus_;
+  Channels channels_;
+  BridgeOptions options_;
+  std::string estimate_channel_;
+  link::ConfigPayload payload_;
+  uint32_t fingerprint_;
+  int64_t source_id_;
+  int64_t start_wall_us_;
+
+  SerialPort port_;
+  link::FrameDecoder decoder_;
+  link::DecodeCounters counted_{};  ///< the decoders' counters of earlier connections
+  std::vector<uint8_t> rx_;
+  std::vector<uint8_t> tx_;
+  std::size_t tx_limit_ = 1U << 16U;
+  int64_t tx_dropped_ = 0;
+  uint32_t tx_seq_ = 0;
+  uint32_t session_ = 0;
+  LinkState state_ = LinkState::kDisconnected;
+  std::string state_text_ = "not opened yet";
+  bool refused_for_state_ = false;  ///< the board NACKed CONFIG while armed or in FAULT
+  int64_t next_open_us_ = 0;
+  double backoff_s_;
+  int64_t opened_us_ = 0;
+  int64_t last_rx_us_ = 0;
+  int64_t lost_us_ = -1;  ///< when the link was lost (-1: never, or back)
+  int64_t reconnects_ = 0;
+  bool ever_connected_ = false;
+  double last_outage_s_ = 0.0;
+  double disconnected_s_ = 0.0;
+  int64_t next_heartbeat_us_ = 0;
+  int64_t heartbeat_period_us_;
+  int64_t config_sent_us_ = -1;
+  int config_attempts_ = 0;
+  double rtt_us_;
+
+  // the board's stream
+  uint32_t board_stream_ = 0;
+  bool have_seq_ = false;
+  int64_t last_seq_ = 0;
+  bool have_time_ = false;
+  int64_t last_board_us_ = 0;
+  int64_t time_offset_us_ = 0;
+  int64_t telemetry_ = 0;
+  int64_t seq_gaps_ = 0;
+  int64_t saturated_ = 0;
+  int8_t last_mode_ = -1;
+  int64_t transitions_ = 0;
+  link::StatusPayload board_{};
+  bool have_board_status_ = false;
+  std::string last_nack_;
+
+  // requests
+  RateLimiter limiter_;
+  std::map<int64_t, int64_t> last_request_id_;  ///< per session_id (bounded: oldest dropped)
+  std::deque<Pending> pending_;
+  int64_t requests_forwarded_ = 0;
+  int64_t requests_refused_ = 0;
+  int64_t commands_forwarded_ = 0;
+  int64_t foreign_commands_ = 0;
+  controller_status_t answer_{};  ///< the request fields of the last answer
+  int64_t owner_session_id_ = 0;  ///< the full session id of the client that armed
+
+  // status
+  int64_t next_status_us_ = 0;
+  int64_t rx_bytes_ = 0, tx_bytes_ = 0;
+  int64_t rx_bytes_at_status_ = 0, tx_bytes_at_status_ = 0;
+  int64_t last_status_us_ = 0;
+  double rx_rate_ = 0.0, tx_rate_ = 0.0;
+};
+
+}  // namespace lucid::hw_bridge

@@ -1,0 +1,397 @@
+// SPDX-License-Identifier: MIT
+// The board's loop against a fake host that speaks the codec and a simulated bench
+// (plant_sim::Simulation): the handshake, CONFIG acceptance and refusal, requests only from the
+// live session, stale frames dropped, heartbeat loss ramping the force to zero within the fault
+// ramp, a NaN giving zero at once, both loop modes, the host-loop command timeout and force
+// clamp, the request rate limit - and the closed loop on the board removing most of the
+// interaction force, judged by the simulator's own truth.
+#include "lucid/board/board_loop.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "lucid/hw_bridge/config_payload.hpp"
+#include "lucid/plant_sim/sim_setup.hpp"
+#include "lucid/plant_sim/simulation.hpp"
+
+namespace lucid::board {
+namespace {
+
+using Loop = BoardLoop<float>;
+constexpr uint32_t kSession = 0x5EED;
+constexpr uint32_t kClient = 77;
+constexpr Identity kId{0xB011D, 0xC0FFEE};
+
+/// What the board said: every frame it put in its outbox, decoded.
+struct Heard {
+  std::vector<link::TelemetryPayload> telemetry;
+  std::vector<uint32_t> telemetry_seq;
+  std::vector<link::StatusPayload> status;
+  std::vector<link::AckPayload> acks;
+};
+
+/// A host on the other end of the link: sends frames with a growing seq, reads the outbox.
+class FakeHost {
+ public:
+  explicit FakeHost(Loop& board) : board_(board) {}
+
+  template <class P>
+  std::vector<uint8_t> frame(const P& p, uint32_t seq) {
+    std::vector<uint8_t> wire(link::kMaxWireSize);
+    wire.resize(link::encode_frame(p, seq, wire.data(), wire.size()));
+    return wire;
+  }
+  template <class P>
+  void send(const P& p) {
+    const auto wire = frame(p, ++seq_);
+    board_.receive(wire.data(), wire.size(), now_us_);
+  }
+  void heartbeat(uint32_t session = kSession) {
+    link::HeartbeatPayload h{};
+    h.session = session;
+    h.host_time_us = now_us_;
+    send(h);
+  }
+  void request(link::RequestAction a, controller::Mode m = controller::Mode::kDisabled, uint32_t session = kSession) {
+    link::RequestPayload r{};
+    r.session = session;
+    r.client_session = kClient;
+    r.action = static_cast<uint8_t>(a);
+    r.mode = static_cast<uint8_t>(m);
+    send(r);
+  }
+  /// Moves the board's outbox into `heard`.
+  void drain() {
+    Outbox& out = board_.outbox();
+    for (std::size_t i = 0; i < out.size(); ++i) {
+      if (decoder_.push(out.data()[i]) != link::DecodeStatus::kFrame) continue;
+      link::TelemetryPayload t{};
+      link::StatusPayload s{};
+      link::AckPayload a{};
+      if (link::decode_payload(decoder_, t)) {
+        heard.telemetry.push_back(t);
+        heard.telemetry_seq.push_back(decoder_.header().seq);
+      } else if (link::decode_payload(decoder_, s)) {
+        heard.status.push_back(s);
+      } else if (link::decode_payload(decoder_, a)) {
+        heard.acks.push_back(a);
+      } else {
+        ADD_FAILURE() << "the board sent frame type " << int{decoder_.header().type};
+      }
+    }
+    out.consume(out.size());
+  }
+  [[nodiscard]] link::AckPayload last_ack() {
+    drain();
+    EXPECT_FALSE(heard.acks.empty());
+    return heard.acks.empty() ? link::AckPayload{} : heard.acks.back();
+  }
+  uint32_t now_us_ = 1000;
+  uint32_t seq_ = 0;
+  Heard heard;
+
+ private:
+  Loop& board_;
+  link::FrameDecoder decoder_;
+};
+
+link::SensorBlock at_rest() {
+  link::SensorBlock s{};
+  s.valid = static_cast<uint16_t>(sensor_bit::kXr | sensor_bit::kXdR | sensor_bit::kXddR | sensor_bit::kFr |
+                                  sensor_bit::kXh | sensor_bit::kXdH | sensor_bit::kXddH);
+  s.fresh = s.valid;
+  return s;
+}
+
+SystemConfig bench_config(const char* loop = "board") {
+  SystemConfig c;
+  c.board.loop = loop;
+  return c;
+}
+
+/// One board tick per 200 us of host time.
+float tick(Loop& board, FakeHost& host, const link::SensorBlock& s = at_rest()) {
+  host.now_us_ += 200;
+  return board.tick(s, host.now_us_);
+}
+
+void configure(Loop& board, FakeHost& host, const SystemConfig& c = bench_config()) {
+  host.heartbeat();
+  host.send(hw_bridge::config_payload(c));
+  ASSERT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  ASSERT_TRUE(board.configured());
+}
+
+void arm_and_run(Loop& board, FakeHost& host, controller::Mode m) {
+  for (int i = 0; i < 5; ++i) (void)tick(board, host);  // a sample and a healthy estimate first
+  host.heartbeat();
+  host.request(link::RequestAction::kArm);
+  ASSERT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  host.request(link::RequestAction::kRun, m);
+  ASSERT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  ASSERT_EQ(board.mode(), m);
+}
+
+TEST(BoardLoop, UnconfiguredItCommandsZeroAndTakesNoRequests) {
+  Loop board(kId);
+  FakeHost host(board);
+  for (int i = 0; i < 200; ++i) EXPECT_EQ(tick(board, host), 0.0F);
+  host.drain();
+  EXPECT_EQ(host.heard.telemetry.size(), 200U / Loop::kUnconfiguredDecimation);
+  host.request(link::RequestAction::kArm);  // no heartbeat yet: no live session
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongSession));
+  host.heartbeat();
+  host.request(link::RequestAction::kArm);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kNoConfig));
+  EXPECT_EQ(board.mode(), controller::Mode::kDisabled);
+}
+
+TEST(BoardLoop, TheHandshakeSaysBuildAndConfigFingerprint) {
+  Loop board(kId);
+  FakeHost host(board);
+  host.heartbeat();
+  (void)tick(board, host);  // the first heartbeat of a session is answered with STATUS at once
+  host.drain();
+  ASSERT_FALSE(host.heard.status.empty());
+  EXPECT_EQ(host.heard.status.back().firmware_build, kId.firmware_build);
+  EXPECT_EQ(host.heard.status.back().stream_id, kId.stream_id);
+  EXPECT_EQ(host.heard.status.back().config_fingerprint, 0U);
+  EXPECT_EQ(host.heard.status.back().session, kSession);
+  const link::ConfigPayload c = hw_bridge::config_payload(bench_config());
+  host.send(c);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  (void)tick(board, host);
+  host.drain();
+  EXPECT_EQ(host.heard.status.back().config_fingerprint, link::payload_crc(c));
+  EXPECT_NE(link::payload_crc(c), 0U);
+}
+
+TEST(BoardLoop, ARefusedConfigKeepsTheOneInForceAndNoneIsTakenWhileArmed) {
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host);
+  const uint32_t before = board.status(0).config_fingerprint;
+  link::ConfigPayload bad = hw_bridge::config_payload(bench_config());
+  bad.kp_acc_kg = -40.0F;
+  host.send(bad);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kUnstable));
+  EXPECT_EQ(board.status(0).config_fingerprint, before);
+  arm_and_run(board, host, controller::Mode::kFull);
+  host.send(hw_bridge::config_payload(bench_config()));
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongState));
+  EXPECT_EQ(board.mode(), controller::Mode::kFull);
+}
+
+TEST(BoardLoop, RequestsOnlyFromTheLiveSessionAndNeverTwice) {
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host);
+  for (int i = 0; i < 5; ++i) (void)tick(board, host);
+  host.request(link::RequestAction::kArm, controller::Mode::kDisabled, kSession + 1);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongSession));
+  EXPECT_EQ(board.mode(), controller::Mode::kDisabled);
+  // A recorded ARM frame, replayed byte for byte after a DISARM: dropped as stale.
+  link::RequestPayload arm{};
+  arm.session = kSession;
+  arm.client_session = kClient;
+  arm.action = static_cast<uint8_t>(link::RequestAction::kArm);
+  const auto recorded = host.frame(arm, ++host.seq_);
+  board.receive(recorded.data(), recorded.size(), host.now_us_);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  host.request(link::RequestAction::kDisarm);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  const std::size_t acks = host.heard.acks.size();
+  board.receive(recorded.data(), recorded.size(), host.now_us_);
+  host.drain();
+  EXPECT_EQ(host.heard.acks.size(), acks);  // not even answered
+  EXPECT_EQ(board.stale_frames(), 1U);
+  EXPECT_EQ(board.mode(), controller::Mode::kDisabled);
+}
+
+TEST(BoardLoop, ASupervisorRefusalComesBackWithItsReason) {
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host);
+  for (int i = 0; i < 5; ++i) (void)tick(board, host);
+  host.request(link::RequestAction::kRun, controller::Mode::kFull);  // not armed
+  const link::AckPayload a = host.last_ack();
+  EXPECT_EQ(a.reason, static_cast<uint8_t>(link::AckReason::kRefused));
+  EXPECT_EQ(a.detail, static_cast<int32_t>(controller::Refusal::kNotArmed));
+  link::RequestPayload gains{};
+  gains.session = kSession;
+  gains.client_session = kClient;
+  gains.action = static_cast<uint8_t>(link::RequestAction::kSetGains);
+  gains.robot_mass_kg = 8.0F;
+  gains.kp_acc_kg = -40.0F;  // unstable
+  host.send(gains);
+  EXPECT_EQ(host.last_ack().detail, static_cast<int32_t>(controller::Refusal::kUnstableGains));
+  gains.kp_acc_kg = NAN;
+  host.send(gains);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kNonFinite));
+}
+
+TEST(BoardLoop, AFloodOfRequestsIsRateLimited) {
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host);
+  int limited = 0;
+  for (int i = 0; i < 200; ++i) {
+    host.request(link::RequestAction::kDisarm);
+    limited += host.last_ack().reason == static_cast<uint8_t>(link::AckReason::kRateLimited) ? 1 : 0;
+  }
+  EXPECT_GE(limited, 200 - static_cast<int>(Loop::kRequestBurst));
+  EXPECT_EQ(board.status(0).requests_dropped, static_cast<uint32_t>(limited));
+}
+
+TEST(BoardLoop, HeartbeatLossRampsTheForceToZeroWithinTheFaultRamp) {
+  SystemConfig c = bench_config();
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host, c);
+  arm_and_run(board, host, controller::Mode::kFF);
+  link::SensorBlock pushing = at_rest();
+  pushing.xdd_h = 2.0F;  // FF: f = m_r xdd_h, a steady force once faded in
+  float f = 0.0F;
+  const int ramp_ticks = static_cast<int>(c.controller.mode_ramp_s * c.loop.rate_hz) + 10;
+  for (int i = 0; i < ramp_ticks; ++i) {
+    if (i % 20 == 0) host.heartbeat();
+    f = tick(board, host, pushing);
+  }
+  ASSERT_GT(std::fabs(f), 1.0F);
+  // Silence: alive for heartbeat_timeout, then FAULT and a ramp of at most fault_ramp_s.
+  const int timeout_ticks = static_cast<int>(std::lround(c.board.heartbeat_timeout_s * c.loop.rate_hz));
+  const int fault_ticks = static_cast<int>(std::lround(c.controller.fault_ramp_s * c.loop.rate_hz));
+  int zero_at = -1;
+  float previous = f;
+  for (int i = 0; i < timeout_ticks + fault_ticks + 20; ++i) {
+    f = tick(board, host, pushing);
+    if (board.mode() == controller::Mode::kFault) {
+      EXPECT_LE(std::fabs(f), std::fabs(previous) + 1e-6F) << i;
+    }
+    previous = f;
+    if (f == 0.0F && zero_at < 0) zero_at = i;
+  }
+  EXPECT_EQ(board.mode(), controller::Mode::kFault);
+  EXPECT_NE(board.faults() & controller::fault::kHostLost, 0U);
+  ASSERT_GE(zero_at, timeout_ticks - 20);  // the last heartbeat was up to 19 ticks before the silence
+  EXPECT_LE(zero_at, timeout_ticks + fault_ticks + 1);
+  // Requests from the old session after the silence: refused until a heartbeat.
+  host.drain();
+  const std::size_t acks = host.heard.acks.size();
+  host.request(link::RequestAction::kReset);
+  host.drain();
+  EXPECT_EQ(host.heard.acks.size(), acks + 1);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongSession));
+}
+
+TEST(BoardLoop, ANonFiniteSensorValueGivesZeroAtOnce) {
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host);
+  arm_and_run(board, host, controller::Mode::kFF);
+  link::SensorBlock pushing = at_rest();
+  pushing.xdd_h = 2.0F;
+  float f = 0.0F;
+  for (int i = 0; i < 2000; ++i) {
+    if (i % 20 == 0) host.heartbeat();
+    f = tick(board, host, pushing);
+  }
+  ASSERT_GT(std::fabs(f), 1.0F);
+  pushing.xdd_h = NAN;
+  EXPECT_EQ(tick(board, host, pushing), 0.0F);
+  EXPECT_NE(board.faults() & controller::fault::kNanInput, 0U);
+}
+
+TEST(BoardLoop, HostLoopAppliesTheHostsCommandsClampedAndZeroWhenTheyStop) {
+  SystemConfig c = bench_config("host");
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host, c);
+  arm_and_run(board, host, controller::Mode::kFull);
+  link::HostCommandPayload cmd{};
+  cmd.session = kSession;
+  const auto command = [&](float f_n, uint32_t for_tick) {
+    cmd.f_cmd = f_n;
+    cmd.tick = for_tick;
+    host.send(cmd);
+  };
+  // Answering tick k-1 acts at tick k.
+  command(3.0F, static_cast<uint32_t>(board.ticks() - 1));
+  EXPECT_EQ(tick(board, host), 3.0F);
+  command(1e6F, static_cast<uint32_t>(board.ticks() - 1));  // clamped to the force limit
+  EXPECT_EQ(tick(board, host), static_cast<float>(c.actuator.force_limit_n));
+  command(5.0F, static_cast<uint32_t>(board.ticks() + 10));  // a tick not sent yet: refused
+  EXPECT_EQ(tick(board, host), static_cast<float>(c.actuator.force_limit_n));
+  EXPECT_EQ(board.commands(CommandGate::Verdict::kFutureSeq), 1);
+  cmd.session = kSession + 1;  // another link session: refused outright
+  command(5.0F, static_cast<uint32_t>(board.ticks() - 1));
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongSession));
+  cmd.session = kSession;
+  // No new command: zero after the command timeout.
+  const int timeout_ticks = static_cast<int>(std::lround(c.actuator.command_timeout_s * c.loop.rate_hz));
+  int zero_after = -1;
+  for (int i = 0; i < timeout_ticks + 5; ++i) {
+    if (tick(board, host) == 0.0F && zero_after < 0) zero_after = i;
+  }
+  EXPECT_GE(zero_after, 0);
+  EXPECT_LE(zero_after, timeout_ticks);
+  EXPECT_GT(board.status(0).watchdog_zero_ticks, 0U);
+  // In board-loop mode a HOST_COMMAND is refused.
+  Loop board2(kId);
+  FakeHost host2(board2);
+  configure(board2, host2);
+  cmd.tick = 0;
+  host2.send(cmd);
+  EXPECT_EQ(host2.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongMode));
+}
+
+TEST(BoardLoop, TheClosedLoopOnTheBoardRemovesMostOfTheInteractionForce) {
+  // The simulator's truth, passive and under the board's control: the same code as the
+  // firmware, in float, at 5 kHz, no load cell.
+  const auto run = [](bool controlled) {
+    SystemConfig c = bench_config();
+    c.controller.autostart = controlled;
+    Loop board(kId);
+    FakeHost host(board);
+    configure(board, host, c);
+    plant_sim::Simulation sim(plant_sim::simulation_params(c));
+    double sum_sq = 0.0;
+    int n = 0;
+    const int ticks = static_cast<int>(3.0 * c.loop.rate_hz);
+    for (int k = 0; k < ticks; ++k) {
+      if (k % 20 == 0) host.heartbeat();
+      const plant_sim::Measured m = sim.measure();
+      link::SensorBlock s{};
+      s.x_r = static_cast<float>(m.x_r);
+      s.xd_r = static_cast<float>(m.xd_r);
+      s.xdd_r = static_cast<float>(m.xdd_r);
+      s.f_r = static_cast<float>(m.f_r);
+      s.x_h = static_cast<float>(m.x_h);
+      s.xd_h = static_cast<float>(m.xd_h);
+      s.xdd_h = static_cast<float>(m.xdd_h);
+      s.f_i = static_cast<float>(m.f_i);
+      s.valid = static_cast<uint16_t>(m.valid);
+      s.fresh = static_cast<uint16_t>(m.fresh);
+      const float f = tick(board, host, s);
+      if (k * 2 > ticks) {
+        const double fi = sim.truth().out.f_i;
+        sum_sq += fi * fi;
+        ++n;
+      }
+      sim.advance(f);
+      host.drain();
+      host.heard = Heard{};
+    }
+    EXPECT_EQ(board.mode(), controlled ? controller::Mode::kFull : controller::Mode::kDisabled);
+    return std::sqrt(sum_sq / n);
+  };
+  const double passive = run(false);
+  const double controlled = run(true);
+  EXPECT_GT(passive, 1.0);
+  EXPECT_LT(controlled / passive, 0.03) << controlled << " N vs " << passive << " N";
+}
+
+}  // namespace
+}  // namespace lucid::board

@@ -1,0 +1,223 @@
+// SPDX-License-Identifier: MIT
+// lucid-hw-bridge against lucid-board-emu, in one process over a real pty: the handshake and
+// CONFIG, the cable pulled and put back (reconnect, the outage in BRIDGE_STATUS, the gap in
+// SENSOR's seq), requests only when live (a replayed one is refused, a repeated request_id too),
+// the board's own refusals (a CONFIG with unstable gains, a firmware build other than expected),
+// and the board faulting with zero force when the bridge stops sending heartbeats.
+#include "lucid/hw_bridge/node/bridge_node.hpp"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <filesystem>
+#include <lucid/actuator_cmd_t.hpp>
+#include <lucid/controller_status_t.hpp>
+#include <lucid/sensor_sample_t.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "lucid/common/fake_bus.hpp"
+#include "lucid/hw_bridge/emu/board_emu.hpp"
+
+namespace lucid::hw_bridge {
+namespace {
+
+namespace fs = std::filesystem;
+
+/// A scratch folder for the pty link.
+struct Scratch {
+  Scratch() {
+    char tmpl[] = "/tmp/lucid-bridge-test-XXXXXX";
+    path = mkdtemp(tmpl);
+  }
+  ~Scratch() { fs::remove_all(path); }
+  std::string path;
+};
+
+/// The emulator on its own thread, with its own (fake) bus for SIM_TRUTH.
+class EmuThread {
+ public:
+  EmuThread(const SystemConfig& c, const EmuOptions& o) : emu_(c, truth_bus_, Channels{"EMU_"}, o) {
+    thread_ = std::thread([this] { emu_.run([this] { return stop_.load(); }); });
+  }
+  ~EmuThread() { join(); }
+  void join() {
+    if (thread_.joinable()) thread_.join();
+  }
+  void stop() {
+    stop_ = true;
+    join();
+  }
+  [[nodiscard]] const BoardEmu& emu() const { return emu_; }
+
+ private:
+  FakeBus truth_bus_;
+  BoardEmu emu_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+SystemConfig emu_config(double duration_s) {
+  SystemConfig c;
+  c.plant_sim.duration_s = duration_s;
+  c.plant_sim.startup_timeout_s = 5.0;
+  return c;
+}
+
+/// Polls the bridge until `done()` or `timeout_s` of wall time.
+template <class Done>
+bool poll_until(BridgeNode& bridge, double timeout_s, Done done) {
+  const int64_t until = monotonic_us() + seconds_to_us(timeout_s);
+  while (monotonic_us() < until) {
+    bridge.poll_once(2000);
+    if (done()) return true;
+  }
+  return false;
+}
+
+struct Heard {
+  std::vector<int64_t> sensor_seq;
+  std::vector<bridge_status_t> bridge;
+  std::vector<controller_status_t> controller;
+};
+
+void listen(Bus& bus, Heard& heard, const Channels& ch) {
+  bus.subscribe<sensor_sample_t>(ch.sensor(),
+                                 [&heard](const sensor_sample_t& s) { heard.sensor_seq.push_back(s.seq); });
+  bus.subscribe<bridge_status_t>(ch.bridge_status(), [&heard](const bridge_status_t& b) { heard.bridge.push_back(b); });
+  bus.subscribe<controller_status_t>(ch.controller_status(),
+                                     [&heard](const controller_status_t& s) { heard.controller.push_back(s); });
+}
+
+TEST(BridgeNode, HandshakesAndReconnectsAfterTheCableIsPulled) {
+  Scratch dir;
+  EmuOptions eo;
+  eo.link_path = dir.path + "/board";
+  eo.unplug_at_s = 0.4;
+  eo.unplug_for_s = 0.3;
+  const SystemConfig c = emu_config(1.2);
+  EmuThread emu(c, eo);
+  LcmBus bus("memq://");
+  const Channels ch{"B1_"};
+  Heard heard;
+  listen(bus, heard, ch);
+  BridgeOptions bo;
+  bo.device = eo.link_path;
+  bo.backoff_min_s = 0.02;
+  BridgeNode bridge(c, bus, ch, bo);
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
+  // Out, and back: READY again with the reconnect counted.
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kDisconnected; }));
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
+  (void)poll_until(bridge, 0.2, [] { return false; });
+  const bridge_status_t b = bridge.bridge_status();
+  EXPECT_GE(b.reconnects, 1);
+  EXPECT_GT(b.last_outage_s, 0.2);
+  EXPECT_LT(b.last_outage_s, 2.0);
+  EXPECT_EQ(b.crc_errors, 0);
+  EXPECT_GT(b.heartbeat_rtt_us, 0.0);
+  EXPECT_LT(b.heartbeat_rtt_us, 200000.0);
+  // The gap is in the log: SENSOR's seq jumps by the outage's ticks (the board kept ticking).
+  int64_t largest_jump = 0;
+  for (std::size_t i = 1; i < heard.sensor_seq.size(); ++i) {
+    largest_jump = std::max(largest_jump, heard.sensor_seq[i] - heard.sensor_seq[i - 1]);
+  }
+  EXPECT_GT(largest_jump, static_cast<int64_t>(0.2 * c.loop.rate_hz));
+  EXPECT_EQ(b.seq_gaps, largest_jump - 1);  // the frames the outage cost, and nothing else
+  bool saw_outage = false;
+  for (const auto& s : heard.bridge) saw_outage = saw_outage || s.state == bridge_status_t::STATE_DISCONNECTED;
+  EXPECT_TRUE(saw_outage);
+}
+
+TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
+  Scratch dir;
+  EmuOptions eo;
+  eo.link_path = dir.path + "/board";
+  const SystemConfig c = emu_config(1.5);
+  EmuThread emu(c, eo);
+  LcmBus bus("memq://");
+  const Channels ch{"B2_"};
+  Heard heard;
+  listen(bus, heard, ch);
+  BridgeOptions bo;
+  bo.device = eo.link_path;
+  BridgeNode bridge(c, bus, ch, bo);
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
+  (void)poll_until(bridge, 0.05, [] { return false; });  // a healthy estimate on the board first
+  const auto request = [&](int64_t id, int8_t kind, int64_t utime, int8_t mode = 0) {
+    controller_request_t r{};
+    r.utime = utime;
+    r.session_id = 0x1234567890LL;
+    r.request_id = id;
+    r.kind = kind;
+    r.mode = mode;
+    bus.publish(ch.controller_request(), r);
+  };
+  const auto answer_to = [&](int64_t id) {
+    const controller_status_t* a = nullptr;
+    (void)poll_until(bridge, 2.0, [&] {
+      for (const auto& s : heard.controller) {
+        if (s.request_id == id) a = &s;
+      }
+      return a != nullptr;
+    });
+    return a != nullptr ? *a : controller_status_t{};
+  };
+  // A request from a recorded log: its utime is an hour old.
+  request(1, controller_request_t::KIND_ARM, bus.wall_us() - 3600LL * 1000000);
+  controller_status_t a = answer_to(1);
+  EXPECT_FALSE(a.accepted);
+  EXPECT_NE(a.refusal_text.find("not a live request"), std::string::npos) << a.refusal_text;
+  request(2, controller_request_t::KIND_ARM, bus.wall_us());
+  a = answer_to(2);
+  EXPECT_TRUE(a.accepted) << a.refusal_text;
+  request(2, controller_request_t::KIND_DISARM, bus.wall_us());  // the same request_id again
+  heard.controller.clear();
+  a = answer_to(2);
+  EXPECT_FALSE(a.accepted);
+  EXPECT_NE(a.refusal_text.find("repeat or a replay"), std::string::npos) << a.refusal_text;
+  request(3, controller_request_t::KIND_RUN, bus.wall_us(), actuator_cmd_t::MODE_FF);
+  a = answer_to(3);
+  EXPECT_TRUE(a.accepted) << a.refusal_text;
+  ASSERT_TRUE(poll_until(bridge, 2.0, [&] {
+    return !heard.controller.empty() && heard.controller.back().mode == actuator_cmd_t::MODE_FF;
+  }));
+  // The bridge stops: no heartbeats. The board faults (host lost) and its force goes to zero.
+  emu.join();
+  const std::string summary = emu.emu().summary_json();
+  EXPECT_NE(summary.find("\"board_heartbeat_misses\": 1"), std::string::npos) << summary;
+  EXPECT_EQ(emu.emu().board().mode(), controller::Mode::kFault);
+  EXPECT_NE(emu.emu().board().faults() & controller::fault::kHostLost, 0U);
+}
+
+TEST(BridgeNode, RefusesABoardWithAnotherBuildOrThatRefusesTheConfig) {
+  Scratch dir;
+  EmuOptions eo;
+  eo.link_path = dir.path + "/board";
+  SystemConfig c = emu_config(0.6);
+  c.plant_sim.startup_timeout_s = 1.0;
+  EmuThread emu(c, eo);
+  LcmBus bus("memq://");
+  const Channels ch{"B3_"};
+  BridgeOptions bo;
+  bo.device = eo.link_path;
+  bo.expect_build = eo.firmware_build + 1;
+  {
+    BridgeNode bridge(c, bus, ch, bo);
+    ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kRefused; })) << bridge.state_text();
+    EXPECT_NE(bridge.state_text().find("expected"), std::string::npos) << bridge.state_text();
+  }
+  SystemConfig unstable = c;
+  unstable.controller.kp_acc_kg = -40.0;
+  bo.expect_build = 0;
+  BridgeNode bridge(unstable, bus, ch, bo);
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kRefused; })) << bridge.state_text();
+  EXPECT_NE(bridge.state_text().find("stability"), std::string::npos) << bridge.state_text();
+  emu.stop();
+}
+
+}  // namespace
+}  // namespace lucid::hw_bridge
