@@ -38,3 +38,9 @@ target_link_libraries(lucid_board_emu PUBLIC lucid::link lucid::plant_sim_setup 
   lucid::common lucid::config PRIVATE util nlohmann_json::nlohmann_json lucid::build_flags)
 add_executable(lucid-board-emu emu/src/board_emu_main.cpp)
 target_link_libraries(lucid-board-emu PRIVATE lucid::board_emu lucid::build_flags)
+
+# scripts/bench link: the codec's frames/s (Google Benchmark) and the emulator's round trip.
+find_package(benchmark REQUIRED)
+add_executable(lucid-bench-link bench/link_bench.cpp)
+target_link_libraries(lucid-bench-link PRIVATE lucid::board_emu lucid::hw_bridge_node benchmark::benchmark
+  lucid::build_flags)
