@@ -43,7 +43,7 @@ link::TelemetryPayload telemetry() {
   return t;
 }
 
-void BM_CopyFrameBytes(benchmark::State& state) {  // the baseline: moving the bytes only
+void copy_frame_bytes(benchmark::State& state) {  // the baseline: moving the bytes only
   uint8_t wire[link::kMaxWireSize];
   const std::size_t n = link::encode_frame(telemetry(), 1, wire, sizeof wire);
   uint8_t out[link::kMaxWireSize];
@@ -54,9 +54,9 @@ void BM_CopyFrameBytes(benchmark::State& state) {  // the baseline: moving the b
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_CopyFrameBytes);
+BENCHMARK(copy_frame_bytes);
 
-void BM_EncodeTelemetry(benchmark::State& state) {
+void encode_telemetry(benchmark::State& state) {
   const link::TelemetryPayload t = telemetry();
   uint8_t wire[link::kMaxWireSize];
   uint32_t seq = 0;
@@ -66,9 +66,9 @@ void BM_EncodeTelemetry(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_EncodeTelemetry);
+BENCHMARK(encode_telemetry);
 
-void BM_DecodeTelemetry(benchmark::State& state) {
+void decode_telemetry(benchmark::State& state) {
   uint8_t wire[link::kMaxWireSize];
   const std::size_t n = link::encode_frame(telemetry(), 1, wire, sizeof wire);
   link::FrameDecoder d;
@@ -80,7 +80,7 @@ void BM_DecodeTelemetry(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations());
 }
-BENCHMARK(BM_DecodeTelemetry);
+BENCHMARK(decode_telemetry);
 
 int64_t now_us() { return lucid::monotonic_us(); }
 

@@ -59,7 +59,8 @@ BoardEmu::BoardEmu(const SystemConfig& config, Bus& bus, const Channels& channel
       channels_(channels),
       options_(options),
       sim_(plant_sim::simulation_params(config)),
-      board_(board::Identity{options.firmware_build, static_cast<uint32_t>(new_random_id()) | 1U}),
+      board_(board::Identity{options.firmware_build, static_cast<uint32_t>(new_random_id()) | 1U,
+                             static_cast<float>(config.loop.rate_hz)}),
       schedule_(config.loop.rate_hz, monotonic_us(), kStallUs) {
   if (options_.link_path.empty()) throw std::runtime_error("lucid-board-emu needs a link path (--link)");
   plug();

@@ -28,6 +28,8 @@ constexpr std::size_t kMaxSessionsRemembered = 64;
 constexpr int kConfigAttempts = 3;
 constexpr int64_t kConfigRetryUs = 500000;
 
+double d(float v) { return static_cast<double>(v); }
+
 /// A 32-bit counter continued past its wraps: the int64 value nearest to `last` with `bits`.
 int64_t unwrap32(uint32_t bits, int64_t last) {
   const auto delta = static_cast<int32_t>(bits - static_cast<uint32_t>(last));
@@ -98,6 +100,25 @@ BridgeNode::BridgeNode(const SystemConfig& config, Bus& bus, const Channels& cha
       rtt_us_(kNaN),
       limiter_(config.controller.request_rate_hz, config.controller.request_burst) {
   tx_.reserve(tx_limit_);
+  // The link timeout must outlast the board's slowest frame, or the bridge reconnects forever.
+  const double telemetry_period_s = static_cast<double>(payload_.telemetry_decimation) / config.loop.rate_hz;
+  const double slowest_s = std::min(telemetry_period_s, 1.0 / config.board.status_rate_hz);
+  if (options_.link_timeout_s < 2.0 * slowest_s) {
+    throw ConfigError(
+        fmt::format("--link-timeout {} s is shorter than twice the board's frame period ({} s, from "
+                    "board.telemetry_decimation and board.status_rate_hz): raise it",
+                    options_.link_timeout_s, slowest_s));
+  }
+  // A serial line has a budget (docs/link-budget.md); a pty or a USB CDC device ignores the rate.
+  const double wire_bytes_per_s =
+      static_cast<double>(link::wire_frame_size(link::wire_size<link::TelemetryPayload>())) / telemetry_period_s;
+  const double load = wire_bytes_per_s * 10.0 / static_cast<double>(options_.baud);
+  if (load > 0.8) {
+    spdlog::warn(
+        "at {} baud, TELEMETRY every {} tick(s) needs {:.0f} % of the line: on a real UART raise --baud or "
+        "board.telemetry_decimation (docs/link-budget.md); a pty or USB CDC device ignores the rate",
+        options_.baud, payload_.telemetry_decimation, 100.0 * load);
+  }
   bus_.subscribe<controller_request_t>(channels_.controller_request(),
                                        [this](const controller_request_t& r) { on_request(r); });
   if (!board_loop())
@@ -119,6 +140,19 @@ void BridgeNode::set_state(LinkState s, const std::string& text) {
   next_status_us_ = 0;  // publish the change at once
 }
 
+void BridgeNode::refuse(Refusal why, const std::string& text) {
+  refusal_ = why;
+  set_state(LinkState::kRefused, text);
+}
+
+void BridgeNode::expire_pending(int64_t now) {
+  while (!pending_.empty() && pending_.front().deadline_us <= now) {
+    const Pending p = pending_.front();
+    pending_.pop_front();
+    answer(p, false, controller_status_t::REFUSAL_BAD_VALUE, "no answer from the board within 1 s (link lost or busy)");
+  }
+}
+
 void BridgeNode::open_device(int64_t now) {
   std::string error;
   if (!port_.open(options_.device, options_.baud, error)) {
@@ -129,8 +163,8 @@ void BridgeNode::open_device(int64_t now) {
       set_state(LinkState::kDisconnected, text);
     return;
   }
-  backoff_s_ = options_.backoff_min_s;
   opened_us_ = now;
+  heard_since_open_ = false;
   last_rx_us_ = now;
   decoder_ = link::FrameDecoder{};
   tx_.clear();
@@ -138,7 +172,8 @@ void BridgeNode::open_device(int64_t now) {
   have_board_status_ = false;
   config_sent_us_ = -1;
   config_attempts_ = 0;
-  refused_for_state_ = false;
+  refusal_ = Refusal::kNone;
+  counting_gaps_ = false;
   next_heartbeat_us_ = now;
   if (ever_connected_) ++reconnects_;
   ever_connected_ = true;
@@ -231,9 +266,10 @@ void BridgeNode::poll_once(int64_t timeout_us) {
     send(h);
     next_heartbeat_us_ = now + heartbeat_period_us_;
   }
+  expire_pending(now);
   if (state_ == LinkState::kConfiguring && config_sent_us_ >= 0 && now - config_sent_us_ > kConfigRetryUs) {
     if (config_attempts_ >= kConfigAttempts) {
-      set_state(LinkState::kRefused, fmt::format("the board did not take the CONFIG in {} attempts", kConfigAttempts));
+      refuse(Refusal::kConfig, fmt::format("the board did not take the CONFIG in {} attempts", kConfigAttempts));
     } else {
       send_config(now);
     }
@@ -277,6 +313,10 @@ void BridgeNode::on_frame(int64_t now) {
     spdlog::info("board link back after {:.3f} s", last_outage_s_);
   }
   last_rx_us_ = now;
+  if (!heard_since_open_) {
+    heard_since_open_ = true;
+    backoff_s_ = options_.backoff_min_s;  // a board that answers: the next loss starts the backoff anew
+  }
   link::TelemetryPayload t{};
   link::StatusPayload s{};
   link::AckPayload a{};
@@ -296,7 +336,12 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
   if (t.stream_id != board_stream_) {
     if (board_stream_ != 0U) {
       spdlog::warn("the board restarted (stream {:08x} -> {:08x}): handshake again", board_stream_, t.stream_id);
-      if (state_ == LinkState::kReady) set_state(LinkState::kConnecting, "the board restarted");
+      // A restarted board holds no CONFIG: handshake again (a wrong firmware build stays refused).
+      if (state_ == LinkState::kReady || (state_ == LinkState::kRefused && refusal_ != Refusal::kBuild)) {
+        refusal_ = Refusal::kNone;
+        config_attempts_ = 0;
+        set_state(LinkState::kConnecting, "the board restarted");
+      }
     }
     board_stream_ = t.stream_id;
     have_seq_ = false;
@@ -305,9 +350,12 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
   const int64_t seq = have_seq_ ? unwrap32(seq_bits, last_seq_) : static_cast<int64_t>(seq_bits);
   if (have_seq_) {
     if (seq <= last_seq_) return;  // repeated or out of order: never published twice
+    // Counted while READY only: before, the board sends at its unconfigured rate; an outage is
+    // counted as what it is (reconnects, last_outage_s), not as lost frames.
     const int64_t step = std::max<int64_t>(1, payload_.telemetry_decimation);
-    seq_gaps_ += std::max<int64_t>(0, (seq - last_seq_) / step - 1);
+    if (counting_gaps_ && state_ == LinkState::kReady) seq_gaps_ += std::max<int64_t>(0, (seq - last_seq_) / step - 1);
   }
+  counting_gaps_ = state_ == LinkState::kReady;
   have_seq_ = true;
   last_seq_ = seq;
   ++telemetry_;
@@ -324,14 +372,14 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
   s.sample_utime = sample_utime;
   s.seq = seq;
   s.stream_id = stream;
-  s.x_r = t.sensor.x_r;
-  s.xd_r = t.sensor.xd_r;
-  s.xdd_r = t.sensor.xdd_r;
-  s.f_r = t.sensor.f_r;
-  s.x_h = t.sensor.x_h;
-  s.xd_h = t.sensor.xd_h;
-  s.xdd_h = t.sensor.xdd_h;
-  s.f_i = t.sensor.f_i;
+  s.x_r = d(t.sensor.x_r);
+  s.xd_r = d(t.sensor.xd_r);
+  s.xdd_r = d(t.sensor.xdd_r);
+  s.f_r = d(t.sensor.f_r);
+  s.x_h = d(t.sensor.x_h);
+  s.xd_h = d(t.sensor.xd_h);
+  s.xdd_h = d(t.sensor.xdd_h);
+  s.f_i = d(t.sensor.f_i);
   s.valid = t.sensor.valid;
   s.fresh = t.sensor.fresh;
   s.drive = (t.flags & 64U) != 0U ? sensor_sample_t::DRIVE_TIMEOUT : 0;
@@ -344,14 +392,14 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
     e.seq = seq;
     e.stream_id = stream;
     e.source_id = source_id_;
-    e.f_i = t.f_i;
-    e.fd_i = t.fd_i;
+    e.f_i = d(t.f_i);
+    e.fd_i = d(t.fd_i);
     e.f_h = kNaN;  // not on the link
-    e.var_f_i = t.var_f_i;
-    e.xd_r = t.xd_r;
-    e.xdd_r = t.xdd_r;
-    e.xd_h = t.xd_h;
-    e.xdd_h = t.xdd_h;
+    e.var_f_i = d(t.var_f_i);
+    e.xd_r = d(t.xd_r);
+    e.xdd_r = d(t.xdd_r);
+    e.xd_h = d(t.xd_h);
+    e.xdd_h = d(t.xdd_h);
     e.model = estimate_t::MODEL_BENCH_RANDOM_WALK;
     e.state_len = 0;
     e.status = t.estimate_status;
@@ -364,7 +412,7 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
     c.seq = seq;
     c.stream_id = stream;
     c.source_id = source_id_;
-    c.f_r = t.f_cmd;
+    c.f_r = d(t.f_cmd);
     c.f_ff = c.f_fb_acc = c.f_fb_force = c.f_unlimited = kNaN;  // the terms stay on the board
     c.mode = static_cast<int8_t>(t.mode);
     c.flags = t.flags & 0x3F;
@@ -382,6 +430,7 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
 
 void BridgeNode::send_config(int64_t now) {
   send(payload_);
+  config_seq_ = tx_seq_;
   config_sent_us_ = now;
   ++config_attempts_;
   set_state(LinkState::kConfiguring, fmt::format("CONFIG {:08x} sent (attempt {})", fingerprint_, config_attempts_));
@@ -397,11 +446,19 @@ void BridgeNode::on_status(const link::StatusPayload& s, int64_t now) {
   }
   if (s.session != session_) return;  // the board has not heard this session yet
   if (options_.expect_build != 0U && s.firmware_build != options_.expect_build) {
-    set_state(LinkState::kRefused, fmt::format("the board runs firmware build {:08x}, expected {:08x} (--expect-build)",
-                                               s.firmware_build, options_.expect_build));
+    refuse(Refusal::kBuild, fmt::format("the board runs firmware build {:08x}, expected {:08x} (--expect-build)",
+                                        s.firmware_build, options_.expect_build));
     return;
   }
-  if (state_ == LinkState::kRefused) return;
+  if (state_ == LinkState::kRefused && refusal_ != Refusal::kBoardState) return;
+  if (state_ == LinkState::kRefused) {
+    // Refused because the board was armed or faulted: once it is DISABLED with no fault, again.
+    const bool idle = s.mode == static_cast<uint8_t>(controller::Mode::kDisabled) && s.faults == 0U;
+    if (!idle && s.config_fingerprint != fingerprint_) return;
+    refusal_ = Refusal::kNone;
+    config_attempts_ = 0;
+    set_state(LinkState::kConnecting, "the board is idle: sending the CONFIG again");
+  }
   if (s.config_fingerprint == fingerprint_) {
     if (state_ != LinkState::kReady) {
       set_state(LinkState::kReady, fmt::format("board build {:08x}, stream {:08x}, CONFIG {:08x} in force",
@@ -418,7 +475,12 @@ void BridgeNode::on_status(const link::StatusPayload& s, int64_t now) {
 void BridgeNode::on_ack(const link::AckPayload& a) {
   const auto reason = static_cast<link::AckReason>(a.reason);
   if (a.acked_type == static_cast<uint8_t>(link::FrameType::kConfig)) {
+    if (a.acked_seq != config_seq_) return;      // the answer to an older CONFIG
     if (reason == link::AckReason::kOk) return;  // READY once STATUS shows the fingerprint
+    if (reason == link::AckReason::kRateLimited || reason == link::AckReason::kWrongSession) {
+      last_nack_ = std::string("CONFIG: ") + to_string(reason) + " (sent again)";
+      return;  // transient: the retry timer sends it again
+    }
     std::string why = to_string(reason);
     if (reason == link::AckReason::kOutOfRange || reason == link::AckReason::kNonFinite) {
       why += fmt::format(": field {} ({})", a.detail, config_field_key(a.detail));
@@ -426,8 +488,8 @@ void BridgeNode::on_ack(const link::AckPayload& a) {
       why += fmt::format(" in mode {}", controller::to_string(static_cast<controller::Mode>(a.detail - 100)));
     }
     last_nack_ = "CONFIG: " + why;
-    refused_for_state_ = reason == link::AckReason::kWrongState;
-    set_state(LinkState::kRefused, "the board refused the CONFIG: " + why);
+    refuse(reason == link::AckReason::kWrongState ? Refusal::kBoardState : Refusal::kConfig,
+           "the board refused the CONFIG: " + why);
     return;
   }
   if (a.acked_type == static_cast<uint8_t>(link::FrameType::kRequest)) {
@@ -442,11 +504,6 @@ void BridgeNode::on_ack(const link::AckPayload& a) {
         owner_session_id_ = 0;
       }
       answer(p, true, controller_status_t::REFUSAL_NONE, "accepted");
-      if (p.kind == controller_request_t::KIND_RESET_FAULT && refused_for_state_) {
-        refused_for_state_ = false;
-        config_attempts_ = 0;
-        set_state(LinkState::kConnecting, "fault reset: sending the CONFIG again");
-      }
       return;
     }
     if (reason == link::AckReason::kRefused) {
@@ -464,7 +521,7 @@ void BridgeNode::on_ack(const link::AckPayload& a) {
 }
 
 void BridgeNode::answer(const controller_request_t& r, bool accepted, int8_t refusal, const std::string& text) {
-  answer(Pending{0, r.request_id, r.session_id, r.kind}, accepted, refusal, text);
+  answer(Pending{0, r.request_id, r.session_id, r.kind, 0}, accepted, refusal, text);
 }
 
 void BridgeNode::answer(const Pending& p, bool accepted, int8_t refusal, const std::string& text) {
@@ -512,10 +569,12 @@ void BridgeNode::on_request(const controller_request_t& r) {
     answer(r, false, controller_status_t::REFUSAL_BAD_VALUE, fmt::format("kind {}: allowed 1..6", r.kind));
     return;
   }
-  // A fault reset needs only a board that knows this session; everything else the handshake.
-  const bool reset = r.kind == controller_request_t::KIND_RESET_FAULT;
+  // Disarm and fault reset (toward zero force) need only a board that knows this session;
+  // everything else the handshake.
+  const bool toward_zero =
+      r.kind == controller_request_t::KIND_RESET_FAULT || r.kind == controller_request_t::KIND_DISARM;
   const bool session_known = port_.is_open() && have_board_status_ && board_.session == session_;
-  if (!(state_ == LinkState::kReady || (reset && session_known))) {
+  if (!(state_ == LinkState::kReady || (toward_zero && session_known))) {
     answer(r, false, controller_status_t::REFUSAL_BAD_VALUE,
            std::string("board link ") + to_string(state_) + ": " + state_text_);
     return;
@@ -536,10 +595,14 @@ void BridgeNode::on_request(const controller_request_t& r) {
   p.ki_acc_n_s_per_m = static_cast<float>(r.ki_acc_n_s_per_m);
   p.kp_force = static_cast<float>(r.kp_force);
   p.kd_force_s = static_cast<float>(r.kd_force_s);
-  send(p);
-  pending_.push_back({tx_seq_, r.request_id, r.session_id, r.kind});
-  if (pending_.size() > 64) pending_.pop_front();
+  if (pending_.size() >= 64) {
+    const Pending oldest = pending_.front();
+    pending_.pop_front();
+    answer(oldest, false, controller_status_t::REFUSAL_BAD_VALUE, "no answer from the board (too many pending)");
+  }
+  pending_.push_back({tx_seq_ + 1, r.request_id, r.session_id, r.kind, bus_.now_us() + kRequestAnswerUs});
   ++requests_forwarded_;
+  send(p);  // may lose the link, which answers the pending requests
 }
 
 void BridgeNode::on_command(const actuator_cmd_t& c) {
@@ -562,12 +625,12 @@ void BridgeNode::publish_controller_status(int64_t now) {
   s.utime = bus_.wall_us();
   s.mode = static_cast<int8_t>(board_.mode);
   s.faults = board_.faults;
-  s.robot_mass_kg = board_.robot_mass_kg;
-  s.kp_acc_kg = board_.kp_acc_kg;
-  s.ki_acc_n_s_per_m = board_.ki_acc_n_s_per_m;
-  s.kp_force = board_.kp_force;
-  s.kd_force_s = board_.kd_force_s;
-  s.force_limit_n = payload_.force_limit_n;
+  s.robot_mass_kg = d(board_.robot_mass_kg);
+  s.kp_acc_kg = d(board_.kp_acc_kg);
+  s.ki_acc_n_s_per_m = d(board_.ki_acc_n_s_per_m);
+  s.kp_force = d(board_.kp_force);
+  s.kd_force_s = d(board_.kd_force_s);
+  s.force_limit_n = d(payload_.force_limit_n);
   s.samples = s.estimates = s.commands = telemetry_;
   s.seq_gaps = seq_gaps_;
   s.saturated = saturated_;
@@ -578,7 +641,7 @@ void BridgeNode::publish_controller_status(int64_t now) {
   s.deadline_misses = board_.overruns;
   s.degraded = board_.degraded != 0U;
   s.owner_session = board_.owner != 0U ? (owner_session_id_ != 0 ? owner_session_id_ : board_.owner) : 0;
-  s.f_des_n = board_.f_des;
+  s.f_des_n = d(board_.f_des);
   s.transition_reason = static_cast<int8_t>(board_.transition_reason);
   s.transition_text = controller::to_string(static_cast<controller::Reason>(board_.transition_reason));
   s.transitions = transitions_;

@@ -347,6 +347,105 @@ TEST(BoardLoop, HostLoopAppliesTheHostsCommandsClampedAndZeroWhenTheyStop) {
   EXPECT_EQ(host2.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongMode));
 }
 
+TEST(BoardLoop, ANewHostSessionWhileEngagedFaultsAndNoConfigClearsAFault) {
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host);
+  arm_and_run(board, host, controller::Mode::kFF);
+  host.heartbeat(kSession + 7);  // a second (or restarted) host
+  (void)tick(board, host);
+  EXPECT_EQ(board.mode(), controller::Mode::kFault);
+  EXPECT_NE(board.faults() & controller::fault::kHostLost, 0U);
+  host.drain();
+  host.send(hw_bridge::config_payload(bench_config()));
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongState));
+  EXPECT_EQ(board.mode(), controller::Mode::kFault);
+  host.request(link::RequestAction::kReset, controller::Mode::kDisabled, kSession + 7);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  for (int i = 0; i < 5; ++i) (void)tick(board, host);
+  host.send(hw_bridge::config_payload(bench_config()));
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+}
+
+TEST(BoardLoop, AConfigForAnotherLoopRateIsRefused) {
+  Loop board(kId);
+  FakeHost host(board);
+  host.heartbeat();
+  SystemConfig c = bench_config();
+  c.loop.rate_hz = 1000.0;  // every timeout would be counted in the wrong ticks
+  host.send(hw_bridge::config_payload(c));
+  const link::AckPayload a = host.last_ack();
+  EXPECT_EQ(a.reason, static_cast<uint8_t>(link::AckReason::kOutOfRange));
+  EXPECT_EQ(a.detail, kLoopRateField);
+  EXPECT_FALSE(board.configured());
+}
+
+TEST(BoardLoop, ASilentHostCancelsAPendingAutostart) {
+  SystemConfig c = bench_config();
+  c.controller.autostart = true;
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host, c);
+  link::SensorBlock blind = at_rest();
+  blind.valid = 0;  // no robot position: the estimator cannot start, so no autostart yet
+  blind.fresh = 0;
+  const int timeout_ticks = static_cast<int>(std::lround(c.board.heartbeat_timeout_s * c.loop.rate_hz));
+  for (int i = 0; i < timeout_ticks + 5; ++i) (void)tick(board, host, blind);
+  EXPECT_FALSE(board.host_alive());
+  for (int i = 0; i < 100; ++i) EXPECT_EQ(tick(board, host), 0.0F);  // healthy inputs, no host: no arming
+  EXPECT_EQ(board.mode(), controller::Mode::kDisabled);
+}
+
+TEST(BoardLoop, HostLoopFaultRampsFromTheHostsForceAndANaNDuringTheRampZeroesIt) {
+  SystemConfig c = bench_config("host");
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host, c);
+  arm_and_run(board, host, controller::Mode::kFull);
+  link::HostCommandPayload cmd{};
+  cmd.session = kSession;
+  float f = 0.0F;
+  for (int i = 0; i < 10; ++i) {
+    cmd.f_cmd = 40.0F;
+    cmd.tick = static_cast<uint32_t>(board.ticks() - 1);
+    host.send(cmd);
+    f = tick(board, host);
+  }
+  ASSERT_EQ(f, 40.0F);
+  const int timeout_ticks = static_cast<int>(std::lround(c.board.heartbeat_timeout_s * c.loop.rate_hz));
+  for (int i = 0; i < timeout_ticks + 3; ++i) {  // commands keep coming, heartbeats do not
+    cmd.tick = static_cast<uint32_t>(board.ticks() - 1);
+    host.send(cmd);
+    f = tick(board, host);
+    host.drain();
+  }
+  ASSERT_EQ(board.mode(), controller::Mode::kFault);
+  EXPECT_GT(f, 0.0F);  // ramping down from the host's 40 N, not stepping
+  EXPECT_LT(f, 40.0F);
+  host.drain();
+  EXPECT_NE(host.heard.telemetry.back().flags & board_flag::kCommandTimeout, 0U);  // the host restarts from zero
+  link::SensorBlock bad = at_rest();
+  bad.xdd_h = NAN;
+  EXPECT_EQ(tick(board, host, bad), 0.0F);
+  EXPECT_EQ(tick(board, host), 0.0F);
+}
+
+TEST(BoardLoop, SeqWrapsAt32BitsAndAFullOutboxStillAnswers) {
+  Loop board(kId);
+  FakeHost host(board);
+  host.seq_ = 0xFFFFFFF0U;
+  configure(board, host);
+  for (int i = 0; i < 40; ++i) host.heartbeat();  // across 2^32
+  EXPECT_EQ(board.stale_frames(), 0U);
+  EXPECT_TRUE(board.host_alive());
+  // Nobody drains the link: telemetry fills the outbox, the control reserve keeps room for answers.
+  for (int i = 0; i < 500; ++i) (void)tick(board, host);
+  EXPECT_GT(board.status(0).tx_dropped, 0U);
+  host.heartbeat();
+  host.request(link::RequestAction::kDisarm);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+}
+
 TEST(BoardLoop, TheClosedLoopOnTheBoardRemovesMostOfTheInteractionForce) {
   // The simulator's truth, passive and under the board's control: the same code as the
   // firmware, in float, at 5 kHz, no load cell.
@@ -380,7 +479,7 @@ TEST(BoardLoop, TheClosedLoopOnTheBoardRemovesMostOfTheInteractionForce) {
         sum_sq += fi * fi;
         ++n;
       }
-      sim.advance(f);
+      sim.advance(static_cast<double>(f));
       host.drain();
       host.heard = Heard{};
     }

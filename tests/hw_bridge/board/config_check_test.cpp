@@ -23,8 +23,8 @@ namespace {
 
 /// Sets field `index` (visit order) of a CONFIG to `value`.
 struct SetField {
-  std::size_t index;
-  double value;
+  std::size_t index = 0;
+  double value = 0.0;
   std::size_t at = 0;
   template <class T>
   void operator()(T& v) {
@@ -34,7 +34,7 @@ struct SetField {
 
 /// Whether field `index` (visit order) is a float.
 struct IsFloat {
-  std::size_t index;
+  std::size_t index = 0;
   bool is_float = false;
   std::size_t at = 0;
   template <class T>

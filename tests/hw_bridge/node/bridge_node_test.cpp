@@ -126,7 +126,7 @@ TEST(BridgeNode, HandshakesAndReconnectsAfterTheCableIsPulled) {
     largest_jump = std::max(largest_jump, heard.sensor_seq[i] - heard.sensor_seq[i - 1]);
   }
   EXPECT_GT(largest_jump, static_cast<int64_t>(0.2 * c.loop.rate_hz));
-  EXPECT_EQ(b.seq_gaps, largest_jump - 1);  // the frames the outage cost, and nothing else
+  EXPECT_EQ(b.seq_gaps, 0);  // nothing lost while connected: the outage is counted as one
   bool saw_outage = false;
   for (const auto& s : heard.bridge) saw_outage = saw_outage || s.state == bridge_status_t::STATE_DISCONNECTED;
   EXPECT_TRUE(saw_outage);
@@ -190,6 +190,7 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
   const std::string summary = emu.emu().summary_json();
   EXPECT_NE(summary.find("\"board_heartbeat_misses\": 1"), std::string::npos) << summary;
   EXPECT_EQ(emu.emu().board().mode(), controller::Mode::kFault);
+  EXPECT_EQ(emu.emu().board().applied_n(), 0.0F);
   EXPECT_NE(emu.emu().board().faults() & controller::fault::kHostLost, 0U);
 }
 

@@ -53,12 +53,17 @@ class Outbox {
  public:
   static constexpr std::size_t kCapacity = 4096;
 
-  /// Encodes a frame; false (and counted) when it does not fit.
+  /// Room kept for STATUS and ACKs: TELEMETRY never takes the last of it, so a link loaded
+  /// beyond its budget loses telemetry, never the answers.
+  static constexpr std::size_t kControlReserve = 4 * link::kMaxWireSize;
+
+  /// Encodes a frame; false (and counted) when it does not fit (for `bulk` frames: when it would
+  /// eat into the control reserve).
   template <class P>
-  bool push(const P& payload, uint32_t seq) {
-    const std::size_t n = kCapacity - size_ >= link::kMaxWireSize
-                              ? link::encode_frame(payload, seq, buffer_ + size_, kCapacity - size_)
-                              : 0;
+  bool push(const P& payload, uint32_t seq, bool bulk = false) {
+    const std::size_t need = link::kMaxWireSize + (bulk ? kControlReserve : 0U);
+    const std::size_t n =
+        kCapacity - size_ >= need ? link::encode_frame(payload, seq, buffer_ + size_, kCapacity - size_) : 0;
     if (n == 0) {
       ++dropped_;
       return false;
@@ -85,7 +90,8 @@ class Outbox {
 /// Who this board is (STATUS, TELEMETRY).
 struct Identity {
   uint32_t firmware_build = 0;
-  uint32_t stream_id = 0;  ///< drawn at boot, nonzero: a new one tells the host the board restarted
+  uint32_t stream_id = 0;     ///< drawn at boot, nonzero: a new one tells the host the board restarted
+  float loop_rate_hz = 5000;  ///< the rate this board really ticks at: a CONFIG saying another is refused
 };
 
 template <typename Scalar>
@@ -109,6 +115,8 @@ class BoardLoop {
   [[nodiscard]] uint32_t session() const { return session_; }
   [[nodiscard]] bool host_alive() const { return watchdog_.alive(tick_); }
   [[nodiscard]] int64_t ticks() const { return tick_; }
+  /// The force the last tick returned, N.
+  [[nodiscard]] Scalar applied_n() const { return applied_n_; }
   /// The board's estimate of f_i at the last tick, N (0 before a CONFIG).
   [[nodiscard]] Scalar last_estimate_n() const { return est_out_.f_i; }
   [[nodiscard]] uint32_t stale_frames() const { return stale_frames_; }
@@ -122,9 +130,7 @@ class BoardLoop {
   void loop_time(uint32_t us) {
     loop_time_us_ = static_cast<uint16_t>(std::min<uint32_t>(us, 0xFFFFU));
     max_loop_us_ = std::max(max_loop_us_, loop_time_us_);
-    if (configured() && static_cast<double>(us) * 1e-6 * static_cast<double>(holder_.config().loop_rate_hz) > 1.0) {
-      ++overruns_;
-    }
+    if (us > period_us_) ++overruns_;
   }
 
   /// Bytes from the host, in order (any amount, from a UART ring or a read()).
@@ -159,7 +165,7 @@ class BoardLoop {
     applied_n_ = f;
     t.f_cmd = static_cast<float>(f);
     const uint32_t decimation = configured() ? holder_.config().telemetry_decimation : kUnconfiguredDecimation;
-    if (k % decimation == 0) (void)outbox_.push(t, static_cast<uint32_t>(k));
+    if (k % decimation == 0) (void)outbox_.push(t, static_cast<uint32_t>(k), /*bulk=*/true);
     if (status_due(now_us)) send_status(now_us);
     ++tick_;
     return f;
@@ -260,16 +266,20 @@ class BoardLoop {
     host_in_fault_ = out.mode == ctl::Mode::kFault;
     if (out.mode == ctl::Mode::kFault) {
       if (entering_fault) {
-        host_fault_from_n_ =
-            (sup_->faults() & (ctl::fault::kNanInput | ctl::fault::kStreamConflict)) != 0U ? Scalar(0) : applied_n_;
+        host_fault_from_n_ = applied_n_;
         host_fault_ticks_ = 0;
       }
+      // A NaN or a conflict, now or during the ramp: zero at once.
+      if ((sup_->faults() & (ctl::fault::kNanInput | ctl::fault::kStreamConflict)) != 0U)
+        host_fault_from_n_ = Scalar(0);
       host_fault_ticks_ = std::min(host_fault_ticks_ + 1, fault_ramp_ticks_);
+      t.flags |= board_flag::kCommandTimeout;  // the host's law must restart from zero
       return host_fault_from_n_ * Scalar(fault_ramp_ticks_ - host_fault_ticks_) / Scalar(fault_ramp_ticks_);
     }
-    if (!ctl::is_running(out.mode)) return Scalar(0);
-    if (a.timeout) {
-      ++command_zero_ticks_;
+    if (!ctl::is_running(out.mode) || a.timeout) {
+      // Zero that is not the host's own command: say so (SENSOR's DRIVE_TIMEOUT), so the host's
+      // supervisor fades its terms in from zero instead of stepping to its current command.
+      if (ctl::is_running(out.mode)) ++command_zero_ticks_;
       t.flags |= board_flag::kCommandTimeout;
       return Scalar(0);
     }
@@ -310,12 +320,8 @@ class BoardLoop {
     }
   }
 
-  [[nodiscard]] bool status_due(uint32_t now_us) {
-    const double rate =
-        configured() ? static_cast<double>(holder_.config().status_rate_hz) : 1e6 / kUnconfiguredStatusUs;
-    const auto period_us = static_cast<uint32_t>(1e6 / rate);
-    if (!status_now_ && static_cast<uint32_t>(now_us - last_status_us_) < period_us) return false;
-    return true;
+  [[nodiscard]] bool status_due(uint32_t now_us) const {
+    return status_now_ || static_cast<uint32_t>(now_us - last_status_us_) >= status_period_us_;
   }
 
   void send_status(uint32_t now_us) {
@@ -421,6 +427,10 @@ class BoardLoop {
       answer(h.type, h.seq, link::AckReason::kWrongState, static_cast<int32_t>(mode()));
       return;
     }
+    if (c.loop_rate_hz != id_.loop_rate_hz) {  // every timeout below is counted in this board's ticks
+      answer(h.type, h.seq, link::AckReason::kOutOfRange, kLoopRateField);
+      return;
+    }
     const link::AckPayload ack = holder_.offer(c, h.seq);
     if (ack.reason == static_cast<uint8_t>(link::AckReason::kOk)) apply_config();
     (void)outbox_.push(ack, ack_seq_++);
@@ -433,11 +443,10 @@ class BoardLoop {
     estimator_.emplace(estimator_config<Scalar>(c));
     sup_.emplace(supervisor_config<Scalar>(c));
     last_out_ = controller::TickOutput<Scalar>{};
-    const bool alive = watchdog_.alive(tick_);
-    watchdog_ = HeartbeatWatchdog(ticks_of(c, c.heartbeat_timeout_s));
-    if (alive) watchdog_.heard(tick_);
+    watchdog_.retime(ticks_of(c, c.heartbeat_timeout_s));
+    status_period_us_ = static_cast<uint32_t>(1e6 / static_cast<double>(c.status_rate_hz));
     const int64_t timeout = ticks_of(c, c.command_timeout_s);
-    gate_.emplace(static_cast<int64_t>(id_.stream_id), timeout, 4 * timeout, c.force_limit_n);
+    gate_.emplace(static_cast<int64_t>(id_.stream_id), timeout, 4 * timeout, static_cast<double>(c.force_limit_n));
     fault_ramp_ticks_ = ticks_of(c, c.fault_ramp_s);
     have_f_i_ = false;
     host_in_fault_ = false;
@@ -550,8 +559,10 @@ class BoardLoop {
   controller::Reason last_reason_ = controller::Reason::kNone;
   bool status_now_ = false;
   uint32_t last_status_us_ = 0;
+  uint32_t status_period_us_ = kUnconfiguredStatusUs;
   uint32_t status_seq_ = 0;
   uint32_t ack_seq_ = 0;
+  uint32_t period_us_ = static_cast<uint32_t>(1e6F / id_.loop_rate_hz);
   uint16_t loop_time_us_ = 0;
   uint16_t max_loop_us_ = 0;
   uint32_t overruns_ = 0;

@@ -21,33 +21,35 @@ enum class LoopMode : uint8_t { kBoard = 0, kHost = 1 };
 template <typename Scalar>
 [[nodiscard]] estimator::bench::Config<Scalar> estimator_config(const link::ConfigPayload& c) {
   namespace bench = estimator::bench;
-  const bench::Physical<double> physical{c.robot_mass_kg, c.human_mass_kg, c.stiffness_n_per_m, c.damping_n_s_per_m,
-                                         c.robot_friction_n_s_per_m};
+  const auto d = [](float v) { return static_cast<double>(v); };
+  const bench::Physical<double> physical{d(c.robot_mass_kg), d(c.human_mass_kg), d(c.stiffness_n_per_m),
+                                         d(c.damping_n_s_per_m), d(c.robot_friction_n_s_per_m)};
   const bench::Noise<double> noise{
-      c.position_std_m, c.velocity_std_m_per_s,         c.acceleration_std_m_per_s2,
-      c.force_std_n,    c.human_force_rate_std_n_per_s, c.acceleration_process_std_m_per_s2};
+      d(c.position_std_m), d(c.velocity_std_m_per_s),         d(c.acceleration_std_m_per_s2),
+      d(c.force_std_n),    d(c.human_force_rate_std_n_per_s), d(c.acceleration_process_std_m_per_s2)};
   const bench::Settings<double> s{physical,
                                   noise,
-                                  c.loop_rate_hz,
+                                  d(c.loop_rate_hz),
                                   c.measurement_bits,
-                                  c.initial_force_std_n,
-                                  c.nis_gate_probability,
-                                  c.stale_after_s,
-                                  c.measurement_delay_s};
+                                  d(c.initial_force_std_n),
+                                  d(c.nis_gate_probability),
+                                  d(c.stale_after_s),
+                                  d(c.measurement_delay_s)};
   return bench::cast_config<Scalar>(bench::make_config<double>(s));
 }
 
 template <typename Scalar>
 [[nodiscard]] controller::SupervisorConfig<Scalar> supervisor_config(const link::ConfigPayload& c) {
   namespace ctl = controller;
-  const auto S = [](double v) { return static_cast<Scalar>(v); };
+  const auto to_scalar = [](float v) { return static_cast<Scalar>(v); };
   ctl::SupervisorConfig<Scalar> out{};
-  out.gains = {S(c.robot_mass_kg), S(c.kp_acc_kg), S(c.ki_acc_n_s_per_m), S(c.kp_force), S(c.kd_force_s)};
+  out.gains = {to_scalar(c.robot_mass_kg), to_scalar(c.kp_acc_kg), to_scalar(c.ki_acc_n_s_per_m), to_scalar(c.kp_force),
+               to_scalar(c.kd_force_s)};
   out.stable_modes = stable_modes(c);
-  out.limits = {S(c.force_limit_n), S(c.slew_rate_n_per_s)};
-  out.dt_s = S(1.0 / static_cast<double>(c.loop_rate_hz));
-  out.mode_ramp_s = S(c.mode_ramp_s);
-  out.fault_ramp_s = S(c.fault_ramp_s);
+  out.limits = {to_scalar(c.force_limit_n), to_scalar(c.slew_rate_n_per_s)};
+  out.dt_s = static_cast<Scalar>(1.0 / static_cast<double>(c.loop_rate_hz));
+  out.mode_ramp_s = to_scalar(c.mode_ramp_s);
+  out.fault_ramp_s = to_scalar(c.fault_ramp_s);
   out.max_sample_age_s = Scalar(0);  // the board samples its own sensors: never late on arrival
   out.max_seq_gap = static_cast<int64_t>(c.max_seq_gap);
   out.on_estimate_loss = c.on_estimate_loss == 1 ? ctl::OnEstimateLoss::kStop : ctl::OnEstimateLoss::kDegrade;
@@ -58,8 +60,9 @@ template <typename Scalar>
   return out;
 }
 
-/// Whole ticks of `seconds` at the CONFIG's loop rate, at least 1.
-[[nodiscard]] inline int64_t ticks_of(const link::ConfigPayload& c, double seconds) {
+/// Whole ticks of `seconds` at the CONFIG's loop rate (the board's own: it refuses another), at least 1.
+[[nodiscard]] inline int64_t ticks_of(const link::ConfigPayload& c, float seconds_f) {
+  const auto seconds = static_cast<double>(seconds_f);
   const auto n = static_cast<int64_t>(std::llround(seconds * static_cast<double>(c.loop_rate_hz)));
   return n < 1 ? 1 : n;
 }

@@ -74,6 +74,7 @@ inline constexpr FieldRange kConfigRanges[] = {
 inline constexpr std::size_t kConfigFields = sizeof kConfigRanges / sizeof kConfigRanges[0];
 
 /// Indices (visit order) of the fields with a check beyond their range.
+inline constexpr int32_t kLoopRateField = 4;
 inline constexpr int32_t kMeasurementBitsField = 34;
 inline constexpr int32_t kAutostartField = 36;
 
@@ -106,11 +107,13 @@ struct RangeVisitor {
 /// The supervisor's stable_modes for a CONFIG: mode_bit() of each running mode whose closed loop
 /// is stable with its gains.
 [[nodiscard]] inline uint32_t stable_modes(const link::ConfigPayload& c) {
-  const controller::Gains<double> gains{c.robot_mass_kg, c.kp_acc_kg, c.ki_acc_n_s_per_m, c.kp_force, c.kd_force_s};
+  const auto d = [](float v) { return static_cast<double>(v); };
+  const controller::Gains<double> gains{d(c.robot_mass_kg), d(c.kp_acc_kg), d(c.ki_acc_n_s_per_m), d(c.kp_force),
+                                        d(c.kd_force_s)};
   uint32_t mask = 0U;
   for (const controller::Mode m : {controller::Mode::kFF, controller::Mode::kFFAcc, controller::Mode::kFull}) {
-    const auto q = controller::closed_loop_polynomial<double>(c.robot_mass_kg, c.human_mass_kg, c.stiffness_n_per_m,
-                                                              c.damping_n_s_per_m,
+    const auto q = controller::closed_loop_polynomial<double>(d(c.robot_mass_kg), d(c.human_mass_kg),
+                                                              d(c.stiffness_n_per_m), d(c.damping_n_s_per_m),
                                                               controller::active_gains(gains, controller::terms_of(m)));
     if (q.stable()) mask |= controller::mode_bit(m);
   }

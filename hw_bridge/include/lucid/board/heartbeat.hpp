@@ -33,6 +33,9 @@ class HeartbeatWatchdog {
     return true;
   }
 
+  /// A new timeout (a new CONFIG); whether the host is heard, and the misses, are kept.
+  void retime(int64_t timeout_ticks) { timeout_ticks_ = timeout_ticks < 1 ? 1 : timeout_ticks; }
+
   /// Silences since boot (STATUS heartbeat_misses).
   [[nodiscard]] uint32_t misses() const { return misses_; }
   [[nodiscard]] int64_t timeout_ticks() const { return timeout_ticks_; }

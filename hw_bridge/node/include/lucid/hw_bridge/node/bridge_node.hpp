@@ -91,11 +91,19 @@ class BridgeNode {
     int64_t request_id;
     int64_t session_id;
     int8_t kind;
+    int64_t deadline_us;  ///< no ACK by then: answered "no answer from the board"
   };
+  /// Why the link is REFUSED: what ends it.
+  enum class Refusal : uint8_t { kNone, kBuild, kConfig, kBoardState };
+
+  /// A pending request gets its ACK within this, or an answer saying it got none.
+  static constexpr int64_t kRequestAnswerUs = 1000000;
 
   void open_device(int64_t now);
   void lose_link(int64_t now, const std::string& why);
   void set_state(LinkState s, const std::string& text);
+  void refuse(Refusal why, const std::string& text);
+  void expire_pending(int64_t now);
   void read_device(int64_t now);
   void flush_tx();
   template <class P>
@@ -134,7 +142,10 @@ class BridgeNode {
   uint32_t session_ = 0;
   LinkState state_ = LinkState::kDisconnected;
   std::string state_text_ = "not opened yet";
-  bool refused_for_state_ = false;  ///< the board NACKed CONFIG while armed or in FAULT
+  Refusal refusal_ = Refusal::kNone;
+  uint32_t config_seq_ = 0;  ///< the frame seq of the CONFIG last sent
+  bool heard_since_open_ = false;
+  bool counting_gaps_ = false;  ///< the previous TELEMETRY came while READY
   int64_t next_open_us_ = 0;
   double backoff_s_;
   int64_t opened_us_ = 0;
