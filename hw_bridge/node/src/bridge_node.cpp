@@ -254,8 +254,14 @@ void BridgeNode::poll_once(int64_t timeout_us) {
   if (port_.is_open()) read_device(now);
   if (port_.is_open()) {
     flush_tx();
+    const link::DecodeCounters& dc = decoder_.counters();
+    if (state_ == LinkState::kConnecting && dc.version_errors >= 3 && !heard_since_open_) {
+      refuse(Refusal::kBuild, fmt::format("the board speaks another link protocol: {} frames with a valid CRC and "
+                                          "a version other than {} (update its firmware or this bridge)",
+                                          dc.version_errors, link::kProtocolVersion));
+    }
     const int64_t silent_us = now - last_rx_us_;
-    if (silent_us > seconds_to_us(options_.link_timeout_s)) {
+    if (silent_us > seconds_to_us(options_.link_timeout_s) && state_ != LinkState::kRefused) {
       lose_link(now, fmt::format("the board was silent for {:.3f} s", static_cast<double>(silent_us) * 1e-6));
     }
   }

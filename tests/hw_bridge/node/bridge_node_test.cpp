@@ -7,6 +7,7 @@
 #include "lucid/hw_bridge/node/bridge_node.hpp"
 
 #include <gtest/gtest.h>
+#include <pty.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -218,6 +219,39 @@ TEST(BridgeNode, RefusesABoardWithAnotherBuildOrThatRefusesTheConfig) {
   ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kRefused; })) << bridge.state_text();
   EXPECT_NE(bridge.state_text().find("stability"), std::string::npos) << bridge.state_text();
   emu.stop();
+}
+
+TEST(BridgeNode, SaysWhenTheBoardSpeaksAnotherProtocolVersion) {
+  // A "board" on a pty whose frames carry version 2 with a valid CRC.
+  int master = -1, slave = -1;
+  char name[256] = {};
+  ASSERT_EQ(::openpty(&master, &slave, name, nullptr, nullptr), 0);
+  Scratch dir;
+  const std::string path = dir.path + "/board";
+  ASSERT_EQ(::symlink(name, path.c_str()), 0);
+  constexpr std::size_t kPayload = link::wire_size<link::StatusPayload>();
+  uint8_t raw[link::kHeaderSize + kPayload + link::kCrcSize] = {};
+  raw[0] = 2;  // version
+  raw[1] = static_cast<uint8_t>(link::FrameType::kStatus);
+  raw[2] = static_cast<uint8_t>(kPayload);
+  const uint32_t crc = link::crc32c(raw, link::kHeaderSize + kPayload);
+  for (std::size_t i = 0; i < 4; ++i) raw[link::kHeaderSize + kPayload + i] = static_cast<uint8_t>(crc >> (8 * i));
+  uint8_t wire[link::kMaxWireSize] = {};
+  const std::size_t n = link::cobs_encode(raw, sizeof raw, wire + 1, sizeof wire - 2);
+  ASSERT_GT(n, 0U);
+  const std::size_t wire_size = n + 2;  // wire[0] and wire[n + 1] are the delimiters
+  LcmBus bus("memq://");
+  BridgeOptions bo;
+  bo.device = path;
+  BridgeNode bridge(SystemConfig{}, bus, Channels{"B4_"}, bo);
+  const bool refused = poll_until(bridge, 3.0, [&] {
+    (void)!::write(master, wire, wire_size);
+    return bridge.state() == LinkState::kRefused;
+  });
+  EXPECT_TRUE(refused) << bridge.state_text();
+  EXPECT_NE(bridge.state_text().find("another link protocol"), std::string::npos) << bridge.state_text();
+  ::close(master);
+  ::close(slave);
 }
 
 }  // namespace
