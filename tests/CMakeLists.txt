@@ -22,7 +22,7 @@ lucid_gtest(core_test
 lucid_gtest(link_test SOURCES hw_bridge/link/codec_test.cpp LIBS lucid::link)
 # The board's checks against the host's tables and stability analysis.
 lucid_gtest(board_test SOURCES hw_bridge/board/config_check_test.cpp hw_bridge/board/heartbeat_test.cpp
-  hw_bridge/board/board_loop_test.cpp LIBS lucid::hw_bridge lucid::controller_setup lucid::plant_sim_setup)
+  hw_bridge/board/board_loop_test.cpp LIBS lucid::hw_bridge lucid::controller_setup lucid::plant_sim_setup lucid::board_emu)
 # lucid-hw-bridge against lucid-board-emu over a real pty, in one process.
 lucid_gtest(bridge_test SOURCES hw_bridge/node/bridge_node_test.cpp LIBS lucid::hw_bridge_node lucid::board_emu)
 # libFuzzer on the decoder (clang-14, ASan + UBSan), briefly; `scripts/bench fuzz-link` runs it long.
@@ -172,7 +172,9 @@ set_tests_properties(system.demo PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_buil
 # The bench path over the emulated board link: scripts/demo --board emu (ratio <= 0.03, 0 lost).
 add_test(NAME system.demo_board
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_board_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17542)
-set_tests_properties(system.demo_board PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir)
+# Real time like the bench: alone, so that a neighbour test (clang-tidy on both cores) does not
+# starve the emulated board or the bridge into a heartbeat fault.
+set_tests_properties(system.demo_board PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir RUN_SERIAL TRUE)
 
 # Ctrl-C during scripts/demo: "interrupted: partial logs in DIR", exit 130, nothing left running.
 # Both demo tests run scripts/build on the build directory: never at the same time.

@@ -15,9 +15,9 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <lucid/sim_truth_t.hpp>
 #include <stdexcept>
 
+#include "lucid/plant_sim/sample_message.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 
 namespace lucid::hw_bridge {
@@ -34,21 +34,6 @@ void sleep_until_us(int64_t deadline_us) {
   ts.tv_nsec = static_cast<long>((deadline_us % 1000000) * 1000);
   while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
   }
-}
-
-link::SensorBlock sensor_block(const plant_sim::Measured& m) {
-  link::SensorBlock s{};
-  s.x_r = static_cast<float>(m.x_r);
-  s.xd_r = static_cast<float>(m.xd_r);
-  s.xdd_r = static_cast<float>(m.xdd_r);
-  s.f_r = static_cast<float>(m.f_r);
-  s.x_h = static_cast<float>(m.x_h);
-  s.xd_h = static_cast<float>(m.xd_h);
-  s.xdd_h = static_cast<float>(m.xdd_h);
-  s.f_i = static_cast<float>(m.f_i);
-  s.valid = static_cast<uint16_t>(m.valid);
-  s.fresh = static_cast<uint16_t>(m.fresh);
-  return s;
 }
 
 }  // namespace
@@ -168,16 +153,7 @@ void BoardEmu::tick(int64_t now_us) {
   tr.utime = bus_.wall_us();
   tr.sample_utime = tr.utime;
   tr.seq = board_.ticks() - 1;  // the board's tick: SENSOR's seq (the board ticked while it waited for a host)
-  tr.x_r = truth.state.x_r;
-  tr.xd_r = truth.state.xd_r;
-  tr.xdd_r = truth.out.xdd_r;
-  tr.x_h = truth.state.x_h;
-  tr.xd_h = truth.state.xd_h;
-  tr.xdd_h = truth.out.xdd_h;
-  tr.f_i = truth.out.f_i;
-  tr.f_h = truth.f_h;
-  tr.f_r_applied = truth.out.f_r;
-  tr.f_r_commanded = truth.f_cmd;
+  plant_sim::fill_truth(truth, tr);
   tr.commands_late = 0;  // the board's command acts at its own sample
   bus_.publish(channels_.sim_truth(), tr);
 }

@@ -211,16 +211,7 @@ void PlantNode::publish_tick() {
   tr.utime = now;
   tr.sample_utime = now;
   tr.seq = t.seq;
-  tr.x_r = t.state.x_r;
-  tr.xd_r = t.state.xd_r;
-  tr.xdd_r = t.out.xdd_r;
-  tr.x_h = t.state.x_h;
-  tr.xd_h = t.state.xd_h;
-  tr.xdd_h = t.out.xdd_h;
-  tr.f_i = t.out.f_i;
-  tr.f_h = t.f_h;
-  tr.f_r_applied = t.out.f_r;
-  tr.f_r_commanded = t.f_cmd;
+  fill_truth(t, tr);
   tr.commands_late = metrics_.commands_late + metrics_.lockstep_timeouts;
   truth_f_i_[static_cast<std::size_t>(t.seq) % kTruthRing] = t.out.f_i;
   ++metrics_.ticks;

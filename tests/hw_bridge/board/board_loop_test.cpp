@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "lucid/hw_bridge/config_payload.hpp"
+#include "lucid/hw_bridge/emu/board_emu.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 #include "lucid/plant_sim/simulation.hpp"
 
@@ -462,17 +463,7 @@ TEST(BoardLoop, TheClosedLoopOnTheBoardRemovesMostOfTheInteractionForce) {
     for (int k = 0; k < ticks; ++k) {
       if (k % 20 == 0) host.heartbeat();
       const plant_sim::Measured m = sim.measure();
-      link::SensorBlock s{};
-      s.x_r = static_cast<float>(m.x_r);
-      s.xd_r = static_cast<float>(m.xd_r);
-      s.xdd_r = static_cast<float>(m.xdd_r);
-      s.f_r = static_cast<float>(m.f_r);
-      s.x_h = static_cast<float>(m.x_h);
-      s.xd_h = static_cast<float>(m.xd_h);
-      s.xdd_h = static_cast<float>(m.xdd_h);
-      s.f_i = static_cast<float>(m.f_i);
-      s.valid = static_cast<uint16_t>(m.valid);
-      s.fresh = static_cast<uint16_t>(m.fresh);
+      const link::SensorBlock s = hw_bridge::sensor_block(m);
       const float f = tick(board, host, s);
       if (k * 2 > ticks) {
         const double fi = sim.truth().out.f_i;

@@ -119,6 +119,9 @@ def main(argv=None):
               f"{link['reconnects']} reconnects; heartbeat round trip {rtt_text}; "
               f"board max loop {link['board_max_loop_us']} us, {link['board_overruns']} overruns; "
               f"link at the end: {link['state']}")
+        if c.get("board_faults"):
+            print(f"  the board FAULTED (fault bits {c['board_faults']}, heartbeat misses {c['board_heartbeat_misses']}): "
+                  "see BRIDGE_STATUS and CONTROLLER_STATUS in the log")
     print(f"  logs: {args.controlled_log} ({clog.events} events: {_log_completeness(clog, c['ticks'])})")
     print(f"        {args.passive_log} ({plog.events} events)")
     if args.plot:

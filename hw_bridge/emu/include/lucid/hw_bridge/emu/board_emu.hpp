@@ -26,6 +26,22 @@
 
 namespace lucid::hw_bridge {
 
+/// A simulated reading as the board's sensor block (float, as the board samples).
+[[nodiscard]] inline link::SensorBlock sensor_block(const plant_sim::Measured& m) {
+  link::SensorBlock s{};
+  s.x_r = static_cast<float>(m.x_r);
+  s.xd_r = static_cast<float>(m.xd_r);
+  s.xdd_r = static_cast<float>(m.xdd_r);
+  s.f_r = static_cast<float>(m.f_r);
+  s.x_h = static_cast<float>(m.x_h);
+  s.xd_h = static_cast<float>(m.xd_h);
+  s.xdd_h = static_cast<float>(m.xdd_h);
+  s.f_i = static_cast<float>(m.f_i);
+  s.valid = static_cast<uint16_t>(m.valid);
+  s.fresh = static_cast<uint16_t>(m.fresh);
+  return s;
+}
+
 struct EmuOptions {
   std::string link_path;                  ///< the symlink to the pty the bridge opens
   uint32_t firmware_build = 0x1E0C0001U;  ///< what STATUS reports
