@@ -41,9 +41,24 @@ void print_rest(const analysis::Calibration& cal) {
   }
   if (cal.regression) {
     const auto& r = *cal.regression;
-    std::printf("  regression of f_i on %zu terms (robot dynamics, x_r polynomial%s): residual %.3f N, R^2 %.4f\n",
-                r.terms, r.human_side ? ", human side, strap" : "; no human-side columns", r.fit.residual_rms,
-                r.fit.r_squared);
+    std::printf(
+        "  regression of f_i on %zu terms: residual %.3f N, R^2 %.4f; fitted on all files but one, on that "
+        "one: %.3f N\n",
+        r.terms, r.fit.residual_rms, r.fit.r_squared, r.across_files_rmse_n);
+    std::printf("    %-12s %16s %18s  (RMSE growth without the term, N)\n", "term", "in the files", "across files");
+    for (const auto& c : r.contributions) {
+      std::printf("    %-12s %16.3f %18.3f%s\n", c.name.c_str(), c.in_sample_n, c.across_files_n,
+                  c.does_not_carry_over() ? "  WARNING: helps in the files, hurts across them" : "");
+    }
+    for (const auto& c : r.contributions) {
+      if (c.does_not_carry_over()) {
+        std::fprintf(stderr,
+                     "lucid calibrate: warning: regression term '%s' lowers the error in the files by %.3f N but "
+                     "raises it by %.3f N on a file it was not fitted on: it will not carry over to another session "
+                     "(leave it out with --terms)\n",
+                     c.name.c_str(), c.in_sample_n, -c.across_files_n);
+      }
+    }
   }
   std::printf("  output lead (robot signals behind the force), RMSE on the training rows:");
   for (std::size_t step = 0; step < cal.lead_rmse_n.size(); ++step)
@@ -95,6 +110,10 @@ Subcommand add_calibrate_command(CLI::App& parent) {
                 "also fit a linear strap (needs x_h, xd_h|v_h) and use it as a pseudo-measurement");
   cal->add_flag("--no-regression", a->no_regression,
                 "do not fit the regression of f_i on every measured signal (robot dynamics only)");
+  cal->add_option("--terms", a->options.regression_terms,
+                  "the regression's terms, comma separated, from: f_r, xdd_r, xd_r, coulomb, one, p, p2, p3, xd_h, "
+                  "xdd_h, deflection (default: all the files support)")
+      ->delimiter(',');
   return {cal, [a] {
             a->options.regression = !a->no_regression;
             return calibrate(a->files, a->out, a->options);

@@ -166,7 +166,7 @@ void BridgeNode::open_device(int64_t now) {
   opened_us_ = now;
   heard_since_open_ = false;
   last_rx_us_ = now;
-  decoder_ = link::FrameDecoder{};
+  decoder_ = link::FrameDecoder{/*join_mid_stream=*/true};
   tx_.clear();
   session_ = static_cast<uint32_t>(new_random_id()) | 1U;  // a fresh link session, nonzero
   have_board_status_ = false;
@@ -189,7 +189,7 @@ void BridgeNode::lose_link(int64_t now, const std::string& why) {
   counted_.length_errors += d.length_errors;
   counted_.version_errors += d.version_errors;
   counted_.overflows += d.overflows;
-  decoder_ = link::FrameDecoder{};
+  decoder_ = link::FrameDecoder{/*join_mid_stream=*/true};
   port_.close();
   lost_us_ = now;
   next_open_us_ = now + seconds_to_us(backoff_s_);

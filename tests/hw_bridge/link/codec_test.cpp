@@ -501,6 +501,22 @@ TEST(Frames, TheDecoderResynchronisesAfterGarbageAndAnOverlongRun) {
   EXPECT_EQ(feed(e, wire(hc, 5)), (std::vector<DecodeStatus>{DecodeStatus::kFrame}));
 }
 
+TEST(Frames, JoiningAStreamMidFrameDropsThePartWithoutAnError) {
+  HeartbeatPayload h;
+  h.session = 7;
+  uint8_t wire[kMaxWireSize];
+  const std::size_t n = encode_frame(h, 1, wire, sizeof wire);
+  for (const bool join : {true, false}) {
+    FrameDecoder d(join);
+    int frames = 0;
+    for (std::size_t i = n / 2; i < n; ++i) frames += d.push(wire[i]) == DecodeStatus::kFrame ? 1 : 0;  // the tail
+    for (std::size_t i = 0; i < n; ++i) frames += d.push(wire[i]) == DecodeStatus::kFrame ? 1 : 0;      // a whole one
+    EXPECT_EQ(frames, 1) << join;
+    const DecodeCounters& c = d.counters();
+    EXPECT_EQ(c.cobs_errors + c.crc_errors + c.length_errors, join ? 0U : 1U) << join;
+  }
+}
+
 TEST(Frames, AnotherProtocolVersionOrALengthThatLiesIsRefused) {
   FrameDecoder d;
   const auto heartbeat = static_cast<uint8_t>(FrameType::kHeartbeat);

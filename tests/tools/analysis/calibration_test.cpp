@@ -167,5 +167,71 @@ TEST(Calibration, TheDynamicsFitIsShownAlsoWhenItIsRefused) {
   EXPECT_NEAR(shown_mass, -7.5, 1e-6);
 }
 
+/// The recording with its robot encoder zeroed elsewhere (another session's homing).
+tools::CsvTable with_encoder_zero(tools::CsvTable t, double zero_m) {
+  for (double& x : t.data[1]) x += zero_m;  // x_r
+  return t;
+}
+
+TEST(Calibration, AnOffsetInvariantRegressionCarriesOverAndSaysSo) {
+  const Truth p;
+  const std::vector<tools::CsvTable> tables = {with_encoder_zero(recording(p, 4000), 0.0),
+                                               with_encoder_zero(recording(p, 4000), 0.08),
+                                               with_encoder_zero(recording(p, 4000), -0.05)};
+  CalibrationOptions o = options(false);
+  o.regression_terms = {"f_r", "xdd_r", "xd_r", "coulomb", "one"};
+  const Calibration cal = calibrate_agnostic(tables, {"a.csv", "b.csv", "c.csv"}, o);
+  ASSERT_TRUE(cal.regression);
+  const RegressionFit& r = *cal.regression;
+  EXPECT_EQ(r.terms, 5U);
+  EXPECT_LT(r.across_files_rmse_n, 1e-6);  // exact on a file it never saw: nothing depends on the zero
+  ASSERT_EQ(r.contributions.size(), 5U);
+  for (const auto& c : r.contributions) EXPECT_FALSE(c.does_not_carry_over()) << c.name;
+  EXPECT_EQ(r.contributions[0].name, "f_r");
+  EXPECT_GT(r.contributions[0].across_files_n, 1.0);  // f_i is f_r minus the dynamics: f_r matters
+}
+
+TEST(Calibration, AnAbsolutePositionTermIsFlaggedWhenItDoesNotCarryOver) {
+  // A force that looks like a function of the encoder reading within each session, while the
+  // encoder's zero moves between sessions: in the files it helps, across them it hurts.
+  const Truth p;
+  std::vector<tools::CsvTable> tables;
+  for (const double zero_m : {0.0, 0.0, 0.12}) {
+    tools::CsvTable t = recording(p, 4000);
+    for (std::size_t k = 0; k < t.rows(); ++k) {  // f_int = 400 N/m x_r (true), f_r from the robot's dynamics
+      const double f_i = 400.0 * t.data[1][k], v = t.data[2][k], a = t.data[3][k];
+      t.data[8][k] = f_i;
+      t.data[7][k] =
+          f_i + p.mass_kg * a + p.viscous_n_s_per_m * v + p.coulomb_n * std::tanh(v / kCoulombVelocity) + p.offset_n;
+    }
+    tables.push_back(with_encoder_zero(t, zero_m));
+  }
+  CalibrationOptions o = options(false);
+  o.regression_terms = {"one", "p"};
+  const Calibration cal = calibrate_agnostic(tables, {"a.csv", "b.csv", "c.csv"}, o);
+  ASSERT_TRUE(cal.regression);
+  ASSERT_EQ(cal.regression->contributions.size(), 2U);
+  const TermContribution& position = cal.regression->contributions[1];
+  EXPECT_EQ(position.name, "p");
+  EXPECT_GT(position.in_sample_n, 0.0);
+  EXPECT_LT(position.across_files_n, 0.0);
+  EXPECT_TRUE(position.does_not_carry_over());
+}
+
+TEST(Calibration, RefusesUnknownOrRepeatedRegressionTerms) {
+  const Truth p;
+  CalibrationOptions o = options(false);
+  for (const std::vector<std::string>& terms :
+       {std::vector<std::string>{"f_r", "x_r"}, std::vector<std::string>{"one", "one"}}) {
+    o.regression_terms = terms;
+    try {
+      (void)calibrate_agnostic({recording(p, 2000)}, {"a.csv"}, o);
+      ADD_FAILURE() << "accepted " << terms.back();
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find(terms.back()), std::string::npos) << e.what();
+    }
+  }
+}
+
 }  // namespace
 }  // namespace lucid::analysis

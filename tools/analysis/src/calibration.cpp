@@ -17,6 +17,16 @@ namespace agn = estimator::agnostic;
 namespace col = tools::columns;
 using tools::CsvTable;
 
+}  // namespace
+
+const std::vector<std::string>& regression_term_names() {
+  static const std::vector<std::string> names = {"f_r", "xdd_r", "xd_r", "coulomb", "one",       "p",
+                                                 "p2",  "p3",    "xd_h", "xdd_h",   "deflection"};
+  return names;
+}
+
+namespace {
+
 std::size_t training_rows(const CsvTable& t, double train_fraction) {
   return static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(t.rows())));
 }
@@ -28,9 +38,36 @@ RegressionFit fit_regression(const std::vector<CsvTable>& tables, const std::vec
   bool human = true;
   for (const auto& t : tables)
     human = human && t.find(col::kXh) >= 0 && t.find(col::kXdH) >= 0 && t.find(col::kXddH) >= 0;
-  std::vector<int> terms = {agn::kTermFr,  agn::kTermXddR, agn::kTermXdR, agn::kTermCoulomb,
-                            agn::kTermOne, agn::kTermP,    agn::kTermP2,  agn::kTermP3};
-  if (human) terms.insert(terms.end(), {agn::kTermXdH, agn::kTermXddH, agn::kTermDeflection});
+  std::vector<int> terms;
+  const auto& term_names = regression_term_names();
+  if (o.regression_terms.empty()) {
+    terms = {agn::kTermFr,  agn::kTermXddR, agn::kTermXdR, agn::kTermCoulomb,
+             agn::kTermOne, agn::kTermP,    agn::kTermP2,  agn::kTermP3};
+    if (human) terms.insert(terms.end(), {agn::kTermXdH, agn::kTermXddH, agn::kTermDeflection});
+  } else {
+    for (const std::string& name : o.regression_terms) {
+      const auto it = std::find(term_names.begin(), term_names.end(), name);
+      if (it == term_names.end()) {
+        std::string allowed;
+        for (const auto& n : term_names) {
+          if (!allowed.empty()) allowed += ", ";
+          allowed += n;
+        }
+        throw ConfigError("regression term '" + name + "' is not one of: " + allowed);
+      }
+      const auto term = static_cast<int>(it - term_names.begin());
+      const bool needs_human = term == agn::kTermXdH || term == agn::kTermXddH || term == agn::kTermDeflection;
+      if (needs_human && !human) {
+        throw ConfigError("regression term '" + name + "' needs x_h, xd_h and xdd_h in every recording");
+      }
+      if (std::find(terms.begin(), terms.end(), term) != terms.end()) {
+        throw ConfigError("regression term '" + name + "' is listed twice");
+      }
+      terms.push_back(term);
+    }
+    human = std::any_of(terms.begin(), terms.end(),
+                        [](int t) { return t == agn::kTermXdH || t == agn::kTermXddH || t == agn::kTermDeflection; });
+  }
   // Position normalisation over the training rows.
   double sum = 0.0, sum_sq = 0.0;
   double lo = std::numeric_limits<double>::infinity(), hi = -std::numeric_limits<double>::infinity();
@@ -75,6 +112,44 @@ RegressionFit fit_regression(const std::vector<CsvTable>& tables, const std::vec
   out.terms = terms.size();
   out.human_side = human;
   out.fit = least_squares(a, y);
+  // Which terms carry over: each dropped in turn, within the rows and leave one file out.
+  std::vector<Eigen::Index> file_start;
+  Eigen::Index start = 0;
+  for (const auto& t : tables) {
+    file_start.push_back(start);
+    start += static_cast<Eigen::Index>(training_rows(t, o.train_fraction));
+  }
+  file_start.push_back(start);
+  const auto without = [&](const Eigen::MatrixXd& m, Eigen::Index col) {
+    Eigen::MatrixXd r(m.rows(), m.cols() - 1);
+    for (Eigen::Index c = 0, k = 0; c < m.cols(); ++c) {
+      if (c != col) r.col(k++) = m.col(c);
+    }
+    return r;
+  };
+  const auto across_files = [&](const Eigen::MatrixXd& m) {
+    if (tables.size() < 2) return nan;
+    double squares = 0.0;
+    for (std::size_t f = 0; f < tables.size(); ++f) {
+      const Eigen::Index first = file_start[f], n = file_start[f + 1] - first;
+      Eigen::MatrixXd train(m.rows() - n, m.cols());
+      Eigen::VectorXd y_train(m.rows() - n);
+      train << m.topRows(first), m.bottomRows(m.rows() - first - n);
+      y_train << y.head(first), y.tail(m.rows() - first - n);
+      const LinearFit fit = least_squares(train, y_train);
+      squares += (m.middleRows(first, n) * fit.coef - y.segment(first, n)).squaredNorm();
+    }
+    return std::sqrt(squares / static_cast<double>(m.rows()));
+  };
+  out.across_files_rmse_n = across_files(a);
+  for (std::size_t j = 0; j < terms.size() && terms.size() > 1; ++j) {
+    const Eigen::MatrixXd reduced = without(a, static_cast<Eigen::Index>(j));
+    TermContribution c;
+    c.name = term_names[static_cast<std::size_t>(terms[j])];
+    c.in_sample_n = least_squares(reduced, y).residual_rms - out.fit.residual_rms;
+    c.across_files_n = across_files(reduced) - out.across_files_rmse_n;
+    out.contributions.push_back(c);
+  }
   cal.regression_coefficients.assign(agn::kRegressionTerms, 0.0);
   for (std::size_t j = 0; j < terms.size(); ++j) {
     cal.regression_coefficients[static_cast<std::size_t>(terms[j])] = out.fit.coef(static_cast<Eigen::Index>(j));

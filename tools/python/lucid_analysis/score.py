@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: MIT
 """Scores `lucid estimate` output against the load cell: RMSE, MAE, bias and max error of
-f_i_est - f_int (or f_i) over the rows from --from-fraction on.
+f_i_est - f_int (or f_i) over the rows from --from-fraction on, and with a var_f_i column the
+share of errors inside +-2 sigma and the NEES.
 
     python -m lucid_analysis.score OUT.csv --from-fraction 0.6
 """
@@ -28,7 +29,7 @@ def score(path, from_fraction=0.0):
     truth = data[first:, col[truth_name]]
     ok = np.isfinite(est) & np.isfinite(truth)
     err = est[ok] - truth[ok]
-    return {
+    out = {
         "rows": int(ok.sum()),
         "rmse_n": rms(err),
         "mae_n": float(np.mean(np.abs(err))),
@@ -36,6 +37,15 @@ def score(path, from_fraction=0.0):
         "max_abs_error_n": max_abs(err),
         "rms_truth_n": rms(truth[ok]),
     }
+    # Honest uncertainty: how often the error is inside the filter's own +-2 sigma, and the
+    # normalised estimation error squared (1 for a consistent filter).
+    if "var_f_i" in col:
+        var = data[first:, col["var_f_i"]][ok]
+        good = np.isfinite(var) & (var > 0)
+        if good.any():
+            out["coverage_2sigma"] = float(np.mean(np.abs(err[good]) <= 2.0 * np.sqrt(var[good])))
+            out["nees"] = float(np.mean(err[good] ** 2 / var[good]))
+    return out
 
 
 def main(argv=None):

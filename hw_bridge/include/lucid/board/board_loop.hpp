@@ -531,7 +531,7 @@ class BoardLoop {
   }
 
   Identity id_;
-  link::FrameDecoder decoder_;
+  link::FrameDecoder decoder_{/*join_mid_stream=*/true};  // the host may be sending before the board boots
   Outbox outbox_;
   ConfigHolder holder_;
   uint32_t fingerprint_ = 0;

@@ -353,6 +353,11 @@ struct DecodeCounters {
 /// feed it). After any damage it resynchronises at the next delimiter.
 class FrameDecoder {
  public:
+  /// `join_mid_stream`: the stream may already be running (a port just opened, a board just
+  /// booted): the bytes before the first delimiter belong to a frame seen only in part, and are
+  /// dropped without counting an error.
+  explicit FrameDecoder(bool join_mid_stream = false) : dropping_(join_mid_stream) {}
+
   DecodeStatus push(uint8_t byte) {
     ++counters_.bytes;
     if (byte != 0U) {

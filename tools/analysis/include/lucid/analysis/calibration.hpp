@@ -36,8 +36,10 @@ struct CalibrationOptions {
   double train_fraction = 1.0;             ///< fit on the first fraction of each file's rows
   double coulomb_velocity_m_per_s = 0.01;  ///< v_c of tanh(xd_r / v_c)
   bool strap = false;                      ///< also fit a linear strap (x_h, xd_h needed)
-  bool regression = true;                  ///< also fit f_i on every measured signal
-  int lead_steps = 10;                     ///< output leads tried: 0 .. lead_steps sample periods
+  bool regression = true;                  ///< also fit the regression pseudo-measurement
+  /// Its terms by name (regression_term_names()); empty: every term the files support.
+  std::vector<std::string> regression_terms;
+  int lead_steps = 10;  ///< output leads tried: 0 .. lead_steps sample periods
   /// Called with each file's and the joint dynamics fit as soon as they exist, before they are
   /// checked: a caller can show them also when the calibration is then refused.
   std::function<void(const std::vector<FileDynamicsFit>& files, const LinearFit& joint)> on_dynamics_fit;
@@ -49,10 +51,22 @@ struct FileDynamicsFit {
   LinearFit fit;         ///< coef: m, b, F_c, f_0
 };
 
+/// What one regression term is worth: how much the regression's RMSE grows without it, within
+/// the training rows and, with two or more recordings, on recordings it was not fitted on.
+struct TermContribution {
+  std::string name;
+  double in_sample_n = 0.0;     ///< RMSE without the term - RMSE with it, on the training rows, N
+  double across_files_n = 0.0;  ///< the same, leave one file out (NaN with a single recording), N
+  /// It helps within the files and hurts across them: it will not carry over to another session.
+  [[nodiscard]] bool does_not_carry_over() const { return in_sample_n > 0.0 && across_files_n < 0.0; }
+};
+
 struct RegressionFit {
   std::size_t terms = 0;    ///< basis terms fitted
   bool human_side = false;  ///< every file had x_h, xd_h and xdd_h
   LinearFit fit;
+  double across_files_rmse_n = 0.0;  ///< the regression fitted on all files but one, on that one (NaN: one file)
+  std::vector<TermContribution> contributions;  ///< per fitted term, in fit order
 };
 
 struct Calibration {
@@ -64,6 +78,9 @@ struct Calibration {
   std::vector<double> lead_rmse_n;  ///< RMSE on the training rows per lead step
   double lead_step_s = 0.0;         ///< one lead step (the last file's mean period), s
 };
+
+/// The regression's term names in agnostic_model.hpp's RegressionTerm order.
+[[nodiscard]] const std::vector<std::string>& regression_term_names();
 
 /// Fits the model on the first train_fraction of each table's rows (in order). Throws
 /// ConfigError for a missing column, a table of fewer than 2 rows, fewer than 100 training rows

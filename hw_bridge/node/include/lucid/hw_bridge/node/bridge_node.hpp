@@ -132,7 +132,7 @@ class BridgeNode {
   int64_t start_wall_us_;
 
   SerialPort port_;
-  link::FrameDecoder decoder_;
+  link::FrameDecoder decoder_{/*join_mid_stream=*/true};
   link::DecodeCounters counted_{};  ///< the decoders' counters of earlier connections
   std::vector<uint8_t> rx_;
   std::vector<uint8_t> tx_;
