@@ -27,6 +27,10 @@ const std::vector<std::string>& regression_term_names() {
 
 namespace {
 
+[[noreturn]] void refuse_term(const std::string& name, const std::string& why) {
+  throw ConfigError("regression term '" + name + "' " + why);
+}
+
 std::size_t training_rows(const CsvTable& t, double train_fraction) {
   return static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(t.rows())));
 }
@@ -53,15 +57,15 @@ RegressionFit fit_regression(const std::vector<CsvTable>& tables, const std::vec
           if (!allowed.empty()) allowed += ", ";
           allowed += n;
         }
-        throw ConfigError("regression term '" + name + "' is not one of: " + allowed);
+        refuse_term(name, "is not one of: " + allowed);
       }
       const auto term = static_cast<int>(it - term_names.begin());
       const bool needs_human = term == agn::kTermXdH || term == agn::kTermXddH || term == agn::kTermDeflection;
       if (needs_human && !human) {
-        throw ConfigError("regression term '" + name + "' needs x_h, xd_h and xdd_h in every recording");
+        refuse_term(name, "needs x_h, xd_h and xdd_h in every recording");
       }
       if (std::find(terms.begin(), terms.end(), term) != terms.end()) {
-        throw ConfigError("regression term '" + name + "' is listed twice");
+        refuse_term(name, "is listed twice");
       }
       terms.push_back(term);
     }
