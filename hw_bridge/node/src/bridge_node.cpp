@@ -388,7 +388,7 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
   s.f_i = d(t.sensor.f_i);
   s.valid = t.sensor.valid;
   s.fresh = t.sensor.fresh;
-  s.drive = (t.flags & 64U) != 0U ? sensor_sample_t::DRIVE_TIMEOUT : 0;
+  s.drive = (t.flags & link::telemetry_flag::kCommandTimeout) != 0U ? sensor_sample_t::DRIVE_TIMEOUT : 0;
   bus_.publish(channels_.sensor(), s);
 
   if (options_.publish_estimate) {
@@ -421,7 +421,7 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
     c.f_r = d(t.f_cmd);
     c.f_ff = c.f_fb_acc = c.f_fb_force = c.f_unlimited = kNaN;  // the terms stay on the board
     c.mode = static_cast<int8_t>(t.mode);
-    c.flags = t.flags & 0x3F;
+    c.flags = t.flags & link::telemetry_flag::kControllerFlags;
     if ((t.flags & controller::flag::kSaturated) != 0U) ++saturated_;
     bus_.publish(channels_.command(), c);
   }
@@ -549,7 +549,11 @@ void BridgeNode::answer(const Pending& p, bool accepted, int8_t refusal, const s
 
 void BridgeNode::on_request(const controller_request_t& r) {
   const int64_t wall = bus_.wall_us();
-  if (!limiter_.allow(bus_.now_us())) {
+  // As lucid-controller: the owner's disarm (or anyone's while nobody owns the board) is never
+  // rate limited, so a flood of other requests cannot keep the force up.
+  const bool owners_disarm =
+      r.kind == controller_request_t::KIND_DISARM && (owner_session_id_ == 0 || r.session_id == owner_session_id_);
+  if (!owners_disarm && !limiter_.allow(bus_.now_us())) {
     answer(r, false, controller_status_t::REFUSAL_RATE_LIMITED, "too many requests: the bridge's rate limit");
     return;
   }

@@ -239,11 +239,23 @@ TEST(BoardLoop, AFloodOfRequestsIsRateLimited) {
   configure(board, host);
   int limited = 0;
   for (int i = 0; i < 200; ++i) {
-    host.request(link::RequestAction::kDisarm);
+    host.request(link::RequestAction::kSetForceTarget);
     limited += host.last_ack().reason == static_cast<uint8_t>(link::AckReason::kRateLimited) ? 1 : 0;
   }
   EXPECT_GE(limited, 200 - static_cast<int>(Loop::kRequestBurst));
   EXPECT_EQ(board.status(0).requests_dropped, static_cast<uint32_t>(limited));
+}
+
+TEST(BoardLoop, AFloodOfRequestsNeverStarvesADisarm) {
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host);
+  arm_and_run(board, host, controller::Mode::kFF);
+  for (int i = 0; i < 100; ++i) host.request(link::RequestAction::kSetForceTarget);
+  ASSERT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kRateLimited));
+  host.request(link::RequestAction::kDisarm);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  EXPECT_EQ(board.mode(), controller::Mode::kDisabled);
 }
 
 TEST(BoardLoop, HeartbeatLossRampsTheForceToZeroWithinTheFaultRamp) {
@@ -303,6 +315,25 @@ TEST(BoardLoop, ANonFiniteSensorValueGivesZeroAtOnce) {
   pushing.xdd_h = NAN;
   EXPECT_EQ(tick(board, host, pushing), 0.0F);
   EXPECT_NE(board.faults() & controller::fault::kNanInput, 0U);
+}
+
+TEST(BoardLoop, AnAbsurdButFiniteSensorValueGivesZeroAtOnce) {
+  SystemConfig c = bench_config();
+  Loop board(kId);
+  FakeHost host(board);
+  configure(board, host, c);
+  arm_and_run(board, host, controller::Mode::kFF);
+  link::SensorBlock pushing = at_rest();
+  pushing.xdd_h = 2.0F;
+  float f = 0.0F;
+  for (int i = 0; i < 2000; ++i) {
+    if (i % 20 == 0) host.heartbeat();
+    f = tick(board, host, pushing);
+  }
+  ASSERT_GT(std::fabs(f), 1.0F);
+  pushing.xdd_h = static_cast<float>(10.0 * c.controller.max_acceleration_m_per_s2);  // no human accelerates so
+  EXPECT_EQ(tick(board, host, pushing), 0.0F);
+  EXPECT_EQ(board.mode(), controller::Mode::kFault);
 }
 
 TEST(BoardLoop, HostLoopAppliesTheHostsCommandsClampedAndZeroWhenTheyStop) {

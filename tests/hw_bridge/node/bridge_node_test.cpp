@@ -6,8 +6,10 @@
 // and the board faulting with zero force when the bridge stops sending heartbeats.
 #include "lucid/hw_bridge/node/bridge_node.hpp"
 
+#include <fcntl.h>
 #include <gtest/gtest.h>
 #include <pty.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -137,7 +139,7 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
   Scratch dir;
   EmuOptions eo;
   eo.link_path = dir.path + "/board";
-  const SystemConfig c = emu_config(1.5);
+  const SystemConfig c = emu_config(2.5);
   EmuThread emu(c, eo);
   LcmBus bus("memq://");
   const Channels ch{"B2_"};
@@ -186,6 +188,27 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
   ASSERT_TRUE(poll_until(bridge, 2.0, [&] {
     return !heard.controller.empty() && heard.controller.back().mode == actuator_cmd_t::MODE_FF;
   }));
+  // A flood from another client: rate limited; the owner's disarm still goes through.
+  for (int64_t id = 100; id < 140; ++id) {
+    controller_request_t r{};
+    r.utime = bus.wall_us();
+    r.session_id = 0x777;
+    r.request_id = id;
+    r.kind = controller_request_t::KIND_SET_FORCE_TARGET;
+    bus.publish(ch.controller_request(), r);
+  }
+  (void)poll_until(bridge, 0.05, [] { return false; });
+  EXPECT_GT(bridge.bridge_status().requests_refused, 20);
+  request(4, controller_request_t::KIND_DISARM, bus.wall_us());
+  a = answer_to(4);
+  EXPECT_TRUE(a.accepted) << a.refusal_text;
+  (void)poll_until(bridge, 1.0, [] { return false; });  // the rate limit refills; then arm again for the silence
+  request(6, controller_request_t::KIND_ARM, bus.wall_us());
+  a = answer_to(6);
+  EXPECT_TRUE(a.accepted) << a.refusal_text;
+  request(7, controller_request_t::KIND_RUN, bus.wall_us(), actuator_cmd_t::MODE_FF);
+  a = answer_to(7);
+  EXPECT_TRUE(a.accepted) << a.refusal_text;
   // The bridge stops: no heartbeats. The board faults (host lost) and its force goes to zero.
   emu.join();
   const std::string summary = emu.emu().summary_json();
@@ -250,6 +273,76 @@ TEST(BridgeNode, SaysWhenTheBoardSpeaksAnotherProtocolVersion) {
   });
   EXPECT_TRUE(refused) << bridge.state_text();
   EXPECT_NE(bridge.state_text().find("another link protocol"), std::string::npos) << bridge.state_text();
+  ::close(master);
+  ::close(slave);
+}
+
+TEST(BridgeNode, ABoardThatFallsSilentIsReconnected) {
+  int master = -1, slave = -1;
+  char name[256] = {};
+  ASSERT_EQ(::openpty(&master, &slave, name, nullptr, nullptr), 0);  // a device that never speaks
+  Scratch dir;
+  const std::string path = dir.path + "/board";
+  ASSERT_EQ(::symlink(name, path.c_str()), 0);
+  LcmBus bus("memq://");
+  BridgeOptions bo;
+  bo.device = path;
+  bo.link_timeout_s = 0.2;
+  BridgeNode bridge(SystemConfig{}, bus, Channels{"B5_"}, bo);
+  ASSERT_TRUE(poll_until(bridge, 1.0, [&] { return bridge.state() == LinkState::kConnecting; }));
+  ASSERT_TRUE(poll_until(bridge, 2.0, [&] { return bridge.state() == LinkState::kDisconnected; }));
+  EXPECT_NE(bridge.state_text().find("silent"), std::string::npos) << bridge.state_text();
+  ASSERT_TRUE(poll_until(bridge, 2.0, [&] { return bridge.state() == LinkState::kConnecting; }));  // reopened
+  EXPECT_GE(bridge.bridge_status().reconnects, 1);
+  ::close(master);
+  ::close(slave);
+}
+
+TEST(BridgeNode, ABoardThatRestartsIsConfiguredAgain) {
+  // Two board loops behind one pty, the second one "after a reset": another stream id, no CONFIG.
+  int master = -1, slave = -1;
+  char name[256] = {};
+  ASSERT_EQ(::openpty(&master, &slave, name, nullptr, nullptr), 0);
+  termios tio{};
+  ::tcgetattr(slave, &tio);
+  ::cfmakeraw(&tio);
+  ::tcsetattr(slave, TCSANOW, &tio);
+  ::fcntl(master, F_SETFL, ::fcntl(master, F_GETFL) | O_NONBLOCK);
+  Scratch dir;
+  const std::string path = dir.path + "/board";
+  ASSERT_EQ(::symlink(name, path.c_str()), 0);
+  board::BoardLoop<float> first({1, 0x1111, 5000.0F});
+  board::BoardLoop<float> second({1, 0x2222, 5000.0F});
+  board::BoardLoop<float>* board = &first;
+  uint32_t now_us = 0;
+  const auto pump = [&] {  // one board tick: the host's bytes in, the board's out
+    uint8_t b[4096];
+    for (ssize_t n = ::read(master, b, sizeof b); n > 0; n = ::read(master, b, sizeof b)) {
+      board->receive(b, static_cast<std::size_t>(n), now_us);
+    }
+    (void)board->tick(link::SensorBlock{}, now_us += 200);
+    board::Outbox& out = board->outbox();
+    const ssize_t n = ::write(master, out.data(), out.size());
+    if (n > 0) out.consume(static_cast<std::size_t>(n));
+  };
+  LcmBus bus("memq://");
+  BridgeOptions bo;
+  bo.device = path;
+  BridgeNode bridge(SystemConfig{}, bus, Channels{"B6_"}, bo);
+  const auto run_until = [&](LinkState s) {
+    for (int i = 0; i < 5000 && bridge.state() != s; ++i) {
+      pump();
+      bridge.poll_once(0);
+    }
+    return bridge.state() == s;
+  };
+  ASSERT_TRUE(run_until(LinkState::kReady)) << bridge.state_text();
+  EXPECT_TRUE(first.configured());
+  board = &second;  // the reset
+  ASSERT_TRUE(run_until(LinkState::kConnecting)) << bridge.state_text();
+  ASSERT_TRUE(run_until(LinkState::kReady)) << bridge.state_text();
+  EXPECT_TRUE(second.configured());
+  EXPECT_EQ(bridge.bridge_status().board_stream_id, 0x2222);
   ::close(master);
   ::close(slave);
 }

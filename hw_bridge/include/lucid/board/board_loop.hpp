@@ -16,7 +16,8 @@
 //                is answered with STATUS (the handshake: version, build, config fingerprint).
 //     CONFIG     only while DISABLED at zero force; validated (config_check.hpp); on a NACK
 //                the configuration in force is kept.
-//     REQUEST    only from the live session (its session id, heartbeat alive), rate limited.
+//     REQUEST    only from the live session (its session id, heartbeat alive), rate limited
+//                (a disarm never: it only lowers the force).
 //     HOST_COMMAND only in host-loop mode, from the live session.
 //   Every frame of the host carries a seq that must grow within a link session: a repeated or
 //   older one is dropped and counted (STATUS stale_frames), never acted on.
@@ -43,10 +44,7 @@
 
 namespace lucid::board {
 
-/// TELEMETRY flags beyond the controller's flag::* bits.
-namespace board_flag {
-constexpr uint8_t kCommandTimeout = 64U;  ///< host loop: zero for want of a fresh HOST_COMMAND
-}  // namespace board_flag
+namespace board_flag = link::telemetry_flag;
 
 /// The board's transmit buffer: whole frames, drained by the driver as the link takes them.
 class Outbox {
@@ -255,7 +253,7 @@ class BoardLoop {
     }
     last_out_ = out;
     t.mode = static_cast<uint8_t>(out.mode);
-    t.flags = static_cast<uint8_t>(out.command.flags & 0x3FU);
+    t.flags = static_cast<uint8_t>(out.command.flags & board_flag::kControllerFlags);
     t.fault_bits = static_cast<uint16_t>(sup_->faults());
     if (static_cast<LoopMode>(c.loop_mode) == LoopMode::kBoard) return out.command.f_r;
 
@@ -380,7 +378,11 @@ class BoardLoop {
       answer(h.type, h.seq, link::AckReason::kWrongMode);  // processor in the loop: not in this build
       return;
     }
-    if (!limiter_.allow(static_cast<int64_t>(now_us))) {
+    // A disarm only lowers the force: a flood of other frames must never starve it.
+    link::RequestPayload peek{};
+    const bool disarm = type == link::FrameType::kRequest && link::decode_payload(decoder_, peek) &&
+                        peek.action == static_cast<uint8_t>(link::RequestAction::kDisarm);
+    if (!disarm && !limiter_.allow(static_cast<int64_t>(now_us))) {
       ++requests_dropped_;
       answer(h.type, h.seq, link::AckReason::kRateLimited);
       return;

@@ -75,6 +75,12 @@ struct SensorBlock {
   }
 };
 
+/// TelemetryPayload::flags.
+namespace telemetry_flag {
+constexpr uint8_t kControllerFlags = 0x3FU;  ///< the controller's flag::* bits (actuator_cmd_t.FLAG_*)
+constexpr uint8_t kCommandTimeout = 64U;     ///< host loop: zero for want of a fresh HOST_COMMAND
+}  // namespace telemetry_flag
+
 /// Board -> host, per tick (header seq: the board's tick).
 struct TelemetryPayload {
   static constexpr FrameType kType = FrameType::kTelemetry;
