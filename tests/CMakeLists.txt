@@ -176,6 +176,11 @@ add_test(NAME system.demo_board
 # starve the emulated board or the bridge into a heartbeat fault.
 set_tests_properties(system.demo_board PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir RUN_SERIAL TRUE)
 
+# scripts/sim --board DEVICE (the emulator's link as the device), host-loop mode and --shadow.
+add_test(NAME system.board_modes
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/board_modes_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17546)
+set_tests_properties(system.board_modes PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
+
 # Ctrl-C during scripts/demo: "interrupted: partial logs in DIR", exit 130, nothing left running.
 # Both demo tests run scripts/build on the build directory: never at the same time.
 add_test(NAME system.demo_interrupt
