@@ -23,12 +23,11 @@ static_assert(static_cast<int>(link::RequestAction::kSetForceTarget) == controll
 
 namespace {
 
+using link::widen;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr std::size_t kMaxSessionsRemembered = 64;
 constexpr int kConfigAttempts = 3;
 constexpr int64_t kConfigRetryUs = 500000;
-
-double d(float v) { return static_cast<double>(v); }
 
 /// A 32-bit counter continued past its wraps: the int64 value nearest to `last` with `bits`.
 int64_t unwrap32(uint32_t bits, int64_t last) {
@@ -378,14 +377,14 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
   s.sample_utime = sample_utime;
   s.seq = seq;
   s.stream_id = stream;
-  s.x_r = d(t.sensor.x_r);
-  s.xd_r = d(t.sensor.xd_r);
-  s.xdd_r = d(t.sensor.xdd_r);
-  s.f_r = d(t.sensor.f_r);
-  s.x_h = d(t.sensor.x_h);
-  s.xd_h = d(t.sensor.xd_h);
-  s.xdd_h = d(t.sensor.xdd_h);
-  s.f_i = d(t.sensor.f_i);
+  s.x_r = widen(t.sensor.x_r);
+  s.xd_r = widen(t.sensor.xd_r);
+  s.xdd_r = widen(t.sensor.xdd_r);
+  s.f_r = widen(t.sensor.f_r);
+  s.x_h = widen(t.sensor.x_h);
+  s.xd_h = widen(t.sensor.xd_h);
+  s.xdd_h = widen(t.sensor.xdd_h);
+  s.f_i = widen(t.sensor.f_i);
   s.valid = t.sensor.valid;
   s.fresh = t.sensor.fresh;
   s.drive = (t.flags & link::telemetry_flag::kCommandTimeout) != 0U ? sensor_sample_t::DRIVE_TIMEOUT : 0;
@@ -398,14 +397,14 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
     e.seq = seq;
     e.stream_id = stream;
     e.source_id = source_id_;
-    e.f_i = d(t.f_i);
-    e.fd_i = d(t.fd_i);
+    e.f_i = widen(t.f_i);
+    e.fd_i = widen(t.fd_i);
     e.f_h = kNaN;  // not on the link
-    e.var_f_i = d(t.var_f_i);
-    e.xd_r = d(t.xd_r);
-    e.xdd_r = d(t.xdd_r);
-    e.xd_h = d(t.xd_h);
-    e.xdd_h = d(t.xdd_h);
+    e.var_f_i = widen(t.var_f_i);
+    e.xd_r = widen(t.xd_r);
+    e.xdd_r = widen(t.xdd_r);
+    e.xd_h = widen(t.xd_h);
+    e.xdd_h = widen(t.xdd_h);
     e.model = estimate_t::MODEL_BENCH_RANDOM_WALK;
     e.state_len = 0;
     e.status = t.estimate_status;
@@ -418,7 +417,7 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
     c.seq = seq;
     c.stream_id = stream;
     c.source_id = source_id_;
-    c.f_r = d(t.f_cmd);
+    c.f_r = widen(t.f_cmd);
     c.f_ff = c.f_fb_acc = c.f_fb_force = c.f_unlimited = kNaN;  // the terms stay on the board
     c.mode = static_cast<int8_t>(t.mode);
     c.flags = t.flags & link::telemetry_flag::kControllerFlags;
@@ -635,12 +634,12 @@ void BridgeNode::publish_controller_status(int64_t now) {
   s.utime = bus_.wall_us();
   s.mode = static_cast<int8_t>(board_.mode);
   s.faults = board_.faults;
-  s.robot_mass_kg = d(board_.robot_mass_kg);
-  s.kp_acc_kg = d(board_.kp_acc_kg);
-  s.ki_acc_n_s_per_m = d(board_.ki_acc_n_s_per_m);
-  s.kp_force = d(board_.kp_force);
-  s.kd_force_s = d(board_.kd_force_s);
-  s.force_limit_n = d(payload_.force_limit_n);
+  s.robot_mass_kg = widen(board_.robot_mass_kg);
+  s.kp_acc_kg = widen(board_.kp_acc_kg);
+  s.ki_acc_n_s_per_m = widen(board_.ki_acc_n_s_per_m);
+  s.kp_force = widen(board_.kp_force);
+  s.kd_force_s = widen(board_.kd_force_s);
+  s.force_limit_n = widen(payload_.force_limit_n);
   s.samples = s.estimates = s.commands = telemetry_;
   s.seq_gaps = seq_gaps_;
   s.saturated = saturated_;
@@ -651,7 +650,7 @@ void BridgeNode::publish_controller_status(int64_t now) {
   s.deadline_misses = board_.overruns;
   s.degraded = board_.degraded != 0U;
   s.owner_session = board_.owner != 0U ? (owner_session_id_ != 0 ? owner_session_id_ : board_.owner) : 0;
-  s.f_des_n = d(board_.f_des);
+  s.f_des_n = widen(board_.f_des);
   s.transition_reason = static_cast<int8_t>(board_.transition_reason);
   s.transition_text = controller::to_string(static_cast<controller::Reason>(board_.transition_reason));
   s.transitions = transitions_;

@@ -135,6 +135,16 @@ void arm_and_run(Loop& board, FakeHost& host, controller::Mode m) {
   ASSERT_EQ(board.mode(), m);
 }
 
+/// `ticks` ticks of `s` with a heartbeat every 20: FF fades in to m_r xdd_h. The last force.
+float push_for(Loop& board, FakeHost& host, const link::SensorBlock& s, int ticks) {
+  float f = 0.0F;
+  for (int i = 0; i < ticks; ++i) {
+    if (i % 20 == 0) host.heartbeat();
+    f = tick(board, host, s);
+  }
+  return f;
+}
+
 TEST(BoardLoop, UnconfiguredItCommandsZeroAndTakesNoRequests) {
   Loop board(kId);
   FakeHost host(board);
@@ -266,12 +276,8 @@ TEST(BoardLoop, HeartbeatLossRampsTheForceToZeroWithinTheFaultRamp) {
   arm_and_run(board, host, controller::Mode::kFF);
   link::SensorBlock pushing = at_rest();
   pushing.xdd_h = 2.0F;  // FF: f = m_r xdd_h, a steady force once faded in
-  float f = 0.0F;
   const int ramp_ticks = static_cast<int>(c.controller.mode_ramp_s * c.loop.rate_hz) + 10;
-  for (int i = 0; i < ramp_ticks; ++i) {
-    if (i % 20 == 0) host.heartbeat();
-    f = tick(board, host, pushing);
-  }
+  float f = push_for(board, host, pushing, ramp_ticks);
   ASSERT_GT(std::fabs(f), 1.0F);
   // Silence: alive for heartbeat_timeout, then FAULT and a ramp of at most fault_ramp_s.
   const int timeout_ticks = static_cast<int>(std::lround(c.board.heartbeat_timeout_s * c.loop.rate_hz));
@@ -306,12 +312,7 @@ TEST(BoardLoop, ANonFiniteSensorValueGivesZeroAtOnce) {
   arm_and_run(board, host, controller::Mode::kFF);
   link::SensorBlock pushing = at_rest();
   pushing.xdd_h = 2.0F;
-  float f = 0.0F;
-  for (int i = 0; i < 2000; ++i) {
-    if (i % 20 == 0) host.heartbeat();
-    f = tick(board, host, pushing);
-  }
-  ASSERT_GT(std::fabs(f), 1.0F);
+  ASSERT_GT(std::fabs(push_for(board, host, pushing, 2000)), 1.0F);
   pushing.xdd_h = NAN;
   EXPECT_EQ(tick(board, host, pushing), 0.0F);
   EXPECT_NE(board.faults() & controller::fault::kNanInput, 0U);
@@ -325,12 +326,7 @@ TEST(BoardLoop, AnAbsurdButFiniteSensorValueGivesZeroAtOnce) {
   arm_and_run(board, host, controller::Mode::kFF);
   link::SensorBlock pushing = at_rest();
   pushing.xdd_h = 2.0F;
-  float f = 0.0F;
-  for (int i = 0; i < 2000; ++i) {
-    if (i % 20 == 0) host.heartbeat();
-    f = tick(board, host, pushing);
-  }
-  ASSERT_GT(std::fabs(f), 1.0F);
+  ASSERT_GT(std::fabs(push_for(board, host, pushing, 2000)), 1.0F);
   pushing.xdd_h = static_cast<float>(10.0 * c.controller.max_acceleration_m_per_s2);  // no human accelerates so
   EXPECT_EQ(tick(board, host, pushing), 0.0F);
   EXPECT_EQ(board.mode(), controller::Mode::kFault);

@@ -379,9 +379,9 @@ class BoardLoop {
       return;
     }
     // A disarm only lowers the force: a flood of other frames must never starve it.
-    link::RequestPayload peek{};
-    const bool disarm = type == link::FrameType::kRequest && link::decode_payload(decoder_, peek) &&
-                        peek.action == static_cast<uint8_t>(link::RequestAction::kDisarm);
+    link::RequestPayload request{};
+    const bool decoded = type == link::FrameType::kRequest && link::decode_payload(decoder_, request);
+    const bool disarm = decoded && request.action == static_cast<uint8_t>(link::RequestAction::kDisarm);
     if (!disarm && !limiter_.allow(static_cast<int64_t>(now_us))) {
       ++requests_dropped_;
       answer(h.type, h.seq, link::AckReason::kRateLimited);
@@ -389,8 +389,10 @@ class BoardLoop {
     }
     if (type == link::FrameType::kConfig) {
       on_config(h);
+    } else if (!decoded) {
+      answer(h.type, h.seq, link::AckReason::kBadPayload);
     } else {
-      on_request(h);
+      on_request(h, request);
     }
   }
 
@@ -454,13 +456,8 @@ class BoardLoop {
     host_in_fault_ = false;
   }
 
-  void on_request(const link::FrameHeader& h) {
+  void on_request(const link::FrameHeader& h, const link::RequestPayload& p) {
     namespace ctl = controller;
-    link::RequestPayload p{};
-    if (!link::decode_payload(decoder_, p)) {
-      answer(h.type, h.seq, link::AckReason::kBadPayload);
-      return;
-    }
     if (p.session != session_) {
       answer(h.type, h.seq, link::AckReason::kWrongSession);
       return;

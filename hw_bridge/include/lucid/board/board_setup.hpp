@@ -21,7 +21,7 @@ enum class LoopMode : uint8_t { kBoard = 0, kHost = 1 };
 template <typename Scalar>
 [[nodiscard]] estimator::bench::Config<Scalar> estimator_config(const link::ConfigPayload& c) {
   namespace bench = estimator::bench;
-  const auto d = [](float v) { return static_cast<double>(v); };
+  const auto d = link::widen;
   const bench::Physical<double> physical{d(c.robot_mass_kg), d(c.human_mass_kg), d(c.stiffness_n_per_m),
                                          d(c.damping_n_s_per_m), d(c.robot_friction_n_s_per_m)};
   const bench::Noise<double> noise{

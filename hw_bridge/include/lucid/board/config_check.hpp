@@ -107,7 +107,7 @@ struct RangeVisitor {
 /// The supervisor's stable_modes for a CONFIG: mode_bit() of each running mode whose closed loop
 /// is stable with its gains.
 [[nodiscard]] inline uint32_t stable_modes(const link::ConfigPayload& c) {
-  const auto d = [](float v) { return static_cast<double>(v); };
+  const auto d = link::widen;
   const controller::Gains<double> gains{d(c.robot_mass_kg), d(c.kp_acc_kg), d(c.ki_acc_n_s_per_m), d(c.kp_force),
                                         d(c.kd_force_s)};
   uint32_t mask = 0U;

@@ -78,4 +78,7 @@ class WireReader {
   bool ok_ = true;
 };
 
+/// A payload's binary32 field as the double the host computes in (exact).
+[[nodiscard]] constexpr double widen(float v) { return static_cast<double>(v); }
+
 }  // namespace lucid::link
