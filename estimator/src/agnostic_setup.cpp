@@ -42,6 +42,13 @@ agnostic::Config<double> agnostic_config(const SystemConfig& c, double dt_s) {
                                    : 0.0;
   }
   cfg.output_lead_steps = static_cast<int>(std::lround(cal.output_lead_s / dt_s));
+  cfg.session_offset_std_n = cal.session_offset_std_n;
+  cfg.tare = {cal.rest_s > 0.0,
+              cal.rest_force_n,
+              cal.tare_offset_std_n,
+              c.estimator.tare_velocity_tolerance_m_per_s,
+              c.estimator.tare_acceleration_tolerance_m_per_s2,
+              c.estimator.tare_max_correction_n};
   return cfg;
 }
 

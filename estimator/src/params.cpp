@@ -82,7 +82,13 @@ const ParamTable<EstimatorParams>& estimator_table() {
        number("robot_force_unmodelled_std_n", &EstimatorParams::robot_force_unmodelled_std_n, 5.0, {0, 1e6, true}, "N",
               "robot_force: std of Newton's law as a pseudo-measurement (unmodelled friction)"),
        number("human_model_std_n", &EstimatorParams::human_model_std_n, 2.0, {0, 1e6, true}, "N",
-              "R of the human-force model row (small: trust the model)")},
+              "R of the human-force model row (small: trust the model)"),
+       number("tare_velocity_tolerance_m_per_s", &EstimatorParams::tare_velocity_tolerance_m_per_s, 0.005, {0, 1, true},
+              "m/s", "agnostic tare: at rest means |xd_r| and |xd_h| below this"),
+       number("tare_acceleration_tolerance_m_per_s2", &EstimatorParams::tare_acceleration_tolerance_m_per_s2, 0.5,
+              {0, 100, true}, "m/s^2", "agnostic tare: ... and |xdd_r| and |xdd_h| below this"),
+       number("tare_max_correction_n", &EstimatorParams::tare_max_correction_n, 30.0, {0, 1e4, true}, "N",
+              "agnostic tare: a larger correction of the estimate is refused")},
       [](const EstimatorParams& e) {
         if (e.measurements.empty()) {
           throw ConfigError(
@@ -154,6 +160,15 @@ const ParamTable<CalibrationParams>& calibration_table() {
               "fitted strap c"),
        number("strap_offset_n", &CalibrationParams::strap_offset_n, 0.0, {-1e6, 1e6}, "N", "fitted strap offset"),
        number("strap_std_n", &CalibrationParams::strap_std_n, 10.0, {0, 1e5, true}, "N", "strap fit residual"),
+       number("session_offset_std_n", &CalibrationParams::session_offset_std_n, 5.5, {0, 1e4}, "N",
+              "std of the force offset between sessions (sensor drift, a re-donned strap), added to var_f_i; "
+              "`lucid calibrate` measures it leaving one file out (default: the shared recordings' figure)"),
+       number("tare_offset_std_n", &CalibrationParams::tare_offset_std_n, 3.5, {0, 1e4}, "N",
+              "the same after a tare (estimate --tare, or a live tare request)"),
+       number("rest_force_n", &CalibrationParams::rest_force_n, 0.0, {-1e4, 1e4}, "N",
+              "f_i the calibration's load cell read while robot and human were at rest (the tare's reference)"),
+       number("rest_s", &CalibrationParams::rest_s, 0.0, {0, 1e6}, "s",
+              "seconds of rest rest_force_n was measured over (0: none, a tare is refused)"),
        number("fit_residual_rms_n", &CalibrationParams::fit_residual_rms_n, 0.0, {0, 1e6}, "N",
               "report: dynamics fit residual"),
        integer("fit_samples", &CalibrationParams::fit_samples, 0, 0, std::numeric_limits<int64_t>::max(),

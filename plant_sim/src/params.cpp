@@ -26,6 +26,12 @@ const ParamTable<SensorParams>& sensors_table() {
               "extra delay of xdd_r and xdd_h (the IMUs)"),
        number("force_delay_s", &SensorParams::force_delay_s, 0.0, {0, 0.0128}, "s",
               "extra delay of f_i (the load cell)"),
+       number("robot_position_offset_m", &SensorParams::robot_position_offset_m, 0.0, {-10, 10}, "m",
+              "the robot encoder's zero (another session's homing): added to x_r"),
+       number("human_position_offset_m", &SensorParams::human_position_offset_m, 0.0, {-10, 10}, "m",
+              "the human-side encoder's zero: added to x_h"),
+       number("robot_force_offset_n", &SensorParams::robot_force_offset_n, 0.0, {-1e4, 1e4}, "N",
+              "the robot force sensor's offset (drift between sessions): added to f_r"),
        flag("load_cell_fitted", &SensorParams::load_cell_fitted, true, "a load cell measures f_i"),
        flag("human_sensors_fitted", &SensorParams::human_sensors_fitted, true,
             "human-side encoder and IMU are fitted")});

@@ -30,6 +30,9 @@ SimulationParams simulation_params(const SystemConfig& c) {
   p.sensors.velocity_delay_s = c.sensors.velocity_delay_s;
   p.sensors.acceleration_delay_s = c.sensors.acceleration_delay_s;
   p.sensors.force_delay_s = c.sensors.force_delay_s;
+  p.sensors.robot_position_offset_m = c.sensors.robot_position_offset_m;
+  p.sensors.human_position_offset_m = c.sensors.human_position_offset_m;
+  p.sensors.robot_force_offset_n = c.sensors.robot_force_offset_n;
   p.sensors.load_cell_fitted = c.sensors.load_cell_fitted;
   p.sensors.human_sensors_fitted = c.sensors.human_sensors_fitted;
   p.sensors.seed = static_cast<uint64_t>(c.plant_sim.seed);

@@ -65,5 +65,98 @@ TEST(AgnosticModel, NisGateKeepsAnAccelerationOutlierOut) {
   EXPECT_LT(gated.rmse, 1.0);
 }
 
+// A tare (agnostic_model.hpp): the robot at rest pushing f_r = 10 N on a sensor whose offset the
+// calibration does not know; at rest the calibration's load cell read 3 N.
+struct TareBench {
+  static SystemConfig config() {
+    SystemConfig c;
+    c.estimator.model = "agnostic";
+    c.controller.signal_source = "sensor";
+    c.calibration.rest_s = 2.0;
+    c.calibration.rest_force_n = 3.0;
+    c.calibration.session_offset_std_n = 5.5;
+    c.calibration.tare_offset_std_n = 1.5;
+    return c;
+  }
+  explicit TareBench(const SystemConfig& c = config()) : est(agnostic_config(c, 1.0 / c.loop.rate_hz)) {}
+  agnostic::Output<double> step(double xd_r = 0.0, double f_r = 10.0) {
+    const double nan = std::nan("");
+    agnostic::Output<double> out{};
+    est.step({0.01, xd_r, 0.0, f_r, nan, nan, nan}, out);
+    return out;
+  }
+  agnostic::Output<double> steps(int n) {
+    agnostic::Output<double> out{};
+    for (int k = 0; k < n; ++k) out = step();
+    return out;
+  }
+  agnostic::Estimator<double> est;
+};
+
+TEST(AgnosticTare, AtRestTheEstimateReadsTheCalibrationsRestForceAndItsVarianceShrinks) {
+  TareBench b;
+  const auto before = b.steps(2000);
+  EXPECT_NEAR(before.f_i, 10.0, 0.05);  // all of f_r: the offset is unknown
+  const double filter_var = before.var_f_i - 5.5 * 5.5;
+  EXPECT_GT(filter_var, 0.0);
+  ASSERT_EQ(b.est.begin_tare(500), agnostic::TareStatus::kRunning);
+  auto out = b.steps(499);
+  EXPECT_EQ(b.est.tare().status, agnostic::TareStatus::kRunning);
+  EXPECT_NEAR(out.f_i, 10.0, 0.05);  // nothing changes before the tare is done
+  out = b.steps(1);
+  EXPECT_EQ(b.est.tare().status, agnostic::TareStatus::kDone);
+  EXPECT_NEAR(b.est.tare().correction_n, -7.0, 0.05);
+  out = b.steps(10);
+  EXPECT_NEAR(out.f_i, 3.0, 0.05);
+  EXPECT_NEAR(out.state(agnostic::kFi), out.f_i, 1e-12);
+  EXPECT_NEAR(out.var_f_i - 1.5 * 1.5, filter_var, 0.1 * filter_var);  // the session std is replaced
+}
+
+TEST(AgnosticTare, MotionDuringTheTareLeavesTheEstimateAlone) {
+  TareBench b;
+  b.steps(2000);
+  ASSERT_EQ(b.est.begin_tare(500), agnostic::TareStatus::kRunning);
+  b.steps(100);
+  b.step(0.02);  // 2 cm/s: above the 5 mm/s tolerance
+  EXPECT_EQ(b.est.tare().status, agnostic::TareStatus::kMoved);
+  EXPECT_FALSE(b.est.tare().applied);
+  EXPECT_NEAR(b.steps(10).f_i, 10.0, 0.1);
+}
+
+TEST(AgnosticTare, WithoutARestReferenceOrWithAnAbsurdCorrectionItIsRefused) {
+  SystemConfig none = TareBench::config();
+  none.calibration.rest_s = 0.0;
+  TareBench no_reference(none);
+  no_reference.steps(10);
+  EXPECT_EQ(no_reference.est.begin_tare(100), agnostic::TareStatus::kNoReference);
+  EXPECT_NEAR(no_reference.steps(200).f_i, 10.0, 0.1);
+
+  SystemConfig tight = TareBench::config();
+  tight.estimator.tare_max_correction_n = 5.0;  // the 7 N needed is more
+  TareBench absurd(tight);
+  absurd.steps(2000);
+  ASSERT_EQ(absurd.est.begin_tare(100), agnostic::TareStatus::kRunning);
+  absurd.steps(100);
+  EXPECT_EQ(absurd.est.tare().status, agnostic::TareStatus::kImplausible);
+  EXPECT_NEAR(absurd.steps(10).f_i, 10.0, 0.1);
+}
+
+TEST(AgnosticTare, ANewTareKeepsTheOldCorrectionUntilItIsDoneAndARestartKeepsIt) {
+  TareBench b;
+  b.steps(2000);
+  b.est.begin_tare(200);
+  b.steps(200);
+  ASSERT_EQ(b.est.tare().status, agnostic::TareStatus::kDone);
+  b.est.begin_tare(200);
+  EXPECT_NEAR(b.steps(100).f_i, 3.0, 0.05);  // still the first correction
+  b.step(0.5);                               // moved: the second tare fails, the first holds
+  EXPECT_EQ(b.est.tare().status, agnostic::TareStatus::kMoved);
+  EXPECT_NEAR(b.steps(2000).f_i, 3.0, 0.1);
+  const auto kept = b.est.tare();
+  b.est = agnostic::Estimator<double>(agnostic_config(TareBench::config(), 1.0 / 5000.0));
+  b.est.restore_tare(kept);
+  EXPECT_NEAR(b.steps(2000).f_i, 3.0, 0.1);
+}
+
 }  // namespace
 }  // namespace lucid::estimator

@@ -11,6 +11,7 @@
 
 #include "lucid/config/config.hpp"
 #include "lucid/tools/closed_loop.hpp"
+#include "lucid/tools/csv.hpp"
 #include "testing/process.hpp"
 
 namespace lucid {
@@ -111,6 +112,65 @@ TEST(LcmLockstep, AttachmentAgnosticEstimatorClosesTheLoopWithoutAStrapModel) {
       testing::json_number(full.summary, "rms_f_i_n") / testing::json_number(passive.summary, "rms_f_i_n");
   EXPECT_LT(ratio, 0.1);
   EXPECT_LT(testing::json_number(full.summary, "estimate_rmse_n"), 1.5);
+}
+
+TEST(LcmLockstep, ACalibrationFromOneSessionCarriesTheLiveEstimatorThroughAnother) {
+  // Issue 12, point 5: `lucid calibrate` on a simulated session A; the TOML it writes loads into
+  // lucid-estimator, which then runs session B over LCM: both encoders homed elsewhere, the
+  // strap re-donned 30 % softer, another seed. The reference is the same calibration run offline
+  // by `lucid estimate` over a recording of session B (a path that shares only the core).
+  const std::string dir = ::testing::TempDir();
+  const std::vector<std::string> bench = {"--controller.mode",          "ff", "--actuator.bandwidth_hz", "5",
+                                          "--robot.coulomb_friction_n", "3"};
+  const std::vector<std::string> session_b = {"--plant_sim.seed",
+                                              "2",
+                                              "--sensors.robot_position_offset_m",
+                                              "0.03",
+                                              "--sensors.human_position_offset_m",
+                                              "-0.05",
+                                              "--coupling.stiffness_n_per_m",
+                                              "7000"};
+  const auto lucid = [&](std::vector<std::string> args, const std::string& tag) {
+    ChildProcess p(LUCID_EXE, args, dir + "/carry_" + tag + ".log");
+    EXPECT_EQ(p.wait(120.0), 0) << p.output();
+    return p.output();
+  };
+  std::vector<std::string> a = {"simulate", "-o", dir + "/carry_a.csv", "--plant_sim.duration_s", "20"};
+  a.insert(a.end(), bench.begin(), bench.end());
+  lucid(a, "simulate_a");
+  lucid({"calibrate", dir + "/carry_a.csv", "-o", dir + "/carry_cal.toml"}, "calibrate");
+  std::vector<std::string> b = {"simulate", "-o", dir + "/carry_b.csv", "--plant_sim.duration_s", "4", "--every", "1"};
+  b.insert(b.end(), bench.begin(), bench.end());
+  b.insert(b.end(), session_b.begin(), session_b.end());
+  lucid(b, "simulate_b");
+  lucid({"estimate", dir + "/carry_b.csv", "--calibration", dir + "/carry_cal.toml", "-o", dir + "/carry_b_est.csv"},
+        "estimate");
+  const tools::CsvTable offline = tools::read_csv(dir + "/carry_b_est.csv");
+  const auto& est = offline.data[offline.require({"f_i_est"}, "offline")];
+  const auto& truth = offline.data[offline.require({"f_i"}, "offline")];
+  const auto& time = offline.data[offline.require({"t"}, "offline")];
+  double se = 0.0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < offline.rows(); ++k) {
+    if (time[k] < 0.5) continue;  // the plant's metrics window (plant_sim.metrics_start_s)
+    se += (est[k] - truth[k]) * (est[k] - truth[k]);
+    ++n;
+  }
+  const double offline_rmse = std::sqrt(se / static_cast<double>(n));
+
+  std::vector<std::string> live = {"--controller.signal_source", "sensor", "--config", dir + "/carry_cal.toml"};
+  live.insert(live.end(), bench.begin() + 2, bench.end());  // the mode is run_lockstep's
+  live.insert(live.end(), session_b.begin(), session_b.end());
+  const auto r = run_lockstep(17550, "ff", 4.0, "carry", "", live);
+  ASSERT_EQ(r.plant_rc, 0) << r.plant_log;
+  EXPECT_EQ(testing::json_number(r.summary, "estimates_missing"), 0);
+  const double live_rmse = testing::json_number(r.summary, "estimate_rmse_n");
+  // The live path adds nothing to the error (its load cell truth is the noiseless f_i, the
+  // offline one the load cell: a noise of 0.5 N std), and the calibration carries over: the
+  // old default (absolute position and deflection among the terms) was hundreds of N off here.
+  EXPECT_LT(live_rmse, offline_rmse + 0.3) << "live " << live_rmse << " N, offline " << offline_rmse << " N";
+  EXPECT_LT(live_rmse, 2.0);
+  EXPECT_LT(offline_rmse, 2.0);
 }
 
 TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {

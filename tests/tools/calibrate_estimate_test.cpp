@@ -96,6 +96,8 @@ TEST(LucidCli, RegressionFindsTheStrapWhenTheHumanSideIsRecorded) {
     const std::string out = dir + "/human_out_" + std::to_string(with) + ".csv";
     std::vector<std::string> args = {"calibrate", csv, "--train-fraction", "0.6", "-o", cal};
     if (with == 0) args.emplace_back("--no-regression");
+    // The deflection is not a default term (it carries an encoder zero): named here.
+    if (with == 1) args.insert(args.end(), {"--terms", "f_r,xdd_r,xd_r,coulomb,one,xd_h,xdd_h,deflection"});
     testing::ChildProcess calibrate(LUCID_EXE, args, dir + "/calibrate_human.log");
     ASSERT_EQ(calibrate.wait(60.0), 0) << calibrate.output();
     SystemConfig fitted;

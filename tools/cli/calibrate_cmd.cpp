@@ -60,6 +60,25 @@ void print_rest(const analysis::Calibration& cal) {
       }
     }
   }
+  const auto& ss = cal.sessions;
+  std::printf("  sessions (the force offset between them is not observable; it is added to var_f_i):\n");
+  for (const auto& f : ss.files) {
+    std::printf("    %-40s rest %5.2f s at %7.2f N", f.path.c_str(), f.rest_s, f.rest_force_n);
+    if (ss.measured) {
+      std::printf("   offset leaving it out %7.2f N, after a tare %7.2f N", f.offset_n, f.tare_offset_n);
+    }
+    std::printf("\n");
+  }
+  if (ss.measured) {
+    std::printf("    session offset std %.2f N, after a tare %.2f N (leave one file out)\n",
+                cal.params.session_offset_std_n, cal.params.tare_offset_std_n);
+  } else {
+    std::printf("    session offset std %.2f N, after a tare %.2f N (defaults: one file cannot show them)\n",
+                cal.params.session_offset_std_n, cal.params.tare_offset_std_n);
+  }
+  if (cal.params.rest_s <= 0.0) {
+    std::printf("    no file starts at rest: `lucid estimate --tare` will be refused with this calibration\n");
+  }
   std::printf("  output lead (robot signals behind the force), RMSE on the training rows:");
   for (std::size_t step = 0; step < cal.lead_rmse_n.size(); ++step)
     std::printf(" %zu:%.3f", step, cal.lead_rmse_n[step]);
@@ -112,7 +131,8 @@ Subcommand add_calibrate_command(CLI::App& parent) {
                 "do not fit the regression of f_i on every measured signal (robot dynamics only)");
   cal->add_option("--terms", a->options.regression_terms,
                   "the regression's terms, comma separated, from: f_r, xdd_r, xd_r, coulomb, one, p, p2, p3, xd_h, "
-                  "xdd_h, deflection (default: all the files support)")
+                  "xdd_h, deflection (default: f_r, xdd_r, xd_r, coulomb, one and, when every file has them, xd_h, "
+                  "xdd_h: the terms that carry over to another session)")
       ->delimiter(',');
   return {cal, [a] {
             a->options.regression = !a->no_regression;

@@ -55,4 +55,7 @@ Subcommand add_calibrate_command(CLI::App& parent);
 /// `lucid estimate`: the calibrated estimator over a CSV, or any model over an LCM log.
 Subcommand add_estimate_command(CLI::App& parent);
 
+/// `lucid simulate`: one simulated session as a CSV recording (simulate_cmd.cpp).
+Subcommand add_simulate_command(CLI::App& parent);
+
 }  // namespace lucid::tools

@@ -61,9 +61,15 @@ int run_estimate_log(const std::string& path, const SystemConfig& c, const std::
 }
 
 int estimate(const std::string& path, const std::vector<std::string>& calibration_files, const std::string& out_path,
-             const std::string& prefix, bool allow_damaged) {
+             const std::string& prefix, bool allow_damaged, double tare_s) {
   const SystemConfig c = load_config(calibration_files);
-  if (is_lcm_log(path)) return run_estimate_log(path, c, out_path, prefix, allow_damaged);
+  if (is_lcm_log(path)) {
+    if (tare_s > 0.0) {
+      throw ConfigError("estimate --tare: " + path +
+                        " is an LCM log; a tare runs on CSV recordings (live: lucid request tare)");
+    }
+    return run_estimate_log(path, c, out_path, prefix, allow_damaged);
+  }
   if (c.estimator.model != "agnostic") {
     throw ConfigError("estimate: estimator.model = \"" + c.estimator.model +
                       "\": offline estimation runs the calibrated \"agnostic\" model (write one with lucid calibrate)");
@@ -71,7 +77,7 @@ int estimate(const std::string& path, const std::vector<std::string>& calibratio
   CsvTable t = read_csv(path);
   report_skipped_rows("lucid", t, path);
   const auto start = std::chrono::steady_clock::now();
-  analysis::AgnosticRun r = analysis::run_agnostic(t, c, path);
+  analysis::AgnosticRun r = analysis::run_agnostic(t, c, path, tare_s);
   const double seconds = seconds_since(start);
   t.columns.emplace_back("f_i_est");
   t.data.push_back(std::move(r.f_i_est));
@@ -82,6 +88,13 @@ int estimate(const std::string& path, const std::vector<std::string>& calibratio
       "lucid estimate: %zu rows (dt %.6g s), %zu with rejected values, %.0f rows/s (%.0fx real time); wrote %s\n",
       t.rows(), r.dt_s, r.rejected, static_cast<double>(t.rows()) / seconds,
       static_cast<double>(t.rows()) * r.dt_s / seconds, out_path.c_str());
+  if (tare_s > 0.0) {
+    std::printf(
+        "lucid estimate: tare over the first %.3g s (rows 0..%zu at rest): the estimate moved by %+.3f N from the next "
+        "row on (rest reference %.3f N); its offset std is now %.2f N instead of %.2f N\n",
+        tare_s, r.tare_end_row, r.tare_correction_n, c.calibration.rest_force_n, c.calibration.tare_offset_std_n,
+        c.calibration.session_offset_std_n);
+  }
   return 0;
 }
 
@@ -92,6 +105,7 @@ Subcommand add_estimate_command(CLI::App& parent) {
     std::string file, out, prefix;
     std::vector<std::string> calibration;
     bool allow_damaged = false;
+    double tare_s = 0.0;
   };
   auto a = std::make_shared<Args>();
   auto* est = parent.add_subcommand("estimate", "run the calibrated estimator over a CSV recording");
@@ -106,7 +120,11 @@ Subcommand add_estimate_command(CLI::App& parent) {
       ->required();
   est->add_option("-o,--output", a->out, "CSV to write (inputs + f_i_est, var_f_i)")->required();
   est->add_flag("--allow-damaged", a->allow_damaged, "LCM log: " + allow_damaged_help());
-  return {est, [a] { return estimate(a->file, a->calibration, a->out, a->prefix, a->allow_damaged); }};
+  est->add_option("--tare", a->tare_s,
+                  "CSV: tare the force offset over the first S seconds, robot and human at rest (the estimate then "
+                  "reads the calibration's rest force there) [s]")
+      ->check(CLI::Range(0.001, 3600.0));
+  return {est, [a] { return estimate(a->file, a->calibration, a->out, a->prefix, a->allow_damaged, a->tare_s); }};
 }
 
 }  // namespace lucid::tools

@@ -30,6 +30,7 @@ int main(int argc, char** argv) {
         t::add_sweep_command(app),
         t::add_calibrate_command(app),
         t::add_estimate_command(app),
+        t::add_simulate_command(app),
         t::add_params_command(app),
         t::add_link_budget_command(app),
         t::add_tune_command(app),

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -75,7 +76,7 @@ TEST(Calibration, RecoversTheRobotAndTheStrapFromTheirOwnEquations) {
   EXPECT_LT(cal.joint.residual_rms, 1e-6);
   ASSERT_TRUE(cal.regression.has_value());
   EXPECT_TRUE(cal.regression->human_side);
-  EXPECT_EQ(cal.regression->terms, 11U);
+  EXPECT_EQ(cal.regression->terms, 7U);  // the default: no absolute position, no deflection
   EXPECT_TRUE(cal.params.regression_enabled);
   // The lead chosen is the best of those tried, in sample periods of the recording.
   ASSERT_EQ(cal.lead_rmse_n.size(), 4U);
@@ -216,6 +217,120 @@ TEST(Calibration, AnAbsolutePositionTermIsFlaggedWhenItDoesNotCarryOver) {
   EXPECT_GT(position.in_sample_n, 0.0);
   EXPECT_LT(position.across_files_n, 0.0);
   EXPECT_TRUE(position.does_not_carry_over());
+}
+
+TEST(Calibration, TheDefaultTermsIgnoreTheEncoderZerosOnEitherSide) {
+  // Another session: both encoders homed elsewhere. The default calibration's estimate must not
+  // move at all (no absolute position, no deflection among its terms).
+  const Truth p;
+  const tools::CsvTable t = recording(p, 8000);
+  const Calibration cal = calibrate_agnostic({t}, {"a.csv"}, options(false));
+  ASSERT_TRUE(cal.regression);
+  EXPECT_TRUE(cal.regression->human_side);
+  tools::CsvTable moved = with_encoder_zero(t, 0.08);
+  for (double& x : moved.data[4]) x -= 0.05;  // x_h
+  SystemConfig c;
+  c.estimator.model = "agnostic";
+  c.controller.signal_source = "sensor";
+  c.calibration = cal.params;
+  const AgnosticRun same = run_agnostic(t, c, "a.csv"), other = run_agnostic(moved, c, "b.csv");
+  double worst = 0.0;
+  for (std::size_t k = 100; k < t.rows(); ++k) worst = std::max(worst, std::fabs(same.f_i_est[k] - other.f_i_est[k]));
+  EXPECT_LT(worst, 1e-6) << "the estimate moved with the encoder zeros";
+}
+
+/// `rest_rows` rows of robot and human at rest before the recording: f_i = rest_force_n,
+/// f_r = f_i + the force offset (nothing moves: no friction).
+tools::CsvTable with_rest(const tools::CsvTable& t, std::size_t rest_rows, double rest_force_n, double offset_n) {
+  tools::CsvTable out;
+  out.columns = t.columns;
+  out.data.assign(t.columns.size(), {});
+  for (std::size_t k = 0; k < rest_rows + t.rows(); ++k) {
+    const double s = static_cast<double>(k) / kRateHz;
+    if (k < rest_rows) {
+      const double row[] = {s, t.data[1][0], 0.0, 0.0, t.data[4][0], 0.0, 0.0, rest_force_n + offset_n, rest_force_n};
+      for (std::size_t i = 0; i < t.columns.size(); ++i) out.data[i].push_back(row[i]);
+    } else {
+      for (std::size_t i = 0; i < t.columns.size(); ++i) out.data[i].push_back(t.data[i][k - rest_rows]);
+      out.data[0].back() = s;
+    }
+    out.lines.push_back(k + 2);
+  }
+  return out;
+}
+
+TEST(Calibration, TheSessionOffsetsAreMeasuredLeavingOneFileOut) {
+  // Three sessions whose force sensors disagree by -4, 0 and +5 N, each starting with 0.5 s at
+  // rest. Fitted on the other two, a session's mean error is its offset minus theirs (the
+  // recordings are otherwise the same, so the fit is exact up to that constant).
+  const double offsets[] = {-4.0, 0.0, 5.0};
+  const double rest_force[] = {2.0, 2.0, 3.5};
+  std::vector<tools::CsvTable> tables;
+  for (int f = 0; f < 3; ++f) {
+    Truth p;
+    p.offset_n = offsets[f];
+    tables.push_back(with_rest(recording(p, 4000), 500, rest_force[f], offsets[f]));
+  }
+  CalibrationOptions o = options(false);
+  o.regression = false;
+  o.train_fraction = 1.0;
+  const Calibration cal = calibrate_agnostic(tables, {"a", "b", "c"}, o);
+  const SessionOffsets& s = cal.sessions;
+  ASSERT_TRUE(s.measured);
+  ASSERT_EQ(s.files.size(), 3U);
+  double sq = 0.0, tare_sq = 0.0;
+  for (int f = 0; f < 3; ++f) {
+    const double others = (offsets[0] + offsets[1] + offsets[2] - offsets[f]) / 2.0;
+    const double others_rest = (rest_force[0] + rest_force[1] + rest_force[2] - rest_force[f]) / 2.0;
+    const FileSession& fs = s.files[static_cast<std::size_t>(f)];
+    EXPECT_NEAR(fs.rest_s, 499.0 / kRateHz, 1e-9);
+    EXPECT_NEAR(fs.rest_force_n, rest_force[f], 1e-9);
+    EXPECT_NEAR(fs.offset_n, offsets[f] - others, 1e-6) << f;
+    // A tare removes the offset; what is left is how far this rest force is from the others'.
+    EXPECT_NEAR(fs.tare_offset_n, others_rest - rest_force[f], 1e-6) << f;
+    sq += fs.offset_n * fs.offset_n;
+    tare_sq += fs.tare_offset_n * fs.tare_offset_n;
+  }
+  EXPECT_NEAR(cal.params.session_offset_std_n, std::sqrt(sq / 3.0), 1e-9);
+  EXPECT_NEAR(cal.params.tare_offset_std_n, std::sqrt(tare_sq / 3.0), 1e-9);
+  EXPECT_NEAR(cal.params.rest_force_n, 2.5, 1e-9);
+  // One file cannot show the offsets between sessions: the defaults stand.
+  const Calibration one = calibrate_agnostic({tables[0]}, {"a"}, o);
+  EXPECT_FALSE(one.sessions.measured);
+  EXPECT_EQ(one.params.session_offset_std_n, CalibrationParams{}.session_offset_std_n);
+  EXPECT_NEAR(one.params.rest_force_n, 2.0, 1e-9);
+}
+
+TEST(Calibration, ATareOnAnotherSessionRemovesItsOffset) {
+  Truth p;
+  const tools::CsvTable cal_file = with_rest(recording(p, 8000), 1000, 2.0, p.offset_n);
+  CalibrationOptions o = options(false);
+  o.regression = false;
+  const Calibration cal = calibrate_agnostic({cal_file}, {"a.csv"}, o);
+  p.offset_n += 6.0;  // the next session's force sensor reads 6 N more
+  const tools::CsvTable next = with_rest(recording(p, 8000), 1000, 2.0, p.offset_n);
+  SystemConfig c;
+  c.estimator.model = "agnostic";
+  c.controller.signal_source = "sensor";
+  c.calibration = cal.params;
+  const auto bias = [&](const AgnosticRun& r) {
+    double sum = 0.0;
+    for (std::size_t k = 2000; k < next.rows(); ++k) sum += r.f_i_est[k] - next.data[8][k];
+    return sum / static_cast<double>(next.rows() - 2000);
+  };
+  const AgnosticRun plain = run_agnostic(next, c, "b.csv");
+  EXPECT_NEAR(bias(plain), 6.0, 0.3);
+  const AgnosticRun tared = run_agnostic(next, c, "b.csv", 0.5);
+  EXPECT_EQ(tared.tare, estimator::agnostic::TareStatus::kDone);
+  EXPECT_NEAR(tared.tare_correction_n, -6.0, 0.3);
+  EXPECT_NEAR(bias(tared), 0.0, 0.3);
+  // Longer than the rest: the robot moves during the tare, which is refused by name.
+  try {
+    (void)run_agnostic(next, c, "b.csv", 2.0);
+    ADD_FAILURE() << "a tare over a moving robot was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("moved during the tare"), std::string::npos) << e.what();
+  }
 }
 
 TEST(Calibration, RefusesUnknownOrRepeatedRegressionTerms) {

@@ -35,19 +35,85 @@ std::size_t training_rows(const CsvTable& t, double train_fraction) {
   return static_cast<std::size_t>(std::floor(train_fraction * static_cast<double>(t.rows())));
 }
 
+/// Each file's rest period: its first training rows with robot and human at rest.
+std::vector<std::size_t> rest_rows(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
+                                   const CalibrationOptions& o) {
+  std::vector<std::size_t> out;
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    const auto& t = tables[fi];
+    const auto& time = t.data[t.require(col::kTime, paths[fi])];
+    const std::size_t n = training_rows(t, o.train_fraction);
+    const auto still = [&](const std::vector<std::string>& names, std::size_t k, double tol) {
+      const int i = t.find(names);
+      return i < 0 || !(std::fabs(t.data[static_cast<std::size_t>(i)][k]) > tol);  // absent or NaN: not checked
+    };
+    std::size_t k = 0;
+    while (k < n && still(col::kXdR, k, o.rest_velocity_tolerance_m_per_s) &&
+           still(col::kXdH, k, o.rest_velocity_tolerance_m_per_s) &&
+           still(col::kXddR, k, o.rest_acceleration_tolerance_m_per_s2) &&
+           still(col::kXddH, k, o.rest_acceleration_tolerance_m_per_s2)) {
+      ++k;
+    }
+    out.push_back(k > 1 && time[k - 1] - time[0] >= o.min_rest_s ? k : 0);
+  }
+  return out;
+}
+
+/// The session offsets (calibration.hpp) of a linear model whose error in f_i is
+/// sign (a coef - y), fitted on the rows of all files but one (file_start: each file's first
+/// row, and the end). rest[f]: file f's first rows at rest.
+void measure_session_offsets(const Eigen::MatrixXd& a, const Eigen::VectorXd& y, double sign,
+                             const std::vector<Eigen::Index>& file_start, const std::vector<std::size_t>& rest,
+                             SessionOffsets& out) {
+  const std::size_t files = file_start.size() - 1;
+  out.measured = files >= 2;
+  if (!out.measured) return;
+  double sq = 0.0, tare_sq = 0.0;
+  std::size_t tared = 0;
+  for (std::size_t f = 0; f < files; ++f) {
+    const Eigen::Index first = file_start[f], n = file_start[f + 1] - first;
+    Eigen::MatrixXd train(a.rows() - n, a.cols());
+    Eigen::VectorXd y_train(a.rows() - n);
+    train << a.topRows(first), a.bottomRows(a.rows() - first - n);
+    y_train << y.head(first), y.tail(a.rows() - first - n);
+    const Eigen::VectorXd err =
+        sign * (a.middleRows(first, n) * least_squares(train, y_train).coef - y.segment(first, n));
+    FileSession& s = out.files[f];
+    s.offset_n = err.mean();
+    sq += s.offset_n * s.offset_n;
+    // A tare assumes this session's rest force is the other files' (their mean).
+    double others = 0.0;
+    std::size_t with_rest = 0;
+    for (std::size_t g = 0; g < files; ++g) {
+      if (g == f || rest[g] == 0) continue;
+      others += out.files[g].rest_force_n;
+      ++with_rest;
+    }
+    if (rest[f] == 0 || with_rest == 0) continue;
+    const double rest_error = err.head(static_cast<Eigen::Index>(rest[f])).mean();
+    s.tare_offset_n = s.offset_n - rest_error + (others / static_cast<double>(with_rest) - s.rest_force_n);
+    tare_sq += s.tare_offset_n * s.tare_offset_n;
+    ++tared;
+  }
+  out.offset_std_n = std::sqrt(sq / static_cast<double>(files));
+  out.tare_offset_std_n = tared > 0 ? std::sqrt(tare_sq / static_cast<double>(tared)) : std::nan("");
+}
+
 /// The regression pseudo-measurement (agnostic_model.hpp): f_i on every measured signal, fitted
 /// on the training rows. Human-side terms only when every file has x_h, xd_h and xdd_h.
 RegressionFit fit_regression(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
-                             const CalibrationOptions& o, CalibrationParams& cal) {
+                             const CalibrationOptions& o, const std::vector<std::size_t>& rest,
+                             SessionOffsets& sessions, CalibrationParams& cal) {
   bool human = true;
   for (const auto& t : tables)
     human = human && t.find(col::kXh) >= 0 && t.find(col::kXdH) >= 0 && t.find(col::kXddH) >= 0;
   std::vector<int> terms;
   const auto& term_names = regression_term_names();
   if (o.regression_terms.empty()) {
-    terms = {agn::kTermFr,  agn::kTermXddR, agn::kTermXdR, agn::kTermCoulomb,
-             agn::kTermOne, agn::kTermP,    agn::kTermP2,  agn::kTermP3};
-    if (human) terms.insert(terms.end(), {agn::kTermXdH, agn::kTermXddH, agn::kTermDeflection});
+    // The default carries over to another session: no absolute position (the encoders' zeros
+    // and the strap's rest deflection move between sessions; README, "What carries over").
+    terms = {agn::kTermFr, agn::kTermXddR, agn::kTermXdR, agn::kTermCoulomb, agn::kTermOne};
+    if (human) terms.insert(terms.end(), {agn::kTermXdH, agn::kTermXddH});
   } else {
     for (const std::string& name : o.regression_terms) {
       const auto it = std::find(term_names.begin(), term_names.end(), name);
@@ -124,6 +190,7 @@ RegressionFit fit_regression(const std::vector<CsvTable>& tables, const std::vec
     start += static_cast<Eigen::Index>(training_rows(t, o.train_fraction));
   }
   file_start.push_back(start);
+  measure_session_offsets(a, y, 1.0, file_start, rest, sessions);
   const auto without = [&](const Eigen::MatrixXd& m, Eigen::Index col) {
     Eigen::MatrixXd r(m.rows(), m.cols() - 1);
     for (Eigen::Index c = 0, k = 0; c < m.cols(); ++c) {
@@ -205,7 +272,7 @@ void fit_output_lead(const std::vector<CsvTable>& tables, const std::vector<std:
 
 }  // namespace
 
-AgnosticRun run_agnostic(const CsvTable& t, const SystemConfig& c, const std::string& path) {
+AgnosticRun run_agnostic(const CsvTable& t, const SystemConfig& c, const std::string& path, double tare_s) {
   const auto& time = t.data[t.require(col::kTime, path)];
   const auto& xr = t.data[t.require(col::kXr, path)];
   const auto& fr = t.data[t.require(col::kFr, path)];
@@ -227,15 +294,51 @@ AgnosticRun run_agnostic(const CsvTable& t, const SystemConfig& c, const std::st
   cfg.initial_force_std_n = 100.0;  // offline: start from a wide prior
   agn::Estimator<double> est(cfg);
   const double nan = std::nan("");
+  if (tare_s > 0.0) {
+    if (!(tare_s <= time.back() - time.front())) {
+      throw ConfigError("estimate --tare " + std::to_string(tare_s) + ": " + path + " lasts only " +
+                        std::to_string(time.back() - time.front()) + " s");
+    }
+    const auto samples = static_cast<int64_t>(std::ceil(tare_s / r.dt_s));
+    if (est.begin_tare(samples) == agn::TareStatus::kNoReference) {
+      throw ConfigError(
+          "estimate --tare: the calibration has no rest period to tare against (calibration.rest_s = "
+          "0: none of its files starts with robot and human at rest)");
+    }
+  }
   r.f_i_est.resize(t.rows());
   r.var_f_i.resize(t.rows());
   for (std::size_t k = 0; k < t.rows(); ++k) {
     const auto value = [&](int i) { return i >= 0 ? t.data[static_cast<std::size_t>(i)][k] : nan; };
     agn::Output<double> out{};
+    const bool running = est.tare().status == agn::TareStatus::kRunning;
     est.step({xr[k], value(iv), value(ia), fr[k], value(ixh), value(ivh), value(iah)}, out);
+    if (running && est.tare().status != agn::TareStatus::kRunning) r.tare_end_row = k;
     r.f_i_est[k] = est.initialised() ? out.f_i : nan;
     r.var_f_i[k] = est.initialised() ? out.var_f_i : nan;
     if (out.rejected) ++r.rejected;
+  }
+  r.tare = est.tare().status;
+  r.tare_correction_n = est.tare().correction_n;
+  if (tare_s > 0.0) {
+    const std::string at = path + " at t = " + std::to_string(time[r.tare_end_row]) + " s";
+    switch (r.tare) {
+      case agn::TareStatus::kMoved:
+        throw ConfigError("estimate --tare: the robot or human moved during the tare (" + at +
+                          ": |xd_r|, |xd_h| above estimator.tare_velocity_tolerance_m_per_s = " +
+                          std::to_string(c.estimator.tare_velocity_tolerance_m_per_s) +
+                          " or |xdd_r|, |xdd_h| above estimator.tare_acceleration_tolerance_m_per_s2 = " +
+                          std::to_string(c.estimator.tare_acceleration_tolerance_m_per_s2) +
+                          "): give a shorter --tare, within the rest at the start");
+      case agn::TareStatus::kImplausible:
+        throw ConfigError("estimate --tare: the correction at the end of the tare (" + at +
+                          ") exceeds estimator.tare_max_correction_n = " +
+                          std::to_string(c.estimator.tare_max_correction_n) + " N: refused");
+      case agn::TareStatus::kDone:
+        break;
+      default:
+        throw ConfigError("estimate --tare: " + path + " ended before the tare did (the estimator never started?)");
+    }
   }
   return r;
 }
@@ -320,7 +423,43 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
     cal.strap_std_n = std::max(s.residual_rms, 1e-3);
     out.strap = s;
   }
-  if (o.regression) out.regression = fit_regression(tables, paths, o, cal);
+  // The session offsets and the tare's reference: each file's rest period.
+  const std::vector<std::size_t> rest = rest_rows(tables, paths, o);
+  double rest_sum = 0.0;
+  std::size_t with_rest = 0;
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    FileSession fs;
+    fs.path = paths[fi];
+    if (rest[fi] > 0) {
+      const auto& t = tables[fi];
+      const auto& time = t.data[t.require(col::kTime, paths[fi])];
+      const auto& fint = t.data[t.require(col::kFi, paths[fi])];
+      fs.rest_s = time[rest[fi] - 1] - time[0];
+      double sum = 0.0;
+      for (std::size_t k = 0; k < rest[fi]; ++k) sum += fint[k];
+      fs.rest_force_n = sum / static_cast<double>(rest[fi]);
+      rest_sum += fs.rest_force_n;
+      ++with_rest;
+      cal.rest_s += fs.rest_s;
+    }
+    out.sessions.files.push_back(fs);
+  }
+  cal.rest_force_n = with_rest > 0 ? rest_sum / static_cast<double>(with_rest) : 0.0;
+  if (o.regression) {
+    out.regression = fit_regression(tables, paths, o, rest, out.sessions, cal);
+  } else {
+    Eigen::MatrixXd a(rows_total, 4);
+    for (Eigen::Index k = 0; k < rows_total; ++k) {
+      a.row(k) << xdd_r(k), xd_r(k), std::tanh(xd_r(k) / o.coulomb_velocity_m_per_s), 1.0;
+    }
+    std::vector<Eigen::Index> file_start{0};
+    for (const auto& f : out.files) file_start.push_back(file_start.back() + static_cast<Eigen::Index>(f.rows));
+    measure_session_offsets(a, f_r - f_i, -1.0, file_start, rest, out.sessions);
+  }
+  if (out.sessions.measured) {
+    cal.session_offset_std_n = out.sessions.offset_std_n;
+    if (std::isfinite(out.sessions.tare_offset_std_n)) cal.tare_offset_std_n = out.sessions.tare_offset_std_n;
+  }
   out.params = cal;
   fit_output_lead(tables, paths, o, c, out);
   return out;

@@ -62,8 +62,17 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
     }
     previous_f_r = cmd.f_r;
     if (observer) {
-      observer({k, truth.t_s, truth.out.f_i, e.f_i, truth.f_h, cmd.f_r, truth.state.x_r, truth.state.x_h,
-                static_cast<int>(out.mode), cmd.flags});
+      observer({k,
+                truth.t_s,
+                truth.out.f_i,
+                e.f_i,
+                truth.f_h,
+                cmd.f_r,
+                truth.state.x_r,
+                truth.state.x_h,
+                static_cast<int>(out.mode),
+                cmd.flags,
+                {meas.x_r, meas.xd_r, meas.xdd_r, meas.f_r, meas.x_h, meas.xd_h, meas.xdd_h, meas.f_i}});
     }
     sim.advance(cmd.f_r);
     ++m.ticks;

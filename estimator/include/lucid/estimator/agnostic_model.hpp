@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 #include <cmath>
+#include <cstdint>
 
 #include "lucid/estimator/discretize.hpp"
 #include "lucid/estimator/kalman_filter.hpp"
@@ -165,6 +166,28 @@ struct Output {
   bool gated;     ///< the NIS gate rejected the update
 };
 
+/// A tare: during a short rest at the start of a session the force offset between sessions
+/// (sensor drift, a re-donned strap) becomes observable, because f_i at rest is assumed to be
+/// what the calibration's load cell read at rest. The correction is added to the estimate.
+template <typename Scalar>
+struct TareConfig {
+  bool reference_known;                    ///< the calibration saw a rest period (rest_force_n is valid)
+  Scalar rest_force_n;                     ///< f_i the calibration's load cell read at rest, N
+  Scalar offset_std_n;                     ///< std of the session offset left after a tare, N
+  Scalar velocity_tolerance_m_per_s;       ///< at rest: |xd_r|, |xd_h| below this
+  Scalar acceleration_tolerance_m_per_s2;  ///< ... and |xdd_r|, |xdd_h| below this
+  Scalar max_correction_n;                 ///< a larger correction is refused (kImplausible)
+};
+
+enum class TareStatus : int {
+  kNone = 0,     ///< no tare asked for: the calibration's offset holds
+  kRunning,      ///< averaging the estimate over the rest samples
+  kDone,         ///< the correction is applied
+  kMoved,        ///< the robot or human moved during the tare: no correction
+  kNoReference,  ///< the calibration had no rest period to tare against
+  kImplausible,  ///< the correction exceeded max_correction_n: refused
+};
+
 template <typename Scalar>
 struct Config {
   Dynamics<Scalar> dynamics;
@@ -174,6 +197,10 @@ struct Config {
   Scalar initial_force_std_n;
   Scalar nis_gate_by_dof[kRowCount + 1];  ///< NIS threshold per number of rows; <= 0: no gating
   int output_lead_steps;                  ///< the robot signals lag the force: the output is predicted this far ahead
+  /// The offset between sessions is not observable from the robot's signals: its variance is
+  /// added to var_f_i (N) until a tare replaces it by tare.offset_std_n.
+  Scalar session_offset_std_n;
+  TareConfig<Scalar> tare;
 };
 
 /// Per-sample step. No heap, no I/O.
@@ -257,19 +284,77 @@ class Estimator {
     out.gated = r.status == UpdateStatus::kGated;
     if (!filter_.healthy(Scalar(1e12))) initialised_ = false;  // restart on the next sample
     last_u_ = u;
+    if (tare_.status == TareStatus::kRunning) tare_step(s);
     write(out);
   }
 
   [[nodiscard]] bool initialised() const { return initialised_; }
 
+  /// What a tare has done; survives a restart of the filter (restore_tare).
+  struct TareState {
+    TareStatus status = TareStatus::kNone;
+    bool applied = false;             ///< a tare succeeded: correction_n holds (also while a new one runs)
+    Scalar correction_n = Scalar(0);  ///< added to the estimate while applied, N
+    int64_t samples = 0;              ///< samples asked for
+    int64_t counted = 0;              ///< rest samples averaged so far
+    Scalar sum_n = Scalar(0);
+  };
+
+  /// Starts a tare over the next `samples` samples (the robot and human must stay at rest). A
+  /// tare replaces an earlier one. Returns the new status (kRunning or kNoReference).
+  TareStatus begin_tare(int64_t samples) {
+    if (!c_.tare.reference_known || samples < 1) {
+      tare_.status = TareStatus::kNoReference;
+      return tare_.status;
+    }
+    TareState next{};
+    next.status = TareStatus::kRunning;
+    next.applied = tare_.applied;  // an earlier correction holds until the new one is done
+    next.correction_n = tare_.correction_n;
+    next.samples = samples;
+    tare_ = next;
+    return tare_.status;
+  }
+  [[nodiscard]] const TareState& tare() const { return tare_; }
+  void restore_tare(const TareState& t) { tare_ = t; }
+
+ private:
+  [[nodiscard]] bool at_rest(const Sample<Scalar>& s) const {
+    const auto still = [](Scalar v, Scalar tol) { return std::isnan(v) || std::fabs(v) <= tol; };
+    const Scalar v_tol = c_.tare.velocity_tolerance_m_per_s, a_tol = c_.tare.acceleration_tolerance_m_per_s2;
+    return still(s.xd_r, v_tol) && still(s.xd_h, v_tol) && still(s.xdd_r, a_tol) && still(s.xdd_h, a_tol);
+  }
+
+  void tare_step(const Sample<Scalar>& s) {
+    if (!std::isfinite(s.xd_r) || !initialised_) return;  // rest cannot be checked, or nothing to average
+    if (!at_rest(s)) {
+      tare_.status = TareStatus::kMoved;
+      return;
+    }
+    tare_.sum_n += filter_.state()(kFi);
+    if (++tare_.counted < tare_.samples) return;
+    const Scalar correction = c_.tare.rest_force_n - tare_.sum_n / static_cast<Scalar>(tare_.counted);
+    if (!(std::fabs(correction) <= c_.tare.max_correction_n)) {
+      tare_.status = TareStatus::kImplausible;
+      return;
+    }
+    tare_.status = TareStatus::kDone;
+    tare_.applied = true;
+    tare_.correction_n = correction;
+  }
+
+ public:
  private:
   void write(Output<Scalar>& out) const {
     typename Filter::State x = filter_.state();
     if (last_u_ready_) {
       for (int i = 0; i < c_.output_lead_steps; ++i) x = c_.model.a * x + c_.model.b * last_u_;
     }
+    if (tare_.applied) x(kFi) += tare_.correction_n;
     out.state = x;
     out.var_state = filter_.covariance().diagonal();
+    const Scalar offset_std = tare_.applied ? c_.tare.offset_std_n : c_.session_offset_std_n;
+    out.var_state(kFi) += offset_std * offset_std;
     out.f_i = out.state(kFi);
     out.fd_i = out.state(kFdI);
     out.var_f_i = out.var_state(kFi);
@@ -280,6 +365,7 @@ class Estimator {
   Scalar last_f_r_ = Scalar(0);
   typename Filter::Input last_u_ = Filter::Input::Zero();
   bool last_u_ready_ = false;
+  TareState tare_{};
 };
 
 }  // namespace lucid::estimator::agnostic

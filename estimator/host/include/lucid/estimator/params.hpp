@@ -45,7 +45,10 @@ struct EstimatorParams {
   std::vector<double> human_model_amplitudes_n{};
   std::vector<double> human_model_frequencies_hz{};
   std::vector<double> human_model_phases_rad{};
-  double human_model_std_n{};  ///< R of the human-force model row, N
+  double human_model_std_n{};                     ///< R of the human-force model row, N
+  double tare_velocity_tolerance_m_per_s{};       ///< agnostic tare: at rest below this speed, m/s
+  double tare_acceleration_tolerance_m_per_s2{};  ///< ... and this acceleration, m/s^2
+  double tare_max_correction_n{};                 ///< a larger tare correction is refused, N
   // robot_force (thesis Appendix B: the robot alone, its actuator force estimated)
   double robot_force_jerk_std{};          ///< Q: m/s^3/sqrt(Hz)
   double robot_force_rate_std{};          ///< Q: N/s/sqrt(Hz)
@@ -79,9 +82,13 @@ struct CalibrationParams {
   double regression_position_scale_m{};
   double regression_position_min_m{};  ///< x_r is clamped to the training range
   double regression_position_max_m{};
-  double regression_std_n{};    ///< residual of the regression fit, N
-  double fit_residual_rms_n{};  ///< report: RMS residual of the dynamics fit, N
-  int64_t fit_samples{};        ///< report: samples used by the fit
+  double regression_std_n{};      ///< residual of the regression fit, N
+  double session_offset_std_n{};  ///< std of the force offset between sessions, N (added to var_f_i)
+  double tare_offset_std_n{};     ///< ... after a tare, N
+  double rest_force_n{};          ///< load cell at rest in the calibration files: the tare's reference, N
+  double rest_s{};                ///< seconds of rest behind rest_force_n (0: none)
+  double fit_residual_rms_n{};    ///< report: RMS residual of the dynamics fit, N
+  int64_t fit_samples{};          ///< report: samples used by the fit
 
   CalibrationParams();  ///< the defaults of calibration_table()
 };

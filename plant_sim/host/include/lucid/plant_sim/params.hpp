@@ -24,6 +24,9 @@ struct SensorParams {
   double velocity_delay_s{};             ///< extra delay of xd_r, xd_h, s
   double acceleration_delay_s{};         ///< extra delay of xdd_r, xdd_h (IMUs), s
   double force_delay_s{};                ///< extra delay of f_i (load cell), s
+  double robot_position_offset_m{};      ///< encoder zero: added to x_r, m
+  double human_position_offset_m{};      ///< encoder zero: added to x_h, m
+  double robot_force_offset_n{};         ///< force sensor offset: added to f_r, N
   bool load_cell_fitted{};               ///< the bench has a load cell in the coupling
   bool human_sensors_fitted{};           ///< x_h, xd_h, xdd_h are measured
 

@@ -28,6 +28,10 @@ struct SensorParams {
   double velocity_delay_s = 0.0;      ///< xd_r, xd_h
   double acceleration_delay_s = 0.0;  ///< xdd_r, xdd_h (the IMUs)
   double force_delay_s = 0.0;         ///< f_i (the load cell)
+  // What differs between sessions of one bench:
+  double robot_position_offset_m = 0.0;  ///< the robot encoder's zero, added to x_r
+  double human_position_offset_m = 0.0;  ///< the human-side encoder's zero, added to x_h
+  double robot_force_offset_n = 0.0;     ///< the f_r sensor's offset, added to f_r
   bool load_cell_fitted = true;
   bool human_sensors_fitted = true;
   uint64_t seed = 1;
@@ -74,10 +78,10 @@ class SensorModel {
     m.valid = valid_;
     m.fresh =
         sensor_bit::kXr | sensor_bit::kXdR | sensor_bit::kFr | sensor_bit::kXh | sensor_bit::kXdH | sensor_bit::kFi;
-    m.x_r = quantise(t.x_r);
+    m.x_r = quantise(t.x_r + p_.robot_position_offset_m);
     m.xd_r = t.xd_r + vn_r;
-    m.f_r = t.f_r;
-    m.x_h = quantise(t.x_h);
+    m.f_r = t.f_r + p_.robot_force_offset_n;
+    m.x_h = quantise(t.x_h + p_.human_position_offset_m);
     m.xd_h = t.xd_h + vn_h;
     m.f_i = t.f_i + fn;
     // IMU: a new sample whenever its phase passes a whole period; held in between.

@@ -6,6 +6,7 @@
 // output lead chosen on those rows; plus the calibrated estimator over a recording, which
 // `lucid estimate` runs on a CSV. Setup-time code (allocates, throws lucid::ConfigError).
 
+#include <cmath>
 #include <cstddef>
 #include <functional>
 #include <optional>
@@ -14,6 +15,7 @@
 
 #include "lucid/analysis/calibration_fits.hpp"
 #include "lucid/config/config.hpp"
+#include "lucid/estimator/agnostic_model.hpp"
 #include "lucid/tools/csv.hpp"
 
 namespace lucid::analysis {
@@ -24,11 +26,18 @@ struct AgnosticRun {
   std::vector<double> var_f_i;  ///< per row, N^2; NaN likewise
   double dt_s = 0.0;            ///< the median sample period, s
   std::size_t rejected = 0;     ///< rows with a rejected (non-finite or gated) value
+  /// With a tare (tare_s > 0): how it ended, its correction of the estimate (applied from the row
+  /// after tare_end_row on, as live), and the row it ended at.
+  estimator::agnostic::TareStatus tare = estimator::agnostic::TareStatus::kNone;
+  double tare_correction_n = 0.0;
+  std::size_t tare_end_row = 0;
 };
 /// Columns by name (csv.hpp aliases): t, x_r, f_r required; xd_r, xdd_r, x_h, xd_h, xdd_h used
 /// when present (x_h, xd_h required with a strap). `path` names the recording in errors.
+/// tare_s > 0: a tare over the first tare_s seconds (agnostic_model.hpp's TareStatus); throws
+/// ConfigError when it cannot be done (no rest in the calibration, the robot moved, too large).
 [[nodiscard]] AgnosticRun run_agnostic(const tools::CsvTable& table, const SystemConfig& config,
-                                       const std::string& path);
+                                       const std::string& path, double tare_s = 0.0);
 
 struct FileDynamicsFit;
 
@@ -40,6 +49,11 @@ struct CalibrationOptions {
   /// Its terms by name (regression_term_names()); empty: every term the files support.
   std::vector<std::string> regression_terms;
   int lead_steps = 10;  ///< output leads tried: 0 .. lead_steps sample periods
+  /// A file's rest period (the tare's reference): its first rows with |xd_r|, |xd_h| and
+  /// |xdd_r|, |xdd_h| (where present) below these, if they last min_rest_s.
+  double rest_velocity_tolerance_m_per_s = 0.005;
+  double rest_acceleration_tolerance_m_per_s2 = 0.5;
+  double min_rest_s = 0.2;
   /// Called with each file's and the joint dynamics fit as soon as they exist, before they are
   /// checked: a caller can show them also when the calibration is then refused.
   std::function<void(const std::vector<FileDynamicsFit>& files, const LinearFit& joint)> on_dynamics_fit;
@@ -69,12 +83,30 @@ struct RegressionFit {
   std::vector<TermContribution> contributions;  ///< per fitted term, in fit order
 };
 
+/// What changes between sessions: the force offset. Measured leaving one file out (the model
+/// fitted on the other files, its mean error on this one: the session's offset), with two or
+/// more recordings; with one, calibration_table()'s defaults stand.
+struct FileSession {
+  std::string path;
+  double rest_s = 0.0;                  ///< its rest period at the start (0: none)
+  double rest_force_n = 0.0;            ///< the load cell's mean over it, N
+  double offset_n = std::nan("");       ///< the model fitted on the other files: mean error on this one, N
+  double tare_offset_n = std::nan("");  ///< the same after a tare on its rest period, N (NaN: no rest)
+};
+struct SessionOffsets {
+  bool measured = false;  ///< two or more recordings: the stds below come from them
+  std::vector<FileSession> files;
+  double offset_std_n = 0.0;       ///< RMS of offset_n
+  double tare_offset_std_n = 0.0;  ///< RMS of tare_offset_n (files with a rest)
+};
+
 struct Calibration {
   CalibrationParams params;            ///< what `lucid estimate` loads
   std::vector<FileDynamicsFit> files;  ///< each file's own dynamics fit (a report)
   LinearFit joint;                     ///< the dynamics over every file: the one used
   std::optional<LinearFit> strap;      ///< coef: K, c, offset
   std::optional<RegressionFit> regression;
+  SessionOffsets sessions;
   std::vector<double> lead_rmse_n;  ///< RMSE on the training rows per lead step
   double lead_step_s = 0.0;         ///< one lead step (the last file's mean period), s
 };

@@ -38,6 +38,10 @@ struct TickRecord {
   double x_r, x_h;
   int mode;        ///< controller Mode (actuator_cmd_t.MODE_*)
   uint32_t flags;  ///< command flags
+  /// What the sensors reported (offsets, noise, IMU rate and delays included): a recording.
+  struct Sensed {
+    double x_r, xd_r, xdd_r, f_r, x_h, xd_h, xdd_h, f_i;
+  } sensed;
 };
 
 /// Runs config.plant_sim.duration_s with the controller in config.controller.mode; calls
