@@ -48,7 +48,8 @@ agnostic::Config<double> agnostic_config(const SystemConfig& c, double dt_s) {
               cal.tare_offset_std_n,
               c.estimator.tare_velocity_tolerance_m_per_s,
               c.estimator.tare_acceleration_tolerance_m_per_s2,
-              c.estimator.tare_max_correction_n};
+              c.estimator.tare_max_correction_n,
+              static_cast<int64_t>(std::llround(c.estimator.tare_ramp_s / dt_s))};
   return cfg;
 }
 

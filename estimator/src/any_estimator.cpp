@@ -43,6 +43,16 @@ class BenchAdapter final : public AnyEstimator {
   bench::Estimator<double> est_;
 };
 
+/// agnostic::TareStatus as the interface's TareState (the same values, checked).
+constexpr TareState state(agnostic::TareStatus s) { return static_cast<TareState>(static_cast<int8_t>(s)); }
+static_assert(state(agnostic::TareStatus::kNone) == TareState::kNone &&
+                  state(agnostic::TareStatus::kRunning) == TareState::kRunning &&
+                  state(agnostic::TareStatus::kDone) == TareState::kDone &&
+                  state(agnostic::TareStatus::kMoved) == TareState::kMoved &&
+                  state(agnostic::TareStatus::kNoReference) == TareState::kNoReference &&
+                  state(agnostic::TareStatus::kImplausible) == TareState::kImplausible,
+              "agnostic::TareStatus and TareState differ");
+
 class AgnosticAdapter final : public AnyEstimator {
  public:
   explicit AgnosticAdapter(const SystemConfig& c) : cfg_(agnostic_config(c, 1.0 / c.loop.rate_hz)), est_(cfg_) {}
@@ -64,7 +74,18 @@ class AgnosticAdapter final : public AnyEstimator {
     write_state(o.state, o.var_state, agnostic::kStateSize, out);
   }
   [[nodiscard]] int64_t resets() const override { return 0; }
-  void restart() override { est_ = agnostic::Estimator<double>(cfg_); }
+  /// A new stream is the same session: a tare survives the restart.
+  void restart() override {
+    const auto kept = est_.tare();
+    est_ = agnostic::Estimator<double>(cfg_);
+    est_.restore_tare(kept);
+  }
+  TareState begin_tare(int64_t samples) override { return state(est_.begin_tare(samples)); }
+  [[nodiscard]] TareReport tare() const override {
+    const auto& t = est_.tare();
+    return {state(t.status), t.applied ? t.correction_n : 0.0,
+            t.applied ? cfg_.tare.offset_std_n : cfg_.session_offset_std_n};
+  }
 
  private:
   agnostic::Config<double> cfg_;

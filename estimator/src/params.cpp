@@ -88,7 +88,9 @@ const ParamTable<EstimatorParams>& estimator_table() {
        number("tare_acceleration_tolerance_m_per_s2", &EstimatorParams::tare_acceleration_tolerance_m_per_s2, 0.5,
               {0, 100, true}, "m/s^2", "agnostic tare: ... and |xdd_r| and |xdd_h| below this"),
        number("tare_max_correction_n", &EstimatorParams::tare_max_correction_n, 30.0, {0, 1e4, true}, "N",
-              "agnostic tare: a larger correction of the estimate is refused")},
+              "agnostic tare: a larger correction of the estimate is refused"),
+       number("tare_ramp_s", &EstimatorParams::tare_ramp_s, 0.5, {0, 60}, "s",
+              "agnostic tare: the correction fades in over this (no step in the force the controller sees)")},
       [](const EstimatorParams& e) {
         if (e.measurements.empty()) {
           throw ConfigError(
@@ -138,7 +140,7 @@ const ParamTable<CalibrationParams>& calibration_table() {
        flag("strap_enabled", &CalibrationParams::strap_enabled, false,
             "use the fitted strap model as a pseudo-measurement"),
        flag("regression_enabled", &CalibrationParams::regression_enabled, false,
-            "use the fitted regression of every measured signal as a pseudo-measurement of f_i"),
+            "use the fitted regression of the measured signals as a pseudo-measurement of f_i"),
        flag("regression_replaces_dynamics", &CalibrationParams::regression_replaces_dynamics, true,
             "the regression replaces the acceleration row (it contains the robot dynamics)"),
        numbers("regression_coefficients", &CalibrationParams::regression_coefficients, std::vector<double>(11, 0.0),
@@ -164,7 +166,7 @@ const ParamTable<CalibrationParams>& calibration_table() {
               "std of the force offset between sessions (sensor drift, a re-donned strap), added to var_f_i; "
               "`lucid calibrate` measures it leaving one file out (default: the shared recordings' figure)"),
        number("tare_offset_std_n", &CalibrationParams::tare_offset_std_n, 3.5, {0, 1e4}, "N",
-              "the same after a tare (estimate --tare, or a live tare request)"),
+              "the same after a tare (lucid estimate --tare, lucid request tare)"),
        number("rest_force_n", &CalibrationParams::rest_force_n, 0.0, {-1e4, 1e4}, "N",
               "f_i the calibration's load cell read while robot and human were at rest (the tare's reference)"),
        number("rest_s", &CalibrationParams::rest_s, 0.0, {0, 1e6}, "s",

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "lucid/estimator/agnostic_setup.hpp"
@@ -106,7 +107,15 @@ TEST(AgnosticTare, AtRestTheEstimateReadsTheCalibrationsRestForceAndItsVarianceS
   out = b.steps(1);
   EXPECT_EQ(b.est.tare().status, agnostic::TareStatus::kDone);
   EXPECT_NEAR(b.est.tare().correction_n, -7.0, 0.05);
-  out = b.steps(10);
+  EXPECT_NEAR(out.f_i, 10.0, 0.05);  // the correction fades in over estimator.tare_ramp_s: no step
+  const auto ramp = static_cast<int>(TareBench::config().estimator.tare_ramp_s * 5000.0);
+  double previous = out.f_i, largest_step = 0.0;
+  for (int k = 0; k < ramp; ++k) {
+    out = b.step();
+    largest_step = std::max(largest_step, std::fabs(out.f_i - previous));
+    previous = out.f_i;
+  }
+  EXPECT_LT(largest_step, 1.5 * 7.0 / ramp);
   EXPECT_NEAR(out.f_i, 3.0, 0.05);
   EXPECT_NEAR(out.state(agnostic::kFi), out.f_i, 1e-12);
   EXPECT_NEAR(out.var_f_i - 1.5 * 1.5, filter_var, 0.1 * filter_var);  // the session std is replaced
@@ -147,6 +156,7 @@ TEST(AgnosticTare, ANewTareKeepsTheOldCorrectionUntilItIsDoneAndARestartKeepsIt)
   b.est.begin_tare(200);
   b.steps(200);
   ASSERT_EQ(b.est.tare().status, agnostic::TareStatus::kDone);
+  b.steps(2500);  // the ramp
   b.est.begin_tare(200);
   EXPECT_NEAR(b.steps(100).f_i, 3.0, 0.05);  // still the first correction
   b.step(0.5);                               // moved: the second tare fails, the first holds

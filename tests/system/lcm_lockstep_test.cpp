@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <string>
 #include <thread>
+#include <utility>
 
 #include "lucid/config/config.hpp"
 #include "lucid/tools/closed_loop.hpp"
@@ -132,22 +133,27 @@ TEST(LcmLockstep, ACalibrationFromOneSessionCarriesTheLiveEstimatorThroughAnothe
                                               "7000"};
   const auto lucid = [&](std::vector<std::string> args, const std::string& tag) {
     ChildProcess p(LUCID_EXE, args, dir + "/carry_" + tag + ".log");
-    EXPECT_EQ(p.wait(120.0), 0) << p.output();
-    return p.output();
+    const int rc = p.wait(120.0);
+    return std::make_pair(rc, p.output());
   };
   std::vector<std::string> a = {"simulate", "-o", dir + "/carry_a.csv", "--plant_sim.duration_s", "20"};
   a.insert(a.end(), bench.begin(), bench.end());
-  lucid(a, "simulate_a");
-  lucid({"calibrate", dir + "/carry_a.csv", "-o", dir + "/carry_cal.toml"}, "calibrate");
   std::vector<std::string> b = {"simulate", "-o", dir + "/carry_b.csv", "--plant_sim.duration_s", "4", "--every", "1"};
   b.insert(b.end(), bench.begin(), bench.end());
   b.insert(b.end(), session_b.begin(), session_b.end());
-  lucid(b, "simulate_b");
-  lucid({"estimate", dir + "/carry_b.csv", "--calibration", dir + "/carry_cal.toml", "-o", dir + "/carry_b_est.csv"},
-        "estimate");
+  for (const auto& [args, tag] : std::vector<std::pair<std::vector<std::string>, std::string>>{
+           {a, "simulate_a"},
+           {{"calibrate", dir + "/carry_a.csv", "-o", dir + "/carry_cal.toml"}, "calibrate"},
+           {b, "simulate_b"},
+           {{"estimate", dir + "/carry_b.csv", "--calibration", dir + "/carry_cal.toml", "-o",
+             dir + "/carry_b_est.csv"},
+            "estimate"}}) {
+    const auto run = lucid(args, tag);
+    ASSERT_EQ(run.first, 0) << tag << ": " << run.second;
+  }
   const tools::CsvTable offline = tools::read_csv(dir + "/carry_b_est.csv");
   const auto& est = offline.data[offline.require({"f_i_est"}, "offline")];
-  const auto& truth = offline.data[offline.require({"f_i"}, "offline")];
+  const auto& truth = offline.data[offline.require({"f_i_true"}, "offline")];
   const auto& time = offline.data[offline.require({"t"}, "offline")];
   double se = 0.0;
   std::size_t n = 0;
@@ -165,12 +171,61 @@ TEST(LcmLockstep, ACalibrationFromOneSessionCarriesTheLiveEstimatorThroughAnothe
   ASSERT_EQ(r.plant_rc, 0) << r.plant_log;
   EXPECT_EQ(testing::json_number(r.summary, "estimates_missing"), 0);
   const double live_rmse = testing::json_number(r.summary, "estimate_rmse_n");
-  // The live path adds nothing to the error (its load cell truth is the noiseless f_i, the
-  // offline one the load cell: a noise of 0.5 N std), and the calibration carries over: the
-  // old default (absolute position and deflection among the terms) was hundreds of N off here.
-  EXPECT_LT(live_rmse, offline_rmse + 0.3) << "live " << live_rmse << " N, offline " << offline_rmse << " N";
+  // The live path adds nothing to the error (both against the true force; live, the IMU rows are
+  // used only when fresh, offline every row holds the last IMU sample), and the calibration
+  // carries over: the old default (positions and deflection among the terms) was 726 N off here.
+  EXPECT_NEAR(live_rmse, offline_rmse, 0.1) << "live " << live_rmse << " N, offline " << offline_rmse << " N";
   EXPECT_LT(live_rmse, 2.0);
   EXPECT_LT(offline_rmse, 2.0);
+}
+
+TEST(LcmLockstep, LucidRequestTareTaresTheLiveEstimatorOverLcm) {
+  // The bench at rest (no human force, quiet encoders), the agnostic model with a calibration
+  // whose load cell read 3 N at rest: `lucid request tare` asks lucid-estimator over LCM, waits
+  // for the tare's end and prints the correction (~ +3 N: the estimate at rest is ~ 0 N).
+  const std::string dir = ::testing::TempDir();
+  const std::string url = testing::lcm_url_for_port(17551);
+  const std::vector<std::string> common = {"--lcm-url",
+                                           url,
+                                           "--log-level",
+                                           "warn",
+                                           "--estimator.model",
+                                           "agnostic",
+                                           "--controller.signal_source",
+                                           "sensor",
+                                           "--controller.mode",
+                                           "disabled",
+                                           "--calibration.rest_s",
+                                           "1",
+                                           "--calibration.rest_force_n",
+                                           "3",
+                                           "--human_force.amplitudes_n",
+                                           "0,0,0",
+                                           "--sensors.velocity_noise_m_per_s",
+                                           "1e-5"};
+  ChildProcess estimator(LUCID_ESTIMATOR_EXE, common, dir + "/tare_estimator.log");
+  ChildProcess controller(LUCID_CONTROLLER_EXE, common, dir + "/tare_controller.log");
+  std::vector<std::string> plant_args = common;
+  plant_args.insert(plant_args.end(), {"--duration", "6", "--plant_sim.startup_timeout_s", "30"});
+  ChildProcess plant(LUCID_PLANT_SIM_EXE, plant_args, dir + "/tare_plant.log");
+  const auto request = [&](const std::string& seconds, const std::string& tag) {
+    ChildProcess r(LUCID_EXE, {"request", "tare", seconds, "--lcm-url", url, "--timeout", "3", "--session", "5"},
+                   dir + "/tare_request_" + tag + ".log");
+    const int rc = r.wait(30.0);
+    return std::make_pair(rc, r.output());
+  };
+  const auto absurd = request("50", "absurd");
+  EXPECT_EQ(absurd.first, 1) << absurd.second;
+  EXPECT_NE(absurd.second.find("REFUSED: tare_s = 50"), std::string::npos) << absurd.second;
+  const auto done = request("0.5", "done");
+  EXPECT_EQ(done.first, 0) << done.second;
+  EXPECT_NE(done.second.find("tare DONE, correction +"), std::string::npos) << done.second;
+  const auto at = done.second.find("correction ");
+  ASSERT_NE(at, std::string::npos) << done.second;
+  EXPECT_NEAR(std::stod(done.second.substr(at + 11)), 3.0, 0.5) << done.second;
+  EXPECT_EQ(plant.wait(60.0), 0) << plant.output();
+  EXPECT_EQ(estimator.stop(10.0), 0);
+  EXPECT_EQ(controller.stop(10.0), 0);
 }
 
 TEST(LcmLockstep, ARestartedPlantIsServedByTheRunningEstimatorAndController) {

@@ -12,6 +12,8 @@
 #include <lucid/controller_request_t.hpp>
 #include <lucid/controller_status_t.hpp>
 #include <lucid/estimate_t.hpp>
+#include <lucid/estimator_request_t.hpp>
+#include <lucid/estimator_status_t.hpp>
 #include <lucid/run_info_t.hpp>
 #include <lucid/sensor_sample_t.hpp>
 #include <lucid/sim_truth_t.hpp>
@@ -40,7 +42,9 @@ void expect_fingerprint(const char* name) {
 }
 
 TEST(LcmSchema, FingerprintsEqualLcmGen) {
-  EXPECT_EQ(LcmTypeRegistry::embedded().types().size(), 8U);
+  EXPECT_EQ(LcmTypeRegistry::embedded().types().size(), 10U);
+  expect_fingerprint<estimator_request_t>("lucid.estimator_request_t");
+  expect_fingerprint<estimator_status_t>("lucid.estimator_status_t");
   expect_fingerprint<bridge_status_t>("lucid.bridge_status_t");
   expect_fingerprint<sensor_sample_t>("lucid.sensor_sample_t");
   expect_fingerprint<estimate_t>("lucid.estimate_t");

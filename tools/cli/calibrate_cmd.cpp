@@ -6,6 +6,7 @@
 // writes a TOML fragment that `lucid estimate` (and --config) loads.
 #include <CLI/CLI.hpp>
 
+#include <cmath>
 #include <cstdio>
 #include <memory>
 
@@ -63,9 +64,14 @@ void print_rest(const analysis::Calibration& cal) {
   const auto& ss = cal.sessions;
   std::printf("  sessions (the force offset between them is not observable; it is added to var_f_i):\n");
   for (const auto& f : ss.files) {
-    std::printf("    %-40s rest %5.2f s at %7.2f N", f.path.c_str(), f.rest_s, f.rest_force_n);
+    if (f.rest_s > 0.0) {
+      std::printf("    %-40s rest %5.2f s at %7.2f N", f.path.c_str(), f.rest_s, f.rest_force_n);
+    } else {
+      std::printf("    %-40s no rest at the start      ", f.path.c_str());
+    }
     if (ss.measured) {
-      std::printf("   offset leaving it out %7.2f N, after a tare %7.2f N", f.offset_n, f.tare_offset_n);
+      std::printf("   offset leaving it out %7.2f N", f.offset_n);
+      if (std::isfinite(f.tare_offset_n)) std::printf(", after a tare %7.2f N", f.tare_offset_n);
     }
     std::printf("\n");
   }
@@ -128,7 +134,7 @@ Subcommand add_calibrate_command(CLI::App& parent) {
   cal->add_flag("--strap", a->options.strap,
                 "also fit a linear strap (needs x_h, xd_h|v_h) and use it as a pseudo-measurement");
   cal->add_flag("--no-regression", a->no_regression,
-                "do not fit the regression of f_i on every measured signal (robot dynamics only)");
+                "do not fit the regression of f_i on the measured signals (robot dynamics only)");
   cal->add_option("--terms", a->options.regression_terms,
                   "the regression's terms, comma separated, from: f_r, xdd_r, xd_r, coulomb, one, p, p2, p3, xd_h, "
                   "xdd_h, deflection (default: f_r, xdd_r, xd_r, coulomb, one and, when every file has them, xd_h, "

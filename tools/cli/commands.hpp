@@ -4,9 +4,11 @@
 // app and returns its subcommand and what to run when it was given.
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <functional>
 #include <string>
 
+#include "lucid/common/process.hpp"
 #include "lucid/tools/csv.hpp"
 
 namespace lucid::tools {
@@ -54,6 +56,14 @@ Subcommand add_calibrate_command(CLI::App& parent);
 
 /// `lucid estimate`: the calibrated estimator over a CSV, or any model over an LCM log.
 Subcommand add_estimate_command(CLI::App& parent);
+
+/// A session id that stays the same across calls by one user on one host (so `arm` and a later
+/// `disarm` come from the same session): LUCID_SESSION if set, else a hash of user@host.
+[[nodiscard]] int64_t default_session();
+
+/// `lucid request tare [S]` (request_tare.cpp): asks lucid-estimator for a tare, waits for its end.
+/// Exit 0 done, 1 refused or failed, 3 no answer.
+int run_tare_request(const CommonOptions& common, int64_t session, const std::string& value, double timeout_s);
 
 /// `lucid simulate`: one simulated session as a CSV recording (simulate_cmd.cpp).
 Subcommand add_simulate_command(CLI::App& parent);

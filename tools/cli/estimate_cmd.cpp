@@ -90,10 +90,10 @@ int estimate(const std::string& path, const std::vector<std::string>& calibratio
       static_cast<double>(t.rows()) * r.dt_s / seconds, out_path.c_str());
   if (tare_s > 0.0) {
     std::printf(
-        "lucid estimate: tare over the first %.3g s (rows 0..%zu at rest): the estimate moved by %+.3f N from the next "
-        "row on (rest reference %.3f N); its offset std is now %.2f N instead of %.2f N\n",
-        tare_s, r.tare_end_row, r.tare_correction_n, c.calibration.rest_force_n, c.calibration.tare_offset_std_n,
-        c.calibration.session_offset_std_n);
+        "lucid estimate: tare over the first %.3g s (rows 0..%zu at rest): the estimate moved by %+.3f N from row %zu "
+        "on (rest reference %.3f N); its offset std is now %.2f N instead of %.2f N\n",
+        tare_s, r.tare_end_row, r.tare_correction_n, r.tare_end_row, c.calibration.rest_force_n,
+        c.calibration.tare_offset_std_n, c.calibration.session_offset_std_n);
   }
   return 0;
 }
@@ -123,7 +123,7 @@ Subcommand add_estimate_command(CLI::App& parent) {
   est->add_option("--tare", a->tare_s,
                   "CSV: tare the force offset over the first S seconds, robot and human at rest (the estimate then "
                   "reads the calibration's rest force there) [s]")
-      ->check(CLI::Range(0.001, 3600.0));
+      ->check(CLI::Range(0.1, 3600.0));
   return {est, [a] { return estimate(a->file, a->calibration, a->out, a->prefix, a->allow_damaged, a->tare_s); }};
 }
 

@@ -1,11 +1,8 @@
 // SPDX-License-Identifier: MIT
 // lucid request: one controller_request_t to lucid-controller, and its answer.
-#include <unistd.h>
-
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <functional>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/controller_request_t.hpp>
 #include <lucid/controller_status_t.hpp>
@@ -31,23 +28,6 @@ struct RequestOptions {
   double timeout_s = 2.0;
 };
 
-/// A session id that stays the same across calls by one user on one host (so `arm` and a later
-/// `disarm` come from the same session): LUCID_SESSION if set, else a hash of user@host.
-int64_t default_session() {
-  if (const char* env = std::getenv("LUCID_SESSION"); env != nullptr && *env != '\0') {
-    char* end = nullptr;
-    const long long v = std::strtoll(env, &end, 10);
-    if (*end != '\0' || v == 0) throw ConfigError(std::string("LUCID_SESSION: '") + env + "' is not a nonzero integer");
-    return v;
-  }
-  char host[256] = {};
-  gethostname(host, sizeof host - 1);
-  const char* user = std::getenv("USER");
-  const std::string who = std::string(user != nullptr ? user : "?") + "@" + host;
-  const auto h = static_cast<int64_t>(std::hash<std::string>{}(who)&0x7fffffffffffLL);
-  return h == 0 ? 1 : h;
-}
-
 int8_t mode_code(const std::string& name) {
   if (name == "ff") return actuator_cmd_t::MODE_FF;
   if (name == "ff_acc") return actuator_cmd_t::MODE_FF_ACC;
@@ -62,8 +42,10 @@ const char* mode_name(int8_t m) {
 
 int run_request(RequestOptions& o) {
   o.cli->resolve();
+  const int64_t session = o.session != 0 ? o.session : default_session();
+  if (o.action == "tare") return run_tare_request(o.common, session, o.value, o.timeout_s);
   controller_request_t r{};
-  r.session_id = o.session != 0 ? o.session : default_session();
+  r.session_id = session;
   r.request_id = wall_utime();  // unique enough per session; echoed back
   const auto& g = o.config.controller;
   r.robot_mass_kg = o.config.robot.mass_kg;
@@ -91,7 +73,8 @@ int run_request(RequestOptions& o) {
       throw ConfigError("request force: '" + o.value + "' is not a force in N");
     }
   } else {
-    throw ConfigError("request: '" + a + "' is not one of: arm, run [ff|ff_acc|full], disarm, reset, gains, force N");
+    throw ConfigError("request: '" + a +
+                      "' is not one of: arm, run [ff|ff_acc|full], disarm, reset, gains, force N, tare [S]");
   }
   if (!o.value.empty() && a != "run" && a != "force") {
     throw ConfigError("request " + a + ": takes no value, got '" + o.value + "'");
@@ -134,11 +117,12 @@ Subcommand add_request_command(CLI::App& parent) {
   auto* app = parent.add_subcommand(
       "request",
       "send a request to lucid-controller and print its answer (exit 0 accepted, 1 refused, 3 no answer):\n"
-      "  arm | run [ff|ff_acc|full] | disarm | reset | gains (from --config/--controller.*) | force N");
+      "  arm | run [ff|ff_acc|full] | disarm | reset | gains (from --config/--controller.*) | force N\n"
+      "or to lucid-estimator: tare [S] (default 2 s; robot and human at rest; exit 0 when it is done)");
   add_common_options(*app, o->common);
   o->cli = std::make_unique<CliConfig>(*app, o->config, std::vector<std::string>{"robot", "controller"});
-  app->add_option("action", o->action, "arm, run, disarm, reset, gains or force")->required();
-  app->add_option("value", o->value, "run: the mode (default full); force: f_des in N");
+  app->add_option("action", o->action, "arm, run, disarm, reset, gains, force or tare")->required();
+  app->add_option("value", o->value, "run: the mode (default full); force: f_des in N; tare: seconds (default 2)");
   app->add_option("--session", o->session, "session id (default: $LUCID_SESSION, else a hash of user@host)");
   app->add_option("--timeout", o->timeout_s, "wait this long for the answer [s]")
       ->check(CLI::Range(0.01, 600.0))

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
 // lucid simulate: one simulated session of the bench (the in-process closed loop, lockstep
-// semantics) written as a recording: what the sensors reported, the load cell included, in the
-// columns `lucid calibrate` and `lucid estimate` read. Sessions that differ the way real ones do
-// come from the sensors.*_offset_* keys, coupling.stiffness_n_per_m, plant_sim.initial_force_n,
+// semantics) written as a recording: what the sensors reported, the load cell included (f_i), in
+// the columns `lucid calibrate` and `lucid estimate` read, and the true force (f_i_true). Sessions that differ the way
+// real ones do come from the sensors.*_offset_* keys, coupling.stiffness_n_per_m, plant_sim.initial_force_n,
 // human_force.* and plant_sim.seed.
 #include <cstdio>
 #include <memory>
@@ -33,17 +33,17 @@ int run_simulate(SimulateOptions& o) {
   const bool human = c.sensors.human_sensors_fitted;
   CsvTable t;
   if (human) {
-    t.columns = {"t", "x_r", "xd_r", "xdd_r", "f_r", "x_h", "xd_h", "xdd_h", "f_i"};
+    t.columns = {"t", "x_r", "xd_r", "xdd_r", "f_r", "x_h", "xd_h", "xdd_h", "f_i", "f_i_true"};
   } else {
-    t.columns = {"t", "x_r", "xd_r", "xdd_r", "f_r", "f_i"};
+    t.columns = {"t", "x_r", "xd_r", "xdd_r", "f_r", "f_i", "f_i_true"};
   }
   t.data.assign(t.columns.size(), {});
   std::size_t line = 2;
   const auto m = run_closed_loop(c, [&](const TickRecord& r) {
     if (r.seq % o.every != 0) return;
     const auto& s = r.sensed;
-    const double all[] = {r.t_s, s.x_r, s.xd_r, s.xdd_r, s.f_r, s.x_h, s.xd_h, s.xdd_h, s.f_i};
-    const double robot_only[] = {r.t_s, s.x_r, s.xd_r, s.xdd_r, s.f_r, s.f_i};
+    const double all[] = {r.t_s, s.x_r, s.xd_r, s.xdd_r, s.f_r, s.x_h, s.xd_h, s.xdd_h, s.f_i, r.f_i};
+    const double robot_only[] = {r.t_s, s.x_r, s.xd_r, s.xdd_r, s.f_r, s.f_i, r.f_i};
     const double* row = human ? all : robot_only;
     for (std::size_t i = 0; i < t.columns.size(); ++i) t.data[i].push_back(row[i]);
     t.lines.push_back(line++);

@@ -3,6 +3,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cmath>
+
 #include "lucid/estimator/estimate_message.hpp"
 
 namespace lucid::estimator {
@@ -27,15 +29,117 @@ static_assert(estimate_t::STATUS_REJECTED_SAMPLE == static_cast<int32_t>(estimat
                   estimate_t::STATUS_NOT_INITIALISED == static_cast<int32_t>(estimate_status::kNotInitialised),
               "status bits of the core and of estimate_t differ");
 
+static_assert(estimator_status_t::TARE_UNSUPPORTED == static_cast<int8_t>(TareState::kUnsupported) &&
+                  estimator_status_t::TARE_NONE == static_cast<int8_t>(TareState::kNone) &&
+                  estimator_status_t::TARE_RUNNING == static_cast<int8_t>(TareState::kRunning) &&
+                  estimator_status_t::TARE_DONE == static_cast<int8_t>(TareState::kDone) &&
+                  estimator_status_t::TARE_MOVED == static_cast<int8_t>(TareState::kMoved) &&
+                  estimator_status_t::TARE_NO_REFERENCE == static_cast<int8_t>(TareState::kNoReference) &&
+                  estimator_status_t::TARE_IMPLAUSIBLE == static_cast<int8_t>(TareState::kImplausible),
+              "tare states of the core and of estimator_status_t differ");
+
 EstimatorNode::EstimatorNode(const SystemConfig& config, Bus& bus, const Channels& channels)
-    : bus_(bus), channels_(channels), source_id_(new_random_id()), stream_(config, source_id_) {
+    : bus_(bus),
+      channels_(channels),
+      source_id_(new_random_id()),
+      stream_(config, source_id_),
+      loop_rate_hz_(config.loop.rate_hz) {
   bus_.subscribe<sensor_sample_t>(channels_.sensor(), [this](const sensor_sample_t& s) { on_sample(s); });
+  bus_.subscribe<estimator_request_t>(channels_.estimator_request(),
+                                      [this](const estimator_request_t& r) { on_request(r); });
 }
 
 void EstimatorNode::on_sample(const sensor_sample_t& s) {
+  const bool tare_running = stream_.tare().state == TareState::kRunning;
   if (stream_.on_sample(s, bus_.now_us(), 0) != EstimateStream::Action::kNone) {
     stream_.stamp(bus_.wall_us());  // publication time: after the filter step
     bus_.publish(channels_.estimate(), stream_.estimate());
+  }
+  if (!tare_running || stream_.tare().state == TareState::kRunning) return;
+  const TareReport t = stream_.tare();
+  switch (t.state) {
+    case TareState::kDone:
+      publish_status(tare_request_, true, fmt::format("tare done: the estimate moved by {:+.3f} N", t.correction_n));
+      break;
+    case TareState::kMoved:
+      publish_status(tare_request_, true,
+                     "tare failed: the robot or human moved (estimator.tare_*_tolerance_*); the estimate is as before");
+      break;
+    case TareState::kImplausible:
+      publish_status(tare_request_, true,
+                     "tare refused: its correction exceeded estimator.tare_max_correction_n; the estimate is as "
+                     "before");
+      break;
+    default:
+      publish_status(tare_request_, true, "tare ended");
+      break;
+  }
+  tare_reason_ = status_.reason;
+  spdlog::info("{}", tare_reason_);
+}
+
+void EstimatorNode::publish_status(const estimator_request_t& r, bool accepted, const std::string& reason) {
+  const TareReport t = stream_.tare();
+  status_.utime = bus_.wall_us();
+  status_.source_id = source_id_;
+  status_.session_id = r.session_id;
+  status_.request_id = r.request_id;
+  status_.accepted = accepted;
+  status_.reason = reason;
+  status_.tare = static_cast<int8_t>(t.state);
+  status_.tare_correction_n = t.correction_n;
+  status_.offset_std_n = t.offset_std_n;
+  bus_.publish(channels_.estimator_status(), status_);
+}
+
+void EstimatorNode::on_request(const estimator_request_t& r) {
+  const auto refuse = [&](const std::string& why) {
+    spdlog::warn("request {} of session {} refused: {}", r.request_id, r.session_id, why);
+    publish_status(r, false, why);
+  };
+  if (r.session_id == 0) return refuse("session_id 0 (allowed: a nonzero id)");
+  const int64_t clock_off_us = r.utime - bus_.wall_us();
+  if (clock_off_us > kRequestClockToleranceUs || clock_off_us < -kRequestClockToleranceUs) {
+    return refuse(
+        fmt::format("utime {:.3f} s from this clock (allowed: within {:.1f} s): late, replayed or another "
+                    "clock",
+                    static_cast<double>(clock_off_us) * 1e-6, static_cast<double>(kRequestClockToleranceUs) * 1e-6));
+  }
+  if (r.session_id == tare_request_.session_id && r.request_id == tare_request_.request_id) {
+    // A re-send of the tare's own request (clients repeat until answered): its state again.
+    return publish_status(r, true, tare_reason_);
+  }
+  const auto last = last_request_id_.find(r.session_id);
+  if (last != last_request_id_.end() && r.request_id <= last->second) {
+    return refuse(
+        fmt::format("request_id {} is not above this session's last, {} (a replay?)", r.request_id, last->second));
+  }
+  if (last_request_id_.size() >= kMaxSessions && last == last_request_id_.end()) {
+    last_request_id_.erase(last_request_id_.begin());
+  }
+  last_request_id_[r.session_id] = r.request_id;
+  if (r.kind != estimator_request_t::KIND_TARE) {
+    return refuse(fmt::format("kind {} (allowed: {} = tare)", static_cast<int>(r.kind),
+                              static_cast<int>(estimator_request_t::KIND_TARE)));
+  }
+  if (!(r.tare_s >= kMinTareS && r.tare_s <= kMaxTareS)) {
+    return refuse(fmt::format("tare_s = {} (allowed: {} to {} s)", r.tare_s, kMinTareS, kMaxTareS));
+  }
+  if (stream_.tare().state == TareState::kRunning) {
+    return refuse(fmt::format("a tare is running (request {} of session {})", tare_request_.request_id,
+                              tare_request_.session_id));
+  }
+  const auto samples = static_cast<int64_t>(std::ceil(r.tare_s * loop_rate_hz_));
+  switch (stream_.begin_tare(samples)) {
+    case TareState::kRunning:
+      tare_request_ = r;
+      tare_reason_ = fmt::format("tare running over {} samples: keep robot and human at rest", samples);
+      spdlog::info("tare over {} samples ({} s) for session {}", samples, r.tare_s, r.session_id);
+      return publish_status(r, true, tare_reason_);
+    case TareState::kNoReference:
+      return refuse("the calibration has no rest period to tare against (calibration.rest_s = 0)");
+    default:
+      return refuse("estimator.model has no tare (only \"agnostic\" has)");
   }
 }
 

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <string>
 #include <vector>
 
 #include "lucid/common/fake_bus.hpp"
@@ -152,6 +154,118 @@ TEST(EstimatorNode, PublishesWhatTheStreamDecidesOnTheBusClock) {
   node.spin_once(0);
   EXPECT_TRUE(node.reported_silent());
   EXPECT_NE(node.summary().find("50 estimates"), std::string::npos) << node.summary();
+}
+
+// The live tare (issue 12): an estimator_request_t on ESTIMATOR_REQUEST, answered on
+// ESTIMATOR_STATUS when taken or refused and again when the tare ends.
+struct TareNode {
+  static SystemConfig config() {
+    SystemConfig c;
+    c.estimator.model = "agnostic";
+    c.controller.signal_source = "sensor";
+    c.calibration.rest_s = 1.0;
+    c.calibration.rest_force_n = 3.0;
+    return c;
+  }
+  explicit TareNode(const SystemConfig& c = config()) : node(c, bus, ch) {}
+  /// `n` samples of the robot at rest (pushing 10 N on a sensor with an unknown offset).
+  void rest(int n, double xd_r = 0.0) {
+    for (int k = 0; k < n; ++k, ++seq) {
+      sensor_sample_t s{};
+      const uint32_t bits = sensor_bit::kXr | sensor_bit::kXdR | sensor_bit::kXddR | sensor_bit::kFr;
+      plant_sim::fill_sample({0.01, xd_r, 0.0, 10.0, 0.0, 0.0, 0.0, 0.0, bits, bits}, s);
+      s.seq = seq;
+      s.stream_id = kStream;
+      s.sample_utime = 1000000 + seq * kPeriodUs;
+      bus.inject(ch.sensor(), s);
+    }
+    drain();
+  }
+  /// Handles everything queued (a batch per call; the bus also loops back what is published).
+  void drain() {
+    while (bus.handle_for(0) > 0) {
+    }
+    node.spin_once(0);
+  }
+  estimator_status_t request(int64_t id, double tare_s = 0.1, int64_t clock_off_us = 0, int8_t kind = 1) {
+    estimator_request_t r{};
+    r.utime = bus.wall_us() + clock_off_us;
+    r.session_id = 7;
+    r.request_id = id;
+    r.kind = kind;
+    r.tare_s = tare_s;
+    bus.inject(ch.estimator_request(), r);
+    drain();
+    const auto st = bus.published<estimator_status_t>(ch.estimator_status());
+    return st.empty() ? estimator_status_t{} : st.back();
+  }
+  [[nodiscard]] double f_i() const { return bus.published<estimate_t>(ch.estimate()).back().f_i; }
+  FakeBus bus;
+  const Channels ch{"T_"};
+  EstimatorNode node;
+  int64_t seq = 0;
+};
+
+TEST(EstimatorNode, ALiveTareRequestIsAnsweredRunsOverRestSamplesAndReportsItsEnd) {
+  TareNode t;
+  t.rest(1000);
+  EXPECT_NEAR(t.f_i(), 10.0, 0.1);
+  const auto taken = t.request(100, 0.1);  // 500 samples at 5 kHz
+  EXPECT_TRUE(taken.accepted) << taken.reason;
+  EXPECT_EQ(taken.tare, estimator_status_t::TARE_RUNNING);
+  EXPECT_EQ(taken.request_id, 100);
+  EXPECT_EQ(taken.session_id, 7);
+  EXPECT_EQ(taken.source_id, t.node.source_id());
+  const auto busy = t.request(101, 0.1);
+  EXPECT_FALSE(busy.accepted);
+  EXPECT_NE(busy.reason.find("a tare is running"), std::string::npos) << busy.reason;
+  t.rest(500);
+  const auto done = t.node.status();
+  EXPECT_TRUE(done.accepted);
+  EXPECT_EQ(done.request_id, 100);
+  EXPECT_EQ(done.tare, estimator_status_t::TARE_DONE) << done.reason;
+  EXPECT_NEAR(done.tare_correction_n, -7.0, 0.1);
+  EXPECT_EQ(done.offset_std_n, TareNode::config().calibration.tare_offset_std_n);
+  t.rest(2500);  // the correction fades in over estimator.tare_ramp_s
+  EXPECT_NEAR(t.f_i(), 3.0, 0.1);
+  // The client re-sends until answered: the same id gets the last answer again, no new tare.
+  const auto again = t.request(100, 0.1);
+  EXPECT_TRUE(again.accepted);
+  EXPECT_EQ(again.tare, estimator_status_t::TARE_DONE);
+  EXPECT_NE(again.reason.find("tare done"), std::string::npos) << again.reason;  // not the busy refusal
+  // A new tare while the robot moves fails; the first correction holds.
+  ASSERT_TRUE(t.request(102, 0.1).accepted);
+  t.rest(10);
+  t.rest(1, 0.05);
+  EXPECT_EQ(t.node.status().tare, estimator_status_t::TARE_MOVED);
+  EXPECT_EQ(t.node.status().request_id, 102);
+  t.rest(10);
+  EXPECT_NEAR(t.f_i(), 3.0, 0.1);
+}
+
+TEST(EstimatorNode, ATareRequestThatIsLateReplayedAbsurdOrForAModelWithoutATareIsRefused) {
+  TareNode t;
+  t.rest(100);
+  const auto refused = [&](const estimator_status_t& st, const std::string& why) {
+    EXPECT_FALSE(st.accepted) << why;
+    EXPECT_NE(st.reason.find(why), std::string::npos) << st.reason;
+  };
+  refused(t.request(10, 0.1, -5000000), "from this clock");  // 5 s old
+  refused(t.request(11, 0.1, 0, 9), "kind 9");
+  refused(t.request(12, 50.0), "tare_s = 50");
+  refused(t.request(13, std::nan("")), "tare_s = nan");
+  refused(t.request(5, 0.1), "not above this session's last, 13");  // an old id: a replay
+  EXPECT_EQ(t.node.status().tare, estimator_status_t::TARE_NONE);
+  SystemConfig no_rest = TareNode::config();
+  no_rest.calibration.rest_s = 0.0;
+  TareNode without(no_rest);
+  without.rest(10);
+  refused(without.request(1), "no rest period");
+  TareNode bench(SystemConfig{});  // the bench model: no tare
+  bench.rest(10);
+  const auto st = bench.request(1);
+  refused(st, "has no tare");
+  EXPECT_EQ(st.tare, estimator_status_t::TARE_UNSUPPORTED);
 }
 
 }  // namespace

@@ -301,6 +301,36 @@ TEST(Calibration, TheSessionOffsetsAreMeasuredLeavingOneFileOut) {
   EXPECT_NEAR(one.params.rest_force_n, 2.0, 1e-9);
 }
 
+TEST(Calibration, TheRegressionsSessionOffsetsAreMeasuredTheSameWay) {
+  // The regression's error in f_i is (its fit - the load cell), the dynamics' the other way
+  // round: the same offsets must come out. Three sessions whose load cells read -3, 0 and +4 N
+  // off, with terms that hold f_i exactly (the strap): the fit on two is exact up to their
+  // mean offset.
+  const double offsets[] = {-3.0, 0.0, 4.0};
+  std::vector<tools::CsvTable> tables;
+  for (const double o : offsets) {
+    tools::CsvTable t = recording(Truth{}, 4000);
+    for (double& f : t.data[8]) f += o;  // f_int
+    tables.push_back(t);
+  }
+  CalibrationOptions o = options(false);
+  o.train_fraction = 1.0;
+  o.regression_terms = {"deflection", "xd_r", "xd_h", "one"};
+  const Calibration cal = calibrate_agnostic(tables, {"a", "b", "c"}, o);
+  ASSERT_TRUE(cal.sessions.measured);
+  double sq = 0.0;
+  for (int f = 0; f < 3; ++f) {
+    const double others = (offsets[0] + offsets[1] + offsets[2] - offsets[f]) / 2.0;
+    const FileSession& fs = cal.sessions.files[static_cast<std::size_t>(f)];
+    EXPECT_NEAR(fs.offset_n, others - offsets[f], 1e-6) << f;  // the estimate reads the others' offset
+    EXPECT_TRUE(std::isnan(fs.tare_offset_n));                 // no rest in these files
+    sq += fs.offset_n * fs.offset_n;
+  }
+  EXPECT_NEAR(cal.params.session_offset_std_n, std::sqrt(sq / 3.0), 1e-9);
+  EXPECT_EQ(cal.params.rest_s, 0.0);
+  EXPECT_EQ(cal.params.tare_offset_std_n, CalibrationParams{}.tare_offset_std_n);
+}
+
 TEST(Calibration, ATareOnAnotherSessionRemovesItsOffset) {
   Truth p;
   const tools::CsvTable cal_file = with_rest(recording(p, 8000), 1000, 2.0, p.offset_n);

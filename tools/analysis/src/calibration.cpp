@@ -99,7 +99,7 @@ void measure_session_offsets(const Eigen::MatrixXd& a, const Eigen::VectorXd& y,
   out.tare_offset_std_n = tared > 0 ? std::sqrt(tare_sq / static_cast<double>(tared)) : std::nan("");
 }
 
-/// The regression pseudo-measurement (agnostic_model.hpp): f_i on every measured signal, fitted
+/// The regression pseudo-measurement (agnostic_model.hpp): f_i on the measured signals, fitted
 /// on the training rows. Human-side terms only when every file has x_h, xd_h and xdd_h.
 RegressionFit fit_regression(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
                              const CalibrationOptions& o, const std::vector<std::size_t>& rest,
@@ -294,10 +294,18 @@ AgnosticRun run_agnostic(const CsvTable& t, const SystemConfig& c, const std::st
   cfg.initial_force_std_n = 100.0;  // offline: start from a wide prior
   agn::Estimator<double> est(cfg);
   const double nan = std::nan("");
+  const auto num = [](double v) {
+    std::ostringstream o;
+    o << v;
+    return o.str();
+  };
   if (tare_s > 0.0) {
     if (!(tare_s <= time.back() - time.front())) {
-      throw ConfigError("estimate --tare " + std::to_string(tare_s) + ": " + path + " lasts only " +
-                        std::to_string(time.back() - time.front()) + " s");
+      throw ConfigError("estimate --tare " + num(tare_s) + ": " + path + " lasts only " +
+                        num(time.back() - time.front()) + " s");
+    }
+    if (iv < 0) {
+      throw ConfigError("estimate --tare: " + path + " has no xd_r (or v_r) column: rest cannot be checked");
     }
     const auto samples = static_cast<int64_t>(std::ceil(tare_s / r.dt_s));
     if (est.begin_tare(samples) == agn::TareStatus::kNoReference) {
@@ -321,23 +329,26 @@ AgnosticRun run_agnostic(const CsvTable& t, const SystemConfig& c, const std::st
   r.tare = est.tare().status;
   r.tare_correction_n = est.tare().correction_n;
   if (tare_s > 0.0) {
-    const std::string at = path + " at t = " + std::to_string(time[r.tare_end_row]) + " s";
+    const std::string at = path + " at t = " + num(time[r.tare_end_row]) + " s";
     switch (r.tare) {
       case agn::TareStatus::kMoved:
         throw ConfigError("estimate --tare: the robot or human moved during the tare (" + at +
                           ": |xd_r|, |xd_h| above estimator.tare_velocity_tolerance_m_per_s = " +
-                          std::to_string(c.estimator.tare_velocity_tolerance_m_per_s) +
+                          num(c.estimator.tare_velocity_tolerance_m_per_s) +
                           " or |xdd_r|, |xdd_h| above estimator.tare_acceleration_tolerance_m_per_s2 = " +
-                          std::to_string(c.estimator.tare_acceleration_tolerance_m_per_s2) +
+                          num(c.estimator.tare_acceleration_tolerance_m_per_s2) +
                           "): give a shorter --tare, within the rest at the start");
       case agn::TareStatus::kImplausible:
-        throw ConfigError("estimate --tare: the correction at the end of the tare (" + at +
-                          ") exceeds estimator.tare_max_correction_n = " +
-                          std::to_string(c.estimator.tare_max_correction_n) + " N: refused");
+        throw ConfigError(
+            "estimate --tare: the correction at the end of the tare (" + at + "), " + num(est.tare().attempted_n) +
+            " N, exceeds estimator.tare_max_correction_n = " + num(c.estimator.tare_max_correction_n) + " N: refused");
       case agn::TareStatus::kDone:
         break;
       default:
-        throw ConfigError("estimate --tare: " + path + " ended before the tare did (the estimator never started?)");
+        throw ConfigError("estimate --tare: " + path + " ended before the tare did: " +
+                          std::to_string(est.tare().counted) + " of " + std::to_string(est.tare().samples) +
+                          " rest samples counted (rows without a finite xd_r, or before the filter started, "
+                          "do not count)");
     }
   }
   return r;

@@ -436,12 +436,15 @@ const std::map<std::string, std::string>& lucid_channel_types() {
       {"CONTROLLER_REQUEST", "lucid.controller_request_t"},
       {"RUN_INFO", "lucid.run_info_t"},
       {"BRIDGE_STATUS", "lucid.bridge_status_t"},
+      {"ESTIMATOR_REQUEST", "lucid.estimator_request_t"},
+      {"ESTIMATOR_STATUS", "lucid.estimator_status_t"},
   };
   return m;
 }
 
 bool is_command_type(const LcmStruct& type) {
-  return type.full_name() == "lucid.actuator_cmd_t" || type.full_name() == "lucid.controller_request_t";
+  return type.full_name() == "lucid.actuator_cmd_t" || type.full_name() == "lucid.controller_request_t" ||
+         type.full_name() == "lucid.estimator_request_t";
 }
 
 }  // namespace lucid::tools

@@ -30,6 +30,8 @@ struct Channels {
   [[nodiscard]] std::string controller_status() const { return prefix + "CONTROLLER_STATUS"; }
   [[nodiscard]] std::string controller_request() const { return prefix + "CONTROLLER_REQUEST"; }
   [[nodiscard]] std::string bridge_status() const { return prefix + "BRIDGE_STATUS"; }
+  [[nodiscard]] std::string estimator_request() const { return prefix + "ESTIMATOR_REQUEST"; }
+  [[nodiscard]] std::string estimator_status() const { return prefix + "ESTIMATOR_STATUS"; }
 };
 
 /// For udpm:// URLs without recv_buf_size, adds one large enough for 5 kHz bursts.

@@ -10,7 +10,7 @@
 //   d fd_i/dt = w_f                        (force jerk noise)
 //   z = [x_r, xd_r, xdd_r, f_spring, f_regression] = C x + D u
 // f_spring is an optional pseudo-measurement of f_i from a calibrated strap model;
-// f_regression one from a calibrated linear-in-parameters model of every measured signal
+// f_regression one from a calibrated linear-in-parameters model of the measured signals
 // (Regression below: robot dynamics, a position-dependent force, the human side and the
 // strap; `lucid calibrate` fits it by least squares on the training rows).
 
@@ -177,13 +177,14 @@ struct TareConfig {
   Scalar velocity_tolerance_m_per_s;       ///< at rest: |xd_r|, |xd_h| below this
   Scalar acceleration_tolerance_m_per_s2;  ///< ... and |xdd_r|, |xdd_h| below this
   Scalar max_correction_n;                 ///< a larger correction is refused (kImplausible)
+  int64_t ramp_samples;                    ///< a new correction fades in over this many samples (no step)
 };
 
 enum class TareStatus : int {
   kNone = 0,     ///< no tare asked for: the calibration's offset holds
   kRunning,      ///< averaging the estimate over the rest samples
   kDone,         ///< the correction is applied
-  kMoved,        ///< the robot or human moved during the tare: no correction
+  kMoved,        ///< the robot or human moved during the tare: no new correction (an earlier one holds)
   kNoReference,  ///< the calibration had no rest period to tare against
   kImplausible,  ///< the correction exceeded max_correction_n: refused
 };
@@ -286,6 +287,7 @@ class Estimator {
     last_u_ = u;
     if (tare_.status == TareStatus::kRunning) tare_step(s);
     write(out);
+    if (tare_.applied && tare_.ramped < c_.tare.ramp_samples) ++tare_.ramped;
   }
 
   [[nodiscard]] bool initialised() const { return initialised_; }
@@ -297,22 +299,26 @@ class Estimator {
     Scalar correction_n = Scalar(0);  ///< added to the estimate while applied, N
     int64_t samples = 0;              ///< samples asked for
     int64_t counted = 0;              ///< rest samples averaged so far
-    Scalar sum_n = Scalar(0);
+    Scalar mean_n = Scalar(0);        ///< their running mean (no large sum: float on the MCU)
+    Scalar attempted_n = Scalar(0);   ///< the correction the last finished tare computed (also if refused), N
+    Scalar previous_n = Scalar(0);    ///< the correction before it (0: none), faded out over the ramp
+    int64_t ramped = 0;               ///< samples of the ramp done
   };
 
-  /// Starts a tare over the next `samples` samples (the robot and human must stay at rest). A
-  /// tare replaces an earlier one. Returns the new status (kRunning or kNoReference).
+  /// Starts a tare over the next `samples` samples (the robot and human must stay at rest; a
+  /// sample without a finite xd_r or before the filter started is not counted). A tare replaces
+  /// an earlier one; its correction applies from the sample it completes on. Returns the new
+  /// status: kRunning, or kNoReference (also for samples < 1).
   TareStatus begin_tare(int64_t samples) {
     if (!c_.tare.reference_known || samples < 1) {
       tare_.status = TareStatus::kNoReference;
       return tare_.status;
     }
-    TareState next{};
-    next.status = TareStatus::kRunning;
-    next.applied = tare_.applied;  // an earlier correction holds until the new one is done
-    next.correction_n = tare_.correction_n;
-    next.samples = samples;
-    tare_ = next;
+    // An earlier correction (and its ramp) holds until the new one is done.
+    tare_.status = TareStatus::kRunning;
+    tare_.samples = samples;
+    tare_.counted = 0;
+    tare_.mean_n = Scalar(0);
     return tare_.status;
   }
   [[nodiscard]] const TareState& tare() const { return tare_; }
@@ -331,26 +337,36 @@ class Estimator {
       tare_.status = TareStatus::kMoved;
       return;
     }
-    tare_.sum_n += filter_.state()(kFi);
-    if (++tare_.counted < tare_.samples) return;
-    const Scalar correction = c_.tare.rest_force_n - tare_.sum_n / static_cast<Scalar>(tare_.counted);
+    ++tare_.counted;
+    tare_.mean_n += (filter_.state()(kFi) - tare_.mean_n) / static_cast<Scalar>(tare_.counted);
+    if (tare_.counted < tare_.samples) return;
+    const Scalar correction = c_.tare.rest_force_n - tare_.mean_n;
+    tare_.attempted_n = correction;
     if (!(std::fabs(correction) <= c_.tare.max_correction_n)) {
       tare_.status = TareStatus::kImplausible;
       return;
     }
+    tare_.previous_n = tare_.applied ? tare_.correction_n : Scalar(0);
+    tare_.ramped = 0;
     tare_.status = TareStatus::kDone;
     tare_.applied = true;
     tare_.correction_n = correction;
   }
 
- public:
- private:
+  /// The correction on the output now: the new one fades in linearly over ramp_samples.
+  [[nodiscard]] Scalar output_correction() const {
+    if (!tare_.applied) return Scalar(0);
+    if (tare_.ramped >= c_.tare.ramp_samples) return tare_.correction_n;
+    const Scalar w = static_cast<Scalar>(tare_.ramped) / static_cast<Scalar>(c_.tare.ramp_samples);
+    return tare_.previous_n + w * (tare_.correction_n - tare_.previous_n);
+  }
+
   void write(Output<Scalar>& out) const {
     typename Filter::State x = filter_.state();
     if (last_u_ready_) {
       for (int i = 0; i < c_.output_lead_steps; ++i) x = c_.model.a * x + c_.model.b * last_u_;
     }
-    if (tare_.applied) x(kFi) += tare_.correction_n;
+    x(kFi) += output_correction();
     out.state = x;
     out.var_state = filter_.covariance().diagonal();
     const Scalar offset_std = tare_.applied ? c_.tare.offset_std_n : c_.session_offset_std_n;

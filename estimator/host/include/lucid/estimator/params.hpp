@@ -49,6 +49,7 @@ struct EstimatorParams {
   double tare_velocity_tolerance_m_per_s{};       ///< agnostic tare: at rest below this speed, m/s
   double tare_acceleration_tolerance_m_per_s2{};  ///< ... and this acceleration, m/s^2
   double tare_max_correction_n{};                 ///< a larger tare correction is refused, N
+  double tare_ramp_s{};                           ///< a new tare correction fades in over this, s
   // robot_force (thesis Appendix B: the robot alone, its actuator force estimated)
   double robot_force_jerk_std{};          ///< Q: m/s^3/sqrt(Hz)
   double robot_force_rate_std{};          ///< Q: N/s/sqrt(Hz)

@@ -26,8 +26,8 @@ struct AgnosticRun {
   std::vector<double> var_f_i;  ///< per row, N^2; NaN likewise
   double dt_s = 0.0;            ///< the median sample period, s
   std::size_t rejected = 0;     ///< rows with a rejected (non-finite or gated) value
-  /// With a tare (tare_s > 0): how it ended, its correction of the estimate (applied from the row
-  /// after tare_end_row on, as live), and the row it ended at.
+  /// With a tare (tare_s > 0): how it ended, its correction of the estimate (applied from
+  /// tare_end_row on, as live), and the row it ended at.
   estimator::agnostic::TareStatus tare = estimator::agnostic::TareStatus::kNone;
   double tare_correction_n = 0.0;
   std::size_t tare_end_row = 0;
@@ -46,7 +46,8 @@ struct CalibrationOptions {
   double coulomb_velocity_m_per_s = 0.01;  ///< v_c of tanh(xd_r / v_c)
   bool strap = false;                      ///< also fit a linear strap (x_h, xd_h needed)
   bool regression = true;                  ///< also fit the regression pseudo-measurement
-  /// Its terms by name (regression_term_names()); empty: every term the files support.
+  /// Its terms by name (regression_term_names()); empty: the default, the terms that carry over
+  /// to another session (f_r, xdd_r, xd_r, coulomb, one; xd_h, xdd_h when every file has the human side).
   std::vector<std::string> regression_terms;
   int lead_steps = 10;  ///< output leads tried: 0 .. lead_steps sample periods
   /// A file's rest period (the tare's reference): its first rows with |xd_r|, |xd_h| and

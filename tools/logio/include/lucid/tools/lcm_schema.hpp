@@ -105,8 +105,8 @@ class LcmTypeRegistry {
 /// The type each lucid channel carries (without prefix): SENSOR -> sensor_sample_t, ...
 [[nodiscard]] const std::map<std::string, std::string>& lucid_channel_types();
 
-/// Channels whose messages move the robot or its controller (actuator_cmd_t and
-/// controller_request_t, found by fingerprint so renamed channels count too).
+/// Channels whose messages move the robot or change what drives it (actuator_cmd_t,
+/// controller_request_t and estimator_request_t, found by fingerprint so renamed channels count too).
 [[nodiscard]] bool is_command_type(const LcmStruct& type);
 
 }  // namespace lucid::tools

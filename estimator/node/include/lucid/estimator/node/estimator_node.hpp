@@ -2,10 +2,16 @@
 #pragma once
 // lucid-estimator as a node on a lucid::Bus: SENSOR in, one estimate_t per sample on ESTIMATE
 // (EstimateStream decides what to answer). Warns when the followed stream falls silent and, at
-// most once a second, about refused samples. Tests run it on a FakeBus.
+// most once a second, about refused samples. Requests (a tare) on ESTIMATOR_REQUEST, answered
+// on ESTIMATOR_STATUS; a request is taken only if it is live (its utime within
+// kRequestClockToleranceUs of this clock), new (its request_id above the session's last) and
+// sane. Tests run it on a FakeBus.
 
 #include <cstdint>
 #include <functional>
+#include <lucid/estimator_request_t.hpp>
+#include <lucid/estimator_status_t.hpp>
+#include <map>
 #include <string>
 
 #include "lucid/common/bus.hpp"
@@ -18,6 +24,13 @@ class EstimatorNode {
  public:
   /// A stream silent this long is reported as dead, us.
   static constexpr int64_t kSilentAfterUs = 100000;
+  /// A request stamped further from this clock is refused (late, replayed or another clock), us.
+  static constexpr int64_t kRequestClockToleranceUs = 1000000;
+  /// The shortest and longest tare a request may ask for, s.
+  static constexpr double kMinTareS = 0.1;
+  static constexpr double kMaxTareS = 10.0;
+  /// Sessions whose last request_id is remembered (the oldest is forgotten beyond).
+  static constexpr std::size_t kMaxSessions = 64;
 
   EstimatorNode(const SystemConfig& config, Bus& bus, const Channels& channels);
 
@@ -29,11 +42,15 @@ class EstimatorNode {
   [[nodiscard]] const EstimateStream& estimates() const { return stream_; }
   [[nodiscard]] int64_t source_id() const { return source_id_; }
   [[nodiscard]] bool reported_silent() const { return reported_silent_; }
+  /// The last estimator_status_t published (what a request got).
+  [[nodiscard]] const estimator_status_t& status() const { return status_; }
   /// One line with the node's counters (logged at exit).
   [[nodiscard]] std::string summary() const;
 
  private:
   void on_sample(const sensor_sample_t& s);
+  void on_request(const estimator_request_t& r);
+  void publish_status(const estimator_request_t& r, bool accepted, const std::string& reason);
   void report(int64_t now_us);
 
   Bus& bus_;
@@ -43,6 +60,11 @@ class EstimatorNode {
   int64_t last_report_us_ = 0;
   int64_t reported_refused_ = 0;
   bool reported_silent_ = false;
+  double loop_rate_hz_;
+  std::map<int64_t, int64_t> last_request_id_;  ///< per session; requests are rare: not the sample path
+  estimator_request_t tare_request_{};          ///< the request of the running (or last) tare
+  std::string tare_reason_;                     ///< what it did, in words (answered again to a re-send)
+  estimator_status_t status_{};
 };
 
 }  // namespace lucid::estimator
