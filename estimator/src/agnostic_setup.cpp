@@ -3,6 +3,7 @@
 
 #include "lucid/estimator/bench_setup.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -43,13 +44,14 @@ agnostic::Config<double> agnostic_config(const SystemConfig& c, double dt_s) {
   }
   cfg.output_lead_steps = static_cast<int>(std::lround(cal.output_lead_s / dt_s));
   cfg.session_offset_std_n = cal.session_offset_std_n;
-  cfg.tare = {cal.rest_s > 0.0,
-              cal.rest_force_n,
-              cal.tare_offset_std_n,
-              c.estimator.tare_velocity_tolerance_m_per_s,
-              c.estimator.tare_acceleration_tolerance_m_per_s2,
-              c.estimator.tare_max_correction_n,
-              static_cast<int64_t>(std::llround(c.estimator.tare_ramp_s / dt_s))};
+  cfg.tare = {
+      cal.rest_s > 0.0,
+      cal.rest_force_n,
+      cal.tare_offset_std_n,
+      c.estimator.tare_velocity_tolerance_m_per_s,
+      c.estimator.tare_acceleration_tolerance_m_per_s2,
+      c.estimator.tare_max_correction_n,
+      dt_s > 0.0 ? std::max<int64_t>(1, static_cast<int64_t>(std::llround(c.estimator.tare_ramp_s / dt_s))) : 1};
   return cfg;
 }
 

@@ -50,7 +50,8 @@ static_assert(state(agnostic::TareStatus::kNone) == TareState::kNone &&
                   state(agnostic::TareStatus::kDone) == TareState::kDone &&
                   state(agnostic::TareStatus::kMoved) == TareState::kMoved &&
                   state(agnostic::TareStatus::kNoReference) == TareState::kNoReference &&
-                  state(agnostic::TareStatus::kImplausible) == TareState::kImplausible,
+                  state(agnostic::TareStatus::kImplausible) == TareState::kImplausible &&
+                  state(agnostic::TareStatus::kCancelled) == TareState::kCancelled,
               "agnostic::TareStatus and TareState differ");
 
 class AgnosticAdapter final : public AnyEstimator {
@@ -74,12 +75,15 @@ class AgnosticAdapter final : public AnyEstimator {
     write_state(o.state, o.var_state, agnostic::kStateSize, out);
   }
   [[nodiscard]] int64_t resets() const override { return 0; }
-  /// A new stream is the same session: a tare survives the restart.
+  /// A new stream is the same session: a done tare survives the restart; a running one is
+  /// cancelled (its mean would mix two filters, one of them still converging).
   void restart() override {
+    est_.cancel_tare();
     const auto kept = est_.tare();
     est_ = agnostic::Estimator<double>(cfg_);
     est_.restore_tare(kept);
   }
+  void cancel_tare() override { est_.cancel_tare(); }
   TareState begin_tare(int64_t samples) override { return state(est_.begin_tare(samples)); }
   [[nodiscard]] TareReport tare() const override {
     const auto& t = est_.tare();

@@ -89,7 +89,7 @@ const ParamTable<EstimatorParams>& estimator_table() {
               {0, 100, true}, "m/s^2", "agnostic tare: ... and |xdd_r| and |xdd_h| below this"),
        number("tare_max_correction_n", &EstimatorParams::tare_max_correction_n, 30.0, {0, 1e4, true}, "N",
               "agnostic tare: a larger correction of the estimate is refused"),
-       number("tare_ramp_s", &EstimatorParams::tare_ramp_s, 0.5, {0, 60}, "s",
+       number("tare_ramp_s", &EstimatorParams::tare_ramp_s, 0.5, {0, 60, true}, "s",
               "agnostic tare: the correction fades in over this (no step in the force the controller sees)")},
       [](const EstimatorParams& e) {
         if (e.measurements.empty()) {

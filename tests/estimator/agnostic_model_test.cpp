@@ -150,6 +150,22 @@ TEST(AgnosticTare, WithoutARestReferenceOrWithAnAbsurdCorrectionItIsRefused) {
   EXPECT_NEAR(absurd.steps(10).f_i, 10.0, 0.1);
 }
 
+TEST(AgnosticTare, ATareThatCannotCountItsSamplesIsCancelledAndCancelKeepsTheOldCorrection) {
+  TareBench b;
+  b.steps(2000);
+  ASSERT_EQ(b.est.begin_tare(100), agnostic::TareStatus::kRunning);
+  const double nan = std::nan("");
+  agnostic::Output<double> out{};
+  for (int k = 0; k < 201; ++k) b.est.step({0.01, nan, 0.0, 10.0, nan, nan, nan}, out);  // no xd_r: not counted
+  EXPECT_EQ(b.est.tare().status, agnostic::TareStatus::kCancelled);
+  EXPECT_FALSE(b.est.tare().applied);
+  ASSERT_EQ(b.est.begin_tare(100), agnostic::TareStatus::kRunning);
+  b.steps(50);
+  b.est.cancel_tare();
+  EXPECT_EQ(b.est.tare().status, agnostic::TareStatus::kCancelled);
+  EXPECT_NEAR(b.steps(200).f_i, 10.0, 0.1);
+}
+
 TEST(AgnosticTare, ANewTareKeepsTheOldCorrectionUntilItIsDoneAndARestartKeepsIt) {
   TareBench b;
   b.steps(2000);
@@ -170,3 +186,6 @@ TEST(AgnosticTare, ANewTareKeepsTheOldCorrectionUntilItIsDoneAndARestartKeepsIt)
 
 }  // namespace
 }  // namespace lucid::estimator
+
+// The float build (the MCU's Scalar) of the whole model compiles with the project's warnings.
+template class lucid::estimator::agnostic::Estimator<float>;

@@ -220,9 +220,10 @@ TEST(LcmLockstep, LucidRequestTareTaresTheLiveEstimatorOverLcm) {
   const auto done = request("0.5", "done");
   EXPECT_EQ(done.first, 0) << done.second;
   EXPECT_NE(done.second.find("tare DONE, correction +"), std::string::npos) << done.second;
-  const auto at = done.second.find("correction ");
+  const std::string key = "tare DONE, correction ";
+  const auto at = done.second.find(key);
   ASSERT_NE(at, std::string::npos) << done.second;
-  EXPECT_NEAR(std::stod(done.second.substr(at + 11)), 3.0, 0.5) << done.second;
+  EXPECT_NEAR(std::stod(done.second.substr(at + key.size())), 3.0, 0.5) << done.second;
   EXPECT_EQ(plant.wait(60.0), 0) << plant.output();
   EXPECT_EQ(estimator.stop(10.0), 0);
   EXPECT_EQ(controller.stop(10.0), 0);

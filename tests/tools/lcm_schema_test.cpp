@@ -58,6 +58,19 @@ TEST(LcmSchema, FingerprintsEqualLcmGen) {
   }
 }
 
+TEST(LcmSchema, RequestsThatChangeWhatDrivesTheRobotAreCommandTypes) {
+  // A replay withholds these unless --allow-commands: a log never re-sends a tare or an arm.
+  const auto& reg = LcmTypeRegistry::embedded();
+  for (const char* name : {"lucid.actuator_cmd_t", "lucid.controller_request_t", "lucid.estimator_request_t"}) {
+    ASSERT_NE(reg.by_name(name), nullptr) << name;
+    EXPECT_TRUE(is_command_type(*reg.by_name(name))) << name;
+  }
+  for (const char* name : {"lucid.estimator_status_t", "lucid.estimate_t", "lucid.controller_status_t"}) {
+    ASSERT_NE(reg.by_name(name), nullptr) << name;
+    EXPECT_FALSE(is_command_type(*reg.by_name(name))) << name;
+  }
+}
+
 double field(const LcmStruct& t, const LcmMessage& m, const char* name, std::size_t i = 0) {
   const int idx = t.field_index(name);
   EXPECT_GE(idx, 0) << name;

@@ -3,7 +3,10 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
+#include <lucid/actuator_cmd_t.hpp>
 
 #include "lucid/estimator/estimate_message.hpp"
 
@@ -47,6 +50,8 @@ EstimatorNode::EstimatorNode(const SystemConfig& config, Bus& bus, const Channel
   bus_.subscribe<sensor_sample_t>(channels_.sensor(), [this](const sensor_sample_t& s) { on_sample(s); });
   bus_.subscribe<estimator_request_t>(channels_.estimator_request(),
                                       [this](const estimator_request_t& r) { on_request(r); });
+  bus_.subscribe<controller_status_t>(channels_.controller_status(),
+                                      [this](const controller_status_t& st) { on_controller_status(st); });
 }
 
 void EstimatorNode::on_sample(const sensor_sample_t& s) {
@@ -55,27 +60,43 @@ void EstimatorNode::on_sample(const sensor_sample_t& s) {
     stream_.stamp(bus_.wall_us());  // publication time: after the filter step
     bus_.publish(channels_.estimate(), stream_.estimate());
   }
-  if (!tare_running || stream_.tare().state == TareState::kRunning) return;
+  if (tare_running && stream_.tare().state != TareState::kRunning) end_of_tare();
+}
+
+void EstimatorNode::end_of_tare() {
   const TareReport t = stream_.tare();
   switch (t.state) {
     case TareState::kDone:
-      publish_status(tare_request_, true, fmt::format("tare done: the estimate moved by {:+.3f} N", t.correction_n));
+      tare_reason_ = fmt::format("tare done: the correction becomes {:+.3f} N, faded in over estimator.tare_ramp_s",
+                                 t.correction_n);
       break;
     case TareState::kMoved:
-      publish_status(tare_request_, true,
-                     "tare failed: the robot or human moved (estimator.tare_*_tolerance_*); the estimate is as before");
+      tare_reason_ = "tare failed: the robot or human moved (estimator.tare_*_tolerance_*); the estimate is as before";
       break;
     case TareState::kImplausible:
-      publish_status(tare_request_, true,
-                     "tare refused: its correction exceeded estimator.tare_max_correction_n; the estimate is as "
-                     "before");
+      tare_reason_ = "tare refused: its correction exceeded estimator.tare_max_correction_n; the estimate is as before";
       break;
     default:
-      publish_status(tare_request_, true, "tare ended");
+      tare_reason_ =
+          "tare cancelled (the controller started, the filter restarted, or too few valid samples); the estimate is "
+          "as before";
       break;
   }
-  tare_reason_ = status_.reason;
+  publish_status(tare_request_, true, tare_reason_);
   spdlog::info("{}", tare_reason_);
+}
+
+void EstimatorNode::on_controller_status(const controller_status_t& s) {
+  const int64_t now = bus_.now_us();
+  controller_heard_us_ = now;
+  const bool exerts_force = s.mode != actuator_cmd_t::MODE_DISABLED && s.mode != actuator_cmd_t::MODE_ARMED &&
+                            s.mode != actuator_cmd_t::MODE_FAULT;
+  if (!exerts_force) return;
+  controller_running_us_ = now;
+  if (stream_.tare().state == TareState::kRunning) {
+    stream_.cancel_tare();
+    end_of_tare();
+  }
 }
 
 void EstimatorNode::publish_status(const estimator_request_t& r, bool accepted, const std::string& reason) {
@@ -93,31 +114,47 @@ void EstimatorNode::publish_status(const estimator_request_t& r, bool accepted, 
 }
 
 void EstimatorNode::on_request(const estimator_request_t& r) {
+  // The rate limit comes before any work: a flood must not stall the sample path.
+  const int64_t now_us = bus_.now_us();
+  request_tokens_ =
+      std::min(kRequestBurst, request_tokens_ + static_cast<double>(now_us - tokens_at_us_) * 1e-6 * kRequestRateHz);
+  tokens_at_us_ = now_us;
+  if (request_tokens_ < 1.0) {
+    ++requests_dropped_;
+    return;
+  }
+  request_tokens_ -= 1.0;
   const auto refuse = [&](const std::string& why) {
     spdlog::warn("request {} of session {} refused: {}", r.request_id, r.session_id, why);
     publish_status(r, false, why);
   };
   if (r.session_id == 0) return refuse("session_id 0 (allowed: a nonzero id)");
-  const int64_t clock_off_us = r.utime - bus_.wall_us();
-  if (clock_off_us > kRequestClockToleranceUs || clock_off_us < -kRequestClockToleranceUs) {
+  const int64_t wall = bus_.wall_us();
+  if (r.utime < wall - kRequestClockToleranceUs || r.utime > wall + kRequestClockToleranceUs) {
     return refuse(
-        fmt::format("utime {:.3f} s from this clock (allowed: within {:.1f} s): late, replayed or another "
+        fmt::format("utime {} us, this clock {} us (allowed: within {:.1f} s): late, replayed or another "
                     "clock",
-                    static_cast<double>(clock_off_us) * 1e-6, static_cast<double>(kRequestClockToleranceUs) * 1e-6));
+                    r.utime, wall, static_cast<double>(kRequestClockToleranceUs) * 1e-6));
   }
   if (r.session_id == tare_request_.session_id && r.request_id == tare_request_.request_id) {
     // A re-send of the tare's own request (clients repeat until answered): its state again.
     return publish_status(r, true, tare_reason_);
   }
-  const auto last = last_request_id_.find(r.session_id);
-  if (last != last_request_id_.end() && r.request_id <= last->second) {
-    return refuse(
-        fmt::format("request_id {} is not above this session's last, {} (a replay?)", r.request_id, last->second));
+  auto last = sessions_.find(r.session_id);
+  if (last != sessions_.end() && r.request_id <= last->second.request_id) {
+    return refuse(fmt::format("request_id {} is not above this session's last, {} (a replay?)", r.request_id,
+                              last->second.request_id));
   }
-  if (last_request_id_.size() >= kMaxSessions && last == last_request_id_.end()) {
-    last_request_id_.erase(last_request_id_.begin());
+  if (last == sessions_.end() && sessions_.size() >= kMaxSessions) {
+    for (auto it = sessions_.begin(); it != sessions_.end();) {  // forget sessions past the clock tolerance
+      it = it->second.utime < wall - kRequestClockToleranceUs ? sessions_.erase(it) : std::next(it);
+    }
+    if (sessions_.size() >= kMaxSessions) {
+      return refuse(fmt::format("{} sessions asked within {:.1f} s (allowed: {})", sessions_.size(),
+                                static_cast<double>(kRequestClockToleranceUs) * 1e-6, kMaxSessions));
+    }
   }
-  last_request_id_[r.session_id] = r.request_id;
+  sessions_[r.session_id] = {r.request_id, r.utime};
   if (r.kind != estimator_request_t::KIND_TARE) {
     return refuse(fmt::format("kind {} (allowed: {} = tare)", static_cast<int>(r.kind),
                               static_cast<int>(estimator_request_t::KIND_TARE)));
@@ -128,6 +165,14 @@ void EstimatorNode::on_request(const estimator_request_t& r) {
   if (stream_.tare().state == TareState::kRunning) {
     return refuse(fmt::format("a tare is running (request {} of session {})", tare_request_.request_id,
                               tare_request_.session_id));
+  }
+  // A tare sets the estimate at rest to the calibration's rest force: with the controller
+  // pushing, that would cancel a real force. Only while the controller is seen exerting none.
+  if (controller_heard_us_ < 0 || now_us - controller_heard_us_ > kRequestClockToleranceUs) {
+    return refuse("no CONTROLLER_STATUS in the last second: a tare needs the controller seen disarmed");
+  }
+  if (controller_running_us_ >= 0 && now_us - controller_running_us_ <= kRequestClockToleranceUs) {
+    return refuse("the controller is running (a running mode in CONTROLLER_STATUS within 1 s): disarm it first");
   }
   const auto samples = static_cast<int64_t>(std::ceil(r.tare_s * loop_rate_hz_));
   switch (stream_.begin_tare(samples)) {
@@ -163,6 +208,11 @@ void EstimatorNode::report(int64_t now_us) {
   }
   reported_silent_ = silent;
   if (now_us - last_report_us_ < 1000000) return;
+  if (requests_dropped_ != reported_dropped_) {
+    spdlog::warn("{} requests dropped by the rate limit ({:.0f}/s) since the last report",
+                 requests_dropped_ - reported_dropped_, kRequestRateHz);
+    reported_dropped_ = requests_dropped_;
+  }
   const int64_t refused = stream_.refused_total();
   if (refused != reported_refused_) {
     spdlog::warn("{} samples refused since the last report ({} from another stream, {} future seqs, {} in all)",

@@ -6,7 +6,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
+#include <lucid/actuator_cmd_t.hpp>
+#include <lucid/controller_status_t.hpp>
 #include <string>
 #include <vector>
 
@@ -187,7 +191,18 @@ struct TareNode {
     }
     node.spin_once(0);
   }
-  estimator_status_t request(int64_t id, double tare_s = 0.1, int64_t clock_off_us = 0, int8_t kind = 1) {
+  /// The controller's status, as lucid-controller publishes it at 10 Hz.
+  void controller(int8_t mode) {
+    controller_status_t st{};
+    st.utime = bus.wall_us();
+    st.mode = mode;
+    bus.inject(ch.controller_status(), st);
+    drain();
+  }
+  estimator_status_t request(int64_t id, double tare_s = 0.1, int64_t clock_off_us = 0, int8_t kind = 1,
+                             bool controller_disarmed = true) {
+    if (controller_disarmed) controller(actuator_cmd_t::MODE_DISABLED);
+    bus.advance_us(150000);  // requests are rate limited (5/s, burst 5); < 500 ms: no stream takeover
     estimator_request_t r{};
     r.utime = bus.wall_us() + clock_off_us;
     r.session_id = 7;
@@ -243,6 +258,61 @@ TEST(EstimatorNode, ALiveTareRequestIsAnsweredRunsOverRestSamplesAndReportsItsEn
   EXPECT_NEAR(t.f_i(), 3.0, 0.1);
 }
 
+TEST(EstimatorNode, ASecondTareDuringTheFirstsRampFadesFromWhatIsOnTheOutput) {
+  TareNode t;
+  t.rest(1000);
+  ASSERT_TRUE(t.request(1, 0.1).accepted);
+  t.rest(500);
+  ASSERT_EQ(t.node.status().tare, estimator_status_t::TARE_DONE);
+  t.rest(300);  // 12 % into the 2500-sample ramp
+  ASSERT_TRUE(t.request(2, 0.1).accepted);
+  t.rest(600);
+  ASSERT_EQ(t.node.status().tare, estimator_status_t::TARE_DONE);
+  const auto out = t.bus.published<estimate_t>(t.ch.estimate());
+  double largest_step = 0.0;
+  for (std::size_t k = 1000; k < out.size(); ++k)
+    largest_step = std::max(largest_step, std::fabs(out[k].f_i - out[k - 1].f_i));
+  EXPECT_LT(largest_step, 0.05) << "a step in the estimate";
+}
+
+TEST(EstimatorNode, ATareIsTakenOnlyWhileTheControllerExertsNoForceAndCancelledWhenItStarts) {
+  TareNode t;
+  t.rest(1000);
+  const auto unseen = t.request(1, 0.1, 0, 1, false);
+  EXPECT_FALSE(unseen.accepted);
+  EXPECT_NE(unseen.reason.find("no CONTROLLER_STATUS"), std::string::npos) << unseen.reason;
+  t.controller(actuator_cmd_t::MODE_FULL);
+  const auto running = t.request(2, 0.1);  // a DISABLED status now cannot outvote the FULL one
+  EXPECT_FALSE(running.accepted);
+  EXPECT_NE(running.reason.find("the controller is running"), std::string::npos) << running.reason;
+  t.bus.advance_us(1100000);  // the FULL status is over a second old
+  t.rest(10);                 // the stream resynchronises after the silence (the filter restarts) here
+  ASSERT_TRUE(t.request(3, 0.1).accepted);
+  t.rest(100);
+  t.controller(actuator_cmd_t::MODE_FF);  // the controller starts during the tare
+  EXPECT_EQ(t.node.status().tare, estimator_status_t::TARE_CANCELLED);
+  EXPECT_EQ(t.node.status().request_id, 3);
+  t.rest(1000);
+  EXPECT_NEAR(t.f_i(), 10.0, 0.1);  // no correction
+}
+
+TEST(EstimatorNode, ARequestFloodIsDroppedBeforeAnyWork) {
+  TareNode t;
+  t.rest(10);
+  t.controller(actuator_cmd_t::MODE_DISABLED);
+  for (int k = 0; k < 100; ++k) {
+    estimator_request_t r{};
+    r.utime = t.bus.wall_us();
+    r.session_id = 9;
+    r.request_id = 1000 + k;
+    r.kind = 9;  // refused, were it handled
+    t.bus.inject(t.ch.estimator_request(), r);
+  }
+  t.drain();
+  EXPECT_EQ(t.bus.published<estimator_status_t>(t.ch.estimator_status()).size(), 5U);  // the burst
+  EXPECT_EQ(t.node.requests_dropped(), 95);
+}
+
 TEST(EstimatorNode, ATareRequestThatIsLateReplayedAbsurdOrForAModelWithoutATareIsRefused) {
   TareNode t;
   t.rest(100);
@@ -250,10 +320,13 @@ TEST(EstimatorNode, ATareRequestThatIsLateReplayedAbsurdOrForAModelWithoutATareI
     EXPECT_FALSE(st.accepted) << why;
     EXPECT_NE(st.reason.find(why), std::string::npos) << st.reason;
   };
-  refused(t.request(10, 0.1, -5000000), "from this clock");  // 5 s old
+  refused(t.request(10, 0.1, -5000000), "this clock");  // 5 s old
+  refused(t.request(20, 0.1, 5000000), "this clock");   // 5 s ahead
+  refused(t.request(21, 0.1, std::numeric_limits<int64_t>::min() / 2), "this clock");
   refused(t.request(11, 0.1, 0, 9), "kind 9");
   refused(t.request(12, 50.0), "tare_s = 50");
   refused(t.request(13, std::nan("")), "tare_s = nan");
+  // Refused by the clock, 20 and 21 did not count as this session's ids; 13 did.
   refused(t.request(5, 0.1), "not above this session's last, 13");  // an old id: a replay
   EXPECT_EQ(t.node.status().tare, estimator_status_t::TARE_NONE);
   SystemConfig no_rest = TareNode::config();

@@ -187,6 +187,7 @@ enum class TareStatus : int {
   kMoved,        ///< the robot or human moved during the tare: no new correction (an earlier one holds)
   kNoReference,  ///< the calibration had no rest period to tare against
   kImplausible,  ///< the correction exceeded max_correction_n: refused
+  kCancelled,    ///< cancelled (cancel_tare()), or not complete within twice its samples: no new correction
 };
 
 template <typename Scalar>
@@ -303,6 +304,7 @@ class Estimator {
     Scalar attempted_n = Scalar(0);   ///< the correction the last finished tare computed (also if refused), N
     Scalar previous_n = Scalar(0);    ///< the correction before it (0: none), faded out over the ramp
     int64_t ramped = 0;               ///< samples of the ramp done
+    int64_t steps = 0;                ///< samples since the tare began (counted or not)
   };
 
   /// Starts a tare over the next `samples` samples (the robot and human must stay at rest; a
@@ -318,8 +320,13 @@ class Estimator {
     tare_.status = TareStatus::kRunning;
     tare_.samples = samples;
     tare_.counted = 0;
+    tare_.steps = 0;
     tare_.mean_n = Scalar(0);
     return tare_.status;
+  }
+  /// Ends a running tare without a new correction (kCancelled); an earlier one holds.
+  void cancel_tare() {
+    if (tare_.status == TareStatus::kRunning) tare_.status = TareStatus::kCancelled;
   }
   [[nodiscard]] const TareState& tare() const { return tare_; }
   void restore_tare(const TareState& t) { tare_ = t; }
@@ -332,6 +339,10 @@ class Estimator {
   }
 
   void tare_step(const Sample<Scalar>& s) {
+    if (++tare_.steps > 2 * tare_.samples) {  // too few valid samples: it would end at any time later
+      tare_.status = TareStatus::kCancelled;
+      return;
+    }
     if (!std::isfinite(s.xd_r) || !initialised_) return;  // rest cannot be checked, or nothing to average
     if (!at_rest(s)) {
       tare_.status = TareStatus::kMoved;
@@ -346,7 +357,7 @@ class Estimator {
       tare_.status = TareStatus::kImplausible;
       return;
     }
-    tare_.previous_n = tare_.applied ? tare_.correction_n : Scalar(0);
+    tare_.previous_n = output_correction();  // from what is on the output now (an earlier ramp may run)
     tare_.ramped = 0;
     tare_.status = TareStatus::kDone;
     tare_.applied = true;
@@ -369,7 +380,11 @@ class Estimator {
     x(kFi) += output_correction();
     out.state = x;
     out.var_state = filter_.covariance().diagonal();
-    const Scalar offset_std = tare_.applied ? c_.tare.offset_std_n : c_.session_offset_std_n;
+    // While a correction fades in, the larger of the two stds: the estimate is between them.
+    const bool ramping = tare_.applied && tare_.ramped < c_.tare.ramp_samples;
+    const Scalar tared_std =
+        ramping && c_.session_offset_std_n > c_.tare.offset_std_n ? c_.session_offset_std_n : c_.tare.offset_std_n;
+    const Scalar offset_std = tare_.applied ? tared_std : c_.session_offset_std_n;
     out.var_state(kFi) += offset_std * offset_std;
     out.f_i = out.state(kFi);
     out.fd_i = out.state(kFdI);

@@ -37,10 +37,19 @@ struct AnyOutput {
 
 /// A model's tare (agnostic_model.hpp's TareStatus, and kUnsupported for models without one;
 /// values equal estimator_status_t.TARE_*).
-enum class TareState : int8_t { kUnsupported = -1, kNone, kRunning, kDone, kMoved, kNoReference, kImplausible };
+enum class TareState : int8_t {
+  kUnsupported = -1,
+  kNone,
+  kRunning,
+  kDone,
+  kMoved,
+  kNoReference,
+  kImplausible,
+  kCancelled
+};
 struct TareReport {
   TareState state = TareState::kUnsupported;
-  double correction_n = 0.0;  ///< added to f_i while a tare holds, N
+  double correction_n = 0.0;  ///< added to f_i while a tare holds (its target while it fades in), N
   double offset_std_n = 0.0;  ///< the session offset's std in var_f_i now, N
 };
 
@@ -50,6 +59,8 @@ class AnyEstimator {
   /// Starts a tare over the next `samples` samples (the agnostic model only); no heap.
   virtual TareState begin_tare(int64_t /*samples*/) { return TareState::kUnsupported; }
   [[nodiscard]] virtual TareReport tare() const { return {}; }
+  /// Ends a running tare without a new correction.
+  virtual void cancel_tare() {}
   /// One sample taken `elapsed_ticks` after the previous one.
   virtual void step(const bench::Sample<double>& s, int64_t elapsed_ticks, AnyOutput& out) = 0;
   [[nodiscard]] virtual int64_t resets() const = 0;

@@ -59,6 +59,7 @@ class EstimateStream {
   /// A tare of the model (AnyEstimator::begin_tare) over the next `samples` samples.
   TareState begin_tare(int64_t samples) { return estimator_->begin_tare(samples); }
   [[nodiscard]] TareReport tare() const { return estimator_->tare(); }
+  void cancel_tare() { estimator_->cancel_tare(); }
   /// Every refused sample: another stream, a future seq, an invalid id or seq, a forgery.
   [[nodiscard]] int64_t refused_total() const {
     return stats_.refused + stream_.conflicts() + stream_.future_seqs() + stream_.invalid();

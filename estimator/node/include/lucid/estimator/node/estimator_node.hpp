@@ -4,11 +4,14 @@
 // (EstimateStream decides what to answer). Warns when the followed stream falls silent and, at
 // most once a second, about refused samples. Requests (a tare) on ESTIMATOR_REQUEST, answered
 // on ESTIMATOR_STATUS; a request is taken only if it is live (its utime within
-// kRequestClockToleranceUs of this clock), new (its request_id above the session's last) and
-// sane. Tests run it on a FakeBus.
+// kRequestClockToleranceUs of this clock), new (its request_id above the session's last), sane,
+// within the request rate, and while CONTROLLER_STATUS says the controller exerts no force (heard
+// within the last second, and no running mode heard in it); a controller that starts running
+// cancels a running tare. Tests run it on a FakeBus.
 
 #include <cstdint>
 #include <functional>
+#include <lucid/controller_status_t.hpp>
 #include <lucid/estimator_request_t.hpp>
 #include <lucid/estimator_status_t.hpp>
 #include <map>
@@ -29,8 +32,12 @@ class EstimatorNode {
   /// The shortest and longest tare a request may ask for, s.
   static constexpr double kMinTareS = 0.1;
   static constexpr double kMaxTareS = 10.0;
-  /// Sessions whose last request_id is remembered (the oldest is forgotten beyond).
+  /// Sessions whose last request_id is remembered; beyond, those older than the clock tolerance
+  /// are forgotten (their requests fail the clock check anyway), else a new session is refused.
   static constexpr std::size_t kMaxSessions = 64;
+  /// Requests handled per second, sustained and in a burst; more are dropped unanswered (counted).
+  static constexpr double kRequestRateHz = 5.0;
+  static constexpr double kRequestBurst = 5.0;
 
   EstimatorNode(const SystemConfig& config, Bus& bus, const Channels& channels);
 
@@ -44,12 +51,16 @@ class EstimatorNode {
   [[nodiscard]] bool reported_silent() const { return reported_silent_; }
   /// The last estimator_status_t published (what a request got).
   [[nodiscard]] const estimator_status_t& status() const { return status_; }
+  /// Requests dropped by the rate limit.
+  [[nodiscard]] int64_t requests_dropped() const { return requests_dropped_; }
   /// One line with the node's counters (logged at exit).
   [[nodiscard]] std::string summary() const;
 
  private:
   void on_sample(const sensor_sample_t& s);
   void on_request(const estimator_request_t& r);
+  void on_controller_status(const controller_status_t& s);
+  void end_of_tare();
   void publish_status(const estimator_request_t& r, bool accepted, const std::string& reason);
   void report(int64_t now_us);
 
@@ -61,9 +72,19 @@ class EstimatorNode {
   int64_t reported_refused_ = 0;
   bool reported_silent_ = false;
   double loop_rate_hz_;
-  std::map<int64_t, int64_t> last_request_id_;  ///< per session; requests are rare: not the sample path
-  estimator_request_t tare_request_{};          ///< the request of the running (or last) tare
-  std::string tare_reason_;                     ///< what it did, in words (answered again to a re-send)
+  struct SessionRecord {
+    int64_t request_id;
+    int64_t utime;
+  };
+  std::map<int64_t, SessionRecord> sessions_;  ///< per session; requests are rare: not the sample path
+  double request_tokens_ = kRequestBurst;
+  int64_t tokens_at_us_ = 0;
+  int64_t requests_dropped_ = 0;
+  int64_t reported_dropped_ = 0;
+  int64_t controller_heard_us_ = -1;    ///< bus time of the last CONTROLLER_STATUS (-1: none)
+  int64_t controller_running_us_ = -1;  ///< ... of the last one in a running mode
+  estimator_request_t tare_request_{};  ///< the request of the running (or last) tare
+  std::string tare_reason_;             ///< what it did, in words (answered again to a re-send)
   estimator_status_t status_{};
 };
 
