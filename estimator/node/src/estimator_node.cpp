@@ -116,14 +116,7 @@ void EstimatorNode::publish_status(const estimator_request_t& r, bool accepted, 
 void EstimatorNode::on_request(const estimator_request_t& r) {
   // The rate limit comes before any work: a flood must not stall the sample path.
   const int64_t now_us = bus_.now_us();
-  request_tokens_ =
-      std::min(kRequestBurst, request_tokens_ + static_cast<double>(now_us - tokens_at_us_) * 1e-6 * kRequestRateHz);
-  tokens_at_us_ = now_us;
-  if (request_tokens_ < 1.0) {
-    ++requests_dropped_;
-    return;
-  }
-  request_tokens_ -= 1.0;
+  if (!request_limit_.allow(now_us)) return;
   const auto refuse = [&](const std::string& why) {
     spdlog::warn("request {} of session {} refused: {}", r.request_id, r.session_id, why);
     publish_status(r, false, why);
@@ -208,10 +201,11 @@ void EstimatorNode::report(int64_t now_us) {
   }
   reported_silent_ = silent;
   if (now_us - last_report_us_ < 1000000) return;
-  if (requests_dropped_ != reported_dropped_) {
+  const int64_t requests_dropped = request_limit_.refused();
+  if (requests_dropped != reported_dropped_) {
     spdlog::warn("{} requests dropped by the rate limit ({:.0f}/s) since the last report",
-                 requests_dropped_ - reported_dropped_, kRequestRateHz);
-    reported_dropped_ = requests_dropped_;
+                 requests_dropped - reported_dropped_, kRequestRateHz);
+    reported_dropped_ = requests_dropped;
   }
   const int64_t refused = stream_.refused_total();
   if (refused != reported_refused_) {

@@ -19,6 +19,7 @@
 
 #include "lucid/common/bus.hpp"
 #include "lucid/config/config.hpp"
+#include "lucid/core/rate_limiter.hpp"
 #include "lucid/estimator/node/estimate_stream.hpp"
 
 namespace lucid::estimator {
@@ -52,7 +53,7 @@ class EstimatorNode {
   /// The last estimator_status_t published (what a request got).
   [[nodiscard]] const estimator_status_t& status() const { return status_; }
   /// Requests dropped by the rate limit.
-  [[nodiscard]] int64_t requests_dropped() const { return requests_dropped_; }
+  [[nodiscard]] int64_t requests_dropped() const { return request_limit_.refused(); }
   /// One line with the node's counters (logged at exit).
   [[nodiscard]] std::string summary() const;
 
@@ -77,9 +78,7 @@ class EstimatorNode {
     int64_t utime;
   };
   std::map<int64_t, SessionRecord> sessions_;  ///< per session; requests are rare: not the sample path
-  double request_tokens_ = kRequestBurst;
-  int64_t tokens_at_us_ = 0;
-  int64_t requests_dropped_ = 0;
+  RateLimiter request_limit_{kRequestRateHz, kRequestBurst};
   int64_t reported_dropped_ = 0;
   int64_t controller_heard_us_ = -1;    ///< bus time of the last CONTROLLER_STATUS (-1: none)
   int64_t controller_running_us_ = -1;  ///< ... of the last one in a running mode
