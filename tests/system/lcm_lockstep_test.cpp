@@ -171,6 +171,8 @@ TEST(LcmLockstep, ACalibrationFromOneSessionCarriesTheLiveEstimatorThroughAnothe
   ASSERT_EQ(r.plant_rc, 0) << r.plant_log;
   EXPECT_EQ(testing::json_number(r.summary, "estimates_missing"), 0);
   const double live_rmse = testing::json_number(r.summary, "estimate_rmse_n");
+  std::printf("calibrated on session A, session B: live RMSE %.3f N, offline %.3f N (against the true force)\n",
+              live_rmse, offline_rmse);
   // The live path adds nothing to the error (both against the true force; live, the IMU rows are
   // used only when fresh, offline every row holds the last IMU sample), and the calibration
   // carries over: the old default (positions and deflection among the terms) was 726 N off here.
