@@ -30,6 +30,14 @@ foreach(scalar float double)
   target_link_libraries(lucid-fw-check-host-${scalar} PRIVATE lucid::estimator lucid::controller)
 endforeach()
 
+# lucid-fw-pil-replay: the board firmware's loop (BoardRunner, BoardLoop<float>, PilIo) built for
+# the host with the same float flags: a PIL run's captured bytes replayed through it must give
+# the firmware's frames bit for bit.
+add_executable(lucid-fw-pil-replay src/pil_replay.cpp)
+target_compile_definitions(lucid-fw-pil-replay PRIVATE EIGEN_DONT_VECTORIZE EIGEN_NO_DEBUG)
+target_compile_options(lucid-fw-pil-replay PRIVATE ${LUCID_FW_EXACT_FLAGS})
+target_link_libraries(lucid-fw-pil-replay PRIVATE lucid::link)
+
 find_program(LUCID_ARM_GXX arm-none-eabi-g++)
 if(LUCID_ARM_GXX)
   # The target build is a CMake project of its own (firmware/target) on the toolchain file
@@ -50,13 +58,17 @@ if(LUCID_ARM_GXX)
                "-DLUCID_EIGEN_INCLUDE=${eigen_include}" -DCMAKE_BUILD_TYPE=
     BUILD_ALWAYS ON
     INSTALL_COMMAND ""
-    BUILD_BYPRODUCTS "${fw_elf}"
+    BUILD_BYPRODUCTS "${fw_elf}" "${fw_target_dir}/lucid_fw_pil.elf" "${fw_target_dir}/lucid_fw_bench.elf"
     DEPENDS lucid_fw_input
     USES_TERMINAL_BUILD OFF)
   add_custom_target(lucid_fw_check_elf ALL DEPENDS lucid_fw_target)
   set(LUCID_FW_ELF "${fw_elf}" CACHE INTERNAL "")
+  set(LUCID_FW_PIL_ELF "${fw_target_dir}/lucid_fw_pil.elf" CACHE INTERNAL "")
+  set(LUCID_FW_BENCH_ELF "${fw_target_dir}/lucid_fw_bench.elf" CACHE INTERNAL "")
   set(LUCID_EIGEN_INCLUDE "${eigen_include}" CACHE INTERNAL "")
 else()
   message(WARNING "arm-none-eabi-g++ not found: the firmware check test will fail (run scripts/setup)")
   set(LUCID_FW_ELF "" CACHE INTERNAL "")
+  set(LUCID_FW_PIL_ELF "" CACHE INTERNAL "")
+  set(LUCID_FW_BENCH_ELF "" CACHE INTERNAL "")
 endif()

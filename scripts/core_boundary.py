@@ -23,7 +23,10 @@ CORE_FOLDERS = ["core/include", "estimator/include", "controller/include", "plan
 # clamp, std::array, numeric_limits, type traits); the firmware build proves it by linking
 # with -fno-exceptions and the allocator wrapped away.
 # <optional>: an in-place value and a flag (the board builds its filter in place on a CONFIG).
-ALLOWED_STD = {"algorithm", "array", "limits", "optional", "type_traits", "utility"}
+# <atomic>: the firmware's interrupt rings (byte_ring.hpp) need lock-free 32-bit loads and
+# stores with ordering; byte_ring.hpp static_asserts is_always_lock_free, which holds on the
+# Cortex-M4 (LDREX/STREX, DMB) and needs no library.
+ALLOWED_STD = {"algorithm", "array", "atomic", "limits", "optional", "type_traits", "utility"}
 C_HEADERS = {"cassert", "cfloat", "cinttypes", "climits", "cmath", "cstddef", "cstdint", "cstring"}
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
 

@@ -4,12 +4,12 @@
 include(GoogleTest)
 
 function(lucid_gtest name)
-  cmake_parse_arguments(arg "" "" "SOURCES;LIBS;DEFINITIONS" ${ARGN})
+  cmake_parse_arguments(arg "" "" "SOURCES;LIBS;DEFINITIONS;PROPERTIES" ${ARGN})
   add_executable(${name} ${arg_SOURCES})
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${arg_LIBS} lucid::build_flags)
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   target_compile_definitions(${name} PRIVATE ${arg_DEFINITIONS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ${arg_PROPERTIES})
 endfunction()
 
 # The portable cores: nothing but the core target (no host runtime, no LCM).
@@ -22,7 +22,7 @@ lucid_gtest(core_test
 lucid_gtest(link_test SOURCES hw_bridge/link/codec_test.cpp LIBS lucid::link)
 # The board's checks against the host's tables and stability analysis.
 lucid_gtest(board_test SOURCES hw_bridge/board/config_check_test.cpp hw_bridge/board/heartbeat_test.cpp
-  hw_bridge/board/board_loop_test.cpp LIBS lucid::hw_bridge lucid::controller_setup lucid::plant_sim_setup lucid::board_emu)
+  hw_bridge/board/board_loop_test.cpp hw_bridge/board/board_runner_test.cpp LIBS lucid::hw_bridge lucid::controller_setup lucid::plant_sim_setup lucid::board_emu)
 # lucid-hw-bridge against lucid-board-emu over a real pty, in one process.
 lucid_gtest(bridge_test SOURCES hw_bridge/node/bridge_node_test.cpp LIBS lucid::hw_bridge_node lucid::board_emu)
 # libFuzzer on the decoder (clang-14, ASan + UBSan), briefly; `scripts/bench fuzz-link` runs it long.
@@ -163,6 +163,22 @@ add_test(NAME firmware.elf_tracks_headers
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/firmware/elf_tracks_headers_test.sh" "${PROJECT_SOURCE_DIR}"
           "${CMAKE_BINARY_DIR}/firmware/gen" "${LUCID_EIGEN_INCLUDE}")
 set_tests_properties(firmware.elf_tracks_headers PROPERTIES TIMEOUT 300)
+# Processor in the loop: the board firmware in QEMU, lockstep with lucid-plant-sim through
+# lucid-hw-bridge, equals the host float build bit for bit; its transparency ratio is within 5 %
+# of the host loop's.
+add_test(NAME firmware.pil_lockstep
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/firmware/pil_lockstep_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
+          17560)
+set_tests_properties(firmware.pil_lockstep PROPERTIES TIMEOUT 400)
+# The firmware's safety layer in QEMU, driven over its pty: bad CONFIG, a silent host, garbage,
+# re-arming only on request.
+lucid_gtest(pil_safety_test SOURCES firmware/pil_safety_test.cpp testing/process.cpp
+  LIBS lucid::hw_bridge_node lucid::hw_bridge
+  DEFINITIONS "LUCID_QEMU_BOARD=\"${PROJECT_SOURCE_DIR}/scripts/qemu-board\"" "LUCID_FW_PIL_ELF=\"${LUCID_FW_PIL_ELF}\""
+  # The board's 20 ms heartbeat timeout is real: a test host held up that long by a parallel
+  # test faults the board, rightly. So this one runs alone.
+  PROPERTIES RUN_SERIAL ON)
+add_dependencies(pil_safety_test lucid_fw_check_elf)
 
 # README command 1: scripts/demo --lockstep end to end.
 add_test(NAME system.demo

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/estimator/bench_setup.hpp"
 
+#include <Eigen/LU>  // inverse()
 #include <cmath>
 #include <map>
 

@@ -192,12 +192,27 @@ int main() {
   fw::write("\nchecksum ");
   write_hex(checksum, 16);
   fw::write("\n");
+#ifdef LUCID_FW_TARGET
   if (counted) {
-    fw::write("# instructions_per_step ");
-    write_dec(cycles / static_cast<uint64_t>(fw_input::kSteps));
+    // SysTick counts QEMU's 168 MHz clock in virtual time, where -icount shift=0 makes one
+    // instruction 1 ns: instructions = counts x 1000 / 168. Calibrated here on a loop of known
+    // length (3 instructions x 10 000), so a QEMU that counts otherwise shows at once.
+    fw::counter_start();
+    const uint32_t before = fw::counter_read();
+    asm volatile("mov r0, #10000\n1: nop\n subs r0, r0, #1\n bne 1b\n" ::: "r0", "cc");
+    const uint32_t calibration = (fw::counter_read() - before) & 0x00FFFFFFU;
+    fw::write("# calibration: 30000 instructions = ");
+    write_dec(calibration);
+    fw::write(" SysTick counts\n# instructions_per_step ");
+    write_dec(cycles * 30000U / calibration / static_cast<uint64_t>(fw_input::kSteps));
     fw::write(" estimator, ");
-    write_dec(controller_cycles / static_cast<uint64_t>(fw_input::kSteps));
+    write_dec(controller_cycles * 30000U / calibration / static_cast<uint64_t>(fw_input::kSteps));
     fw::write(" supervisor + control law\n");
   }
+#else
+  (void)counted;
+  (void)cycles;
+  (void)controller_cycles;
+#endif
   return 0;
 }

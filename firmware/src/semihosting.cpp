@@ -26,7 +26,9 @@ namespace fw {
 
 void write(const char* text) { semihost(0x04, text); }  // SYS_WRITE0
 
-// SysTick counts CPU clocks; under QEMU -icount shift=0 one instruction is one clock.
+// SysTick counts the CPU clock: QEMU 7.2's netduinoplus2 runs it at 168 MHz of virtual time,
+// and -icount shift=0 makes one instruction 1 ns, so a count is 1000/168 instructions (the check
+// calibrates this on a loop of known length).
 void counter_start() {
   volatile uint32_t* const syst = reinterpret_cast<volatile uint32_t*>(0xE000E010);
   syst[1] = 0x00FFFFFFU;  // LOAD

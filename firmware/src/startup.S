@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT
- * Minimal Cortex-M4F start-up for the STM32F405 (QEMU netduinoplus2): vector table, FPU
- * enable before any float instruction, .data copy, .bss clear, main(), semihosting exit.
+ * Cortex-M4F start-up for the STM32F405 (QEMU netduinoplus2): vector table with the chip's
+ * interrupts, FPU enable before any float instruction, .data copy, .bss clear, static
+ * constructors, main(), semihosting exit.
  * Every fault reports over semihosting and exits with code 3, so a fault never hangs. */
   .syntax unified
   .cpu cortex-m4
@@ -23,7 +24,20 @@ vector_table:
   .word fault_handler /* DebugMon */
   .word 0
   .word fault_handler /* PendSV */
-  .word fault_handler /* SysTick: counted by polling, never taken */
+  .word SysTick_Handler /* the board firmware's 5 kHz loop; the check program only reads the counter */
+  /* The STM32F405's 82 interrupts (RM0090 table 61): the board firmware defines TIM2 (28) and
+   * USART1 (37); every other one, and these where a program does not define them, is a fault. */
+  .rept 28
+  .word fault_handler
+  .endr
+  .word TIM2_IRQHandler   /* 28 */
+  .rept 8
+  .word fault_handler
+  .endr
+  .word USART1_IRQHandler /* 37 */
+  .rept 44
+  .word fault_handler
+  .endr
 
   .text
   .thumb_func
@@ -57,15 +71,33 @@ reset_handler:
   str r3, [r1], #4
   b 3b
 4:
+  /* static constructors (none in the board firmware, but never skipped if one appears) */
+  ldr r4, =__init_array_start
+  ldr r5, =__init_array_end
+7:
+  cmp r4, r5
+  bge 8f
+  ldr r3, [r4], #4
+  blx r3
+  b 7b
+8:
   bl main
   bl semihost_exit
 5:
   b 5b
 
+  /* A program may define its own fault_handler (the board firmware zeroes its actuator first). */
   .thumb_func
-  .global fault_handler
+  .weak fault_handler
 fault_handler:
   movs r0, #3
   bl semihost_exit
 6:
   b 6b
+
+  .weak SysTick_Handler
+  .thumb_set SysTick_Handler, fault_handler
+  .weak TIM2_IRQHandler
+  .thumb_set TIM2_IRQHandler, fault_handler
+  .weak USART1_IRQHandler
+  .thumb_set USART1_IRQHandler, fault_handler

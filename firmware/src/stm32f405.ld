@@ -13,6 +13,7 @@ SECTIONS
   .isr_vector : { KEEP(*(.isr_vector)) } > FLASH
   .text : { *(.text*) *(.rodata*) KEEP(*(.init)) KEEP(*(.fini)) } > FLASH
   .ARM.exidx : { *(.ARM.exidx*) } > FLASH
+  .init_array : { __init_array_start = .; KEEP(*(.preinit_array*)) KEEP(*(SORT(.init_array.*))) KEEP(*(.init_array*)) __init_array_end = .; } > FLASH
   .data : { _data_start = .; *(.data*) . = ALIGN(4); _data_end = .; } > RAM AT > FLASH
   _data_load = LOADADDR(.data);
   .bss (NOLOAD) : { _bss_start = .; *(.bss*) *(COMMON) . = ALIGN(4); _bss_end = .; } > RAM

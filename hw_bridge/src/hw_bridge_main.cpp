@@ -27,6 +27,12 @@ int main(int argc, char** argv) {
     app.add_flag("!--no-estimate", o.publish_estimate, "do not publish the board's estimate (a host estimator does)");
     app.add_option("--link-timeout", o.link_timeout_s, "board silent this long: reconnect [s]")
         ->check(CLI::Range(0.01, 60.0));
+    app.add_flag("--pil", o.pil,
+                 "processor in the loop: forward lucid-plant-sim --pil's samples (PIL_SENSOR) to the board and its "
+                 "force back (PIL_COMMAND)");
+    app.add_option("--capture", o.capture_dir,
+                   "write every link byte to DIR/host_to_board.bin and DIR/board_to_host.bin")
+        ->check(CLI::ExistingDirectory);
     app.add_option("--summary", summary_path, "write the link statistics as JSON to this file at the end");
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     lucid::parse_command_line(app, argc, argv);

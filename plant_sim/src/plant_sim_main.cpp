@@ -21,7 +21,11 @@ int main(int argc, char** argv) {
     lucid::CommonOptions common;
     lucid::SystemConfig config;
     std::string summary_path;
+    bool pil = false;
     lucid::add_common_options(app, common);
+    app.add_flag("--pil", pil,
+                 "processor in the loop: publish the samples on PIL_SENSOR and take commands from PIL_COMMAND "
+                 "(lucid-hw-bridge --pil runs them through the board)");
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     app.add_option("--clock", config.plant_sim.clock, "shorthand for --plant_sim.clock")
         ->check(CLI::IsMember({"realtime", "lockstep"}));
@@ -45,7 +49,7 @@ int main(int argc, char** argv) {
 
     lucid::LcmBus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};
-    lucid::plant_sim::PlantNode node(config, bus, channels);
+    lucid::plant_sim::PlantNode node(config, bus, channels, pil);
     const int rc = node.run(lucid::stop_requested);
     const std::string summary = node.summary_json();
     spdlog::info("summary:\n{}", summary);

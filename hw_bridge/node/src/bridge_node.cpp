@@ -7,7 +7,9 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <limits>
 
 #include "lucid/controller/supervisor.hpp"
@@ -122,8 +124,63 @@ BridgeNode::BridgeNode(const SystemConfig& config, Bus& bus, const Channels& cha
                                        [this](const controller_request_t& r) { on_request(r); });
   if (!board_loop())
     bus_.subscribe<actuator_cmd_t>(channels_.command(), [this](const actuator_cmd_t& c) { on_command(c); });
+  if (options_.pil) {
+    if (!board_loop())
+      throw ConfigError("--pil needs board.loop = \"board\": the board computes on the plant's samples");
+    bus_.subscribe<sensor_sample_t>(channels_.pil_sensor(), [this](const sensor_sample_t& m) { on_pil_sample(m); });
+  }
+  if (!options_.capture_dir.empty()) {
+    const auto open = [&](const char* name) {
+      const std::string path = options_.capture_dir + "/" + name;
+      std::FILE* f = std::fopen(path.c_str(), "wb");
+      if (f == nullptr) throw ConfigError("--capture: cannot write " + path + ": " + std::strerror(errno));
+      return std::unique_ptr<std::FILE, FileCloser>(f);
+    };
+    capture_tx_ = open("host_to_board.bin");
+    capture_rx_ = open("board_to_host.bin");
+  }
   spdlog::info("{} at {} baud, {} loop; CONFIG fingerprint {:08x}; publishing on {}", options_.device, options_.baud,
                board_loop() ? "board" : "host", fingerprint_, bus_.url());
+}
+
+void BridgeNode::FileCloser::operator()(std::FILE* f) const {
+  if (std::fclose(f) != 0) spdlog::error("--capture: writing the capture failed: {}", std::strerror(errno));
+}
+
+void BridgeNode::capture(std::FILE* f, const uint8_t* bytes, std::size_t n) {
+  if (f == nullptr || n == 0) return;
+  if (std::fwrite(bytes, 1, n, f) != n) spdlog::error("--capture: write failed: {}", std::strerror(errno));
+}
+
+void BridgeNode::on_pil_sample(const sensor_sample_t& m) {
+  if (state_ != LinkState::kReady || !port_.is_open()) {
+    ++pil_dropped_;  // the plant resends its first sample until a command answers it
+    return;
+  }
+  if (m.stream_id == plant_stream_ && m.seq <= last_pil_seq_) {
+    // A lockstep resend (the plant waited past its retry time): the board computes on each
+    // sample once. Answered again if the board has answered it; else the answer is on its way.
+    ++pil_resends_;
+    if (m.seq == last_pil_answer_ && have_pil_command_) bus_.publish(channels_.pil_command(), last_pil_command_);
+    return;
+  }
+  if (m.stream_id != plant_stream_) last_pil_answer_ = -1;  // a new plant
+  link::PilSensorPayload p{};
+  p.tick = static_cast<uint32_t>(m.seq);
+  p.sensor.x_r = static_cast<float>(m.x_r);
+  p.sensor.xd_r = static_cast<float>(m.xd_r);
+  p.sensor.xdd_r = static_cast<float>(m.xdd_r);
+  p.sensor.f_r = static_cast<float>(m.f_r);
+  p.sensor.x_h = static_cast<float>(m.x_h);
+  p.sensor.xd_h = static_cast<float>(m.xd_h);
+  p.sensor.xdd_h = static_cast<float>(m.xdd_h);
+  p.sensor.f_i = static_cast<float>(m.f_i);
+  p.sensor.valid = static_cast<uint16_t>(m.valid);
+  p.sensor.fresh = static_cast<uint16_t>(m.fresh);
+  plant_stream_ = m.stream_id;
+  last_pil_seq_ = m.seq;
+  ++pil_forwarded_;
+  send(p);
 }
 
 void BridgeNode::set_state(LinkState s, const std::string& text) {
@@ -220,6 +277,7 @@ void BridgeNode::flush_tx() {
     }
     if (r.io == SerialPort::Io::kWouldBlock || r.bytes == 0) return;
     tx_bytes_ += static_cast<int64_t>(r.bytes);
+    capture(capture_tx_.get(), tx_.data(), r.bytes);
     tx_.erase(tx_.begin(), tx_.begin() + static_cast<std::ptrdiff_t>(r.bytes));
   }
 }
@@ -303,6 +361,7 @@ void BridgeNode::read_device(int64_t now) {
     }
     if (r.bytes == 0) return;
     rx_bytes_ += static_cast<int64_t>(r.bytes);
+    capture(capture_rx_.get(), rx_.data(), r.bytes);
     for (std::size_t i = 0; i < r.bytes; ++i) {
       if (decoder_.push(rx_[i]) == link::DecodeStatus::kFrame) on_frame(now);
       if (!port_.is_open()) return;
@@ -352,7 +411,7 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
     have_seq_ = false;
     have_time_ = false;
   }
-  const int64_t seq = have_seq_ ? unwrap32(seq_bits, last_seq_) : static_cast<int64_t>(seq_bits);
+  int64_t seq = have_seq_ ? unwrap32(seq_bits, last_seq_) : static_cast<int64_t>(seq_bits);
   if (have_seq_) {
     if (seq <= last_seq_) return;  // repeated or out of order: never published twice
     // Counted while READY only: before, the board sends at its unconfigured rate; an outage is
@@ -371,6 +430,17 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
   const int64_t wall = bus_.wall_us();
   const int64_t sample_utime = time_offset_us_ + board_us;
   const auto stream = static_cast<int64_t>(t.stream_id);
+  int64_t pil_seq = -1;
+  if (options_.pil) {
+    // The plant's seq this tick computed on; a tick on a held sample (no new one arrived) is the
+    // board's business, not a new sample's answer.
+    if (last_pil_seq_ < 0) return;
+    pil_seq = unwrap32(t.pil_tick, last_pil_seq_);
+    if (pil_seq <= last_pil_answer_ || pil_seq > last_pil_seq_) return;
+    last_pil_answer_ = pil_seq;
+    ++pil_answered_;
+    seq = pil_seq;
+  }
 
   sensor_sample_t s{};
   s.utime = wall;
@@ -423,6 +493,12 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
     c.flags = t.flags & link::telemetry_flag::kControllerFlags;
     if ((t.flags & controller::flag::kSaturated) != 0U) ++saturated_;
     bus_.publish(channels_.command(), c);
+    if (options_.pil) {
+      c.stream_id = plant_stream_;  // the plant's drive takes only commands for its own stream
+      bus_.publish(channels_.pil_command(), c);
+      last_pil_command_ = c;
+      have_pil_command_ = true;
+    }
   }
   if (static_cast<int8_t>(t.mode) != last_mode_) {
     if (last_mode_ >= 0) ++transitions_;
@@ -453,6 +529,13 @@ void BridgeNode::on_status(const link::StatusPayload& s, int64_t now) {
   if (options_.expect_build != 0U && s.firmware_build != options_.expect_build) {
     refuse(Refusal::kBuild, fmt::format("the board runs firmware build {:08x}, expected {:08x} (--expect-build)",
                                         s.firmware_build, options_.expect_build));
+    return;
+  }
+  if (options_.pil != (s.pil != 0U)) {
+    refuse(Refusal::kBuild, options_.pil
+                                ? "--pil, but the board reads its own sensors (not a processor-in-the-loop build)"
+                                : "the board is a processor-in-the-loop build (its sensors come over the link): "
+                                  "run the bridge with --pil");
     return;
   }
   if (state_ == LinkState::kRefused && refusal_ != Refusal::kBoardState) return;
@@ -730,6 +813,12 @@ std::string BridgeNode::summary_json() const {
   j["device"] = b.device;
   j["frames"] = b.frames;
   j["telemetry"] = b.telemetry;
+  if (options_.pil) {
+    j["pil_forwarded"] = pil_forwarded_;
+    j["pil_dropped_not_ready"] = pil_dropped_;
+    j["pil_answered"] = pil_answered_;
+    j["pil_resends_answered_again"] = pil_resends_;
+  }
   j["seq_gaps"] = b.seq_gaps;
   j["crc_errors"] = b.crc_errors;
   j["cobs_errors"] = b.cobs_errors;
@@ -746,6 +835,12 @@ std::string BridgeNode::summary_json() const {
   j["tx_dropped"] = tx_dropped_;
   j["board_overruns"] = b.board_overruns;
   j["board_max_loop_us"] = b.board_max_loop_us;
+  // The firmware's own tick cost (STATUS; 0 where the board does not measure it, as the emulator).
+  j["board_cycle_source"] = board_.cycle_source == 1   ? "DWT CYCCNT"
+                            : board_.cycle_source == 2 ? "QEMU instructions"
+                                                       : "none";
+  j["board_tick_cycles_mean"] = board_.tick_cycles_mean;
+  j["board_tick_cycles_max"] = board_.tick_cycles_max;
   j["board_heartbeat_misses"] = b.board_heartbeat_misses;
   j["board_stale_frames"] = b.board_stale_frames;
   j["board_tx_dropped"] = b.board_tx_dropped;

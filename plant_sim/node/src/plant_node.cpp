@@ -14,23 +14,25 @@
 
 namespace lucid::plant_sim {
 
-PlantNode::PlantNode(const SystemConfig& config, Bus& bus, const Channels& channels)
+PlantNode::PlantNode(const SystemConfig& config, Bus& bus, const Channels& channels, bool pil)
     : config_(config),
       bus_(bus),
       channels_(channels),
+      sensor_channel_(pil ? channels.pil_sensor() : channels.sensor()),
+      command_channel_(pil ? channels.pil_command() : channels.command()),
       sim_(simulation_params(config)),
       truth_f_i_(kTruthRing, std::nan("")),
       stream_id_(new_random_id()),
       gate_(stream_id_, std::max<int64_t>(1, std::llround(config.actuator.command_timeout_s * config.loop.rate_hz)),
             std::llround(config.loop.stream_timeout_s * config.loop.rate_hz), config.actuator.force_limit_n),
       schedule_(config.loop.rate_hz, bus.now_us(), kStallUs) {
-  bus_.subscribe<actuator_cmd_t>(channels_.command(), [this](const actuator_cmd_t& m) { on_command(m); });
+  bus_.subscribe<actuator_cmd_t>(command_channel_, [this](const actuator_cmd_t& m) { on_command(m); });
   bus_.subscribe<estimate_t>(channels_.estimate(), [this](const estimate_t& m) { on_estimate(m); });
   spdlog::info(
       "K = {} N/m, c = {} N*s/m, m_r = {} kg, m_h = {} kg, {} Hz, {} clock, {} s, seed {}; publishing {} and {} on {}",
       config.coupling.stiffness_n_per_m, config.coupling.damping_n_s_per_m, config.robot.mass_kg, config.human.mass_kg,
-      config.loop.rate_hz, config.plant_sim.clock, config.plant_sim.duration_s, config.plant_sim.seed,
-      channels_.sensor(), channels_.sim_truth(), bus_.url());
+      config.loop.rate_hz, config.plant_sim.clock, config.plant_sim.duration_s, config.plant_sim.seed, sensor_channel_,
+      channels_.sim_truth(), bus_.url());
 }
 
 int PlantNode::run(const std::function<bool()>& stop) {
@@ -181,7 +183,7 @@ bool PlantNode::wait_for_command(int64_t seq, double timeout_s, double retry_s, 
       case LockstepWait::Action::kTimedOut:
         return false;
       case LockstepWait::Action::kResend:
-        bus_.publish(channels_.sensor(), last_sample_);
+        bus_.publish(sensor_channel_, last_sample_);
         bus_.publish(channels_.sim_truth(), last_truth_);
         ++metrics_.retries;
         break;
@@ -220,7 +222,7 @@ void PlantNode::publish_tick() {
     metrics_.f_h.add(t.f_h);
   }
   gate_.published(t.seq);
-  bus_.publish(channels_.sensor(), s);
+  bus_.publish(sensor_channel_, s);
   bus_.publish(channels_.sim_truth(), tr);
 }
 

@@ -119,6 +119,9 @@ def main(argv=None):
               f"{link['reconnects']} reconnects; heartbeat round trip {rtt_text}; "
               f"board max loop {link['board_max_loop_us']} us, {link['board_overruns']} overruns; "
               f"link at the end: {link['state']}")
+        if link.get("board_cycle_source", "none") != "none":
+            print(f"  board tick cost ({link['board_cycle_source']}): mean {link['board_tick_cycles_mean']}, "
+                  f"max {link['board_tick_cycles_max']} of 33600 per 5 kHz tick at 168 MHz")
         if c.get("board_faults"):
             print(f"  the board FAULTED (fault bits {c['board_faults']}, heartbeat misses {c['board_heartbeat_misses']}): "
                   "see BRIDGE_STATUS and CONTROLLER_STATUS in the log")

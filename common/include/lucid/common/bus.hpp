@@ -32,6 +32,9 @@ struct Channels {
   [[nodiscard]] std::string bridge_status() const { return prefix + "BRIDGE_STATUS"; }
   [[nodiscard]] std::string estimator_request() const { return prefix + "ESTIMATOR_REQUEST"; }
   [[nodiscard]] std::string estimator_status() const { return prefix + "ESTIMATOR_STATUS"; }
+  /// Processor in the loop: the plant's own samples, and the board's force back to the plant.
+  [[nodiscard]] std::string pil_sensor() const { return prefix + "PIL_SENSOR"; }
+  [[nodiscard]] std::string pil_command() const { return prefix + "PIL_COMMAND"; }
 };
 
 /// For udpm:// URLs without recv_buf_size, adds one large enough for 5 kHz bursts.

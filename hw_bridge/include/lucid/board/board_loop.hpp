@@ -19,6 +19,10 @@
 //     REQUEST    only from the live session (its session id, heartbeat alive), rate limited
 //                (a disarm never: it only lowers the force).
 //     HOST_COMMAND only in host-loop mode, from the live session.
+//     PIL_SENSOR only on a processor-in-the-loop board (Identity::pil), from the live session:
+//                held as the next tick's sample (take_pil_sample); one not taken before the next
+//                arrives is superseded and counted. Such a board sends TELEMETRY every tick (each
+//                answers its sample: pil_tick), whatever the decimation.
 //   Every frame of the host carries a seq that must grow within a link session: a repeated or
 //   older one is dropped and counted (STATUS stale_frames), never acted on.
 // Outgoing frames (TELEMETRY every telemetry_decimation ticks, STATUS at status_rate_hz, the
@@ -90,6 +94,7 @@ struct Identity {
   uint32_t firmware_build = 0;
   uint32_t stream_id = 0;     ///< drawn at boot, nonzero: a new one tells the host the board restarted
   float loop_rate_hz = 5000;  ///< the rate this board really ticks at: a CONFIG saying another is refused
+  bool pil = false;           ///< processor in the loop: the sensors arrive as PIL_SENSOR frames
 };
 
 template <typename Scalar>
@@ -138,6 +143,74 @@ class BoardLoop {
     }
   }
 
+  /// Like receive(), but stops after the frame that makes a PIL sample pending: the bytes it
+  /// consumed (all `n` when no sample became pending). Lockstep processor in the loop: every
+  /// frame before sample k is handled before tick k, every frame after it after tick k, so the
+  /// loop's result is a function of the byte stream alone, not of when the bytes arrived.
+  std::size_t receive_until_sample(const uint8_t* data, std::size_t n, uint32_t now_us) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (decoder_.push(data[i]) != link::DecodeStatus::kFrame) continue;
+      const bool was_pending = pil_pending_;
+      handle_frame(now_us);
+      if (pil_pending_ && !was_pending) return i + 1;
+    }
+    return n;
+  }
+
+  /// The PIL sample that arrived since the last call, if any (false: none).
+  bool take_pil_sample(link::PilSensorPayload& out) {
+    if (!pil_pending_) return false;
+    out = pil_sample_;
+    pil_pending_ = false;
+    return true;
+  }
+  [[nodiscard]] bool pil_pending() const { return pil_pending_; }
+
+  /// HEARTBEATs of the live session taken since boot: the driver's sign that the host lives
+  /// while the loop does not tick (a lockstep wait).
+  [[nodiscard]] uint32_t heartbeats() const { return heartbeats_; }
+  /// The heartbeat timeout in force, us (before a CONFIG: the default).
+  [[nodiscard]] uint32_t heartbeat_timeout_us() const {
+    return static_cast<uint32_t>(static_cast<int64_t>(watchdog_.timeout_ticks()) * period_us_);
+  }
+
+  /// The host fell silent while the loop was not ticking (a lockstep wait for a sample): the
+  /// supervisor faults now, as the heartbeat watchdog would have, and ramps to zero from here.
+  void host_silent() {
+    ++pil_host_silent_;
+    on_host_silent();
+  }
+
+  /// No tick this period (a lockstep wait): STATUS still goes out when one is owed (the
+  /// handshake, a mode change, a new fingerprint) or `periodic` (the driver's own clock says so).
+  void idle(uint32_t now_us, bool periodic) {
+    if (status_now_ || periodic) send_status(now_us);
+  }
+
+  /// The tick on a PIL sample: TELEMETRY says which one (pil_tick).
+  [[nodiscard]] Scalar tick_pil(const link::PilSensorPayload& p, uint32_t now_us) {
+    pil_tick_ = p.tick;
+    return tick(p.sensor, now_us);
+  }
+
+  /// The cost of the step just done in CPU cycles (STATUS tick_cycles_*; source: 1 DWT, 2
+  /// SysTick); more than `cycles_per_period` is an overrun. `tick`: false for a period without
+  /// a tick (a lockstep wait), which counts for overruns and CONFIGs only.
+  void loop_cycles(uint32_t cycles, uint32_t cycles_per_period, uint8_t source, bool tick = true) {
+    cycle_source_ = source;
+    if (cycles > cycles_per_period) ++overruns_;
+    if (configs_ != configs_counted_) {  // discretising a new model: disabled at zero force, counted apart
+      configs_counted_ = configs_;
+      config_cycles_max_ = std::max(config_cycles_max_, cycles);
+      return;
+    }
+    if (!tick) return;
+    cycles_last_ = cycles;
+    cycles_max_ = std::max(cycles_max_, cycles);
+    cycles_sum_ += cycles;
+    ++cycles_count_;
+  }
+
   /// One loop tick with the sensors sampled at `now_us` (board clock): the force to apply.
   [[nodiscard]] Scalar tick(const link::SensorBlock& sensor, uint32_t now_us) {
     const int64_t k = tick_;
@@ -148,6 +221,7 @@ class BoardLoop {
     t.sample_time_us = now_us;
     t.sensor = sensor;
     t.loop_time_us = loop_time_us_;
+    t.pil_tick = pil_tick_;
     Scalar f = Scalar(0);
     if (!configured()) {
       t.estimate_status = static_cast<uint16_t>(estimate_status::kNotInitialised);
@@ -162,7 +236,9 @@ class BoardLoop {
     }
     applied_n_ = f;
     t.f_cmd = static_cast<float>(f);
-    const uint32_t decimation = configured() ? holder_.config().telemetry_decimation : kUnconfiguredDecimation;
+    const uint32_t decimation = id_.pil        ? 1U
+                                : configured() ? holder_.config().telemetry_decimation
+                                               : kUnconfiguredDecimation;
     if (k % decimation == 0) (void)outbox_.push(t, static_cast<uint32_t>(k), /*bulk=*/true);
     if (status_due(now_us)) send_status(now_us);
     ++tick_;
@@ -172,6 +248,14 @@ class BoardLoop {
   /// The STATUS the board would send now.
   [[nodiscard]] link::StatusPayload status(uint32_t now_us) const {
     link::StatusPayload s{};
+    s.pil = id_.pil ? 1 : 0;
+    s.tick_cycles_last = cycles_last_;
+    s.tick_cycles_max = cycles_max_;
+    s.tick_cycles_mean = cycles_count_ > 0 ? static_cast<uint32_t>(cycles_sum_ / cycles_count_) : 0U;
+    s.cycle_source = cycle_source_;
+    s.config_cycles_max = config_cycles_max_;
+    s.pil_superseded = pil_superseded_;
+    s.pil_host_silent = pil_host_silent_;
     s.loop_mode = configured() ? holder_.config().loop_mode : 0;
     s.mode = static_cast<uint8_t>(mode());
     s.firmware_build = id_.firmware_build;
@@ -375,7 +459,7 @@ class BoardLoop {
       return;
     }
     if (type == link::FrameType::kPilSensor) {
-      answer(h.type, h.seq, link::AckReason::kWrongMode);  // processor in the loop: not in this build
+      on_pil_sensor(h);
       return;
     }
     // A disarm only lowers the force: a flood of other frames must never starve it.
@@ -410,9 +494,25 @@ class BoardLoop {
       status_now_ = true;  // the handshake: the new host learns who this is at once
     }
     if (!fresh_seq(h.seq)) return;
+    ++heartbeats_;
     watchdog_.heard(tick_);
     heartbeat_echo_us_ = p.host_time_us;
     heartbeat_rx_us_ = now_us;
+  }
+
+  void on_pil_sensor(const link::FrameHeader& h) {
+    if (!id_.pil) {
+      answer(h.type, h.seq, link::AckReason::kWrongMode);  // a board with its own sensors
+      return;
+    }
+    link::PilSensorPayload p{};
+    if (!link::decode_payload(decoder_, p)) {
+      answer(h.type, h.seq, link::AckReason::kBadPayload);
+      return;
+    }
+    if (pil_pending_) ++pil_superseded_;
+    pil_sample_ = p;
+    pil_pending_ = true;  // no ACK per sample: the tick's TELEMETRY answers it
   }
 
   void on_host_lost_to_new_session() {
@@ -442,6 +542,7 @@ class BoardLoop {
   }
 
   void apply_config() {
+    ++configs_;
     const link::ConfigPayload& c = holder_.config();
     fingerprint_ = link::payload_crc(c);
     estimator_.emplace(estimator_config<Scalar>(c));
@@ -568,6 +669,20 @@ class BoardLoop {
   uint32_t stale_frames_ = 0;
   uint32_t requests_dropped_ = 0;
   uint32_t command_zero_ticks_ = 0;
+  uint32_t heartbeats_ = 0;
+  link::PilSensorPayload pil_sample_{};
+  bool pil_pending_ = false;
+  uint32_t pil_tick_ = 0;
+  uint32_t pil_superseded_ = 0;
+  uint32_t pil_host_silent_ = 0;
+  uint32_t cycles_last_ = 0;
+  uint32_t cycles_max_ = 0;
+  uint64_t cycles_sum_ = 0;
+  uint32_t cycles_count_ = 0;
+  uint8_t cycle_source_ = 0;
+  uint32_t configs_ = 0;
+  uint32_t configs_counted_ = 0;
+  uint32_t config_cycles_max_ = 0;
 };
 
 }  // namespace lucid::board

@@ -94,12 +94,13 @@ struct TelemetryPayload {
   uint8_t flags = 0;          ///< the command's flags (controller flag::*; actuator_cmd_t.FLAG_*)
   uint16_t fault_bits = 0;    ///< why the supervisor faulted (controller fault::*; 0: none)
   uint16_t loop_time_us = 0;  ///< computation time of the previous tick
+  uint32_t pil_tick = 0;      ///< processor in the loop: the PIL_SENSOR tick this tick computed on (0 otherwise)
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
     v(s.stream_id), v(s.sample_time_us);
     SensorBlock::visit(s.sensor, v);
     v(s.f_i), v(s.fd_i), v(s.var_f_i), v(s.xd_r), v(s.xdd_r), v(s.xd_h), v(s.xdd_h), v(s.estimate_status);
-    v(s.f_cmd), v(s.mode), v(s.flags), v(s.fault_bits), v(s.loop_time_us);
+    v(s.f_cmd), v(s.mode), v(s.flags), v(s.fault_bits), v(s.loop_time_us), v(s.pil_tick);
   }
 };
 
@@ -133,6 +134,13 @@ struct StatusPayload {
   uint32_t watchdog_zero_ticks = 0;  ///< host loop: ticks at zero for want of a fresh HOST_COMMAND
   uint32_t heartbeat_age_us = 0;     ///< board time since heartbeat_echo_us arrived: the host's round trip is
                                      ///< (now - heartbeat_echo_us) - heartbeat_age_us
+  /// Cost of a whole tick (interrupt entry to exit) in CPU cycles: DWT CYCCNT on silicon,
+  /// SysTick under QEMU (-icount shift=0: one instruction per cycle, no wait states); 0: not measured.
+  uint32_t tick_cycles_last = 0, tick_cycles_max = 0, tick_cycles_mean = 0;
+  uint8_t cycle_source = 0;        ///< 0 none, 1 DWT CYCCNT, 2 SysTick
+  uint32_t config_cycles_max = 0;  ///< the costliest tick that took a CONFIG (disabled, zero force): not in the above
+  uint32_t pil_superseded = 0;     ///< PIL: samples replaced by a newer one before a tick used them
+  uint32_t pil_host_silent = 0;    ///< PIL lockstep: waits for a sample given up (no heartbeat either)
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
     v(s.protocol_version), v(s.loop_mode), v(s.mode), v(s.pil), v(s.firmware_build), v(s.config_fingerprint);
@@ -141,7 +149,9 @@ struct StatusPayload {
     v(s.stream_id), v(s.session), v(s.owner), v(s.faults), v(s.transition_reason), v(s.degraded), v(s.f_des);
     v(s.kp_acc_kg), v(s.ki_acc_n_s_per_m), v(s.kp_force), v(s.kd_force_s), v(s.robot_mass_kg);
     v(s.stale_frames), v(s.requests_dropped), v(s.commands_rejected), v(s.tx_dropped), v(s.watchdog_zero_ticks);
-    v(s.heartbeat_age_us);
+    v(s.heartbeat_age_us), v(s.tick_cycles_last), v(s.tick_cycles_max), v(s.tick_cycles_mean), v(s.cycle_source);
+    v(s.config_cycles_max);
+    v(s.pil_superseded), v(s.pil_host_silent);
   }
 };
 
@@ -289,8 +299,8 @@ constexpr std::size_t wire_size() {
 }
 
 static_assert(wire_size<SensorBlock>() == 36);
-static_assert(wire_size<TelemetryPayload>() == 84);
-static_assert(wire_size<StatusPayload>() == 114);
+static_assert(wire_size<TelemetryPayload>() == 88);
+static_assert(wire_size<StatusPayload>() == 139);
 static_assert(wire_size<AckPayload>() == 10);
 static_assert(wire_size<HeartbeatPayload>() == 12);
 static_assert(wire_size<RequestPayload>() == 34);

@@ -18,10 +18,16 @@
 //            request_id growing per session, and only when READY (a fault reset also before,
 //            so a board left in FAULT can be recovered). The board's ACK is the answer.
 //   host loop COMMAND of the board's stream -> HOST_COMMAND (the board's gate decides).
+//   pil      (--pil) PIL_SENSOR (the plant's samples) -> PIL_SENSOR frames while READY; each
+//            TELEMETRY answers one (pil_tick): SENSOR, ESTIMATE and COMMAND carry the plant's seq,
+//            and the force goes to the plant on PIL_COMMAND (its stream). A PIL board without
+//            --pil, or --pil with a board that reads its own sensors, is REFUSED.
+//   capture  (--capture DIR) every byte each way, for lucid-fw-pil-replay.
 //   BRIDGE_STATUS at 10 Hz and on every link state change.
 // One thread; no allocation per frame once the buffers have grown.
 
 #include <cstdint>
+#include <cstdio>
 #include <deque>
 #include <functional>
 #include <lucid/actuator_cmd_t.hpp>
@@ -31,6 +37,7 @@
 #include <lucid/estimate_t.hpp>
 #include <lucid/sensor_sample_t.hpp>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -53,6 +60,10 @@ struct BridgeOptions {
   double backoff_max_s = 2.0;    ///< ... up to this
   double status_period_s = 0.1;  ///< BRIDGE_STATUS (and CONTROLLER_STATUS) period
   bool publish_estimate = true;  ///< false: a host estimator owns the estimate channel
+  /// Processor in the loop: the board computes on the plant's samples (lucid-plant-sim --pil on
+  /// PIL_SENSOR) forwarded as PIL_SENSOR frames, and its force goes back on PIL_COMMAND.
+  bool pil = false;
+  std::string capture_dir;  ///< "": none; else host_to_board.bin and board_to_host.bin, every byte
 };
 
 enum class LinkState : int8_t {
@@ -95,6 +106,9 @@ class BridgeNode {
   };
   /// Why the link is REFUSED: what ends it.
   enum class Refusal : uint8_t { kNone, kBuild, kConfig, kBoardState };
+  struct FileCloser {
+    void operator()(std::FILE* f) const;
+  };
 
   /// A pending request gets its ACK within this, or an answer saying it got none.
   static constexpr int64_t kRequestAnswerUs = 1000000;
@@ -114,6 +128,8 @@ class BridgeNode {
   void on_ack(const link::AckPayload& a);
   void on_request(const controller_request_t& r);
   void on_command(const actuator_cmd_t& c);
+  void on_pil_sample(const sensor_sample_t& s);
+  void capture(std::FILE* f, const uint8_t* bytes, std::size_t n);
   void answer(const controller_request_t& r, bool accepted, int8_t refusal, const std::string& text);
   void answer(const Pending& p, bool accepted, int8_t refusal, const std::string& text);
   void publish_controller_status(int64_t now);
@@ -187,6 +203,15 @@ class BridgeNode {
   int64_t foreign_commands_ = 0;
   controller_status_t answer_{};  ///< the request fields of the last answer
   int64_t owner_session_id_ = 0;  ///< the full session id of the client that armed
+
+  // processor in the loop
+  int64_t plant_stream_ = 0;
+  int64_t last_pil_seq_ = -1;     ///< the newest plant seq sent
+  int64_t last_pil_answer_ = -1;  ///< the newest plant seq a TELEMETRY answered
+  int64_t pil_forwarded_ = 0, pil_dropped_ = 0, pil_answered_ = 0, pil_resends_ = 0;
+  actuator_cmd_t last_pil_command_{};
+  bool have_pil_command_ = false;
+  std::unique_ptr<std::FILE, FileCloser> capture_tx_, capture_rx_;
 
   // status
   int64_t next_status_us_ = 0;

@@ -45,7 +45,10 @@ class PlantNode {
   /// A realtime wake-up this late re-anchors the schedule (a stall of the simulator itself), us.
   static constexpr int64_t kStallUs = 1000;
 
-  PlantNode(const SystemConfig& config, Bus& bus, const Channels& channels);
+  /// `pil`: the plant of a processor-in-the-loop run: its samples go on PIL_SENSOR and its
+  /// commands come from PIL_COMMAND (lucid-hw-bridge --pil passes them through the board), so
+  /// SENSOR and COMMAND stay the board's, as on the bench.
+  PlantNode(const SystemConfig& config, Bus& bus, const Channels& channels, bool pil = false);
 
   /// Runs the experiment until plant_sim.duration_s or `stop()`. Returns 1 when no command
   /// answered the first sample within plant_sim.startup_timeout_s, else 0.
@@ -69,6 +72,8 @@ class PlantNode {
   SystemConfig config_;
   Bus& bus_;
   Channels channels_;
+  std::string sensor_channel_;
+  std::string command_channel_;
   Simulation sim_;
   std::vector<double> truth_f_i_;
   int64_t stream_id_;

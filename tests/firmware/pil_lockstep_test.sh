@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Processor in the loop, checked (issue 14): a fixed-seed lockstep run of the board firmware in
+# QEMU (scripts/sim --board qemu --lockstep: lucid-plant-sim --pil, lucid-hw-bridge --pil
+# --capture) must equal the host float build of the same board loop bit for bit
+# (lucid-fw-pil-replay on the captured bytes: every TELEMETRY frame and ACK), and its
+# transparency ratio (rms f_i controlled / rms f_i passive) must be within 5 % of the host
+# loop's (lucid-estimator + lucid-controller, the same seed and configuration).
+# Usage: pil_lockstep_test.sh SOURCE_DIR BUILD_DIR PORT
+set -uo pipefail
+src=$1 build=$2 port=$3
+duration=1.5
+seed=5
+work=$(mktemp -d "${TMPDIR:-/tmp}/lucid-pil.XXXXXX")
+trap 'rm -rf "$work"' EXIT
+export LUCID_BUILD_DIR=$build
+common=(--lockstep --duration "$duration" --seed "$seed" --no-logger --quiet)
+run() {  # name, args...
+  local name=$1; shift
+  if ! "$src/scripts/sim" "${common[@]}" "$@" 2> "$work/$name.stderr"; then
+    echo "FAIL: the $name run failed:"; tail -30 "$work/$name.stderr"; exit 1
+  fi
+}
+mkdir -p "$work/capture"
+run passive --port "$port" --set controller.mode=disabled --summary "$work/passive.json"
+run host --port $((port + 1)) --set controller.mode=full --summary "$work/host.json"
+start=$SECONDS
+run pil --port $((port + 2)) --set controller.mode=full --board qemu --capture "$work/capture" \
+  --summary "$work/pil.json" --bridge-summary "$work/pil-link.json"
+echo "PIL run: ${duration} s simulated in $((SECONDS - start)) s"
+
+"$build/firmware/lucid-fw-pil-replay" "$work/capture" || { echo "FAIL: the PIL run and the host float replay differ"; exit 1; }
+
+value() { python3 -c 'import json,sys; v=json.load(open(sys.argv[1]))[sys.argv[2]]; print(v if v is not None else "nan")' "$1" "$2"; }
+passive=$(value "$work/passive.json" rms_f_i_n)
+host=$(value "$work/host.json" rms_f_i_n)
+pil=$(value "$work/pil.json" rms_f_i_n)
+timeouts=$(value "$work/pil.json" lockstep_timeouts)
+ticks=$(value "$work/pil.json" ticks)
+python3 - "$passive" "$host" "$pil" "$ticks" "$timeouts" "$duration" <<'EOF' || exit 1
+import sys
+passive, host, pil = (float(v) for v in sys.argv[1:4])
+ticks, timeouts, duration = int(sys.argv[4]), int(sys.argv[5]), float(sys.argv[6])
+r_host, r_pil = host / passive, pil / passive
+print(f"transparency ratio: host loop {r_host:.4f}, PIL {r_pil:.4f} (rms f_i {host:.4f} / {pil:.4f} N, passive {passive:.3f} N)"
+      f"; PIL/host {r_pil / r_host:.3f} (bound 0.95..1.05); {ticks} ticks, {timeouts} lockstep timeouts")
+ok = abs(r_pil / r_host - 1.0) <= 0.05 and ticks == round(duration * 5000)
+if not ok:
+    print("FAIL: the PIL transparency ratio is not within 5 % of the host loop's (or ticks are missing)")
+sys.exit(0 if ok else 1)
+EOF
