@@ -40,9 +40,10 @@ template <class Platform>
 class BenchIo {
  public:
   static constexpr float kVelocityCutoffHz = 200.0F;
-  static constexpr int kImuDecimation = 12;        ///< 5000 / 12 ~ 417 Hz
-  static constexpr int kSpiWaitPolls = 200;        ///< a 3-byte transfer at 10.5 MHz takes ~2.3 us
-  static constexpr uint8_t kImuAccelZHigh = 0x3F;  ///< the axis along the bench (ACCEL_ZOUT_H)
+  static constexpr int kImuDecimation = 12;             ///< 5000 / 12 ~ 417 Hz
+  static constexpr int kSpiWaitPolls = 200;             ///< a 3-byte transfer at 10.5 MHz takes ~2.3 us
+  static constexpr uint8_t kImuAccelZHigh = 0x3F;       ///< the axis along the bench (ACCEL_ZOUT_H)
+  static constexpr uint8_t kImuPowerManagement = 0x6B;  ///< PWR_MGMT_1
 
   Platform platform;
   BenchScales scales{};
@@ -73,11 +74,28 @@ class BenchIo {
     }
     r::at(r::kAdc1 + r::kAdcSqr3) = 0U;  // IN0
     r::at(r::kAdc1 + r::kAdcCr2) = 1U;   // ADON
-    r::at(r::kDac + r::kDacCr) = 1U;     // channel 1 on
+    safe_early();
     // SPI1: master, mode 3, f_PCLK / 8 = 10.5 MHz, software slave management.
     r::at(r::kSpi1 + r::kSpiCr1) = (1U << 2) | (1U << 1) | 1U | (0b010U << 3) | (1U << 9) | (1U << 8) | (1U << 6);
-    safe();
+    // Wake both IMUs (PWR_MGMT_1 = 0: out of sleep, internal clock); an IMU that does not
+    // answer stays invalid.
+    for (int which = 0; which < 2; ++which) (void)imu_transfer(which, kImuPowerManagement, 0x00U, nullptr);
     start_adc();
+  }
+
+  /// The drive's input at zero force from the first instruction on: the DAC's clock, its data
+  /// register at mid-scale, then the output on (in that order: switched on first it would put out
+  /// its reset value, 0 V = -200 N). Needs no PLL: main() calls it before the clock set-up, and
+  /// again if that fails. Between reset and this the pin floats: the drive's enable needs a
+  /// pull-down on the board (docs/firmware.md).
+  void safe_early() {
+    namespace r = reg;
+    r::at(r::kRccAhb1enr) |= 0x1U;      // GPIOA
+    r::at(r::kRccApb1enr) |= 1U << 29;  // DAC
+    volatile uint32_t& moder_a = r::at(r::kGpioA + r::kGpioModer);
+    moder_a |= 0x3U << 8;  // PA4 analog
+    safe();
+    r::at(r::kDac + r::kDacCr) = 1U;  // channel 1 on, output buffer on
   }
 
   /// Zero force at once: the DAC to mid-scale.
@@ -108,10 +126,13 @@ class BenchIo {
       f_i_ = (static_cast<float>(reg::at(reg::kAdc1 + reg::kAdcDr) & 0xFFFU) - scales.load_cell_zero_counts) *
              scales.load_cell_n_per_count;
       fresh |= bit::kFi;
+      adc_missed_ = 0;
+    } else if (adc_missed_ < kAdcMissedMax) {
+      ++adc_missed_;
     }
     start_adc();
     s.f_i = f_i_;
-    valid |= bit::kFi;
+    if (have_adc()) valid |= bit::kFi;  // valid only while conversions keep completing
     if (++imu_phase_ >= kImuDecimation) {
       imu_phase_ = 0;
       imu_ok_r_ = imu_read(0, xdd_r_);
@@ -129,10 +150,10 @@ class BenchIo {
   }
 
   void actuate(float f_n) {
-    commanded_n_ = f_n;
     float counts = scales.dac_zero_counts + f_n * scales.dac_counts_per_n;
     counts = counts < 0.0F ? 0.0F : counts > 4095.0F ? 4095.0F : counts;
     reg::at(reg::kDac + reg::kDacDhr12r1) = static_cast<uint32_t>(counts + 0.5F);
+    commanded_n_ = (counts - scales.dac_zero_counts) / scales.dac_counts_per_n;  // what the DAC puts out
   }
   void transmit() { platform.start_tx(); }
   uint32_t cycles() { return platform.cycles(); }
@@ -153,14 +174,24 @@ class BenchIo {
 
   static void start_adc() { reg::at(reg::kAdc1 + reg::kAdcCr2) = 1U | (1U << 30); }  // ADON | SWSTART
 
-  /// One 3-byte SPI transfer with a bounded wait per byte; false on a timeout (or under QEMU,
-  /// whose SPI has no IMU behind it).
+  [[nodiscard]] bool have_adc() const { return adc_missed_ < kAdcMissedMax; }
+
   bool imu_read(int which, float& out) {
+    uint8_t rx[3] = {};
+    if (!imu_transfer(which, static_cast<uint8_t>(0x80U | kImuAccelZHigh), 0x00U, rx)) return false;
+    const auto raw = static_cast<int16_t>(static_cast<uint16_t>((rx[1] << 8U) | rx[2]));
+    out = static_cast<float>(raw) * scales.imu_m_per_s2_per_lsb;
+    return true;
+  }
+
+  /// One 3-byte SPI transfer (register, two data bytes) with a bounded wait per byte; false on
+  /// a timeout (or under QEMU, whose SPI has no IMU behind it).
+  bool imu_transfer(int which, uint8_t reg_byte, uint8_t value, uint8_t* rx_out) {
     if (emulated_) return false;
     const uint32_t cs = which == 0 ? 1U : 2U;
     reg::at(reg::kGpioB + 0x18) = cs << 16U;  // chip select low
     uint8_t rx[3] = {};
-    const uint8_t tx[3] = {static_cast<uint8_t>(0x80U | kImuAccelZHigh), 0, 0};
+    const uint8_t tx[3] = {reg_byte, value, 0};
     bool ok = true;
     for (int i = 0; i < 3 && ok; ++i) {
       reg::at(reg::kSpi1 + reg::kSpiDr) = tx[i];
@@ -174,10 +205,10 @@ class BenchIo {
       if (ok) rx[i] = static_cast<uint8_t>(reg::at(reg::kSpi1 + reg::kSpiDr));
     }
     reg::at(reg::kGpioB + 0x18) = cs;  // chip select high
-    if (!ok) return false;
-    const auto raw = static_cast<int16_t>(static_cast<uint16_t>((rx[1] << 8U) | rx[2]));
-    out = static_cast<float>(raw) * scales.imu_m_per_s2_per_lsb;
-    return true;
+    if (ok && rx_out != nullptr) {
+      for (int i = 0; i < 3; ++i) rx_out[i] = rx[i];
+    }
+    return ok;
   }
 
   bool emulated_ = false;
@@ -188,6 +219,8 @@ class BenchIo {
   float f_i_ = 0.0F, xdd_r_ = 0.0F, xdd_h_ = 0.0F;
   bool imu_ok_r_ = false, imu_ok_h_ = false;
   int imu_phase_ = 0;
+  static constexpr int kAdcMissedMax = 10;  ///< conversions missed in a row before f_i is invalid
+  int adc_missed_ = kAdcMissedMax;          ///< invalid until a first conversion completes
   float commanded_n_ = 0.0F;
 };
 

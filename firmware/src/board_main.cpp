@@ -258,8 +258,9 @@ extern "C" void fault_handler() {
 }
 
 int main() {
+  g_io.safe_early();  // the actuator at zero force before anything else
   if (!clock_init()) {
-    g_io.safe();  // no crystal or no PLL: never run the loop at a clock it was not timed for
+    g_io.safe_early();  // no crystal or no PLL: never run the loop at a clock it was not timed for
     for (;;) asm volatile("wfi");
   }
   cycles_init();

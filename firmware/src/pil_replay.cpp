@@ -167,6 +167,14 @@ int main(int argc, char** argv) {
       rc = 1;
     }
   }
+  if (rc == 0 && (n_host == 0 || common == 0)) {
+    std::printf("FAIL: nothing to compare (TELEMETRY firmware %zu, replay %zu)\n", n_fw, n_host);
+    rc = 1;
+  }
+  if (rc == 0 && firmware.acks.size() != host.acks.size()) {
+    std::printf("FAIL: the firmware sent %zu ACKs, the replay %zu\n", firmware.acks.size(), host.acks.size());
+    rc = 1;
+  }
   // The bridge stops reading before the board stops: the firmware's last frames may be missing
   // from the capture, never the host's.
   constexpr std::size_t kTail = 200;

@@ -29,7 +29,10 @@ run pil --port $((port + 2)) --set controller.mode=full --board qemu --capture "
   --summary "$work/pil.json" --bridge-summary "$work/pil-link.json"
 echo "PIL run: ${duration} s simulated in $((SECONDS - start)) s"
 
-"$build/firmware/lucid-fw-pil-replay" "$work/capture" || { echo "FAIL: the PIL run and the host float replay differ"; exit 1; }
+"$build/firmware/lucid-fw-pil-replay" "$work/capture" | tee "$work/replay.out" || { echo "FAIL: the PIL run and the host float replay differ"; exit 1; }
+# Every sample of the run answered, and equal: the replay compares what both sent.
+frames=$(sed -n 's/.*bit for bit: \([0-9]*\) TELEMETRY.*/\1/p' "$work/replay.out")
+[ "${frames:-0}" -ge $(python3 -c "print(round($duration * 5000))") ] || { echo "FAIL: only ${frames:-0} TELEMETRY frames compared"; exit 1; }
 
 value() { python3 -c 'import json,sys; v=json.load(open(sys.argv[1]))[sys.argv[2]]; print(v if v is not None else "nan")' "$1" "$2"; }
 passive=$(value "$work/passive.json" rms_f_i_n)
@@ -44,8 +47,9 @@ ticks, timeouts, duration = int(sys.argv[4]), int(sys.argv[5]), float(sys.argv[6
 r_host, r_pil = host / passive, pil / passive
 print(f"transparency ratio: host loop {r_host:.4f}, PIL {r_pil:.4f} (rms f_i {host:.4f} / {pil:.4f} N, passive {passive:.3f} N)"
       f"; PIL/host {r_pil / r_host:.3f} (bound 0.95..1.05); {ticks} ticks, {timeouts} lockstep timeouts")
-ok = abs(r_pil / r_host - 1.0) <= 0.05 and ticks == round(duration * 5000)
+ok = abs(r_pil / r_host - 1.0) <= 0.05 and ticks == round(duration * 5000) and timeouts == 0
 if not ok:
-    print("FAIL: the PIL transparency ratio is not within 5 % of the host loop's (or ticks are missing)")
+    print("FAIL: the PIL transparency ratio is not within 5 % of the host loop's, or ticks are missing, "
+          "or the plant timed out waiting for the board")
 sys.exit(0 if ok else 1)
 EOF

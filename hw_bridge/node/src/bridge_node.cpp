@@ -158,12 +158,20 @@ void BridgeNode::on_pil_sample(const sensor_sample_t& m) {
     return;
   }
   if (m.stream_id == plant_stream_ && m.seq <= last_pil_seq_) {
-    // A lockstep resend (the plant waited past its retry time): the board computes on each
-    // sample once. Answered again if the board has answered it; else the answer is on its way.
+    // A lockstep resend (the plant waited past its retry time). Answered again if the board
+    // has answered it; else sent again, since the first may be lost (the board drops a sample
+    // it has already computed on, so it never ticks twice on one).
     ++pil_resends_;
-    if (m.seq == last_pil_answer_ && have_pil_command_) bus_.publish(channels_.pil_command(), last_pil_command_);
-    return;
+    if (m.seq == last_pil_answer_ && have_pil_command_) {
+      bus_.publish(channels_.pil_command(), last_pil_command_);
+      return;
+    }
+    if (m.seq < last_pil_seq_) return;  // older than the newest sent: the plant has moved on
+    // Sent again only when the first copy has had time to be answered: a board that is merely
+    // slow (QEMU's USART) would otherwise get every sample twice, and the link slows further.
+    if (bus_.now_us() - last_pil_sent_us_ < kPilResendUs) return;
   }
+  last_pil_sent_us_ = bus_.now_us();
   if (m.stream_id != plant_stream_) last_pil_answer_ = -1;  // a new plant
   link::PilSensorPayload p{};
   p.tick = static_cast<uint32_t>(m.seq);

@@ -162,6 +162,8 @@ class BoardLoop {
     if (!pil_pending_) return false;
     out = pil_sample_;
     pil_pending_ = false;
+    have_pil_taken_ = true;
+    pil_taken_ = out.tick;
     return true;
   }
   [[nodiscard]] bool pil_pending() const { return pil_pending_; }
@@ -193,12 +195,17 @@ class BoardLoop {
     return tick(p.sensor, now_us);
   }
 
-  /// The cost of the step just done in CPU cycles (STATUS tick_cycles_*; source: 1 DWT, 2
-  /// SysTick); more than `cycles_per_period` is an overrun. `tick`: false for a period without
-  /// a tick (a lockstep wait), which counts for overruns and CONFIGs only.
-  void loop_cycles(uint32_t cycles, uint32_t cycles_per_period, uint8_t source, bool tick = true) {
-    cycle_source_ = source;
+  /// The whole cost of one timer period (every step in it): over `cycles_per_period` is an overrun.
+  void period_cycles(uint32_t cycles, uint32_t cycles_per_period) {
     if (cycles > cycles_per_period) ++overruns_;
+  }
+
+  /// The cost of the step just done in CPU cycles (STATUS tick_cycles_*; source: 1 DWT, 2
+  /// SysTick). `tick`: false for a period without a tick (a lockstep wait), which counts for
+  /// CONFIGs only.
+  void loop_cycles(uint32_t cycles, uint32_t cycles_per_period, uint8_t source, bool tick = true) {
+    (void)cycles_per_period;  // overruns are a period's (period_cycles), not a step's
+    cycle_source_ = source;
     if (configs_ != configs_counted_) {  // discretising a new model: disabled at zero force, counted apart
       configs_counted_ = configs_;
       config_cycles_max_ = std::max(config_cycles_max_, cycles);
@@ -510,6 +517,12 @@ class BoardLoop {
       answer(h.type, h.seq, link::AckReason::kBadPayload);
       return;
     }
+    // A sample not after the last one taken (a lockstep resend the host could not know arrived)
+    // is dropped: the board computes on each sample once.
+    if (have_pil_taken_ && static_cast<int32_t>(p.tick - pil_taken_) <= 0) {
+      ++pil_superseded_;
+      return;
+    }
     if (pil_pending_) ++pil_superseded_;
     pil_sample_ = p;
     pil_pending_ = true;  // no ACK per sample: the tick's TELEMETRY answers it
@@ -672,6 +685,8 @@ class BoardLoop {
   uint32_t heartbeats_ = 0;
   link::PilSensorPayload pil_sample_{};
   bool pil_pending_ = false;
+  bool have_pil_taken_ = false;
+  uint32_t pil_taken_ = 0;
   uint32_t pil_tick_ = 0;
   uint32_t pil_superseded_ = 0;
   uint32_t pil_host_silent_ = 0;

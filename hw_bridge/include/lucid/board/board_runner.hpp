@@ -22,7 +22,9 @@
 //              time): tick k waits for sample k, and every frame
 //              before it in the byte stream is handled before tick k, every frame after it
 //              after (BoardLoop::receive_until_sample). Board time is the sample's
-//              (tick x period), so the result depends on the byte stream alone. While waiting,
+//              (tick x period), so the result depends on the byte stream alone (frames between
+//              samples are handled at that time plus the real time waited: only a stream that
+//              hits the request limiter depends on timing). While waiting,
 //              STATUS still goes out (BoardLoop::idle). If neither a sample nor a heartbeat of a
 //              host that was there
 //              arrives for the heartbeat timeout (board clock), the host is gone: the supervisor
@@ -73,9 +75,11 @@ class BoardRunner {
   /// arrived (up to kMaxTicksPerPeriod: the host's clock leads, the board follows it).
   Result on_timer(uint32_t real_us) {
     Result r{false, applied_n_};
-    uint32_t start = io_.cycles();
+    const uint32_t period_start = io_.cycles();
+    uint32_t start = period_start;
+    std::size_t rx_budget = kMaxRxPerTick;  // per period, whatever the steps in it
     for (int i = 0; i < kMaxTicksPerPeriod; ++i) {
-      const Step step = step_once(real_us);
+      const Step step = step_once(real_us, rx_budget);
       const uint32_t end = io_.cycles();
       loop_.loop_cycles(end - start, cycles_per_period_, io_.cycle_source(), step != Step::kWaited);
       start = end;
@@ -83,6 +87,7 @@ class BoardRunner {
       r.ticked = true;
       if (step != Step::kTickedOnSample || clocking_ != Clocking::kLockstep) break;
     }
+    loop_.period_cycles(io_.cycles() - period_start, cycles_per_period_);
     r.f_n = applied_n_;
     return r;
   }
@@ -95,9 +100,13 @@ class BoardRunner {
   /// nothing to stop (no CONFIG, no arming without one): the board waits without ticking.
   enum class Step : uint8_t { kWaited, kTickedOnSample, kTickedHeld };
 
-  Step step_once(uint32_t real_us) {
+  Step step_once(uint32_t real_us, std::size_t& rx_budget) {
     const bool lockstep = clocking_ == Clocking::kLockstep;
-    drain_rx(lockstep ? board_us_ : real_us, lockstep);
+    // Frames are handled at board time: lockstep, the last sample's plus the real time waited
+    // since (a board waiting for its first sample must still see time pass, or the request
+    // limiter, which refills with time, would refuse every CONFIG once its burst is spent).
+    const uint32_t waited_us = static_cast<uint32_t>(real_us - last_tick_real_us_);
+    drain_rx(lockstep ? board_us_ + waited_us : real_us, lockstep, rx_budget);
     if (loop_.heartbeats() != heartbeats_seen_) {
       heartbeats_seen_ = loop_.heartbeats();
       heard_real_us_ = real_us;
@@ -125,7 +134,6 @@ class BoardRunner {
     }
     // Lockstep board time is the sample's; on a held sample it runs on by the real time waited,
     // so TELEMETRY's sample_time_us shows when the board gave up on the host.
-    const uint32_t waited_us = static_cast<uint32_t>(real_us - last_tick_real_us_);
     board_us_ = !lockstep ? real_us
                 : fresh   ? p.tick * period_us_
                           : board_us_ + (waited_us > period_us_ ? waited_us : period_us_);
@@ -140,8 +148,7 @@ class BoardRunner {
     return loop_.heartbeats() > 0 && static_cast<uint32_t>(real_us - heard_real_us_) > loop_.heartbeat_timeout_us();
   }
 
-  void drain_rx(uint32_t now_us, bool lockstep) {
-    std::size_t budget = kMaxRxPerTick;
+  void drain_rx(uint32_t now_us, bool lockstep, std::size_t& budget) {
     while (budget > 0 && !(lockstep && loop_.pil_pending())) {
       const uint8_t* bytes = nullptr;
       std::size_t n = rx_.peek(bytes);

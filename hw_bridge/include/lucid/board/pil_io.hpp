@@ -19,6 +19,7 @@ struct PilIo {
   void init(bool /*emulated*/) {}
   /// Zero force at once (a fault): there is no actuator here but the value TELEMETRY reports.
   void safe() { last_f_n = 0.0F; }
+  void safe_early() { safe(); }
   bool read(BoardLoop<float>& loop, link::PilSensorPayload& out) { return loop.take_pil_sample(out); }
   void actuate(float f_n) { last_f_n = f_n; }
   void transmit() { platform.start_tx(); }

@@ -208,6 +208,9 @@ class BridgeNode {
   int64_t plant_stream_ = 0;
   int64_t last_pil_seq_ = -1;     ///< the newest plant seq sent
   int64_t last_pil_answer_ = -1;  ///< the newest plant seq a TELEMETRY answered
+  /// A lockstep resend of an unanswered sample goes to the board again after this, us.
+  static constexpr int64_t kPilResendUs = 200000;
+  int64_t last_pil_sent_us_ = 0;
   int64_t pil_forwarded_ = 0, pil_dropped_ = 0, pil_answered_ = 0, pil_resends_ = 0;
   actuator_cmd_t last_pil_command_{};
   bool have_pil_command_ = false;
