@@ -169,7 +169,9 @@ set_tests_properties(firmware.elf_tracks_headers PROPERTIES TIMEOUT 300)
 add_test(NAME firmware.pil_lockstep
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/firmware/pil_lockstep_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
           17560)
-set_tests_properties(firmware.pil_lockstep PROPERTIES TIMEOUT 400)
+# Alone: a starved QEMU or bridge (a parallel build) can make the board find its host silent,
+# and the run then rightly differs from the replay.
+set_tests_properties(firmware.pil_lockstep PROPERTIES TIMEOUT 400 RUN_SERIAL ON)
 # The firmware's safety layer in QEMU, driven over its pty: bad CONFIG, a silent host, garbage,
 # re-arming only on request.
 lucid_gtest(pil_safety_test SOURCES firmware/pil_safety_test.cpp testing/process.cpp

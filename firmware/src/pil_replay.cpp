@@ -146,7 +146,14 @@ int main(int argc, char** argv) {
   std::printf("lucid-fw-pil-replay: %zu host->board bytes; TELEMETRY firmware %zu, host replay %zu; ACK %zu / %zu\n",
               host_to_board.size(), n_fw, n_host, firmware.acks.size(), host.acks.size());
   int rc = 0;
-  for (std::size_t i = 0; i < common; ++i) {
+  if (last.pil_host_silent != 0U) {
+    std::printf(
+        "FAIL: the board found the host silent %u time(s) during the run (the bridge or QEMU held up for "
+        "longer than the heartbeat timeout): its free-running ticks are not in the replay\n",
+        last.pil_host_silent);
+    rc = 1;
+  }
+  for (std::size_t i = 0; rc == 0 && i < common; ++i) {
     const auto& [seq_fw, t_fw] = firmware.telemetry[i];
     const auto& [seq_host, t_host] = host.telemetry[i];
     if (seq_fw != seq_host || !same_bytes(t_fw, t_host)) {
@@ -181,13 +188,6 @@ int main(int argc, char** argv) {
   if (rc == 0 && n_fw + kTail < n_host) {
     std::printf("FAIL: the capture holds %zu TELEMETRY frames of the %zu the replay made (more than the tail of %zu)\n",
                 n_fw, n_host, kTail);
-    rc = 1;
-  }
-  if (rc == 0 && last.pil_host_silent != 0U) {
-    std::printf(
-        "FAIL: the board found the host silent %u time(s) during the run (a bridge stall longer than the "
-        "heartbeat timeout): its free-running ticks are not in the replay\n",
-        last.pil_host_silent);
     rc = 1;
   }
   std::printf(

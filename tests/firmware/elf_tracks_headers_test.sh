@@ -20,9 +20,10 @@ cmake -S "$work/src/firmware/target" -B "$work/build" -G Ninja \
   "-DCMAKE_TOOLCHAIN_FILE=$work/src/cmake/arm-none-eabi.cmake" "-DLUCID_SOURCE_DIR=$work/src" \
   "-DLUCID_FW_GEN=$gen" "-DLUCID_EIGEN_INCLUDE=$eigen" >"$work/configure.log" 2>&1 ||
   { cat "$work/configure.log"; exit 1; }
-# The check ELF and the PIL image (the bench image compiles the same sources but bench_io.hpp:
-# building it too would double the test's time for no header the other two miss).
-elfs=(lucid_fw_check.elf lucid_fw_pil.elf)
+# The check ELF only: the PIL and bench images are built by the same project with the same
+# depfiles, and building them here too would double this test's load on a 2-core CI machine
+# while every other test runs beside it.
+elfs=(lucid_fw_check.elf)
 ninja -C "$work/build" "${elfs[@]}" >"$work/build.log" 2>&1 || { cat "$work/build.log"; exit 1; }
 if ninja -C "$work/build" -n "${elfs[@]}" | grep -q 'Linking'; then echo "FAIL: a fresh build is not up to date"; exit 1; fi
 
