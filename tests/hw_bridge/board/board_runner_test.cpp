@@ -111,6 +111,23 @@ TEST_F(Runner, LockstepTicksOncePerSampleAndWaitsWithoutOne) {
   EXPECT_EQ(loop_.ticks(), 3);
 }
 
+TEST_F(Runner, ARepeatedOrOlderSampleIsDroppedNotTickedTwice) {
+  auto r = runner(Clocking::kLockstep);
+  heartbeat();
+  sample(5);
+  ASSERT_TRUE(r.on_timer(200).ticked);
+  sample(5);  // a lockstep resend the board has already computed on
+  sample(4);  // older still
+  EXPECT_FALSE(r.on_timer(400).ticked);
+  EXPECT_EQ(loop_.ticks(), 1);
+  EXPECT_EQ(loop_.status(400).pil_superseded, 2U);
+  sample(6);
+  ASSERT_TRUE(r.on_timer(600).ticked);
+  const auto t = telemetry();
+  ASSERT_EQ(t.size(), 2U);
+  EXPECT_EQ(t[1].pil_tick, 6U);
+}
+
 TEST_F(Runner, LockstepTicksFreeOnceAHostFallsSilent) {
   auto r = runner(Clocking::kLockstep);
   heartbeat();
