@@ -17,9 +17,11 @@ rc=$?
 "$host_float" > "$tmp/host_float.out" || { echo "FAIL: host float build failed"; exit 1; }
 "$host_double" > "$tmp/host_double.out" || { echo "FAIL: host double build failed"; exit 1; }
 grep -v '^#' "$tmp/target.out" > "$tmp/target.cmp"
-grep -v '^value' "$tmp/host_float.out" > "$tmp/host.cmp"
+grep -v '^value\|^agnostic_value' "$tmp/host_float.out" > "$tmp/host.cmp"
 lines=$(grep -c '^f_i ' "$tmp/target.cmp")
 [ "$lines" -eq 1000 ] || { echo "FAIL: target printed $lines of 1000 samples"; head "$tmp/target.out"; exit 1; }
+agnostic_lines=$(grep -c '^agnostic f_i ' "$tmp/target.cmp")
+[ "$agnostic_lines" -eq 1000 ] || { echo "FAIL: target printed $agnostic_lines of 1000 agnostic samples"; tail "$tmp/target.out"; exit 1; }
 if ! diff <(sed 's/, float$//' "$tmp/target.cmp") <(sed 's/, float$//' "$tmp/host.cmp") > "$tmp/diff"; then
   echo "FAIL: Cortex-M4F and host float estimates differ:"; head -20 "$tmp/diff"; exit 1
 fi
@@ -27,7 +29,8 @@ sup=$(grep '^supervisor:' "$tmp/target.cmp")
 # The supervisor ran FULL, faulted on the injected Inf at step 7000 until the requests at 7500
 # re-armed it (3 accepted): the fault lasted exactly 500 ticks.
 [[ "$sup" == *" fault 500 requests accepted 3" ]] || { echo "FAIL: supervisor did not fault and re-arm as scripted: $sup"; exit 1; }
-echo "target == host float, bit for bit: 10000 steps, $(grep checksum "$tmp/target.cmp"), $(grep rejected "$tmp/target.cmp" | sed "s/^rejected //") rejected samples, $sup"
+echo "target == host float, bit for bit: 10000 steps, $(grep '^checksum' "$tmp/target.cmp"), $(grep '^rejected' "$tmp/target.cmp" | sed "s/^rejected //") rejected samples, $sup"
+echo "agnostic estimator (own float tanh): target == host float, bit for bit: 10000 steps, $(grep '^agnostic checksum' "$tmp/target.cmp" | sed 's/^agnostic //'), $(grep '^agnostic rejected' "$tmp/target.cmp" | sed 's/^agnostic //')"
 grep '^#' "$tmp/target.out" | sed 's/^# /target: /'
 # float vs double: max |f_i,float - f_i,double| over all steps, bound 0.05 N (float carries ~1e-5
 # relative error on A = I + O(dt); the estimate is O(30 N)).
@@ -37,3 +40,7 @@ paste <(grep '^value' "$tmp/host_float.out") <(grep '^value' "$tmp/host_double.o
     e = $4 - $8; if (e < 0) e = -e; if (e > maxr) { maxr = e; atr = $2 } n++ }
   END { printf "float vs double: f_i max |difference| %.3g N at step %d (bound 0.05 N), f_r %.3g N at step %d (bound 0.5 N), %d steps\n", max, at, maxr, atr, n;
         exit (n == 10000 && max < 0.05 && maxr < 0.5) ? 0 : 1 }' || { echo "FAIL: float and double differ beyond the bounds"; exit 1; }
+paste <(grep '^agnostic_value' "$tmp/host_float.out") <(grep '^agnostic_value' "$tmp/host_double.out") | awk '
+  { d = $3 - $6; if (d < 0) d = -d; if (d > max) { max = d; at = $2 } n++ }
+  END { printf "agnostic float vs double: f_i max |difference| %.3g N at step %d (bound 0.05 N), %d steps\n", max, at, n;
+        exit (n == 10000 && max < 0.05) ? 0 : 1 }' || { echo "FAIL: agnostic float and double differ beyond the bound"; exit 1; }

@@ -22,7 +22,8 @@ lucid_gtest(core_test
 lucid_gtest(link_test SOURCES hw_bridge/link/codec_test.cpp LIBS lucid::link)
 # The board's checks against the host's tables and stability analysis.
 lucid_gtest(board_test SOURCES hw_bridge/board/config_check_test.cpp hw_bridge/board/heartbeat_test.cpp
-  hw_bridge/board/board_loop_test.cpp hw_bridge/board/board_runner_test.cpp LIBS lucid::hw_bridge lucid::controller_setup lucid::plant_sim_setup lucid::board_emu)
+  hw_bridge/board/board_loop_test.cpp hw_bridge/board/board_runner_test.cpp LIBS lucid::hw_bridge lucid::controller_setup lucid::plant_sim_setup lucid::board_emu
+  lucid::estimator_setup)
 # lucid-hw-bridge against lucid-board-emu over a real pty, in one process.
 lucid_gtest(bridge_test SOURCES hw_bridge/node/bridge_node_test.cpp LIBS lucid::hw_bridge_node lucid::board_emu)
 # libFuzzer on the decoder (clang-14, ASan + UBSan), briefly; `scripts/bench fuzz-link` runs it long.
@@ -39,7 +40,7 @@ lucid_gtest(common_test
 lucid_gtest(estimator_test
   SOURCES estimator/discretize_test.cpp estimator/kalman_filter_test.cpp estimator/bench_model_test.cpp
           estimator/bench_estimator_test.cpp estimator/steady_state_test.cpp estimator/interaction_ekf_test.cpp
-          estimator/agnostic_model_test.cpp estimator/robot_force_filter_test.cpp
+          estimator/agnostic_model_test.cpp estimator/robot_force_filter_test.cpp estimator/portable_math_test.cpp
   LIBS lucid::estimator_setup lucid::plant_sim_setup)
 
 # Interposes malloc to prove the hot paths never allocate; ASan owns malloc, so not there.
@@ -172,6 +173,11 @@ add_test(NAME firmware.pil_lockstep
 # Alone: a starved QEMU or bridge (a parallel build) can make the board find its host silent,
 # and the run then rightly differs from the replay.
 set_tests_properties(firmware.pil_lockstep PROPERTIES TIMEOUT 400 RUN_SERIAL ON)
+# The same with the attachment-agnostic estimator on the board (MODEL + CONFIG estimator_model).
+add_test(NAME firmware.pil_lockstep_agnostic
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/firmware/pil_lockstep_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
+          17563 --agnostic)
+set_tests_properties(firmware.pil_lockstep_agnostic PROPERTIES TIMEOUT 300 RUN_SERIAL ON)
 # The firmware's safety layer in QEMU, driven over its pty: bad CONFIG, a silent host, garbage,
 # re-arming only on request.
 lucid_gtest(pil_safety_test SOURCES firmware/pil_safety_test.cpp testing/process.cpp

@@ -271,6 +271,7 @@ int main() {
   id.loop_rate_hz = static_cast<float>(kLoopRateHz);
   id.pil = kClocking == board::Clocking::kLockstep;
   board::BoardLoop<float>& loop = g_loop.emplace(id);
+  loop.set_cycle_counter(&read_cycles);  // STATUS part_cycles_mean: the tick's cost by part
   g_runner.emplace(loop, g_io, g_rx, g_tx, kPeriodUs, kCyclesPerPeriod, kClocking);
   usart_init();
   timer_init();

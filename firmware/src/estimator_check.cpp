@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 // The firmware check: the bench estimator and the controller supervisor + control law (the same
-// header-only code as lucid-estimator and lucid-controller) over a fixed 10 000-step input.
+// header-only code as lucid-estimator and lucid-controller) over a fixed 10 000-step input, then
+// the attachment-agnostic estimator (strap and regression rows on, so its tanh and polynomial
+// run) over the same input, its configuration made on the target as the board makes it
+// (agnostic::make_config in double, cast to float).
 // Built for the Cortex-M4F (float, run under QEMU) and for the host (float and double) from
 // this one source. The supervisor autostarts in FULL, faults on the injected Inf (step 7000)
 // and is re-armed by requests at step 7500. Prints every 10th f_i and f_r as raw bits and an
@@ -9,9 +12,11 @@
 
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <new>
 
 #include "lucid/controller/supervisor.hpp"
+#include "lucid/estimator/agnostic_config.hpp"
 #include "lucid/estimator/bench_estimator.hpp"
 #include "platform.hpp"
 #ifndef LUCID_FW_TARGET
@@ -27,6 +32,7 @@ using fw_real = LUCID_FW_SCALAR;
 namespace {
 
 namespace bench = lucid::estimator::bench;
+namespace agn = lucid::estimator::agnostic;
 namespace ctl = lucid::controller;
 
 constexpr int kRearmStep = 7500;
@@ -80,6 +86,7 @@ bench::Config<fw_real> make_config() {
     for (int j = 0; j < bench::kRowCount; ++j) c.model.r(i, j) = fw_input::kR[i * bench::kRowCount + j];
     c.model.d(i, 0) = fw_input::kD[i];
   }
+  c.model.rows = lucid::estimator::index_rows(c.model.r);  // at set-up, as every model factory does
   c.use_bits = fw_input::kUseBits;
   c.initial_position_std_m = fw_input::kInitial[0];
   c.initial_velocity_std_m_per_s = fw_input::kInitial[1];
@@ -120,9 +127,35 @@ void hash(uint64_t& checksum, uint64_t b) {
   }
 }
 
+/// A calibration like `lucid calibrate`'s for the simulated bench, every row in use.
+agn::Config<fw_real> make_agnostic_config() {
+  agn::Settings<double> s{};
+  s.dynamics = {16.0, 4.0, 1.5, 0.01, 0.3};
+  s.noise = {1e-5, 0.01, 0.5, 10.0, 8.0, 1.0, 1e4};
+  s.strap = {true, 10000.0, 50.0, 0.5};
+  s.regression = {};
+  s.regression.enabled = true;
+  s.regression.replaces_dynamics = false;
+  const double coefficients[agn::kRegressionTerms] = {0.9, -15.0, -3.0, -1.2, 0.4, 0.5, -0.2, 0.05, 1.0, 0.5, 9000.0};
+  for (int j = 0; j < agn::kRegressionTerms; ++j) s.regression.coefficient[j] = coefficients[j];
+  s.regression.position_mean_m = 0.01;
+  s.regression.position_scale_m = 0.05;
+  s.regression.position_min_m = -0.2;
+  s.regression.position_max_m = 0.2;
+  s.loop_rate_hz = 5000.0;
+  s.initial_force_std_n = 50.0;
+  s.nis_gate_probability = 1e-4;
+  s.output_lead_s = 4e-4;
+  s.session_offset_std_n = 5.5;
+  s.tare = {false, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  return agn::cast_config<fw_real>(agn::make_config<double>(s));
+}
+
 // Static storage: the estimator lives in .bss, not on the 128 KiB stack.
 bench::Estimator<fw_real>* g_estimator = nullptr;
 alignas(bench::Estimator<fw_real>) unsigned char g_storage[sizeof(bench::Estimator<fw_real>)];
+agn::Estimator<fw_real>* g_agnostic = nullptr;
+alignas(agn::Estimator<fw_real>) unsigned char g_agnostic_storage[sizeof(agn::Estimator<fw_real>)];
 ctl::Supervisor<fw_real>* g_supervisor = nullptr;
 alignas(ctl::Supervisor<fw_real>) unsigned char g_supervisor_storage[sizeof(ctl::Supervisor<fw_real>)];
 
@@ -192,6 +225,53 @@ int main() {
   fw::write("\nchecksum ");
   write_hex(checksum, 16);
   fw::write("\n");
+
+  // The agnostic estimator over the same input (a signal not valid and fresh is NaN, as the
+  // board and the host's adapter feed it).
+  g_agnostic = new (g_agnostic_storage) agn::Estimator<fw_real>(make_agnostic_config());
+  uint64_t agnostic_checksum = 0xcbf29ce484222325ULL;
+  uint64_t agnostic_cycles = 0;
+  uint32_t agnostic_rejected = 0, agnostic_gated = 0;
+  const fw_real nan = std::numeric_limits<fw_real>::quiet_NaN();
+  for (int k = 0; k < fw_input::kSteps; ++k) {
+    const uint32_t usable = fw_input::kValid[k] & fw_input::kFresh[k];
+    const auto pick = [&](uint32_t bit, fw_real v) { return (usable & bit) != 0U ? v : nan; };
+    namespace sb = lucid::sensor_bit;
+    const agn::Sample<fw_real> s{
+        pick(sb::kXr, fw_input::kXr[k]),     pick(sb::kXdR, fw_input::kXdR[k]),
+        pick(sb::kXddR, fw_input::kXddR[k]), (fw_input::kValid[k] & sb::kFr) != 0U ? fw_input::kFr[k] : fw_real(0),
+        pick(sb::kXh, fw_input::kXh[k]),     pick(sb::kXdH, fw_input::kXdH[k]),
+        pick(sb::kXddH, fw_input::kXddH[k])};
+    agn::Output<fw_real> out{};
+    if (counted) fw::counter_start();
+    g_agnostic->step(s, out);
+    if (counted) agnostic_cycles += fw::counter_read();
+    agnostic_rejected += out.rejected ? 1U : 0U;
+    agnostic_gated += out.gated ? 1U : 0U;
+    const uint64_t b = bits_of(out.f_i);
+    const uint64_t vb = bits_of(out.var_f_i);
+    hash(agnostic_checksum, b);
+    hash(agnostic_checksum, vb);
+#ifndef LUCID_FW_TARGET
+    std::printf("agnostic_value %d %.17g\n", k, static_cast<double>(out.f_i));
+#endif
+    if (k % 10 == 0) {
+      fw::write("agnostic f_i ");
+      write_dec(static_cast<uint64_t>(k));
+      fw::write(" ");
+      write_hex(b, 2 * static_cast<int>(sizeof(fw_real)));
+      fw::write(" var ");
+      write_hex(vb, 2 * static_cast<int>(sizeof(fw_real)));
+      fw::write("\n");
+    }
+  }
+  fw::write("agnostic rejected ");
+  write_dec(agnostic_rejected);
+  fw::write(" gated ");
+  write_dec(agnostic_gated);
+  fw::write("\nagnostic checksum ");
+  write_hex(agnostic_checksum, 16);
+  fw::write("\n");
 #ifdef LUCID_FW_TARGET
   if (counted) {
     // SysTick counts QEMU's 168 MHz clock in virtual time, where -icount shift=0 makes one
@@ -207,12 +287,15 @@ int main() {
     write_dec(cycles * 30000U / calibration / static_cast<uint64_t>(fw_input::kSteps));
     fw::write(" estimator, ");
     write_dec(controller_cycles * 30000U / calibration / static_cast<uint64_t>(fw_input::kSteps));
-    fw::write(" supervisor + control law\n");
+    fw::write(" supervisor + control law, ");
+    write_dec(agnostic_cycles * 30000U / calibration / static_cast<uint64_t>(fw_input::kSteps));
+    fw::write(" agnostic estimator\n");
   }
 #else
   (void)counted;
   (void)cycles;
   (void)controller_cycles;
+  (void)agnostic_cycles;
 #endif
   return 0;
 }

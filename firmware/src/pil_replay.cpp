@@ -199,6 +199,10 @@ int main(int argc, char** argv) {
       last.tick_cycles_mean, last.tick_cycles_max, kCyclesPerPeriod,
       100.0 * static_cast<double>(last.tick_cycles_max) / kCyclesPerPeriod, last.overruns, last.config_cycles_max,
       last.pil_superseded);
+  std::printf("firmware tick parts (mean cycles): receive %u, estimator %u, control %u, frames %u, transmit %u\n",
+              last.part_cycles_mean[lucid::link::kPartReceive], last.part_cycles_mean[lucid::link::kPartEstimator],
+              last.part_cycles_mean[lucid::link::kPartControl], last.part_cycles_mean[lucid::link::kPartFrames],
+              last.part_cycles_mean[lucid::link::kPartTransmit]);
   if (rc == 0) {
     std::printf("PIL == host float, bit for bit: %zu TELEMETRY frames (estimate, command, mode, flags) and %zu ACKs\n",
                 common, common_acks);

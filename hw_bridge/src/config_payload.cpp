@@ -49,18 +49,57 @@ constexpr const char* kFieldKeys[] = {"robot.mass_kg",
                                       "controller.mode",
                                       "controller.signal_source",
                                       "controller.max_estimate_step_n",
-                                      "controller.max_estimate_rate_n_per_s"};
+                                      "controller.max_estimate_rate_n_per_s",
+                                      "estimator.model",
+                                      "calibration"};
 constexpr int32_t kFieldCount = sizeof kFieldKeys / sizeof kFieldKeys[0];
 
-/// What protocol version 1 cannot carry: refused with the key, its value and what is allowed.
+constexpr const char* kModelKeys[] = {"calibration.effective_mass_kg",
+                                      "calibration.viscous_n_s_per_m",
+                                      "calibration.coulomb_n",
+                                      "calibration.coulomb_velocity_m_per_s",
+                                      "calibration.force_offset_n",
+                                      "calibration.position_std_m",
+                                      "calibration.velocity_std_m_per_s",
+                                      "calibration.acceleration_std_m_per_s2",
+                                      "calibration.strap_std_n",
+                                      "calibration.regression_std_n",
+                                      "calibration.acceleration_process_std_m_per_s2",
+                                      "calibration.force_jerk_std",
+                                      "calibration.strap_enabled",
+                                      "calibration.strap_stiffness_n_per_m",
+                                      "calibration.strap_damping_n_s_per_m",
+                                      "calibration.strap_offset_n",
+                                      "calibration.regression_enabled",
+                                      "calibration.regression_replaces_dynamics",
+                                      "calibration.regression_coefficients[0]",
+                                      "calibration.regression_coefficients[1]",
+                                      "calibration.regression_coefficients[2]",
+                                      "calibration.regression_coefficients[3]",
+                                      "calibration.regression_coefficients[4]",
+                                      "calibration.regression_coefficients[5]",
+                                      "calibration.regression_coefficients[6]",
+                                      "calibration.regression_coefficients[7]",
+                                      "calibration.regression_coefficients[8]",
+                                      "calibration.regression_coefficients[9]",
+                                      "calibration.regression_coefficients[10]",
+                                      "calibration.regression_position_mean_m",
+                                      "calibration.regression_position_scale_m",
+                                      "calibration.regression_position_min_m",
+                                      "calibration.regression_position_max_m",
+                                      "calibration.output_lead_s",
+                                      "calibration.session_offset_std_n"};
+constexpr int32_t kModelFieldCount = sizeof kModelKeys / sizeof kModelKeys[0];
+
+/// What the link protocol cannot carry: refused with the key, its value and what is allowed.
 void check_representable(const SystemConfig& c) {
   const auto refuse = [](const std::string& key, const std::string& value, const std::string& allowed) {
     throw ConfigError(key + " = " + value + ": the interface board (link protocol " +
                       std::to_string(link::kProtocolVersion) + ") takes " + allowed);
   };
-  if (c.board.loop == "board" && c.estimator.model != "bench_random_walk") {
+  if (c.board.loop == "board" && c.estimator.model != "bench_random_walk" && c.estimator.model != "agnostic") {
     refuse("estimator.model", "\"" + c.estimator.model + "\"",
-           "only \"bench_random_walk\" in board-loop mode (or set board.loop = \"host\")");
+           "\"bench_random_walk\" or \"agnostic\" in board-loop mode (or set board.loop = \"host\")");
   }
   const auto& e = c.estimator;
   const std::pair<const char*, double> delays[] = {{"estimator.position_delay_s", e.position_delay_s},
@@ -76,6 +115,46 @@ void check_representable(const SystemConfig& c) {
 }
 
 }  // namespace
+
+const char* model_field_key(int32_t index) { return index >= 0 && index < kModelFieldCount ? kModelKeys[index] : ""; }
+
+link::ModelPayload model_payload(const SystemConfig& c) {
+  const auto& cal = c.calibration;
+  if (cal.regression_enabled && cal.regression_coefficients.size() != link::ModelPayload::kRegressionTerms) {
+    throw ConfigError("calibration.regression_coefficients: " + std::to_string(cal.regression_coefficients.size()) +
+                      " values, " + std::to_string(link::ModelPayload::kRegressionTerms) + " required");
+  }
+  const auto f = [](double v) { return static_cast<float>(v); };
+  link::ModelPayload m;
+  m.effective_mass_kg = f(cal.effective_mass_kg);
+  m.viscous_n_s_per_m = f(cal.viscous_n_s_per_m);
+  m.coulomb_n = f(cal.coulomb_n);
+  m.coulomb_velocity_m_per_s = f(cal.coulomb_velocity_m_per_s);
+  m.force_offset_n = f(cal.force_offset_n);
+  m.position_std_m = f(cal.position_std_m);
+  m.velocity_std_m_per_s = f(cal.velocity_std_m_per_s);
+  m.acceleration_std_m_per_s2 = f(cal.acceleration_std_m_per_s2);
+  m.strap_std_n = f(cal.strap_std_n);
+  m.regression_std_n = f(cal.regression_std_n);
+  m.acceleration_process_std_m_per_s2 = f(cal.acceleration_process_std_m_per_s2);
+  m.force_jerk_std = f(cal.force_jerk_std);
+  m.strap_enabled = cal.strap_enabled ? 1 : 0;
+  m.strap_stiffness_n_per_m = f(cal.strap_stiffness_n_per_m);
+  m.strap_damping_n_s_per_m = f(cal.strap_damping_n_s_per_m);
+  m.strap_offset_n = f(cal.strap_offset_n);
+  m.regression_enabled = cal.regression_enabled ? 1 : 0;
+  m.regression_replaces_dynamics = cal.regression_replaces_dynamics ? 1 : 0;
+  for (std::size_t j = 0; j < link::ModelPayload::kRegressionTerms; ++j) {
+    m.regression_coefficient[j] = j < cal.regression_coefficients.size() ? f(cal.regression_coefficients[j]) : 0.0F;
+  }
+  m.regression_position_mean_m = f(cal.regression_position_mean_m);
+  m.regression_position_scale_m = f(cal.regression_position_scale_m);
+  m.regression_position_min_m = f(cal.regression_position_min_m);
+  m.regression_position_max_m = f(cal.regression_position_max_m);
+  m.output_lead_s = f(cal.output_lead_s);
+  m.session_offset_std_n = f(cal.session_offset_std_n);
+  return m;
+}
 
 const char* config_field_key(int32_t index) { return index >= 0 && index < kFieldCount ? kFieldKeys[index] : ""; }
 
@@ -125,6 +204,11 @@ link::ConfigPayload config_payload(const SystemConfig& c) {
   p.signal_source = c.controller.signal_source == "sensor" ? 1 : 0;
   p.max_estimate_step_n = f(c.controller.max_estimate_step_n);
   p.max_estimate_rate_n_per_s = f(c.controller.max_estimate_rate_n_per_s);
+  p.estimator_model = static_cast<uint8_t>(c.estimator.model == "agnostic" ? link::EstimatorModel::kAgnostic
+                                                                           : link::EstimatorModel::kBench);
+  p.model_crc = p.estimator_model == static_cast<uint8_t>(link::EstimatorModel::kAgnostic)
+                    ? link::payload_crc(model_payload(c))
+                    : 0U;
   return p;
 }
 

@@ -12,7 +12,10 @@
 #include <cstdio>
 #include <random>
 
+#include "lucid/estimator/agnostic_model.hpp"
+#include "lucid/estimator/bench_config.hpp"
 #include "lucid/estimator/bench_model.hpp"
+#include "lucid/estimator/robot_force_filter.hpp"
 
 namespace lucid::estimator {
 namespace {
@@ -214,6 +217,70 @@ TEST(KalmanFilter, CorrelatedRowsAreSolvedJointly) {
   EXPECT_LT((f.state() - k * z).norm(), 1e-14);
   EXPECT_LT((f.covariance() - (Eigen::Matrix2d::Identity() - k) * p0).norm(), 1e-14);
   EXPECT_GT((f.state() - independent.state()).norm(), 1e-3);
+}
+
+// The correlation structure taken at set-up decides like the scan of R: the same update,
+// bit for bit, for every mask; and an index that says "correlated" makes it joint.
+TEST(KalmanFilter, RowCorrelationIndexedAtSetUpMatchesTheScanOfR) {
+  using Three = KalmanFilter<double, 2, 1, 3>;
+  Three::Model m;
+  m.c << 1.0, 0.0, 0.0, 1.0, 1.0, 1.0;
+  m.r << 1.0, 0.0, 0.3, 0.0, 2.0, 0.0, 0.3, 0.0, 0.5;  // rows 0 and 2 correlated, row 1 not
+  const RowCorrelation<3> rows = index_rows(m.r);
+  EXPECT_TRUE(rows.known);
+  EXPECT_EQ(rows.any, 0b101U);
+  EXPECT_EQ(rows.with[0], 0b100U);
+  EXPECT_EQ(rows.with[1], 0U);
+  EXPECT_EQ(rows.with[2], 0b001U);
+  EXPECT_TRUE(rows.uncorrelated(0b011U));
+  EXPECT_TRUE(rows.uncorrelated(0b110U));
+  EXPECT_FALSE(rows.uncorrelated(0b101U));
+  EXPECT_FALSE(rows.uncorrelated(0b111U));
+  const Three::Covariance p0 = Eigen::Vector2d(2.0, 3.0).asDiagonal();
+  const Three::Measurement z(1.0, -0.5, 0.25);
+  Three::Model indexed = m;
+  indexed.rows = rows;
+  for (uint32_t mask = 1; mask < 8U; ++mask) {
+    Three scanned, fast;
+    scanned.reset(Three::State::Zero(), p0);
+    fast.reset(Three::State::Zero(), p0);
+    const auto a = scanned.update(m, z, Three::Input::Zero(), mask);  // m.rows unknown: R scanned
+    const auto b = fast.update(indexed, z, Three::Input::Zero(), mask);
+    EXPECT_EQ(a.nis, b.nis) << "mask " << mask;
+    EXPECT_EQ(scanned.state(), fast.state()) << "mask " << mask;
+    EXPECT_EQ(scanned.covariance(), fast.covariance()) << "mask " << mask;
+  }
+  // The index is what update() goes by: one claiming R diagonal takes the rows one at a time,
+  // which differs from the joint solve on correlated rows (so the index really is used).
+  Three::Model lying = m;
+  lying.rows = index_rows(Eigen::Matrix3d(Eigen::Vector3d(1.0, 2.0, 0.5).asDiagonal()));
+  Three joint, rowwise;
+  joint.reset(Three::State::Zero(), p0);
+  rowwise.reset(Three::State::Zero(), p0);
+  (void)joint.update(indexed, z, Three::Input::Zero(), 0b101U);
+  (void)rowwise.update(lying, z, Three::Input::Zero(), 0b101U);
+  EXPECT_GT((joint.state() - rowwise.state()).norm(), 1e-3);
+}
+
+// Every model factory indexes the R it sets, so no filter scans R on its hot path.
+TEST(KalmanFilter, EveryModelFactoryIndexesItsR) {
+  const auto expect_indexed = [](const auto& model, const char* name) {
+    const auto fresh = index_rows(model.r);
+    EXPECT_TRUE(model.rows.known) << name;
+    EXPECT_EQ(model.rows.any, fresh.any) << name;
+    for (int j = 0; j < static_cast<int>(model.r.rows()); ++j) EXPECT_EQ(model.rows.with[j], fresh.with[j]) << name;
+  };
+  expect_indexed(bench_model(), "bench::discrete");
+  const bench::Settings<double> settings{
+      {16.0, 8.9, 10000.0, 175.0, 0.0}, {1e-6, 1e-3, 0.05, 0.5, 50.0, 0.02}, 5000.0, 0x3FU, 50.0, 0.0, 0.01, 0.0};
+  const auto config = bench::make_config<double>(settings);
+  expect_indexed(config.model, "bench::make_config");
+  expect_indexed(bench::cast_config<float>(config).model, "bench::cast_config<float>");
+  const agnostic::Dynamics<double> dynamics{16.0, 5.0, 2.0, 0.01, 0.5};
+  const agnostic::Noise<double> noise{1e-6, 1e-3, 0.05, 5.0, 3.0, 0.02, 100.0};
+  expect_indexed(agnostic::discrete<double>(dynamics, noise, 2e-4), "agnostic::discrete");
+  const robot_force::Params<double> params{16.0, 1e-6, 1e-3, 0.05, 0.5, 2.0, 10.0, 50.0};
+  expect_indexed(robot_force::discrete<double>(params, 2e-4), "robot_force::discrete");
 }
 
 TEST(KalmanFilter, NisIsChiSquareOnAConsistentModel) {

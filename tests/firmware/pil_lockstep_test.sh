@@ -6,15 +6,24 @@
 # (lucid-fw-pil-replay on the captured bytes: every TELEMETRY frame and ACK), and its
 # transparency ratio (rms f_i controlled / rms f_i passive) must be within 5 % of the host
 # loop's (lucid-estimator + lucid-controller, the same seed and configuration).
-# Usage: pil_lockstep_test.sh SOURCE_DIR BUILD_DIR PORT
+# --agnostic: the same with the attachment-agnostic estimator (CONFIG estimator_model, the
+# calibration in a MODEL frame; the law on the sensors' signals), shorter.
+# Usage: pil_lockstep_test.sh SOURCE_DIR BUILD_DIR PORT [--agnostic]
 set -uo pipefail
-src=$1 build=$2 port=$3
+src=$1 build=$2 port=$3 variant=${4:-}
 duration=1.5
 seed=5
+model=()
+if [ "$variant" = --agnostic ]; then
+  duration=0.8
+  model=(--set estimator.model=agnostic --set controller.signal_source=sensor)
+elif [ -n "$variant" ]; then
+  echo "FAIL: unknown option '$variant' (allowed: --agnostic)"; exit 2
+fi
 work=$(mktemp -d "${TMPDIR:-/tmp}/lucid-pil.XXXXXX")
 trap 'rm -rf "$work"' EXIT
 export LUCID_BUILD_DIR=$build
-common=(--lockstep --duration "$duration" --seed "$seed" --no-logger --quiet)
+common=(--lockstep --duration "$duration" --seed "$seed" --no-logger --quiet "${model[@]}")
 run() {  # name, args...
   local name=$1; shift
   if ! "$src/scripts/sim" "${common[@]}" "$@" 2> "$work/$name.stderr"; then

@@ -160,12 +160,19 @@ class PilSafety : public ::testing::Test {
     heartbeat();
     host_->send(p);
     const uint32_t seq = host_->seq();
+    // Heartbeats at the bridge's rate (a quarter of the 20 ms timeout): faster ones outrun
+    // QEMU's USART (about 10 kB/s) and back up in the pty while the board takes the CONFIG.
+    auto last_heartbeat = std::chrono::steady_clock::now();
     EXPECT_TRUE(host_->wait_for(
         [&] {
           for (std::size_t i = before; i < host_->acks.size(); ++i) {
             if (host_->acks[i].acked_seq == seq) return true;
           }
-          heartbeat();
+          const auto now = std::chrono::steady_clock::now();
+          if (now - last_heartbeat >= std::chrono::milliseconds(5)) {
+            last_heartbeat = now;
+            heartbeat();
+          }
           return false;
         },
         3000));

@@ -34,6 +34,7 @@ std::string budget(double tick_hz, double status_hz, double heartbeat_hz, double
       {"HEARTBEAT", lk::wire_size<lk::HeartbeatPayload>(), "heartbeat rate"},
       {"REQUEST", lk::wire_size<lk::RequestPayload>(), "on demand"},
       {"CONFIG", lk::wire_size<lk::ConfigPayload>(), "on connect"},
+      {"MODEL", lk::wire_size<lk::ModelPayload>(), "on connect (agnostic estimator)"},
       {"HOST_COMMAND", lk::wire_size<lk::HostCommandPayload>(), "per tick (host loop)"},
       {"PIL_SENSOR", lk::wire_size<lk::PilSensorPayload>(), "per tick (PIL)"},
   };

@@ -81,6 +81,8 @@ const char* to_string(link::AckReason r) {
       return "the board has no configuration yet";
     case link::AckReason::kRateLimited:
       return "too many requests: the board's rate limit";
+    case link::AckReason::kNoModel:
+      return "no MODEL for the agnostic estimator";
   }
   return "unknown reason";
 }
@@ -92,7 +94,9 @@ BridgeNode::BridgeNode(const SystemConfig& config, Bus& bus, const Channels& cha
       options_(options),
       estimate_channel_(options.estimate_channel.empty() ? channels.estimate() : options.estimate_channel),
       payload_(config_payload(config)),
-      fingerprint_(link::payload_crc(payload_)),
+      model_(payload_.estimator_model == static_cast<uint8_t>(link::EstimatorModel::kAgnostic) ? model_payload(config)
+                                                                                               : link::ModelPayload{}),
+      fingerprint_(link::config_fingerprint(payload_, model_)),
       source_id_(new_random_id()),
       start_wall_us_(bus.wall_us()),
       rx_(4096),
@@ -518,6 +522,10 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
 }
 
 void BridgeNode::send_config(int64_t now) {
+  if (payload_.estimator_model == static_cast<uint8_t>(link::EstimatorModel::kAgnostic)) {
+    send(model_);  // the board takes frames in order: the CONFIG after it uses it
+    model_seq_ = tx_seq_;
+  }
   send(payload_);
   config_seq_ = tx_seq_;
   config_sent_us_ = now;
@@ -570,10 +578,27 @@ void BridgeNode::on_status(const link::StatusPayload& s, int64_t now) {
 
 void BridgeNode::on_ack(const link::AckPayload& a) {
   const auto reason = static_cast<link::AckReason>(a.reason);
+  if (a.acked_type == static_cast<uint8_t>(link::FrameType::kModel)) {
+    if (a.acked_seq != model_seq_ || reason == link::AckReason::kOk) return;
+    if (reason == link::AckReason::kRateLimited || reason == link::AckReason::kWrongSession) {
+      last_nack_ = std::string("MODEL: ") + to_string(reason) + " (sent again)";
+      return;  // transient: the retry sends MODEL and CONFIG again
+    }
+    std::string why = to_string(reason);
+    if (reason == link::AckReason::kOutOfRange || reason == link::AckReason::kNonFinite) {
+      why += fmt::format(": field {} ({})", a.detail, model_field_key(a.detail));
+    }
+    last_nack_ = "MODEL: " + why;
+    refuse(reason == link::AckReason::kWrongState ? Refusal::kBoardState : Refusal::kConfig,
+           "the board refused the MODEL: " + why);
+    return;
+  }
   if (a.acked_type == static_cast<uint8_t>(link::FrameType::kConfig)) {
     if (a.acked_seq != config_seq_) return;      // the answer to an older CONFIG
     if (reason == link::AckReason::kOk) return;  // READY once STATUS shows the fingerprint
-    if (reason == link::AckReason::kRateLimited || reason == link::AckReason::kWrongSession) {
+    if (reason == link::AckReason::kNoModel && state_ == LinkState::kRefused) return;  // the MODEL's NACK said why
+    if (reason == link::AckReason::kRateLimited || reason == link::AckReason::kWrongSession ||
+        reason == link::AckReason::kNoModel) {  // no MODEL: it was lost on the way; both are sent again
       last_nack_ = std::string("CONFIG: ") + to_string(reason) + " (sent again)";
       return;  // transient: the retry timer sends it again
     }
@@ -849,6 +874,8 @@ std::string BridgeNode::summary_json() const {
                                                        : "none";
   j["board_tick_cycles_mean"] = board_.tick_cycles_mean;
   j["board_tick_cycles_max"] = board_.tick_cycles_max;
+  static constexpr const char* kPartNames[link::kTickParts] = {"receive", "estimator", "control", "frames", "transmit"};
+  for (int p = 0; p < link::kTickParts; ++p) j["board_tick_parts"][kPartNames[p]] = board_.part_cycles_mean[p];
   j["board_heartbeat_misses"] = b.board_heartbeat_misses;
   j["board_stale_frames"] = b.board_stale_frames;
   j["board_tx_dropped"] = b.board_tx_dropped;

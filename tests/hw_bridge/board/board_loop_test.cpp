@@ -9,9 +9,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
+#include "lucid/estimator/any_estimator.hpp"
 #include "lucid/hw_bridge/config_payload.hpp"
 #include "lucid/hw_bridge/emu/board_emu.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
@@ -508,6 +511,159 @@ TEST(BoardLoop, TheClosedLoopOnTheBoardRemovesMostOfTheInteractionForce) {
   const double controlled = run(true);
   EXPECT_GT(passive, 1.0);
   EXPECT_LT(controlled / passive, 0.03) << controlled << " N vs " << passive << " N";
+}
+
+uint32_t g_fake_cycles = 0;
+/// A cycle counter that advances 1000 cycles per read.
+uint32_t fake_counter() { return g_fake_cycles += 1000U; }
+
+// STATUS part_cycles_mean: each part's cycles per counted tick, the driver's parts with the
+// loop's own; a step that did not tick and the tick that took a CONFIG are not counted.
+TEST(BoardLoop, ATicksPartsAreTimedApartAndAveragedOverTheCountedTicks) {
+  Loop board(kId);
+  FakeHost host(board);
+  board.set_cycle_counter(&fake_counter);
+  configure(board, host);
+  board.part_cycles(link::kPartReceive, 77);  // the CONFIG's step: counted apart
+  (void)tick(board, host);
+  board.loop_cycles(190000, 33600, 2);
+  for (int i = 0; i < 10; ++i) {
+    board.part_cycles(link::kPartReceive, 300);
+    (void)tick(board, host);
+    board.part_cycles(link::kPartTransmit, 50);
+    board.loop_cycles(5000, 33600, 2);
+  }
+  board.part_cycles(link::kPartReceive, 99999);  // a lockstep wait: no tick
+  board.loop_cycles(99999, 33600, 2, /*tick=*/false);
+  const link::StatusPayload s = board.status(0);
+  EXPECT_EQ(s.tick_cycles_mean, 5000U);
+  EXPECT_EQ(s.config_cycles_max, 190000U);
+  EXPECT_EQ(s.part_cycles_mean[link::kPartReceive], 300U);
+  EXPECT_EQ(s.part_cycles_mean[link::kPartEstimator], 1000U);  // one read before, one after
+  EXPECT_EQ(s.part_cycles_mean[link::kPartControl], 1000U);
+  EXPECT_EQ(s.part_cycles_mean[link::kPartFrames], 1000U);
+  EXPECT_EQ(s.part_cycles_mean[link::kPartTransmit], 50U);
+  Loop untimed(kId);  // no counter: the loop's own parts read 0
+  FakeHost other(untimed);
+  configure(untimed, other);
+  (void)tick(untimed, other);
+  untimed.loop_cycles(100, 33600, 2);
+  (void)tick(untimed, other);
+  untimed.loop_cycles(100, 33600, 2);
+  EXPECT_EQ(untimed.status(0).part_cycles_mean[link::kPartEstimator], 0U);
+}
+
+SystemConfig agnostic_config() {
+  SystemConfig c = bench_config();
+  c.estimator.model = "agnostic";
+  c.controller.signal_source = "sensor";  // the agnostic model estimates no human motion
+  return c;
+}
+
+TEST(BoardLoop, TheAgnosticModelNeedsItsModelAndTheFingerprintCoversBoth) {
+  Loop board(kId);
+  FakeHost host(board);
+  const SystemConfig c = agnostic_config();
+  const link::ConfigPayload config = hw_bridge::config_payload(c);
+  link::ModelPayload model = hw_bridge::model_payload(c);
+  host.heartbeat();
+  host.send(config);  // no MODEL yet
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kNoModel));
+  EXPECT_FALSE(board.configured());
+  link::ModelPayload bad = model;
+  bad.coulomb_velocity_m_per_s = std::nanf("");
+  host.send(bad);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kNonFinite));
+  EXPECT_EQ(host.last_ack().acked_type, static_cast<uint8_t>(link::FrameType::kModel));
+  host.send(config);  // a refused MODEL is not held
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kNoModel));
+  host.send(model);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  host.send(config);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  ASSERT_TRUE(board.configured());
+  const uint32_t fingerprint = link::config_fingerprint(config, model);
+  EXPECT_EQ(board.status(0).config_fingerprint, fingerprint);
+  EXPECT_NE(fingerprint, link::payload_crc(config));
+  // Another MODEL is held for the next CONFIG that names it: the fingerprint in force changes
+  // only then, and a CONFIG naming another MODEL (a lost or refused one) is refused.
+  model.coulomb_n += 1.0F;
+  host.send(model);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  EXPECT_EQ(board.status(0).config_fingerprint, fingerprint);
+  host.send(config);  // names the first MODEL
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kNoModel));
+  EXPECT_EQ(board.status(0).config_fingerprint, fingerprint);
+  link::ConfigPayload renamed = config;
+  renamed.model_crc = link::payload_crc(model);
+  host.send(renamed);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+  EXPECT_EQ(board.status(0).config_fingerprint, link::config_fingerprint(renamed, model));
+  EXPECT_EQ(config.model_crc, link::payload_crc(hw_bridge::model_payload(c)));
+  // Armed, no MODEL is taken (as no CONFIG is).
+  arm_and_run(board, host, controller::Mode::kFF);
+  host.send(model);
+  EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kWrongState));
+  // A bench CONFIG's fingerprint is its own CRC, whatever MODEL is held.
+  EXPECT_EQ(link::config_fingerprint(hw_bridge::config_payload(bench_config()), model),
+            link::payload_crc(hw_bridge::config_payload(bench_config())));
+}
+
+TEST(BoardLoop, TheAgnosticModelOnTheBoardEstimatesAsTheHostsAndClosesTheLoop) {
+  // The simulator's truth under the board's control with the agnostic model, and the host's
+  // own estimator (lucid-estimator's, in double, from the same SystemConfig) on the same samples.
+  const auto run = [](bool controlled, double* rms_vs_host, double* rms_error) {
+    SystemConfig c = agnostic_config();
+    c.controller.autostart = controlled;
+    Loop board(kId);
+    FakeHost host(board);
+    host.heartbeat();
+    host.send(hw_bridge::model_payload(c));
+    host.send(hw_bridge::config_payload(c));
+    EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
+    EXPECT_TRUE(board.configured());
+    const auto reference = estimator::make_estimator(c);
+    plant_sim::Simulation sim(plant_sim::simulation_params(c));
+    double sum_sq = 0.0, diff_sq = 0.0, err_sq = 0.0;
+    int n = 0;
+    const int ticks = static_cast<int>(3.0 * c.loop.rate_hz);
+    for (int k = 0; k < ticks; ++k) {
+      if (k % 20 == 0) host.heartbeat();
+      const plant_sim::Measured m = sim.measure();
+      const link::SensorBlock s = hw_bridge::sensor_block(m);
+      const float f = tick(board, host, s);
+      const estimator::bench::Sample<double> in{s.x_r,  s.xd_r,  s.xdd_r, s.f_r,   s.x_h,
+                                                s.xd_h, s.xdd_h, s.f_i,   s.valid, s.fresh};
+      estimator::AnyOutput ref{};
+      reference->step(in, 1, ref);
+      if (k * 2 > ticks) {
+        const double fi = sim.truth().out.f_i;
+        sum_sq += fi * fi;
+        diff_sq += std::pow(static_cast<double>(board.last_estimate_n()) - ref.f_i, 2);
+        err_sq += std::pow(static_cast<double>(board.last_estimate_n()) - fi, 2);
+        ++n;
+      }
+      sim.advance(static_cast<double>(f));
+      host.drain();
+      host.heard = Heard{};
+    }
+    EXPECT_EQ(board.mode(), controlled ? controller::Mode::kFull : controller::Mode::kDisabled);
+    *rms_vs_host = std::sqrt(diff_sq / n);
+    *rms_error = std::sqrt(err_sq / n);
+    return std::sqrt(sum_sq / n);
+  };
+  double vs_host_passive = 0.0, vs_host = 0.0, error_passive = 0.0, error = 0.0;
+  const double passive = run(false, &vs_host_passive, &error_passive);
+  const double controlled = run(true, &vs_host, &error);
+  std::printf(
+      "agnostic on the board: RMS f_i passive %.3f N, controlled %.3f N (ratio %.4f); estimate error %.3f / "
+      "%.3f N; board vs host estimator %.2g / %.2g N\n",
+      passive, controlled, controlled / passive, error_passive, error, vs_host_passive, vs_host);
+  EXPECT_GT(passive, 1.0);
+  EXPECT_LT(controlled / passive, 0.05) << controlled << " N vs " << passive << " N";
+  // float on the board, double on the host, the same filter: far below the estimate's own error.
+  EXPECT_LT(vs_host_passive, 0.05 * error_passive + 1e-3);
+  EXPECT_LT(vs_host, 0.05 * std::max(error, 0.05) + 1e-3);
 }
 
 }  // namespace

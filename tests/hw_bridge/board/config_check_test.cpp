@@ -59,6 +59,11 @@ TEST(ConfigCheck, TheBoardsRangesAreTheHostsParameterTables) {
   SystemConfig c;
   const ConfigSchema schema(c);
   for (std::size_t i = 0; i < kConfigFields; ++i) {
+    if (static_cast<int32_t>(i) == kModelCrcField) {  // the [calibration] as a whole: any CRC
+      EXPECT_EQ(key(i), "calibration");
+      EXPECT_EQ(kConfigRanges[i].max, 4294967295.0);
+      continue;
+    }
     const ConfigEntry* e = schema.find(key(i));
     ASSERT_NE(e, nullptr) << key(i);
     const FieldRange& r = kConfigRanges[i];
@@ -72,6 +77,10 @@ TEST(ConfigCheck, TheBoardsRangesAreTheHostsParameterTables) {
     } else if (static_cast<int32_t>(i) == kMeasurementBitsField) {
       EXPECT_EQ(e->allowed, "array of distinct names from: x_r, xd_r, xdd_r, x_h, xd_h, xdd_h, f_i");  // 7 bits
       EXPECT_EQ(r.max, 255.0);
+    } else if (static_cast<int32_t>(i) == kEstimatorModelField) {  // the two models a board runs
+      EXPECT_NE(e->allowed.find("bench_random_walk"), std::string::npos) << e->allowed;
+      EXPECT_NE(e->allowed.find("agnostic"), std::string::npos) << e->allowed;
+      EXPECT_EQ(r.max, static_cast<double>(link::EstimatorModel::kAgnostic));
     } else if (static_cast<int32_t>(i) == kAutostartField) {
       EXPECT_EQ(e->allowed, "one of: disabled, ff, ff_acc, full");  // Mode 0, 2, 3, 4
       EXPECT_EQ(r.max, static_cast<double>(controller::Mode::kFull));
@@ -145,10 +154,91 @@ TEST(ConfigCheck, TheHostRefusesWhatTheProtocolCannotCarry) {
     EXPECT_NE(std::string(e.what()).find("estimator.acceleration_delay_s"), std::string::npos) << e.what();
   }
   c = SystemConfig{};
-  c.estimator.model = "agnostic";
+  c.estimator.model = "nonlinear";
   EXPECT_THROW((void)hw_bridge::config_payload(c), ConfigError);
   c.board.loop = "host";  // the board's own estimate is then only telemetry
   EXPECT_NO_THROW((void)hw_bridge::config_payload(c));
+  c = SystemConfig{};
+  c.estimator.model = "agnostic";
+  EXPECT_EQ(hw_bridge::config_payload(c).estimator_model, static_cast<uint8_t>(link::EstimatorModel::kAgnostic));
+  c.calibration.regression_enabled = true;
+  c.calibration.regression_coefficients = {1.0, 2.0};
+  try {
+    (void)hw_bridge::model_payload(c);
+    ADD_FAILURE() << "2 regression coefficients were accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("calibration.regression_coefficients"), std::string::npos) << e.what();
+  }
+}
+
+/// Sets MODEL field `index` (visit order) to `value`.
+link::ModelPayload model_with(std::size_t index, double value) {
+  link::ModelPayload m = hw_bridge::model_payload(SystemConfig{});
+  SetField set{index, value};
+  link::ModelPayload::visit(m, set);
+  return m;
+}
+
+bool model_field_is_float(std::size_t index) {
+  IsFloat v{index};
+  const link::ModelPayload m{};
+  link::ModelPayload::visit(m, v);
+  return v.is_float;
+}
+
+// The MODEL's ranges are the host's [calibration] table's, key by key, and every field
+// refuses NaN and a value past its range by index.
+TEST(ConfigCheck, TheModelsRangesAreTheCalibrationTableAndEveryFieldIsChecked) {
+  SystemConfig c;
+  const ConfigSchema schema(c);
+  for (std::size_t i = 0; i < kModelFields; ++i) {
+    std::string k = hw_bridge::model_field_key(static_cast<int32_t>(i));
+    ASSERT_FALSE(k.empty()) << i;
+    const auto bracket = k.find('[');
+    if (bracket != std::string::npos) k = k.substr(0, bracket);  // one array, one range
+    const ConfigEntry* e = schema.find(k);
+    ASSERT_NE(e, nullptr) << k;
+    const FieldRange& r = kModelRanges[i];
+    if (e->kind == ConfigKind::kNumber) {
+      EXPECT_TRUE(model_field_is_float(i)) << k;
+      EXPECT_EQ(params::allowed_range({r.min, r.max, r.min_open}, e->unit), e->allowed) << k;
+    } else if (e->kind == ConfigKind::kNumberArray) {
+      EXPECT_TRUE(model_field_is_float(i)) << k;
+      EXPECT_EQ(params::allowed_numbers({r.min, r.max, r.min_open}, e->unit), e->allowed) << k;
+    } else {  // a flag
+      EXPECT_FALSE(model_field_is_float(i)) << k;
+      EXPECT_EQ(r.min, 0.0) << k;
+      EXPECT_EQ(r.max, 1.0) << k;
+    }
+  }
+  EXPECT_STREQ(hw_bridge::model_field_key(static_cast<int32_t>(kModelFields)), "");
+  EXPECT_EQ(check_model(hw_bridge::model_payload(c), 9).reason, static_cast<uint8_t>(link::AckReason::kOk));
+  for (std::size_t i = 0; i < kModelFields; ++i) {
+    const FieldRange& r = kModelRanges[i];
+    const std::vector<double> bad =
+        model_field_is_float(i) ? std::vector<double>{r.max * 2.0 + 1.0, r.min - std::fabs(r.min) - 1.0, std::nan("")}
+                                : std::vector<double>{r.max + 1.0};
+    for (const double v : bad) {
+      const link::AckPayload ack = check_model(model_with(i, v), 1);
+      const auto expected = std::isnan(v) ? link::AckReason::kNonFinite : link::AckReason::kOutOfRange;
+      EXPECT_EQ(ack.reason, static_cast<uint8_t>(expected)) << i << " = " << v;
+      EXPECT_EQ(ack.detail, static_cast<int32_t>(i)) << i;
+      EXPECT_EQ(ack.acked_type, static_cast<uint8_t>(link::FrameType::kModel));
+    }
+  }
+  link::ModelPayload m = hw_bridge::model_payload(c);
+  m.regression_position_min_m = 0.5F;
+  m.regression_position_max_m = 0.1F;  // each in range, the interval empty
+  EXPECT_EQ(check_model(m, 1).reason, static_cast<uint8_t>(link::AckReason::kOutOfRange));
+  EXPECT_EQ(check_model(m, 1).detail, kModelPositionMaxField);
+  // The agnostic model estimates no human motion: a CONFIG that feeds the law from the estimate is refused.
+  link::ConfigPayload config = bench();
+  config.estimator_model = static_cast<uint8_t>(link::EstimatorModel::kAgnostic);
+  config.signal_source = 0;
+  EXPECT_EQ(check_config(config, 1).reason, static_cast<uint8_t>(link::AckReason::kOutOfRange));
+  EXPECT_EQ(check_config(config, 1).detail, kEstimatorModelField);
+  config.signal_source = 1;
+  EXPECT_EQ(check_config(config, 1).reason, static_cast<uint8_t>(link::AckReason::kOk));
 }
 
 TEST(ConfigCheck, UnstableGainsAreRefusedWhereTheHostsDiscreteCheckAgrees) {

@@ -520,7 +520,8 @@ TEST(Frames, JoiningAStreamMidFrameDropsThePartWithoutAnError) {
 TEST(Frames, AnotherProtocolVersionOrALengthThatLiesIsRefused) {
   FrameDecoder d;
   const auto heartbeat = static_cast<uint8_t>(FrameType::kHeartbeat);
-  EXPECT_EQ(feed(d, hand_frame(2, heartbeat, 12, 12)), (std::vector<DecodeStatus>{DecodeStatus::kBadVersion}));
+  EXPECT_EQ(feed(d, hand_frame(kProtocolVersion + 1, heartbeat, 12, 12)),
+            (std::vector<DecodeStatus>{DecodeStatus::kBadVersion}));
   EXPECT_EQ(feed(d, hand_frame(kProtocolVersion, heartbeat, 12, 13)),
             (std::vector<DecodeStatus>{DecodeStatus::kBadLength}));
   EXPECT_EQ(feed(d, hand_frame(kProtocolVersion, heartbeat, 12, 12)),

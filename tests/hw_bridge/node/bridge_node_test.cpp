@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "lucid/common/fake_bus.hpp"
+#include "lucid/hw_bridge/config_payload.hpp"
 #include "lucid/hw_bridge/emu/board_emu.hpp"
 
 namespace lucid::hw_bridge {
@@ -244,6 +245,37 @@ TEST(BridgeNode, RefusesABoardWithAnotherBuildOrThatRefusesTheConfig) {
   emu.stop();
 }
 
+// The agnostic estimator: the bridge sends its calibration (MODEL) before the CONFIG and is
+// READY on the fingerprint of both; a calibration the board cannot take (a velocity scale that
+// rounds to 0 in float) is refused naming the key.
+TEST(BridgeNode, SendsTheAgnosticModelsCalibrationAndSaysWhichKeyTheBoardRefused) {
+  Scratch dir;
+  EmuOptions eo;
+  eo.link_path = dir.path + "/board";
+  SystemConfig c = emu_config(0.8);
+  c.estimator.model = "agnostic";
+  c.controller.signal_source = "sensor";
+  EmuThread emu(c, eo);
+  LcmBus bus("memq://");
+  const Channels ch{"B6_"};
+  BridgeOptions bo;
+  bo.device = eo.link_path;
+  {
+    BridgeNode bridge(c, bus, ch, bo);
+    ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
+    EXPECT_EQ(
+        bridge.bridge_status().board_fingerprint,
+        static_cast<int64_t>(link::config_fingerprint(hw_bridge::config_payload(c), hw_bridge::model_payload(c))));
+  }
+  SystemConfig tiny = c;
+  tiny.calibration.coulomb_velocity_m_per_s = 1e-60;  // > 0 for the host, 0 in float
+  BridgeNode bridge(tiny, bus, ch, bo);
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kRefused; })) << bridge.state_text();
+  EXPECT_NE(bridge.state_text().find("MODEL"), std::string::npos) << bridge.state_text();
+  EXPECT_NE(bridge.state_text().find("calibration.coulomb_velocity_m_per_s"), std::string::npos) << bridge.state_text();
+  emu.stop();
+}
+
 TEST(BridgeNode, SaysWhenTheBoardSpeaksAnotherProtocolVersion) {
   // A "board" on a pty whose frames carry version 2 with a valid CRC.
   int master = -1, slave = -1;
@@ -254,7 +286,7 @@ TEST(BridgeNode, SaysWhenTheBoardSpeaksAnotherProtocolVersion) {
   ASSERT_EQ(::symlink(name, path.c_str()), 0);
   constexpr std::size_t kPayload = link::wire_size<link::StatusPayload>();
   uint8_t raw[link::kHeaderSize + kPayload + link::kCrcSize] = {};
-  raw[0] = 2;  // version
+  raw[0] = link::kProtocolVersion + 1;  // another version
   raw[1] = static_cast<uint8_t>(link::FrameType::kStatus);
   raw[2] = static_cast<uint8_t>(kPayload);
   const uint32_t crc = link::crc32c(raw, link::kHeaderSize + kPayload);

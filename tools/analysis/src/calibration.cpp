@@ -461,7 +461,7 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
   } else {
     Eigen::MatrixXd a(rows_total, 4);
     for (Eigen::Index k = 0; k < rows_total; ++k) {
-      a.row(k) << xdd_r(k), xd_r(k), std::tanh(xd_r(k) / o.coulomb_velocity_m_per_s), 1.0;
+      a.row(k) << xdd_r(k), xd_r(k), estimator::portable_tanh(xd_r(k) / o.coulomb_velocity_m_per_s), 1.0;
     }
     std::vector<Eigen::Index> file_start{0};
     for (const auto& f : out.files) file_start.push_back(file_start.back() + static_cast<Eigen::Index>(f.rows));

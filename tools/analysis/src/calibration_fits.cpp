@@ -4,6 +4,8 @@
 #include <Eigen/QR>
 #include <cmath>
 
+#include "lucid/estimator/portable_math.hpp"
+
 namespace lucid::analysis {
 
 LinearFit least_squares(const Eigen::MatrixXd& a, const Eigen::VectorXd& y) {
@@ -25,7 +27,7 @@ RobotDynamicsFit fit_robot_dynamics(const Eigen::VectorXd& xdd_r, const Eigen::V
   Eigen::MatrixXd a(n, 4);
   Eigen::VectorXd y(n);
   for (Eigen::Index k = 0; k < n; ++k) {
-    a.row(k) << xdd_r(k), xd_r(k), std::tanh(xd_r(k) / coulomb_velocity_m_per_s), 1.0;
+    a.row(k) << xdd_r(k), xd_r(k), estimator::portable_tanh(xd_r(k) / coulomb_velocity_m_per_s), 1.0;
     y(k) = f_r(k) - f_i(k);
   }
   RobotDynamicsFit r;

@@ -122,6 +122,9 @@ def main(argv=None):
         if link.get("board_cycle_source", "none") != "none":
             print(f"  board tick cost ({link['board_cycle_source']}): mean {link['board_tick_cycles_mean']}, "
                   f"max {link['board_tick_cycles_max']} of 33600 per 5 kHz tick at 168 MHz")
+            parts = link.get("board_tick_parts", {})
+            if parts:
+                print("    by part (mean): " + ", ".join(f"{k} {v}" for k, v in parts.items()))
         if c.get("board_faults"):
             print(f"  the board FAULTED (fault bits {c['board_faults']}, heartbeat misses {c['board_heartbeat_misses']}): "
                   "see BRIDGE_STATUS and CONTROLLER_STATUS in the log")

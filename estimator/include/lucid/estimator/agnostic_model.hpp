@@ -6,6 +6,7 @@
 //
 //   state x = [x_r, xd_r, f_i, fd_i]      (m, m/s, N, N/s)
 //   input u = [f_r, s_c, 1]               s_c = tanh(xd_r / v_c): smooth Coulomb direction
+//                                         (portable_tanh: the board's float build equals the host's)
 //   m xdd_r = f_r - f_i - b xd_r - F_c s_c - f_0      (f_0: offset between f_r and f_i sensors)
 //   d fd_i/dt = w_f                        (force jerk noise)
 //   z = [x_r, xd_r, xdd_r, f_spring, f_regression] = C x + D u
@@ -20,6 +21,7 @@
 
 #include "lucid/estimator/discretize.hpp"
 #include "lucid/estimator/kalman_filter.hpp"
+#include "lucid/estimator/portable_math.hpp"
 
 namespace lucid::estimator::agnostic {
 
@@ -69,7 +71,7 @@ using Model = LinearModel<Scalar, kStateSize, kInputSize, kRowCount>;
 /// Smooth Coulomb direction input.
 template <typename Scalar>
 [[nodiscard]] Scalar coulomb_direction(Scalar xd_r, const Dynamics<Scalar>& d) {
-  return std::tanh(xd_r / d.coulomb_velocity_m_per_s);
+  return portable_tanh(xd_r / d.coulomb_velocity_m_per_s);
 }
 
 template <typename Scalar>
@@ -105,6 +107,7 @@ template <typename Scalar>
   m.r(kRowXddR, kRowXddR) = n.acceleration_std_m_per_s2 * n.acceleration_std_m_per_s2;
   m.r(kRowSpring, kRowSpring) = n.spring_std_n * n.spring_std_n;
   m.r(kRowRegression, kRowRegression) = n.regression_std_n * n.regression_std_n;
+  m.rows = index_rows(m.r);
   return m;
 }
 
@@ -145,7 +148,7 @@ void regression_basis(const Sample<Scalar>& s, const Regression<Scalar>& r, Scal
   phi[kTermFr] = s.f_r;
   phi[kTermXddR] = s.xdd_r;
   phi[kTermXdR] = s.xd_r;
-  phi[kTermCoulomb] = std::tanh(s.xd_r / r.coulomb_velocity_m_per_s);
+  phi[kTermCoulomb] = portable_tanh(s.xd_r / r.coulomb_velocity_m_per_s);
   phi[kTermOne] = Scalar(1);
   phi[kTermP] = p;
   phi[kTermP2] = p * p;

@@ -62,12 +62,7 @@ template <typename To, typename From>
   out.physical = {static_cast<To>(p.robot_mass_kg), static_cast<To>(p.human_mass_kg),
                   static_cast<To>(p.stiffness_n_per_m), static_cast<To>(p.damping_n_s_per_m),
                   static_cast<To>(p.robot_friction_n_s_per_m)};
-  out.model.a = c.model.a.template cast<To>();
-  out.model.b = c.model.b.template cast<To>();
-  out.model.q = c.model.q.template cast<To>();
-  out.model.c = c.model.c.template cast<To>();
-  out.model.d = c.model.d.template cast<To>();
-  out.model.r = c.model.r.template cast<To>();
+  out.model = cast_model<To>(c.model);
   for (int j = 0; j < kRowCount; ++j) out.row_delay_ticks[j] = c.row_delay_ticks[j];
   out.delayed_c = c.delayed_c.template cast<To>();
   out.history_gain = c.history_gain.template cast<To>();

@@ -166,7 +166,7 @@ class Estimator {
           for (int i = 0; i <= config_.row_delay_ticks[j]; ++i)
             predicted(j) += config_.history_gain(j, i) * input_ago(i);
         }
-        r = filter_.update_innovation(z - predicted, config_.delayed_c, config_.model.r, mask,
+        r = filter_.update_innovation(z - predicted, config_.delayed_c, config_.model.r, config_.model.rows, mask,
                                       config_.nis_gate_by_dof[rows]);
       }
       out.nis = r.nis;

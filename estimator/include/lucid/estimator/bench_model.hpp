@@ -125,6 +125,7 @@ template <typename Scalar>
   m.c = cm.c;
   m.d = cm.d;
   m.r = cm.r;
+  m.rows = index_rows(m.r);
   return m;
 }
 

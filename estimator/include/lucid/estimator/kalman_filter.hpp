@@ -23,7 +23,42 @@
 
 namespace lucid::estimator {
 
-/// Constant model of a discrete linear system (what the MCU stores).
+/// Which measurement rows have correlated noise, worked out from R once, when the filter is set
+/// up (R is known then), so an update need not scan R: on the board that scan cost ~175 of the
+/// 784 instructions of an estimator step.
+template <int NZ>
+struct RowCorrelation {
+  uint32_t with[NZ] = {};  ///< bit k of with[j]: R(j, k) or R(k, j) is nonzero (k != j)
+  uint32_t any = 0;        ///< the rows correlated with at least one other row
+  bool known = false;      ///< false: not indexed (update() scans R, as for an EKF's R)
+
+  /// True when no two rows of `mask` have correlated noise (one AND in the usual diagonal case).
+  [[nodiscard]] bool uncorrelated(uint32_t mask) const {
+    for (uint32_t rest = mask & any; rest != 0U; rest &= rest - 1U) {
+      if ((with[__builtin_ctz(rest)] & mask) != 0U) return false;
+    }
+    return true;
+  }
+};
+
+/// R's correlation structure (every model factory calls this after setting R).
+template <typename Scalar, int NZ>
+[[nodiscard]] RowCorrelation<NZ> index_rows(const Eigen::Matrix<Scalar, NZ, NZ>& r) {
+  static_assert(NZ <= 32, "mask has 32 bits");
+  RowCorrelation<NZ> out;
+  for (int j = 0; j < NZ; ++j) {
+    for (int k = 0; k < NZ; ++k) {
+      if (k != j && (r(j, k) != Scalar(0) || r(k, j) != Scalar(0))) out.with[j] |= 1U << static_cast<unsigned>(k);
+    }
+    if (out.with[j] != 0U) out.any |= 1U << static_cast<unsigned>(j);
+  }
+  out.known = true;
+  return out;
+}
+
+/// Constant model of a discrete linear system (what the MCU stores). A factory that sets R
+/// also sets `rows = index_rows(r)`; whoever changes R afterwards must index again (a model
+/// left unindexed is still right: update() then scans R every call).
 template <typename Scalar, int NX, int NU, int NZ>
 struct LinearModel {
   using StateMatrix = Eigen::Matrix<Scalar, NX, NX>;
@@ -33,7 +68,23 @@ struct LinearModel {
   Eigen::Matrix<Scalar, NZ, NU> d = Eigen::Matrix<Scalar, NZ, NU>::Zero();
   Eigen::Matrix<Scalar, NX, NX> q = StateMatrix::Zero();
   Eigen::Matrix<Scalar, NZ, NZ> r = Eigen::Matrix<Scalar, NZ, NZ>::Identity();
+  RowCorrelation<NZ> rows{};  ///< R's correlation structure (index_rows(r)), or not known
 };
+
+/// `m` in another scalar type (the board builds its models in double and steps them in float),
+/// its R indexed again: a tiny covariance may round to 0 in float.
+template <typename To, typename From, int NX, int NU, int NZ>
+[[nodiscard]] LinearModel<To, NX, NU, NZ> cast_model(const LinearModel<From, NX, NU, NZ>& m) {
+  LinearModel<To, NX, NU, NZ> out;
+  out.a = m.a.template cast<To>();
+  out.b = m.b.template cast<To>();
+  out.c = m.c.template cast<To>();
+  out.d = m.d.template cast<To>();
+  out.q = m.q.template cast<To>();
+  out.r = m.r.template cast<To>();
+  out.rows = index_rows(out.r);
+  return out;
+}
 
 enum class UpdateStatus : uint8_t {
   kUpdated,        ///< at least one row used
@@ -81,15 +132,22 @@ class KalmanFilter {
   /// Updates with the rows of `z` selected by `mask`. `nis_gate` <= 0 disables gating.
   [[nodiscard]] UpdateResult update(const Model& m, const Measurement& z, const Input& u, Mask mask,
                                     Scalar nis_gate = Scalar(0)) {
-    return update_innovation(z - m.c * x_ - m.d * u, m.c, m.r, mask, nis_gate);
+    return update_innovation(z - m.c * x_ - m.d * u, m.c, m.r, m.rows, mask, nis_gate);
   }
 
   /// Update from an innovation ν = z - h(x) with Jacobian `h` (= C for a linear model).
   [[nodiscard]] UpdateResult update_innovation(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
                                                const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask,
                                                Scalar nis_gate = Scalar(0)) {
-    if (uncorrelated(r, mask)) return update_sequential(nu, h, r, mask, nis_gate);
-    return update_joint(nu, h, r, mask, nis_gate);
+    return update_rows(uncorrelated(r, mask), nu, h, r, mask, nis_gate);
+  }
+
+  /// The same with R's correlation structure known from set-up (`rows`: index_rows(r)); an
+  /// unknown one (rows.known false) is worked out from R here.
+  [[nodiscard]] UpdateResult update_innovation(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
+                                               const Eigen::Matrix<Scalar, NZ, NZ>& r, const RowCorrelation<NZ>& rows,
+                                               Mask mask, Scalar nis_gate = Scalar(0)) {
+    return update_rows(rows.known ? rows.uncorrelated(mask) : uncorrelated(r, mask), nu, h, r, mask, nis_gate);
   }
 
   /// The joint solve of the used rows, whatever R is (update_innovation() uses it for
@@ -156,8 +214,8 @@ class KalmanFilter {
   }
 
  private:
-  /// True when no two used rows have correlated noise. Runs every update (R is the caller's),
-  /// so it visits only the used pairs: 6 for the bench filter's usual 4 rows.
+  /// True when no two used rows have correlated noise, from R itself (an EKF's R, or a model not
+  /// indexed): it visits only the used pairs, 6 for the bench filter's usual 4 rows.
   static bool uncorrelated(const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask) {
     for (Mask rest = mask; rest != 0U; rest &= rest - 1U) {
       const int a = __builtin_ctz(rest);
@@ -167,6 +225,13 @@ class KalmanFilter {
       }
     }
     return true;
+  }
+
+  /// Row-wise or joint (one call site of each, so the compiler inlines them as before).
+  UpdateResult update_rows(bool rowwise, const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
+                           const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask, Scalar nis_gate) {
+    if (rowwise) return update_sequential(nu, h, r, mask, nis_gate);
+    return update_joint(nu, h, r, mask, nis_gate);
   }
 
   /// One used row at a time, on a copy that is committed only when the whole update passes.

@@ -66,6 +66,7 @@ template <typename Scalar>
   m.r(kRowXddR, kRowXddR) = p.acceleration_std_m_per_s2 * p.acceleration_std_m_per_s2;
   m.r(kRowFr, kRowFr) = p.force_std_n * p.force_std_n;
   m.r(kRowNewton, kRowNewton) = p.unmodelled_force_std_n * p.unmodelled_force_std_n;
+  m.rows = index_rows(m.r);
   return m;
 }
 

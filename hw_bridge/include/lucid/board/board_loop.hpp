@@ -4,7 +4,9 @@
 // the host around a simulated plant. One tick per sensor sample:
 //
 //   tick(sensor, now_us) -> the force to apply over the next period
-//     board loop: the bench estimator, the supervisor and the control law decide it;
+//     board loop: the estimator (CONFIG's estimator_model: the bench filter, or the
+//                 attachment-agnostic one with the MODEL's calibration), the supervisor and
+//                 the control law decide it;
 //     host loop:  the newest HOST_COMMAND that passes the command gate (CommandGate: this
 //                 board's stream, a tick already sent, not older than the command timeout),
 //                 while the board's own supervisor is running; zero otherwise.
@@ -16,6 +18,10 @@
 //                is answered with STATUS (the handshake: version, build, config fingerprint).
 //     CONFIG     only while DISABLED at zero force; validated (config_check.hpp); on a NACK
 //                the configuration in force is kept.
+//     MODEL      the same rules; held for the next CONFIG with estimator_model = agnostic
+//                and this MODEL's CRC in model_crc (otherwise that CONFIG is NACKed kNoModel).
+//                STATUS's fingerprint covers the CONFIG and the MODEL in force
+//                (link::config_fingerprint).
 //     REQUEST    only from the live session (its session id, heartbeat alive), rate limited
 //                (a disarm never: it only lowers the force).
 //     HOST_COMMAND only in host-loop mode, from the live session.
@@ -34,6 +40,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <optional>
 
 #include "lucid/board/board_setup.hpp"
@@ -195,6 +202,14 @@ class BoardLoop {
     return tick(p.sensor, now_us);
   }
 
+  /// A free-running cycle counter the loop reads around its own parts of a tick (estimator,
+  /// control, frames); nullptr (the default): those parts are not timed.
+  using CycleCounter = uint32_t (*)();
+  void set_cycle_counter(CycleCounter counter) { counter_ = counter; }
+  /// The driver's parts of the step under way (receive, transmit), in cycles: counted with the
+  /// step's loop_cycles().
+  void part_cycles(link::TickPart part, uint32_t cycles) { step_parts_[part] += cycles; }
+
   /// The whole cost of one timer period (every step in it): over `cycles_per_period` is an overrun.
   void period_cycles(uint32_t cycles, uint32_t cycles_per_period) {
     if (cycles > cycles_per_period) ++overruns_;
@@ -206,12 +221,16 @@ class BoardLoop {
   void loop_cycles(uint32_t cycles, uint32_t cycles_per_period, uint8_t source, bool tick = true) {
     (void)cycles_per_period;  // overruns are a period's (period_cycles), not a step's
     cycle_source_ = source;
+    uint32_t parts[link::kTickParts];
+    std::memcpy(parts, step_parts_, sizeof parts);
+    std::memset(step_parts_, 0, sizeof step_parts_);
     if (configs_ != configs_counted_) {  // discretising a new model: disabled at zero force, counted apart
       configs_counted_ = configs_;
       config_cycles_max_ = std::max(config_cycles_max_, cycles);
       return;
     }
     if (!tick) return;
+    for (int p = 0; p < link::kTickParts; ++p) part_sum_[p] += parts[p];
     cycles_last_ = cycles;
     cycles_max_ = std::max(cycles_max_, cycles);
     cycles_sum_ += cycles;
@@ -246,8 +265,11 @@ class BoardLoop {
     const uint32_t decimation = id_.pil        ? 1U
                                 : configured() ? holder_.config().telemetry_decimation
                                                : kUnconfiguredDecimation;
+    const uint32_t framing = stamp();
     if (k % decimation == 0) (void)outbox_.push(t, static_cast<uint32_t>(k), /*bulk=*/true);
     if (status_due(now_us)) send_status(now_us);
+    step_parts_[link::kPartFrames] += stamp() - framing;
+    if (configured()) step_parts_[link::kPartControl] += framing - control_start_;
     ++tick_;
     return f;
   }
@@ -260,6 +282,10 @@ class BoardLoop {
     s.tick_cycles_max = cycles_max_;
     s.tick_cycles_mean = cycles_count_ > 0 ? static_cast<uint32_t>(cycles_sum_ / cycles_count_) : 0U;
     s.cycle_source = cycle_source_;
+    for (int p = 0; p < link::kTickParts; ++p) {
+      const uint64_t mean = cycles_count_ > 0 ? part_sum_[p] / cycles_count_ : 0U;
+      s.part_cycles_mean[p] = static_cast<uint16_t>(std::min<uint64_t>(mean, 0xFFFFU));
+    }
     s.config_cycles_max = config_cycles_max_;
     s.pil_superseded = pil_superseded_;
     s.pil_host_silent = pil_host_silent_;
@@ -310,7 +336,14 @@ class BoardLoop {
     const estimator::bench::Sample<Scalar> s{
         Scalar(sensor.x_r),  Scalar(sensor.xd_r),  Scalar(sensor.xdd_r), Scalar(sensor.f_r), Scalar(sensor.x_h),
         Scalar(sensor.xd_h), Scalar(sensor.xdd_h), Scalar(sensor.f_i),   sensor.valid,       sensor.fresh};
-    estimator_->step(s, est_out_);
+    const uint32_t estimating = stamp();
+    if (bench_) {
+      bench_->step(s, est_out_);
+    } else {
+      agnostic_step(s);
+    }
+    control_start_ = stamp();
+    step_parts_[link::kPartEstimator] += control_start_ - estimating;
     const auto& e = est_out_;
     t.f_i = static_cast<float>(e.f_i);
     t.fd_i = static_cast<float>(e.fd_i);
@@ -375,13 +408,44 @@ class BoardLoop {
     return static_cast<Scalar>(a.f_r_n);
   }
 
+  /// The agnostic estimator on the sample (as the host's AgnosticAdapter feeds it: a signal not
+  /// valid and fresh is NaN, a missing f_r 0), its output in the bench filter's form: the
+  /// human's motion and the robot's acceleration are not estimated (NaN).
+  void agnostic_step(const estimator::bench::Sample<Scalar>& s) {
+    const Scalar nan = std::numeric_limits<Scalar>::quiet_NaN();
+    const auto usable = [&](uint32_t bit, Scalar v) { return (s.valid & s.fresh & bit) != 0U ? v : nan; };
+    const estimator::agnostic::Sample<Scalar> in{
+        usable(sensor_bit::kXr, s.x_r),     usable(sensor_bit::kXdR, s.xd_r),
+        usable(sensor_bit::kXddR, s.xdd_r), (s.valid & sensor_bit::kFr) != 0U ? s.f_r : Scalar(0),
+        usable(sensor_bit::kXh, s.x_h),     usable(sensor_bit::kXdH, s.xd_h),
+        usable(sensor_bit::kXddH, s.xdd_h)};
+    estimator::agnostic::Output<Scalar> o{};
+    agnostic_->step(in, o);
+    auto& e = est_out_;
+    e.f_i = o.f_i;
+    e.fd_i = o.fd_i;
+    e.f_h = nan;
+    e.var_f_i = o.var_f_i;
+    e.xd_r = o.state(estimator::agnostic::kXdR);
+    e.xdd_r = nan;
+    e.xd_h = nan;
+    e.xdd_h = nan;
+    e.nis = o.nis;
+    e.nis_dof = o.nis_dof;
+    e.status = (o.rejected ? estimate_status::kRejectedSample : 0U) | (o.gated ? estimate_status::kGatedOutlier : 0U) |
+               (agnostic_->initialised() ? 0U : estimate_status::kNotInitialised);
+  }
+
   [[nodiscard]] bool plausible_estimate(const link::ConfigPayload& c) const {
     const auto& e = est_out_;
     const auto within = [](Scalar v, float bound) { return std::isfinite(v) && std::fabs(v) <= Scalar(bound); };
     const bool step_ok = !have_f_i_ || std::fabs(e.f_i - last_f_i_) <= Scalar(c.max_estimate_step_n);
-    return within(e.f_i, c.max_estimate_n) && within(e.fd_i, c.max_estimate_rate_n_per_s) && std::isfinite(e.var_f_i) &&
-           e.var_f_i >= Scalar(0) && within(e.xd_r, c.max_speed_m_per_s) && within(e.xd_h, c.max_speed_m_per_s) &&
-           within(e.xdd_r, c.max_acceleration_m_per_s2) && within(e.xdd_h, c.max_acceleration_m_per_s2) && step_ok;
+    const bool common = within(e.f_i, c.max_estimate_n) && within(e.fd_i, c.max_estimate_rate_n_per_s) &&
+                        std::isfinite(e.var_f_i) && e.var_f_i >= Scalar(0) && within(e.xd_r, c.max_speed_m_per_s) &&
+                        step_ok;
+    if (!bench_) return common;  // the agnostic model estimates no human motion and no acceleration
+    return common && within(e.xd_h, c.max_speed_m_per_s) && within(e.xdd_r, c.max_acceleration_m_per_s2) &&
+           within(e.xdd_h, c.max_acceleration_m_per_s2);
   }
 
   [[nodiscard]] static bool plausible_sensor(const link::SensorBlock& s, const link::ConfigPayload& c) {
@@ -412,6 +476,8 @@ class BoardLoop {
   [[nodiscard]] bool status_due(uint32_t now_us) const {
     return status_now_ || static_cast<uint32_t>(now_us - last_status_us_) >= status_period_us_;
   }
+
+  [[nodiscard]] uint32_t stamp() const { return counter_ != nullptr ? counter_() : 0U; }
 
   void send_status(uint32_t now_us) {
     status_now_ = false;
@@ -447,6 +513,7 @@ class BoardLoop {
         on_heartbeat(h, now_us);
         return;
       case link::FrameType::kConfig:
+      case link::FrameType::kModel:
       case link::FrameType::kRequest:
       case link::FrameType::kHostCommand:
       case link::FrameType::kPilSensor:
@@ -480,6 +547,8 @@ class BoardLoop {
     }
     if (type == link::FrameType::kConfig) {
       on_config(h);
+    } else if (type == link::FrameType::kModel) {
+      on_model(h);
     } else if (!decoded) {
       answer(h.type, h.seq, link::AckReason::kBadPayload);
     } else {
@@ -548,17 +617,51 @@ class BoardLoop {
       answer(h.type, h.seq, link::AckReason::kOutOfRange, kLoopRateField);
       return;
     }
+    // The agnostic model runs on the MODEL this CONFIG names, never on an older one held.
+    if (c.estimator_model == static_cast<uint8_t>(link::EstimatorModel::kAgnostic) &&
+        (!have_model_ || c.model_crc != model_crc_)) {
+      answer(h.type, h.seq, link::AckReason::kNoModel, kModelCrcField);
+      return;
+    }
     const link::AckPayload ack = holder_.offer(c, h.seq);
     if (ack.reason == static_cast<uint8_t>(link::AckReason::kOk)) apply_config();
     (void)outbox_.push(ack, ack_seq_++);
     status_now_ = true;  // the new fingerprint
   }
 
+  /// A MODEL: held for the next CONFIG that names it (the one in force is untouched).
+  void on_model(const link::FrameHeader& h) {
+    link::ModelPayload m{};
+    if (!link::decode_payload(decoder_, m)) {
+      answer(h.type, h.seq, link::AckReason::kBadPayload);
+      return;
+    }
+    if (engaged() || (sup_ && sup_->mode() == controller::Mode::kFault)) {
+      answer(h.type, h.seq, link::AckReason::kWrongState, static_cast<int32_t>(mode()));
+      return;
+    }
+    const link::AckPayload ack = check_model(m, h.seq);
+    if (ack.reason == static_cast<uint8_t>(link::AckReason::kOk)) {
+      model_ = m;
+      model_crc_ = link::payload_crc(m);
+      have_model_ = true;
+    }
+    (void)outbox_.push(ack, ack_seq_++);
+  }
+
   void apply_config() {
     ++configs_;
     const link::ConfigPayload& c = holder_.config();
-    fingerprint_ = link::payload_crc(c);
-    estimator_.emplace(estimator_config<Scalar>(c));
+    const bool agnostic = c.estimator_model == static_cast<uint8_t>(link::EstimatorModel::kAgnostic);
+    model_in_force_ = agnostic ? model_ : link::ModelPayload{};
+    fingerprint_ = link::config_fingerprint(c, model_in_force_);
+    if (agnostic) {
+      bench_.reset();
+      agnostic_.emplace(agnostic_estimator_config<Scalar>(c, model_in_force_));
+    } else {
+      agnostic_.reset();
+      bench_.emplace(estimator_config<Scalar>(c));
+    }
     sup_.emplace(supervisor_config<Scalar>(c));
     last_out_ = controller::TickOutput<Scalar>{};
     watchdog_.retime(ticks_of(c, c.heartbeat_timeout_s));
@@ -648,7 +751,12 @@ class BoardLoop {
   Outbox outbox_;
   ConfigHolder holder_;
   uint32_t fingerprint_ = 0;
-  std::optional<Estimator> estimator_;
+  std::optional<Estimator> bench_;  ///< one of the two estimators, as CONFIG's estimator_model says
+  std::optional<estimator::agnostic::Estimator<Scalar>> agnostic_;
+  link::ModelPayload model_{};  ///< the last MODEL acknowledged
+  uint32_t model_crc_ = 0;
+  bool have_model_ = false;
+  link::ModelPayload model_in_force_{};  ///< the MODEL the agnostic estimator in force was built from
   estimator::bench::Output<Scalar> est_out_{};
   std::optional<controller::Supervisor<Scalar>> sup_;
   controller::TickOutput<Scalar> last_out_{};
@@ -698,6 +806,10 @@ class BoardLoop {
   uint32_t configs_ = 0;
   uint32_t configs_counted_ = 0;
   uint32_t config_cycles_max_ = 0;
+  CycleCounter counter_ = nullptr;
+  uint32_t control_start_ = 0;
+  uint32_t step_parts_[link::kTickParts] = {};  ///< the step under way
+  uint64_t part_sum_[link::kTickParts] = {};    ///< over the ticks in cycles_count_
 };
 
 }  // namespace lucid::board

@@ -106,6 +106,7 @@ class BoardRunner {
     // since (a board waiting for its first sample must still see time pass, or the request
     // limiter, which refills with time, would refuse every CONFIG once its burst is spent).
     const uint32_t waited_us = static_cast<uint32_t>(real_us - last_tick_real_us_);
+    const uint32_t receiving = io_.cycles();
     drain_rx(lockstep ? board_us_ + waited_us : real_us, lockstep, rx_budget);
     if (loop_.heartbeats() != heartbeats_seen_) {
       heartbeats_seen_ = loop_.heartbeats();
@@ -114,6 +115,7 @@ class BoardRunner {
     }
     link::PilSensorPayload p{};
     const bool fresh = io_.read(loop_, p);
+    loop_.part_cycles(link::kPartReceive, io_.cycles() - receiving);
     if (fresh) {
       held_ = p;
       heard_real_us_ = real_us;  // a sample is a sign of life too
@@ -140,7 +142,9 @@ class BoardRunner {
     last_tick_real_us_ = real_us;
     applied_n_ = loop_.tick_pil(p, board_us_);
     io_.actuate(applied_n_);
+    const uint32_t transmitting = io_.cycles();
     flush_tx();
+    loop_.part_cycles(link::kPartTransmit, io_.cycles() - transmitting);
     return fresh ? Step::kTickedOnSample : Step::kTickedHeld;
   }
 

@@ -1,15 +1,17 @@
 // SPDX-License-Identifier: MIT
 #pragma once
-// The board's estimator and supervisor from an acknowledged CONFIG: the same settings the host
+// The board's estimator and supervisor from an acknowledged CONFIG (and MODEL): the same settings the host
 // derives from its configuration (bench_config.hpp, controller/setup), so the board's loop is
 // the host's loop. Computed in double once per CONFIG (off the loop's path), then cast to the
 // board's scalar. Portable: no heap, no exceptions.
 
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 
 #include "lucid/board/config_check.hpp"
 #include "lucid/controller/supervisor.hpp"
+#include "lucid/estimator/agnostic_config.hpp"
 #include "lucid/estimator/bench_config.hpp"
 #include "lucid/link/frames.hpp"
 
@@ -36,6 +38,40 @@ template <typename Scalar>
                                   d(c.stale_after_s),
                                   d(c.measurement_delay_s)};
   return bench::cast_config<Scalar>(bench::make_config<double>(s));
+}
+
+/// The attachment-agnostic estimator from a CONFIG and the MODEL it names: the host's own
+/// agnostic::make_config (agnostic_setup.cpp), in double, cast to the board's scalar. The board
+/// takes no tare (no rest reference): the session offset's variance stays in var_f_i.
+template <typename Scalar>
+[[nodiscard]] estimator::agnostic::Config<Scalar> agnostic_estimator_config(const link::ConfigPayload& c,
+                                                                            const link::ModelPayload& m) {
+  namespace agn = estimator::agnostic;
+  static_assert(link::ModelPayload::kRegressionTerms == static_cast<std::size_t>(agn::kRegressionTerms),
+                "MODEL carries every term");
+  const auto d = link::widen;
+  agn::Settings<double> s{};
+  s.dynamics = {d(m.effective_mass_kg), d(m.viscous_n_s_per_m), d(m.coulomb_n), d(m.coulomb_velocity_m_per_s),
+                d(m.force_offset_n)};
+  s.noise = {d(m.position_std_m), d(m.velocity_std_m_per_s), d(m.acceleration_std_m_per_s2),
+             d(m.strap_std_n),    d(m.regression_std_n),     d(m.acceleration_process_std_m_per_s2),
+             d(m.force_jerk_std)};
+  s.strap = {m.strap_enabled != 0U, d(m.strap_stiffness_n_per_m), d(m.strap_damping_n_s_per_m), d(m.strap_offset_n)};
+  s.regression = {};
+  s.regression.enabled = m.regression_enabled != 0U;
+  s.regression.replaces_dynamics = m.regression_replaces_dynamics != 0U;
+  for (int j = 0; j < agn::kRegressionTerms; ++j) s.regression.coefficient[j] = d(m.regression_coefficient[j]);
+  s.regression.position_mean_m = d(m.regression_position_mean_m);
+  s.regression.position_scale_m = d(m.regression_position_scale_m);
+  s.regression.position_min_m = d(m.regression_position_min_m);
+  s.regression.position_max_m = d(m.regression_position_max_m);
+  s.loop_rate_hz = d(c.loop_rate_hz);
+  s.initial_force_std_n = d(c.initial_force_std_n);
+  s.nis_gate_probability = d(c.nis_gate_probability);
+  s.output_lead_s = d(m.output_lead_s);
+  s.session_offset_std_n = d(m.session_offset_std_n);
+  s.tare = {false, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  return agn::cast_config<Scalar>(agn::make_config<double>(s));
 }
 
 template <typename Scalar>

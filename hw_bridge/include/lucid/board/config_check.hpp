@@ -70,19 +70,66 @@ inline constexpr FieldRange kConfigRanges[] = {
     {0, 1, false},        // signal_source         controller.signal_source: 0 estimate, 1 sensors
     {0.01, 1e6, false},   // max_estimate_step_n   controller.max_estimate_step_n
     {1, 1e9, false},      // max_estimate_rate_n_per_s
+    {0, 1, false},        // estimator_model       estimator.model: 0 bench_random_walk, 1 agnostic (MODEL)
+    // model_crc: the CRC-32C of the MODEL the agnostic estimator runs on (any value)
+    {0, 4294967295.0, false},
 };
 inline constexpr std::size_t kConfigFields = sizeof kConfigRanges / sizeof kConfigRanges[0];
+
+/// The ranges of ModelPayload's fields, in its visit() order: the host's [calibration] table's.
+inline constexpr FieldRange kModelRanges[] = {
+    {0, 1000, true},     // effective_mass_kg
+    {-1e5, 1e5, false},  // viscous_n_s_per_m
+    {-1e4, 1e4, false},  // coulomb_n
+    {0, 10, true},       // coulomb_velocity_m_per_s
+    {-1e5, 1e5, false},  // force_offset_n
+    {0, 1, true},        // position_std_m
+    {0, 100, true},      // velocity_std_m_per_s
+    {0, 1e4, true},      // acceleration_std_m_per_s2
+    {0, 1e5, true},      // strap_std_n
+    {0, 1e5, true},      // regression_std_n
+    {0, 1e4, false},     // acceleration_process_std_m_per_s2
+    {0, 1e9, true},      // force_jerk_std
+    {0, 1, false},       // strap_enabled
+    {-1e7, 1e7, false},  // strap_stiffness_n_per_m
+    {-1e6, 1e6, false},  // strap_damping_n_s_per_m
+    {-1e6, 1e6, false},  // strap_offset_n
+    {0, 1, false},       // regression_enabled
+    {0, 1, false},       // regression_replaces_dynamics
+    {-1e9, 1e9, false},  // regression_coefficient[0] f_r
+    {-1e9, 1e9, false},  // [1] xdd_r
+    {-1e9, 1e9, false},  // [2] xd_r
+    {-1e9, 1e9, false},  // [3] tanh(xd_r / v_c)
+    {-1e9, 1e9, false},  // [4] 1
+    {-1e9, 1e9, false},  // [5] p
+    {-1e9, 1e9, false},  // [6] p^2
+    {-1e9, 1e9, false},  // [7] p^3
+    {-1e9, 1e9, false},  // [8] xd_h
+    {-1e9, 1e9, false},  // [9] xdd_h
+    {-1e9, 1e9, false},  // [10] x_r - x_h
+    {-1e3, 1e3, false},  // regression_position_mean_m
+    {1e-9, 1e3, true},   // regression_position_scale_m
+    {-1e3, 1e3, false},  // regression_position_min_m
+    {-1e3, 1e3, false},  // regression_position_max_m
+    {0, 0.1, false},     // output_lead_s
+    {0, 1e4, false},     // session_offset_std_n
+};
+inline constexpr std::size_t kModelFields = sizeof kModelRanges / sizeof kModelRanges[0];
 
 /// Indices (visit order) of the fields with a check beyond their range.
 inline constexpr int32_t kLoopRateField = 4;
 inline constexpr int32_t kMeasurementBitsField = 34;
 inline constexpr int32_t kAutostartField = 36;
+inline constexpr int32_t kEstimatorModelField = 40;
+inline constexpr int32_t kModelCrcField = 41;
+inline constexpr int32_t kModelPositionMaxField = 32;  ///< MODEL: min <= max
 
 /// The NACK detail of an unstable CONFIG: 100 + the supervisor's Mode of the first unstable mode.
 inline constexpr int32_t kUnstableDetailBase = 100;
 
 namespace detail {
-/// Finds the first field that is not finite or not in its range.
+/// Finds the first field that is not finite or not in its range (`ranges`: the payload's table).
+template <const FieldRange* Ranges, std::size_t Fields>
 struct RangeVisitor {
   std::size_t index = 0;
   link::AckReason reason = link::AckReason::kOk;
@@ -94,7 +141,7 @@ struct RangeVisitor {
       if (std::is_floating_point_v<T> && !std::isfinite(x)) {
         reason = link::AckReason::kNonFinite;
         detail = static_cast<int32_t>(index);
-      } else if (index >= kConfigFields || !kConfigRanges[index].contains(x)) {
+      } else if (index >= Fields || !Ranges[index].contains(x)) {
         reason = link::AckReason::kOutOfRange;
         detail = static_cast<int32_t>(index);
       }
@@ -125,7 +172,7 @@ struct RangeVisitor {
   link::AckPayload ack{};
   ack.acked_type = static_cast<uint8_t>(link::FrameType::kConfig);
   ack.acked_seq = seq;
-  detail::RangeVisitor ranges;
+  detail::RangeVisitor<kConfigRanges, kConfigFields> ranges;
   link::ConfigPayload::visit(c, ranges);
   if (ranges.reason != link::AckReason::kOk) {
     ack.reason = static_cast<uint8_t>(ranges.reason);
@@ -144,6 +191,13 @@ struct RangeVisitor {
     ack.detail = kAutostartField;
     return ack;
   }
+  // The agnostic model does not estimate the human's motion: the law takes the sensors' (as the
+  // host's configuration requires).
+  if (c.estimator_model == static_cast<uint8_t>(link::EstimatorModel::kAgnostic) && c.signal_source == 0U) {
+    ack.reason = static_cast<uint8_t>(link::AckReason::kOutOfRange);
+    ack.detail = kEstimatorModelField;
+    return ack;
+  }
   const uint32_t stable = stable_modes(c);
   for (const controller::Mode m : {controller::Mode::kFF, controller::Mode::kFFAcc, controller::Mode::kFull}) {
     if ((stable & controller::mode_bit(m)) == 0U) {
@@ -153,6 +207,22 @@ struct RangeVisitor {
     }
   }
   ack.reason = static_cast<uint8_t>(link::AckReason::kOk);
+  return ack;
+}
+
+/// The board's answer to a MODEL with header seq `seq` (detail: the field's index in visit order).
+[[nodiscard]] inline link::AckPayload check_model(const link::ModelPayload& m, uint32_t seq) {
+  link::AckPayload ack{};
+  ack.acked_type = static_cast<uint8_t>(link::FrameType::kModel);
+  ack.acked_seq = seq;
+  detail::RangeVisitor<kModelRanges, kModelFields> ranges;
+  link::ModelPayload::visit(m, ranges);
+  ack.reason = static_cast<uint8_t>(ranges.reason);
+  ack.detail = ranges.detail;
+  if (ranges.reason == link::AckReason::kOk && !(m.regression_position_min_m <= m.regression_position_max_m)) {
+    ack.reason = static_cast<uint8_t>(link::AckReason::kOutOfRange);
+    ack.detail = kModelPositionMaxField;
+  }
   return ack;
 }
 

@@ -9,7 +9,8 @@
 //   CRC-32C  4 bytes over header and payload (crc32c.hpp says why CRC-32C)
 // Board -> host: TELEMETRY (per tick, or every n-th), STATUS (counters, identity), ACK (with a
 // reason: kOk acknowledges, anything else is a NACK). Host -> board: HEARTBEAT, REQUEST,
-// CONFIG, HOST_COMMAND (host-loop mode), PIL_SENSOR (processor in the loop).
+// CONFIG, MODEL (the attachment-agnostic estimator's calibration), HOST_COMMAND (host-loop
+// mode), PIL_SENSOR (processor in the loop).
 // Each payload lists its fields once (visit()); the writer, the reader and the static_asserted
 // wire size all come from that list. Portable: no heap, no exceptions; floats are binary32 (the
 // board computes in float). What the values mean and whether they are acceptable is the
@@ -25,7 +26,7 @@
 
 namespace lucid::link {
 
-constexpr uint8_t kProtocolVersion = 1;
+constexpr uint8_t kProtocolVersion = 2;  ///< 2: MODEL and CONFIG.estimator_model
 constexpr std::size_t kHeaderSize = 8;
 constexpr std::size_t kCrcSize = 4;
 constexpr std::size_t kMaxPayload = 160;
@@ -46,6 +47,7 @@ enum class FrameType : uint8_t {
   kConfig = 0x12,
   kHostCommand = 0x13,
   kPilSensor = 0x14,
+  kModel = 0x15,
 };
 
 /// Why the board refused a frame (AckPayload::reason); kOk acknowledges it.
@@ -62,6 +64,7 @@ enum class AckReason : uint8_t {
   kRefused = 9,       ///< a REQUEST the supervisor refused (detail: controller::Refusal)
   kNoConfig = 10,     ///< a REQUEST before any CONFIG was acknowledged
   kRateLimited = 11,  ///< more REQUEST/CONFIG frames than the board takes per second
+  kNoModel = 12,      ///< a CONFIG for the agnostic estimator before any MODEL was acknowledged
 };
 
 /// The sensor values of one tick (sensor_sample_t's, in float).
@@ -104,6 +107,16 @@ struct TelemetryPayload {
   }
 };
 
+/// The parts of a board tick, timed apart (StatusPayload::part_cycles_mean).
+enum TickPart : int {
+  kPartReceive = 0,  ///< link bytes decoded (HEARTBEAT, PIL_SENSOR, ...) and the sample read
+  kPartEstimator,    ///< the estimator's step
+  kPartControl,      ///< supervisor, control law, the board's safety layer, the actuator
+  kPartFrames,       ///< TELEMETRY and STATUS encoded (COBS, CRC) into the outbox
+  kPartTransmit,     ///< the outbox into the transmit ring and the UART started
+  kTickParts
+};
+
 /// Board -> host, a few times a second and on connect: counters and identity (the handshake).
 struct StatusPayload {
   static constexpr FrameType kType = FrameType::kStatus;
@@ -112,7 +125,7 @@ struct StatusPayload {
   uint8_t mode = 0;                 ///< supervisor mode (controller::Mode)
   uint8_t pil = 0;                  ///< 1: the sensors come from PIL_SENSOR
   uint32_t firmware_build = 0;      ///< build id of the firmware
-  uint32_t config_fingerprint = 0;  ///< CRC-32C of the CONFIG payload in effect
+  uint32_t config_fingerprint = 0;  ///< config_fingerprint() of the CONFIG (and MODEL) in effect
   uint32_t uptime_ms = 0;
   uint32_t frames_rx = 0, crc_errors = 0, cobs_errors = 0, length_errors = 0;
   uint32_t overruns = 0;  ///< ticks whose computation missed the period
@@ -141,6 +154,9 @@ struct StatusPayload {
   uint32_t config_cycles_max = 0;  ///< the costliest tick that took a CONFIG (disabled, zero force): not in the above
   uint32_t pil_superseded = 0;     ///< PIL: samples replaced by a newer one before a tick used them
   uint32_t pil_host_silent = 0;    ///< PIL lockstep: waits for a sample given up (no heartbeat either)
+  /// Mean cycles of a tick's parts, same source and ticks as tick_cycles_mean (saturated at
+  /// 65535), in TickPart order: receive, estimator, control, frames, transmit.
+  uint16_t part_cycles_mean[kTickParts] = {};
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
     v(s.protocol_version), v(s.loop_mode), v(s.mode), v(s.pil), v(s.firmware_build), v(s.config_fingerprint);
@@ -152,6 +168,7 @@ struct StatusPayload {
     v(s.heartbeat_age_us), v(s.tick_cycles_last), v(s.tick_cycles_max), v(s.tick_cycles_mean), v(s.cycle_source);
     v(s.config_cycles_max);
     v(s.pil_superseded), v(s.pil_host_silent);
+    for (auto& p : s.part_cycles_mean) v(p);
   }
 };
 
@@ -219,6 +236,8 @@ struct ConfigPayload {
   uint8_t autostart = 0;         ///< controller::Mode to arm and run in when healthy (0: none)
   uint8_t signal_source = 0;     ///< 0: the law's accelerations and velocities from the estimate; 1: the sensors
   float max_estimate_step_n = 0, max_estimate_rate_n_per_s = 0;  ///< the estimate's plausibility bounds
+  uint8_t estimator_model = 0;  ///< EstimatorModel: the bench filter, or the agnostic one with its MODEL
+  uint32_t model_crc = 0;       ///< kAgnostic: payload_crc() of the MODEL it runs on (the board refuses another)
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
     v(s.robot_mass_kg), v(s.human_mass_kg), v(s.stiffness_n_per_m), v(s.damping_n_s_per_m);
@@ -232,7 +251,47 @@ struct ConfigPayload {
     v(s.robot_friction_n_s_per_m), v(s.force_std_n), v(s.slew_rate_n_per_s), v(s.nis_gate_probability);
     v(s.stale_after_s), v(s.measurement_delay_s), v(s.recover_after_s), v(s.status_rate_hz);
     v(s.max_seq_gap), v(s.measurement_bits), v(s.on_estimate_loss), v(s.autostart), v(s.signal_source);
-    v(s.max_estimate_step_n), v(s.max_estimate_rate_n_per_s);
+    v(s.max_estimate_step_n), v(s.max_estimate_rate_n_per_s), v(s.estimator_model), v(s.model_crc);
+  }
+};
+
+/// CONFIG's estimator_model.
+enum class EstimatorModel : uint8_t {
+  kBench = 0,     ///< bench_random_walk: the strap model and the human's motion (CONFIG's fields)
+  kAgnostic = 1,  ///< agnostic: the calibrated robot dynamics (MODEL's fields), no strap model needed
+};
+
+/// Host -> board: the attachment-agnostic estimator's calibration (`lucid calibrate`'s
+/// [calibration], agnostic_model.hpp). Taken like a CONFIG (DISABLED at zero force, checked
+/// field by field); it is used by the next CONFIG with estimator_model = kAgnostic whose
+/// model_crc names it (a lost or refused MODEL never lets a CONFIG run on an older one), and the
+/// fingerprint in force then covers both (config_fingerprint()). No tare on the board.
+struct ModelPayload {
+  static constexpr FrameType kType = FrameType::kModel;
+  static constexpr std::size_t kRegressionTerms = 11;  ///< agnostic::kRegressionTerms (static_asserted there)
+  float effective_mass_kg = 0, viscous_n_s_per_m = 0, coulomb_n = 0, coulomb_velocity_m_per_s = 0;
+  float force_offset_n = 0;
+  float position_std_m = 0, velocity_std_m_per_s = 0, acceleration_std_m_per_s2 = 0;
+  float strap_std_n = 0, regression_std_n = 0, acceleration_process_std_m_per_s2 = 0, force_jerk_std = 0;
+  uint8_t strap_enabled = 0;
+  float strap_stiffness_n_per_m = 0, strap_damping_n_s_per_m = 0, strap_offset_n = 0;
+  uint8_t regression_enabled = 0, regression_replaces_dynamics = 0;
+  float regression_coefficient[kRegressionTerms] = {};
+  float regression_position_mean_m = 0, regression_position_scale_m = 0;
+  float regression_position_min_m = 0, regression_position_max_m = 0;
+  float output_lead_s = 0, session_offset_std_n = 0;
+  template <class Self, class V>
+  static constexpr void visit(Self& s, V& v) {
+    v(s.effective_mass_kg), v(s.viscous_n_s_per_m), v(s.coulomb_n), v(s.coulomb_velocity_m_per_s);
+    v(s.force_offset_n);
+    v(s.position_std_m), v(s.velocity_std_m_per_s), v(s.acceleration_std_m_per_s2);
+    v(s.strap_std_n), v(s.regression_std_n), v(s.acceleration_process_std_m_per_s2), v(s.force_jerk_std);
+    v(s.strap_enabled), v(s.strap_stiffness_n_per_m), v(s.strap_damping_n_s_per_m), v(s.strap_offset_n);
+    v(s.regression_enabled), v(s.regression_replaces_dynamics);
+    for (auto& c : s.regression_coefficient) v(c);
+    v(s.regression_position_mean_m), v(s.regression_position_scale_m);
+    v(s.regression_position_min_m), v(s.regression_position_max_m);
+    v(s.output_lead_s), v(s.session_offset_std_n);
   }
 };
 
@@ -300,15 +359,16 @@ constexpr std::size_t wire_size() {
 
 static_assert(wire_size<SensorBlock>() == 36);
 static_assert(wire_size<TelemetryPayload>() == 88);
-static_assert(wire_size<StatusPayload>() == 139);
+static_assert(wire_size<StatusPayload>() == 149);
 static_assert(wire_size<AckPayload>() == 10);
 static_assert(wire_size<HeartbeatPayload>() == 12);
 static_assert(wire_size<RequestPayload>() == 34);
-static_assert(wire_size<ConfigPayload>() == 143);
+static_assert(wire_size<ConfigPayload>() == 148);
+static_assert(wire_size<ModelPayload>() == 131);
 static_assert(wire_size<HostCommandPayload>() == 12);
 static_assert(wire_size<PilSensorPayload>() == 40);
 static_assert(wire_size<TelemetryPayload>() <= kMaxPayload && wire_size<ConfigPayload>() <= kMaxPayload &&
-              wire_size<StatusPayload>() <= kMaxPayload);
+              wire_size<StatusPayload>() <= kMaxPayload && wire_size<ModelPayload>() <= kMaxPayload);
 
 /// Encodes one frame of payload type P with `seq` into `out`, both delimiters included. Returns
 /// the bytes written, or 0 when `capacity` is too small (kMaxWireSize always suffices).
@@ -332,14 +392,30 @@ std::size_t encode_frame(const P& payload, uint32_t seq, uint8_t* out, std::size
   return n + 2;
 }
 
-/// CRC-32C of a payload's wire bytes: STATUS's config_fingerprint, and the host's expectation.
+/// Continues a CRC-32C over a payload's wire bytes.
 template <class P>
-uint32_t payload_crc(const P& payload) {
+uint32_t payload_crc_update(uint32_t state, const P& payload) {
   uint8_t raw[wire_size<P>()];
   WireWriter w(raw, sizeof raw);
   detail::WriteVisitor visitor{w};
   P::visit(payload, visitor);
-  return crc32c(raw, sizeof raw);
+  return crc32c_update(state, raw, sizeof raw);
+}
+
+/// CRC-32C of a payload's wire bytes.
+template <class P>
+uint32_t payload_crc(const P& payload) {
+  return crc32c_final(payload_crc_update(crc32c_init(), payload));
+}
+
+/// STATUS's config_fingerprint and the host's expectation: the CRC-32C of the CONFIG's wire
+/// bytes, followed by the MODEL's when the CONFIG runs the agnostic estimator (`model`).
+inline uint32_t config_fingerprint(const ConfigPayload& config, const ModelPayload& model) {
+  uint32_t state = payload_crc_update(crc32c_init(), config);
+  if (config.estimator_model == static_cast<uint8_t>(EstimatorModel::kAgnostic)) {
+    state = payload_crc_update(state, model);
+  }
+  return crc32c_final(state);
 }
 
 struct FrameHeader {

@@ -9,8 +9,16 @@ namespace lucid::hw_bridge {
 
 /// The model, gains, limits and [board] keys of `c` as a CONFIG payload (floats).
 /// Throws ConfigError naming the key when a value cannot be carried (the board runs the bench
-/// model only in board-loop mode, and compensates no per-row delays).
+/// and the agnostic models only, and compensates no per-row delays).
 [[nodiscard]] link::ConfigPayload config_payload(const SystemConfig& c);
+
+/// The [calibration] of `c` as a MODEL payload: what the board's attachment-agnostic estimator
+/// needs (sent before a CONFIG whose estimator_model is agnostic). Throws ConfigError naming the
+/// key when a value cannot be carried.
+[[nodiscard]] link::ModelPayload model_payload(const SystemConfig& c);
+
+/// The configuration key MODEL field `index` (visit order, a NACK's detail) stands for; "" past the end.
+[[nodiscard]] const char* model_field_key(int32_t index);
 
 /// The configuration key CONFIG field `index` (visit order, a NACK's detail) stands for; ""
 /// past the end. Choices are sent as their index, estimator.measurements as sensor bits, and

@@ -143,6 +143,8 @@ class BridgeNode {
   BridgeOptions options_;
   std::string estimate_channel_;
   link::ConfigPayload payload_;
+  link::ModelPayload model_;  ///< sent before the CONFIG when it runs the agnostic estimator
+  uint32_t model_seq_ = 0;
   uint32_t fingerprint_;
   int64_t source_id_;
   int64_t start_wall_us_;
