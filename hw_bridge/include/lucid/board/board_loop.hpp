@@ -603,16 +603,21 @@ class BoardLoop {
     if (r != controller::Reason::kNone) last_reason_ = r;
   }
 
+  /// CONFIG and MODEL only while DISABLED at zero force and not in FAULT: otherwise NACKed
+  /// kWrongState (true), so a reconfiguration never clears a fault or changes a running filter.
+  bool refused_unless_idle(const link::FrameHeader& h) {
+    if (!engaged() && !(sup_ && sup_->mode() == controller::Mode::kFault)) return false;
+    answer(h.type, h.seq, link::AckReason::kWrongState, static_cast<int32_t>(mode()));
+    return true;
+  }
+
   void on_config(const link::FrameHeader& h) {
     link::ConfigPayload c{};
     if (!link::decode_payload(decoder_, c)) {
       answer(h.type, h.seq, link::AckReason::kBadPayload);
       return;
     }
-    if (engaged() || (sup_ && sup_->mode() == controller::Mode::kFault)) {
-      answer(h.type, h.seq, link::AckReason::kWrongState, static_cast<int32_t>(mode()));
-      return;
-    }
+    if (refused_unless_idle(h)) return;
     if (c.loop_rate_hz != id_.loop_rate_hz) {  // every timeout below is counted in this board's ticks
       answer(h.type, h.seq, link::AckReason::kOutOfRange, kLoopRateField);
       return;
@@ -636,10 +641,7 @@ class BoardLoop {
       answer(h.type, h.seq, link::AckReason::kBadPayload);
       return;
     }
-    if (engaged() || (sup_ && sup_->mode() == controller::Mode::kFault)) {
-      answer(h.type, h.seq, link::AckReason::kWrongState, static_cast<int32_t>(mode()));
-      return;
-    }
+    if (refused_unless_idle(h)) return;
     const link::AckPayload ack = check_model(m, h.seq);
     if (ack.reason == static_cast<uint8_t>(link::AckReason::kOk)) {
       model_ = m;
