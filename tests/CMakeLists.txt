@@ -146,8 +146,15 @@ add_test(NAME docs.link_budget_current
 # Thin mains and subcommand files (issue 17): logic lives in the tested libraries.
 add_test(NAME lint.thin_mains COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/thin_mains.sh" "${PROJECT_SOURCE_DIR}")
 add_test(NAME lint.format COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" format "${CMAKE_BINARY_DIR}")
-add_test(NAME lint.tidy COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}")
-set_tests_properties(lint.tidy PROPERTIES TIMEOUT 900)
+# clang-tidy is ~20 s of one core per source (its matchers walk Eigen, fmt and CLI11 too): four
+# shards of one core each, so that CTest's -j counts the cores they take and a slow machine's
+# shard still ends inside its own timeout.
+set(LUCID_TIDY_SHARDS 4)
+foreach(shard RANGE 1 ${LUCID_TIDY_SHARDS})
+  add_test(NAME lint.tidy_${shard}
+    COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}" "${shard}/${LUCID_TIDY_SHARDS}")
+  set_tests_properties(lint.tidy_${shard} PROPERTIES TIMEOUT 900 PROCESSORS 1)
+endforeach()
 
 add_test(NAME system.spy
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/spy_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17440)

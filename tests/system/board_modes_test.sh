@@ -7,6 +7,11 @@
 #   - --shadow: lucid-estimator runs on the telemetry and publishes ESTIMATE_SHADOW, not ESTIMATE.
 # Checks that the board ran FULL without a fault, that the host's commands acted on the
 # interaction force, and what the log holds.
+# At loop.rate_hz = 1000: the host loop with its shadow estimator is seven processes exchanging
+# LCM at the loop rate, and at 5 kHz a shared 2-core CI machine cannot keep them on time (the
+# emulator overran half its ticks and the board rejected a third of the late commands). The
+# plumbing under test does not depend on the rate; the 5 kHz board loop is system.demo_board's
+# and the PIL tests'.
 # Args: SOURCE_DIR BUILD_DIR PORT
 set -u
 src=$1 build=$2 port=$3
@@ -15,13 +20,13 @@ tmp=$(mktemp -d)
 url="udpm://239.255.76.67:$port?ttl=0"
 trap 'kill -INT $emu 2>/dev/null; rm -rf "$tmp"; pkill -KILL -f "239.255.76.67:$port" 2>/dev/null' EXIT
 fail=0
-"$build/hw_bridge/lucid-board-emu" --lcm-url "$url" --link "$tmp/board" --plant_sim.duration_s 3 \
+"$build/hw_bridge/lucid-board-emu" --lcm-url "$url" --link "$tmp/board" --plant_sim.duration_s 3 --loop.rate_hz 1000 \
   --log-level warn --summary "$tmp/emu.json" 2> "$tmp/emu.err" &
 emu=$!
 for _ in $(seq 100); do [ -e "$tmp/board" ] && break; sleep 0.05; done
 [ -e "$tmp/board" ] || { cat "$tmp/emu.err"; echo "FAIL: no emulated board"; exit 1; }
 "$src/scripts/sim" --board "$tmp/board" --duration 4 --port "$port" --quiet --shadow \
-  --set board.loop=host --set board.heartbeat_timeout_s=0.5 --set controller.autostart=true \
+  --set board.loop=host --set loop.rate_hz=1000 --set board.heartbeat_timeout_s=0.5 --set controller.autostart=true \
   --log "$tmp/run.lcmlog" --bridge-summary "$tmp/link.json" > "$tmp/sim.out" 2>&1
 rc=$?
 wait $emu
@@ -35,15 +40,17 @@ print(f"host loop over the link: RMS f_i {emu['rms_f_i_n']:.3f} N, board mode {e
       f"{emu['watchdog_zero_ticks']} ticks at zero for want of a fresh one")
 assert emu["controller_mode_seen"] == 4 and emu["board_faults"] == 0, emu
 # The passive robot leaves about 15 N RMS with this seed (scripts/demo). The host loop pays the
-# link's round trip and this shared machine's jitter (1-6 N here; the board loop 0.06 N), so the
+# link's round trip and this shared machine's jitter (0.25 N on a quiet machine, more under load), so the
 # check is that the host's commands act: at least half of the force removed, the board at zero
 # for want of a fresh command on fewer than a quarter of the ticks.
 assert emu["rms_f_i_n"] < 7.5, emu["rms_f_i_n"]
 assert emu["watchdog_zero_ticks"] < emu["ticks"] / 4, emu
-assert link["commands_forwarded"] > 10000, link
+ticks = emu["ticks"]
+assert ticks == 3000, emu
+assert link["commands_forwarded"] > ticks / 2, link
 counts = collections.Counter(e.channel for e in lcm.EventLog(sys.argv[3], "r"))
 print(dict(counts))
-assert counts["ESTIMATE_SHADOW"] > 10000, "the shadow estimator published too little"
-assert counts["ESTIMATE"] > 10000 and counts["COMMAND"] > 10000 and counts["BRIDGE_STATUS"] > 10, counts
+assert counts["ESTIMATE_SHADOW"] > ticks / 2, "the shadow estimator published too little"
+assert counts["ESTIMATE"] > ticks / 2 and counts["COMMAND"] > ticks / 2 and counts["BRIDGE_STATUS"] > 10, counts
 PY
 exit $fail

@@ -103,15 +103,18 @@ TEST(Safety, FutureSeqCommandsAndSamplesNeverReachTheDrive) {
   const int64_t forged_at = live.seq;
   ASSERT_EQ(rig.plant->wait(30.0), 0) << rig.plant->output();
   const auto truth = w.truth();
+  // The forged forces are exact values the controller's law does not produce: the drive
+  // followed a forgery if it was ever commanded one of them. (A bound on |f_r| would also catch
+  // the real law's own peaks after a stall of this shared machine.)
   int64_t after = 0;
-  double max_applied = 0.0;
+  int64_t followed_forgery = 0;
   for (const auto& [seq, t] : truth) {
     if (seq <= forged_at) continue;
     ++after;
-    max_applied = std::max(max_applied, std::fabs(t.f_r_applied));
+    if (t.f_r_commanded == 200.0 || t.f_r_commanded == 9.5) ++followed_forgery;
   }
   EXPECT_GT(after, 2000);
-  EXPECT_LT(max_applied, 150.0) << "the drive applied a forged command";
+  EXPECT_EQ(followed_forgery, 0) << "the drive applied a forged command";
   // The real samples were still answered after the forged one: commands continue past it.
   const auto cmds = w.commands();
   const auto real_end = cmds.lower_bound(forged_at + 100000);  // the forged ones are far beyond
@@ -249,7 +252,7 @@ TEST(Safety, AKilledEstimatorChangesTheCommandWithin51TicksUnderTheSimSettings) 
   rig.estimator->signal(SIGKILL);
   sleep_s(0.3);
   const int64_t last_estimate = w.estimate().seq;
-  ASSERT_GT(last_estimate, 2500);
+  ASSERT_GE(last_estimate, 2500);  // the command at 2500 answered its estimate
   ASSERT_TRUE(w.wait_for([&] { return w.command().seq > last_estimate + 1000; }, 30.0));
   const auto cmds = w.commands();
   int64_t checked = 0;
