@@ -28,3 +28,13 @@ target_link_libraries(lucid_estimator_node PUBLIC lucid::estimator_setup lucid::
 
 add_executable(lucid-estimator src/estimator_main.cpp)
 target_link_libraries(lucid-estimator PRIVATE lucid::estimator_node lucid::build_flags)
+
+# scripts/bench kf-step: every model's step (Google Benchmark) against the bench filter written
+# with dynamic-size Eigen, same run; `export` feeds the FilterPy comparison.
+# It interposes malloc to count allocations, which ASan owns: not in a sanitizer build.
+if(NOT LUCID_SANITIZE)
+  find_package(benchmark REQUIRED)
+  add_executable(lucid-bench-kf-step bench/kf_step_bench.cpp)
+  target_link_libraries(lucid-bench-kf-step PRIVATE lucid::estimator_setup lucid::plant_sim_setup
+    benchmark::benchmark nlohmann_json::nlohmann_json lucid::build_flags)
+endif()

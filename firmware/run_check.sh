@@ -17,11 +17,13 @@ rc=$?
 "$host_float" > "$tmp/host_float.out" || { echo "FAIL: host float build failed"; exit 1; }
 "$host_double" > "$tmp/host_double.out" || { echo "FAIL: host double build failed"; exit 1; }
 grep -v '^#' "$tmp/target.out" > "$tmp/target.cmp"
-grep -v '^value\|^agnostic_value' "$tmp/host_float.out" > "$tmp/host.cmp"
+grep -v '^value\|^agnostic_value\|^schedule_value' "$tmp/host_float.out" > "$tmp/host.cmp"
 lines=$(grep -c '^f_i ' "$tmp/target.cmp")
 [ "$lines" -eq 1000 ] || { echo "FAIL: target printed $lines of 1000 samples"; head "$tmp/target.out"; exit 1; }
 agnostic_lines=$(grep -c '^agnostic f_i ' "$tmp/target.cmp")
 [ "$agnostic_lines" -eq 1000 ] || { echo "FAIL: target printed $agnostic_lines of 1000 agnostic samples"; tail "$tmp/target.out"; exit 1; }
+schedule_lines=$(grep -c '^schedule f_i ' "$tmp/target.cmp")
+[ "$schedule_lines" -eq 1000 ] || { echo "FAIL: target printed $schedule_lines of 1000 schedule samples"; tail "$tmp/target.out"; exit 1; }
 if ! diff <(sed 's/, float$//' "$tmp/target.cmp") <(sed 's/, float$//' "$tmp/host.cmp") > "$tmp/diff"; then
   echo "FAIL: Cortex-M4F and host float estimates differ:"; head -20 "$tmp/diff"; exit 1
 fi
@@ -31,6 +33,16 @@ sup=$(grep '^supervisor:' "$tmp/target.cmp")
 [[ "$sup" == *" fault 500 requests accepted 3" ]] || { echo "FAIL: supervisor did not fault and re-arm as scripted: $sup"; exit 1; }
 echo "target == host float, bit for bit: 10000 steps, $(grep '^checksum' "$tmp/target.cmp"), $(grep '^rejected' "$tmp/target.cmp" | sed "s/^rejected //") rejected samples, $sup"
 echo "agnostic estimator (own float tanh): target == host float, bit for bit: 10000 steps, $(grep '^agnostic checksum' "$tmp/target.cmp" | sed 's/^agnostic //'), $(grep '^agnostic rejected' "$tmp/target.cmp" | sed 's/^agnostic //')"
+# The covariance schedule took over once the pattern was periodic: at least 80 % of the ticks
+# (the restarts after the injected NaN and Inf forget it), and changes f_i by at most 0.05 N (the
+# float-vs-double bound: float rounds its update Δx = P⁺ Hᵀ R⁻¹ ν differently).
+reused=$(sed -n 's/^schedule reused \([0-9]*\) .*/\1/p' "$tmp/target.cmp")
+[ -n "$reused" ] && [ "$reused" -ge 8000 ] || { echo "FAIL: the covariance schedule was used on ${reused:-no} of 10000 ticks (want >= 8000)"; exit 1; }
+echo "covariance schedule: target == host float, bit for bit: $(grep '^schedule checksum' "$tmp/target.cmp" | sed 's/^schedule //'), $(grep '^schedule reused' "$tmp/target.cmp" | sed 's/^schedule //') (of 10000 ticks)"
+paste <(grep '^value' "$tmp/host_float.out") <(grep '^schedule_value' "$tmp/host_float.out") | awk '
+  { d = $3 - $7; if (d < 0) d = -d; if (d > max) { max = d; at = $2 } n++ }
+  END { printf "covariance schedule vs computed (float): f_i max |difference| %.3g N at step %d (bound 0.05 N), %d steps\n", max, at, n;
+        exit (n == 10000 && max < 0.05) ? 0 : 1 }' || { echo "FAIL: the covariance schedule changes the estimate beyond the bound"; exit 1; }
 grep '^#' "$tmp/target.out" | sed 's/^# /target: /'
 # float vs double: max |f_i,float - f_i,double| over all steps, bound 0.05 N (float carries ~1e-5
 # relative error on A = I + O(dt); the estimate is O(30 N)).

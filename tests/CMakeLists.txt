@@ -41,6 +41,7 @@ lucid_gtest(estimator_test
   SOURCES estimator/discretize_test.cpp estimator/kalman_filter_test.cpp estimator/bench_model_test.cpp
           estimator/bench_estimator_test.cpp estimator/steady_state_test.cpp estimator/interaction_ekf_test.cpp
           estimator/agnostic_model_test.cpp estimator/robot_force_filter_test.cpp estimator/portable_math_test.cpp
+          estimator/covariance_schedule_test.cpp
   LIBS lucid::estimator_setup lucid::plant_sim_setup)
 
 # Interposes malloc to prove the hot paths never allocate; ASan owns malloc, so not there.

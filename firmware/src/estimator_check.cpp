@@ -159,6 +159,14 @@ alignas(agn::Estimator<fw_real>) unsigned char g_agnostic_storage[sizeof(agn::Es
 ctl::Supervisor<fw_real>* g_supervisor = nullptr;
 alignas(ctl::Supervisor<fw_real>) unsigned char g_supervisor_storage[sizeof(ctl::Supervisor<fw_real>)];
 
+// Each model's step behind a call the compiler may not inline into main(): what each costs
+// then does not depend on how large main() has grown (GCC's inlining budget is per function;
+// adding the third pass once moved the other two steps' cost by a third).
+template <class Estimator, class Sample, class Output>
+__attribute__((noinline)) void step_of(Estimator& e, const Sample& s, Output& out) {
+  e.step(s, out);
+}
+
 }  // namespace
 
 int main() {
@@ -176,7 +184,7 @@ int main() {
                                    fw_input::kValid[k], fw_input::kFresh[k]};
     bench::Output<fw_real> out{};
     if (counted) fw::counter_start();
-    g_estimator->step(s, out, 1);
+    step_of(*g_estimator, s, out);
     if (counted) cycles += fw::counter_read();
     if (out.status & lucid::estimate_status::kRejectedSample) ++rejected;
     if (k == kRearmStep) {  // the operator resets the fault and re-arms
@@ -226,6 +234,44 @@ int main() {
   write_hex(checksum, 16);
   fw::write("\n");
 
+  // The bench estimator again, as the board runs it: its covariance from the schedule once
+  // the sensor pattern has made it periodic (Config::reuse_covariance).
+  bench::Config<fw_real> reuse_config = make_config();
+  reuse_config.reuse_covariance = true;
+  g_estimator = new (g_storage) bench::Estimator<fw_real>(reuse_config);
+  uint64_t schedule_checksum = 0xcbf29ce484222325ULL;
+  uint64_t schedule_cycles = 0;
+  for (int k = 0; k < fw_input::kSteps; ++k) {
+    const bench::Sample<fw_real> s{fw_input::kXr[k],    fw_input::kXdR[k],  fw_input::kXddR[k], fw_input::kFr[k],
+                                   fw_input::kXh[k],    fw_input::kXdH[k],  fw_input::kXddH[k], fw_input::kFi[k],
+                                   fw_input::kValid[k], fw_input::kFresh[k]};
+    bench::Output<fw_real> out{};
+    if (counted) fw::counter_start();
+    step_of(*g_estimator, s, out);
+    if (counted) schedule_cycles += fw::counter_read();
+    const uint64_t b = bits_of(out.f_i);
+    const uint64_t vb = bits_of(out.var_f_i);
+    hash(schedule_checksum, b);
+    hash(schedule_checksum, vb);
+#ifndef LUCID_FW_TARGET
+    std::printf("schedule_value %d %.17g\n", k, static_cast<double>(out.f_i));
+#endif
+    if (k % 10 == 0) {
+      fw::write("schedule f_i ");
+      write_dec(static_cast<uint64_t>(k));
+      fw::write(" ");
+      write_hex(b, 2 * static_cast<int>(sizeof(fw_real)));
+      fw::write("\n");
+    }
+  }
+  fw::write("schedule reused ");
+  write_dec(static_cast<uint64_t>(g_estimator->reused_covariance_ticks()));
+  fw::write(" positions ");
+  write_dec(static_cast<uint64_t>(g_estimator->schedule().size()));
+  fw::write("\nschedule checksum ");
+  write_hex(schedule_checksum, 16);
+  fw::write("\n");
+
   // The agnostic estimator over the same input (a signal not valid and fresh is NaN, as the
   // board and the host's adapter feed it).
   g_agnostic = new (g_agnostic_storage) agn::Estimator<fw_real>(make_agnostic_config());
@@ -244,7 +290,7 @@ int main() {
         pick(sb::kXddH, fw_input::kXddH[k])};
     agn::Output<fw_real> out{};
     if (counted) fw::counter_start();
-    g_agnostic->step(s, out);
+    step_of(*g_agnostic, s, out);
     if (counted) agnostic_cycles += fw::counter_read();
     agnostic_rejected += out.rejected ? 1U : 0U;
     agnostic_gated += out.gated ? 1U : 0U;
@@ -289,13 +335,16 @@ int main() {
     write_dec(controller_cycles * 30000U / calibration / static_cast<uint64_t>(fw_input::kSteps));
     fw::write(" supervisor + control law, ");
     write_dec(agnostic_cycles * 30000U / calibration / static_cast<uint64_t>(fw_input::kSteps));
-    fw::write(" agnostic estimator\n");
+    fw::write(" agnostic estimator, ");
+    write_dec(schedule_cycles * 30000U / calibration / static_cast<uint64_t>(fw_input::kSteps));
+    fw::write(" estimator with its covariance schedule\n");
   }
 #else
   (void)counted;
   (void)cycles;
   (void)controller_cycles;
   (void)agnostic_cycles;
+  (void)schedule_cycles;
 #endif
   return 0;
 }

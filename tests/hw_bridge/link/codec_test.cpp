@@ -35,6 +35,20 @@ TEST(Crc32c, MatchesThePublishedCheckValueAndABitwiseReference) {
     for (auto& b : data) b = static_cast<uint8_t>(rng());
     EXPECT_EQ(crc32c(data.data(), data.size()), bitwise_crc32c(data)) << n;
   }
+  // Any alignment and any split (the four-byte steps and the byte tail).
+  std::vector<uint8_t> bytes(64);
+  for (auto& b : bytes) b = static_cast<uint8_t>(rng());
+  for (std::size_t offset = 0; offset < 4; ++offset) {
+    for (std::size_t n = 0; n + offset <= bytes.size(); n += 5) {
+      const std::vector<uint8_t> part(bytes.begin() + static_cast<std::ptrdiff_t>(offset),
+                                      bytes.begin() + static_cast<std::ptrdiff_t>(offset + n));
+      EXPECT_EQ(crc32c(bytes.data() + offset, n), bitwise_crc32c(part)) << offset << " " << n;
+      for (std::size_t split = 0; split <= n; split += 3) {
+        const uint32_t first = crc32c_update(crc32c_init(), bytes.data() + offset, split);
+        EXPECT_EQ(crc32c_final(crc32c_update(first, bytes.data() + offset + split, n - split)), bitwise_crc32c(part));
+      }
+    }
+  }
   // Incremental equals one pass.
   std::vector<uint8_t> data(100, 0xA5);
   const uint32_t part = crc32c_update(crc32c_init(), data.data(), 40);

@@ -44,6 +44,7 @@ template <typename Scalar>
   out.max_prediction_ticks = static_cast<int>(s.stale_after_s * s.loop_rate_hz) + 1;
   out.output_lead_ticks = static_cast<int>(std::lround(s.measurement_delay_s * s.loop_rate_hz));
   out.limits = Limits<Scalar>{};
+  out.reuse_covariance = false;
   out.delayed_c = out.model.c;
   out.history_gain.setZero();
   for (int j = 0; j < kRowCount; ++j) {
@@ -76,6 +77,7 @@ template <typename To, typename From>
   const auto& l = c.limits;
   out.limits = {static_cast<To>(l.position_m), static_cast<To>(l.velocity_m_per_s),
                 static_cast<To>(l.acceleration_m_per_s2), static_cast<To>(l.force_n), static_cast<To>(l.max_variance)};
+  out.reuse_covariance = c.reuse_covariance;
   return out;
 }
 

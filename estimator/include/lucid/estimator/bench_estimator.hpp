@@ -10,6 +10,7 @@
 
 #include "lucid/core/sensor_bits.hpp"
 #include "lucid/estimator/bench_model.hpp"
+#include "lucid/estimator/covariance_schedule.hpp"
 #include "lucid/estimator/kalman_filter.hpp"
 
 namespace lucid::estimator::bench {
@@ -104,6 +105,10 @@ struct Config {
   int max_prediction_ticks;               ///< a gap longer than this restarts the filter
   int output_lead_ticks;                  ///< known measurement delay: the output is predicted this far ahead
   Limits<Scalar> limits;
+  /// Take the covariance from a CovarianceSchedule once the sensor schedule has made it periodic
+  /// (the board: a fraction of the instructions; the same estimate within its tolerance). The
+  /// host computes it every tick (false), as the reference.
+  bool reuse_covariance;
 };
 
 template <typename Scalar>
@@ -114,13 +119,19 @@ class Estimator {
   explicit Estimator(const Config<Scalar>& config) : config_(config) {
     fi_row_ = interaction_row(config_.physical);
     delayed_ = false;
-    for (int j = 0; j < kRowCount; ++j) delayed_ = delayed_ || config_.row_delay_ticks[j] > 0;
+    for (int j = 0; j < kRowCount; ++j) {
+      delayed_ = delayed_ || config_.row_delay_ticks[j] > 0;
+      if (config_.model.r(j, j) > Scalar(0)) positive_noise_rows_ |= 1U << static_cast<unsigned>(j);
+    }
     for (auto& u : history_) u = Scalar(0);
   }
 
   [[nodiscard]] bool initialised() const { return initialised_; }
   [[nodiscard]] const Filter& filter() const { return filter_; }
   [[nodiscard]] int64_t resets() const { return resets_; }
+  /// Ticks whose covariance came from the schedule (Config::reuse_covariance).
+  [[nodiscard]] int64_t reused_covariance_ticks() const { return reused_; }
+  [[nodiscard]] const CovarianceSchedule<Scalar, kStateSize>& schedule() const { return schedule_; }
 
   /// Processes one sample taken `elapsed_ticks` ticks after the previous one (1 normally;
   /// more after lost samples: the filter predicts over the gap). `out` is always fully written.
@@ -151,24 +162,39 @@ class Estimator {
       for (int64_t i = 1; i < elapsed_ticks; ++i) {
         filter_.predict(config_.model, u);
         remember(u(0));
+        schedule_.advance(0U);
       }
-      filter_.predict(config_.model, u);
-      remember(u(0));
       int rows = 0;
       for (uint32_t m = mask; m != 0U; m >>= 1U) rows += static_cast<int>(m & 1U);
-      UpdateResult r;
-      if (!delayed_) {
-        r = filter_.update(config_.model, z, u, mask, config_.nis_gate_by_dof[rows]);
-      } else {
-        // Delayed rows: predicted from the state of d ticks ago, mapped to now.
-        typename Filter::Measurement predicted = config_.delayed_c * filter_.state();
-        for (int j = 0; j < kRowCount; ++j) {
-          for (int i = 0; i <= config_.row_delay_ticks[j]; ++i)
-            predicted(j) += config_.history_gain(j, i) * input_ago(i);
-        }
-        r = filter_.update_innovation(z - predicted, config_.delayed_c, config_.model.r, config_.model.rows, mask,
-                                      config_.nis_gate_by_dof[rows]);
+      const Scalar gate = config_.nis_gate_by_dof[rows];
+      const ScheduleKey key = schedule_.key(mask);
+      const typename Filter::Covariance* known = nullptr;
+      if (config_.reuse_covariance && (mask & ~positive_noise_rows_) == 0U && config_.model.rows.known &&
+          config_.model.rows.uncorrelated(mask)) {
+        known = schedule_.confirmed(key);
       }
+      UpdateResult r;
+      if (known != nullptr) {
+        filter_.predict_state(config_.model, u);
+        remember(u(0));
+        r = filter_.update_known_posterior(innovation(z, u), measurement_matrix(), config_.model.r, mask, *known, gate);
+        if (r.status == UpdateStatus::kGated) {
+          filter_.predict_covariance(config_.model);  // the prior: no update this tick
+        } else {
+          ++reused_;
+        }
+      } else {
+        filter_.predict(config_.model, u);
+        remember(u(0));
+        r = filter_.update_innovation(innovation(z, u), measurement_matrix(), config_.model.r, config_.model.rows, mask,
+                                      gate);
+      }
+      // The rows this tick really used: a gated sample updates nothing.
+      const uint32_t applied = r.status == UpdateStatus::kUpdated ? mask : 0U;
+      if (config_.reuse_covariance && known == nullptr && r.status != UpdateStatus::kNotPositive) {
+        schedule_.learn(applied == mask ? key : schedule_.key(applied), filter_.covariance());
+      }
+      schedule_.advance(applied);
       out.nis = r.nis;
       out.nis_dof = r.dof;
       if (r.status == UpdateStatus::kGated) out.status |= estimate_status::kGatedOutlier;
@@ -187,6 +213,21 @@ class Estimator {
   using UpdateResult = typename Filter::UpdateResult;
 
   static bool plausible(Scalar v, Scalar limit) { return std::isfinite(v) && std::fabs(v) <= limit; }
+
+  /// ν = z - C x - D u, or with delayed rows: each predicted from the state of d ticks ago,
+  /// mapped to now.
+  [[nodiscard]] typename Filter::Measurement innovation(const typename Filter::Measurement& z,
+                                                        const typename Filter::Input& u) const {
+    if (!delayed_) return z - config_.model.c * filter_.state() - config_.model.d * u;
+    typename Filter::Measurement predicted = config_.delayed_c * filter_.state();
+    for (int j = 0; j < kRowCount; ++j) {
+      for (int i = 0; i <= config_.row_delay_ticks[j]; ++i) predicted(j) += config_.history_gain(j, i) * input_ago(i);
+    }
+    return z - predicted;
+  }
+  [[nodiscard]] const Eigen::Matrix<Scalar, kRowCount, kStateSize>& measurement_matrix() const {
+    return delayed_ ? config_.delayed_c : config_.model.c;
+  }
 
   /// The input of the tick just predicted, for the delayed rows.
   void remember(Scalar f_r) {
@@ -223,6 +264,7 @@ class Estimator {
     x0(kFh) = Scalar(0);
     p0(kFh, kFh) = config_.initial_force_std_n * config_.initial_force_std_n;
     filter_.reset(x0, p0);
+    schedule_.restart();                     // a new P0: no position of the schedule is known to converge yet
     for (auto& h : history_) h = last_f_r_;  // no older inputs known: assume this one
     initialised_ = true;
     return true;
@@ -254,8 +296,11 @@ class Estimator {
   Scalar last_f_r_ = Scalar(0);
   int64_t resets_ = 0;
   bool delayed_;
+  uint32_t positive_noise_rows_ = 0;  ///< rows with R_jj > 0: the known-covariance update divides by it
   Scalar history_[kMaxRowDelay + 1];
   int head_ = 0;
+  CovarianceSchedule<Scalar, kStateSize> schedule_;
+  int64_t reused_ = 0;
 };
 
 }  // namespace lucid::estimator::bench

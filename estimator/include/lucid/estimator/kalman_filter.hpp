@@ -121,6 +121,54 @@ class KalmanFilter {
     p_ = (p_ + p_.transpose()) * Scalar(0.5);
   }
 
+  /// The two halves of predict(), for a filter that takes its covariance from a
+  /// CovarianceSchedule: the state alone, and the covariance alone (when the known one does not
+  /// apply after all, e.g. a gated sample).
+  void predict_state(const Model& m, const Input& u) { x_ = m.a * x_ + m.b * u; }
+  void predict_covariance(const Model& m) {
+    p_ = m.a * p_ * m.a.transpose() + m.q;
+    p_ = (p_ + p_.transpose()) * Scalar(0.5);
+  }
+
+  /// The update of update_innovation() when the posterior covariance is already known
+  /// (CovarianceSchedule), for rows whose noise is uncorrelated (R diagonal over `mask`):
+  ///   w = Hᵀ R⁻¹ ν,  Δx = P⁺ w,  NIS = νᵀ R⁻¹ ν − wᵀ P⁺ w,
+  /// the same Δx and NIS as the full update in exact arithmetic. Commits x and P = `p_post` when
+  /// the NIS passes the gate (with no rows: P = `p_post`, which is then the prior); gated or a
+  /// non-positive row variance: nothing changes.
+  [[nodiscard]] UpdateResult update_known_posterior(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
+                                                    const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask,
+                                                    const Covariance& p_post, Scalar nis_gate = Scalar(0)) {
+    UpdateResult result;
+    State w = State::Zero();
+    Scalar weighted = Scalar(0);
+    for (Mask rest = mask; rest != 0U; rest &= rest - 1U) {
+      const int j = __builtin_ctz(rest);
+      if (!(r(j, j) > Scalar(0))) {  // NaN too
+        result.status = UpdateStatus::kNotPositive;
+        return result;
+      }
+      ++result.dof;
+      const Scalar scaled = nu(j) / r(j, j);
+      weighted += scaled * nu(j);
+      w.noalias() += scaled * h.row(j).transpose();
+    }
+    if (result.dof == 0) {
+      p_ = p_post;
+      return result;
+    }
+    const State dx = p_post * w;
+    result.nis = weighted - w.dot(dx);
+    if (nis_gate > Scalar(0) && result.nis > nis_gate) {
+      result.status = UpdateStatus::kGated;
+      return result;
+    }
+    x_ += dx;
+    p_ = p_post;
+    result.status = UpdateStatus::kUpdated;
+    return result;
+  }
+
   /// EKF prediction: the caller propagated the state (`x_next`) and linearised the transition
   /// (`phi`, discrete process noise `qd`).
   void predict_linearised(const State& x_next, const Covariance& phi, const Covariance& qd) {

@@ -37,7 +37,10 @@ template <typename Scalar>
                                   d(c.nis_gate_probability),
                                   d(c.stale_after_s),
                                   d(c.measurement_delay_s)};
-  return bench::cast_config<Scalar>(bench::make_config<double>(s));
+  bench::Config<Scalar> out = bench::cast_config<Scalar>(bench::make_config<double>(s));
+  // The board takes its covariance from the schedule once it is periodic (covariance_schedule.hpp).
+  out.reuse_covariance = true;
+  return out;
 }
 
 /// The attachment-agnostic estimator from a CONFIG and the MODEL it names: the host's own
