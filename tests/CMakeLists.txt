@@ -218,3 +218,31 @@ set_tests_properties(system.board_modes PROPERTIES TIMEOUT 120 RUN_SERIAL TRUE)
 add_test(NAME system.demo_interrupt
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/demo_interrupt_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}" 17495)
 set_tests_properties(system.demo_interrupt PROPERTIES TIMEOUT 120 RESOURCE_LOCK lucid_build_dir)
+
+# Every benchmark at a tiny size (issue 15), so that none rots: it must end in a well-formed
+# RESULT line. `scripts/bench all` runs them full size (docs/PERFORMANCE.md). Not here: rebuild
+# (it rebuilds build/ under the running tests) and fuzz-link (link.fuzz runs the same fuzzer).
+function(lucid_bench_tiny name)
+  cmake_parse_arguments(BT "SERIAL" "" "ARGS" ${ARGN})
+  add_test(NAME bench.${name}
+    COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/bench_tiny_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
+            ${name} ${BT_ARGS})
+  set_tests_properties(bench.${name} PROPERTIES TIMEOUT 300)
+  if(BT_SERIAL)
+    set_tests_properties(bench.${name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
+endfunction()
+if(NOT LUCID_SANITIZE)  # lucid-bench-kf-step counts allocations by interposing malloc, which ASan owns
+  lucid_bench_tiny(kf-step ARGS --min-time 0.01 --filterpy-steps 300)
+endif()
+lucid_bench_tiny(sim-speed ARGS --duration 0.2 --min-time 0.01)
+lucid_bench_tiny(replay ARGS --duration 0.3 --repeat 1 --port 17640)
+lucid_bench_tiny(link ARGS --samples 20)
+lucid_bench_tiny(transparency ARGS --seeds 1 --plant_sim.duration_s 1.5)
+lucid_bench_tiny(sensitivity ARGS --plant_sim.duration_s 1.5)
+# Simulated recordings have no dataset KF to compare with, and no rest to tare on.
+lucid_bench_tiny(estimation-ic2d
+  ARGS --nan-allowed "(mean|session[0-9]+)_over_anchor|pairs_tared_mean_rmse_n" --sim-recordings 2 4 --sim-duration 4)
+# Real time, and QEMU with the board's heartbeat: alone, as the tests of the same paths.
+lucid_bench_tiny(loop SERIAL ARGS --duration 1 --port 17642)
+lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644)

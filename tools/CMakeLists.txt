@@ -85,3 +85,9 @@ target_link_libraries(lucid-lcm-ping PRIVATE lucid::config lucid::lcmtypes lucid
 add_library(lucid_lcm_queue_shim SHARED shim/lcm_queue_shim.c)
 target_link_libraries(lucid_lcm_queue_shim PRIVATE PkgConfig::LCM ${CMAKE_DL_LIBS})
 set_target_properties(lucid_lcm_queue_shim PROPERTIES OUTPUT_NAME lucid_lcm_queue_shim)
+
+# --- scripts/bench sim-speed: the in-process closed loop's cost per tick and its parts.
+find_package(benchmark REQUIRED)
+add_executable(lucid-bench-sim-speed bench/sim_speed_bench.cpp)
+target_link_libraries(lucid-bench-sim-speed PRIVATE lucid::studies lucid::estimator_setup lucid::plant_sim_setup
+                      lucid::controller_setup lucid::config benchmark::benchmark lucid::build_flags)

@@ -22,6 +22,7 @@
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -31,12 +32,16 @@
 #include "lucid/estimator/bench_setup.hpp"
 #include "lucid/estimator/ekf_setup.hpp"
 #include "lucid/estimator/interaction_ekf.hpp"
+#include "lucid/estimator/kalman_filter.hpp"
 #include "lucid/estimator/robot_force_filter.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 
-extern "C" void* __libc_malloc(std::size_t size);                 // NOLINT(bugprone-reserved-identifier)
-extern "C" void* __libc_calloc(std::size_t n, std::size_t size);  // NOLINT(bugprone-reserved-identifier)
-extern "C" void* __libc_realloc(void* p, std::size_t size);       // NOLINT(bugprone-reserved-identifier)
+// glibc's own allocator entry points, under the interposed malloc below.
+// NOLINTBEGIN(bugprone-reserved-identifier,readability-identifier-naming)
+extern "C" void* __libc_malloc(std::size_t size);
+extern "C" void* __libc_calloc(std::size_t n, std::size_t size);
+extern "C" void* __libc_realloc(void* p, std::size_t size);
+// NOLINTEND(bugprone-reserved-identifier,readability-identifier-naming)
 
 namespace {
 long g_allocations = 0;  // every malloc, calloc and realloc of the process
@@ -306,6 +311,121 @@ void dynamic_eigen_bench_double(benchmark::State& state) {
   state.counters["max_difference_from_lucid_n"] = max_difference_n;
 }
 BENCHMARK(dynamic_eigen_bench_double);
+
+/// Scaling (scripts/bench scaling): one predict + update of a generic linear filter with NX
+/// states, NX / 2 measured rows (diagonal R) and one input, in lucid's fixed-size core and in
+/// dynamic-size Eigen (the textbook joint update, as DynamicBenchFilter), on the same seeded
+/// measurements. The model is random but fixed (seed 7) and stable: A = 0.98 I + 0.01 N(0, 1)
+/// / sqrt(NX).
+constexpr std::size_t kScalingSteps = 4096;
+
+template <int NX>
+struct ScalingModel {
+  static constexpr int kRows = NX / 2;
+  est::LinearModel<double, NX, 1, kRows> model;
+  std::vector<Eigen::Matrix<double, kRows, 1>> z;
+  std::vector<double> u;
+  ScalingModel() {
+    std::mt19937 rng(7);
+    std::normal_distribution<double> normal(0.0, 1.0);
+    for (int i = 0; i < NX; ++i) {
+      for (int j = 0; j < NX; ++j) model.a(i, j) = (i == j ? 0.98 : 0.0) + 0.01 * normal(rng) / std::sqrt(NX);
+      model.b(i, 0) = 0.01 * normal(rng);
+    }
+    for (int r = 0; r < kRows; ++r) {
+      for (int j = 0; j < NX; ++j) model.c(r, j) = (j == 2 * r ? 1.0 : 0.1 * normal(rng));
+    }
+    model.q = Eigen::Matrix<double, NX, NX>::Identity() * 1e-4;
+    model.r = Eigen::Matrix<double, kRows, kRows>::Identity() * 1e-2;
+    model.rows = est::index_rows(model.r);
+    Eigen::Matrix<double, NX, 1> x = Eigen::Matrix<double, NX, 1>::Zero();
+    for (std::size_t k = 0; k < kScalingSteps; ++k) {
+      const double uk = std::sin(0.01 * static_cast<double>(k));
+      x = model.a * x + model.b * uk;
+      for (int j = 0; j < NX; ++j) x(j) += 0.01 * normal(rng);
+      Eigen::Matrix<double, kRows, 1> zk = model.c * x;
+      for (int r = 0; r < kRows; ++r) zk(r) += 0.1 * normal(rng);
+      z.push_back(zk);
+      u.push_back(uk);
+    }
+  }
+};
+
+/// Steps over the scaling measurements (starting again, reset, after the last), counting heap
+/// allocations; `step(k)` is one predict + update on measurement k.
+template <int NX, typename Reset, typename Step>
+void run_scaling(benchmark::State& state, Reset reset, Step step) {
+  std::size_t k = 0;
+  reset();
+  long allocations = 0;
+  for (auto _ : state) {
+    if (k == kScalingSteps) {
+      k = 0;
+      reset();
+    }
+    const long before = g_allocations;
+    step(k++);
+    allocations += g_allocations - before;
+  }
+  state.counters["states"] = NX;
+  state.counters["allocations_per_step"] =
+      benchmark::Counter(static_cast<double>(allocations), benchmark::Counter::kAvgIterations);
+}
+
+template <int NX>
+void state_size_lucid(benchmark::State& state) {
+  static const ScalingModel<NX> m;
+  using Filter = est::KalmanFilter<double, NX, 1, ScalingModel<NX>::kRows>;
+  Filter kf;
+  const uint32_t all = (1U << static_cast<unsigned>(ScalingModel<NX>::kRows)) - 1U;
+  run_scaling<NX>(
+      state, [&] { kf.reset(Filter::State::Zero(), Filter::Covariance::Identity()); },
+      [&](std::size_t k) {
+        typename Filter::Input u;
+        u(0) = m.u[k];
+        kf.predict(m.model, u);
+        const auto r = kf.update(m.model, m.z[k], u, all);
+        benchmark::DoNotOptimize(r.nis);
+      });
+}
+
+template <int NX>
+void state_size_dynamic(benchmark::State& state) {
+  static const ScalingModel<NX> m;
+  const Eigen::MatrixXd a = m.model.a, b = m.model.b, c = m.model.c, d = m.model.d, q = m.model.q, r = m.model.r;
+  Eigen::VectorXd x;
+  Eigen::MatrixXd p;
+  run_scaling<NX>(
+      state,
+      [&] {
+        x = Eigen::VectorXd::Zero(NX);
+        p = Eigen::MatrixXd::Identity(NX, NX);
+      },
+      [&](std::size_t k) {
+        Eigen::VectorXd u(1);
+        u(0) = m.u[k];
+        x = a * x + b * u;
+        p = a * p * a.transpose() + q;
+        const Eigen::VectorXd nu = m.z[k] - c * x - d * u;
+        const Eigen::MatrixXd s_mat = c * p * c.transpose() + r;
+        const Eigen::LLT<Eigen::MatrixXd> llt(s_mat);
+        const Eigen::MatrixXd gain = llt.solve(c * p).transpose();
+        x += gain * nu;
+        const Eigen::MatrixXd i_kh = Eigen::MatrixXd::Identity(NX, NX) - gain * c;
+        p = i_kh * p * i_kh.transpose() + gain * r * gain.transpose();
+        benchmark::DoNotOptimize(x.data());
+      });
+}
+BENCHMARK(state_size_lucid<4>);
+BENCHMARK(state_size_dynamic<4>);
+BENCHMARK(state_size_lucid<6>);
+BENCHMARK(state_size_dynamic<6>);
+BENCHMARK(state_size_lucid<8>);
+BENCHMARK(state_size_dynamic<8>);
+BENCHMARK(state_size_lucid<10>);
+BENCHMARK(state_size_dynamic<10>);
+BENCHMARK(state_size_lucid<12>);
+BENCHMARK(state_size_dynamic<12>);
 
 /// The bench model, the samples after the warm-up (rows, input, mask), the start state and
 /// covariance, and lucid's f_i at each: the FilterPy run repeats the filter and times it.

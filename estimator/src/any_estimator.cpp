@@ -26,7 +26,8 @@ void write_state(const Vector& state, const Vector& var, int n, AnyOutput& out) 
 
 class BenchAdapter final : public AnyEstimator {
  public:
-  explicit BenchAdapter(const SystemConfig& c) : config_(bench_config(c)), est_(config_) {}
+  BenchAdapter(const SystemConfig& c, const EstimatorOptions& options)
+      : config_(configured(c, options)), est_(config_) {}
   void restart() override { est_ = bench::Estimator<double>(config_); }
   void step(const bench::Sample<double>& s, int64_t elapsed_ticks, AnyOutput& out) override {
     bench::Output<double> o{};
@@ -39,6 +40,11 @@ class BenchAdapter final : public AnyEstimator {
   [[nodiscard]] int64_t resets() const override { return est_.resets(); }
 
  private:
+  static bench::Config<double> configured(const SystemConfig& c, const EstimatorOptions& options) {
+    bench::Config<double> out = bench_config(c);
+    out.reuse_covariance = options.reuse_covariance;
+    return out;
+  }
   bench::Config<double> config_;
   bench::Estimator<double> est_;
 };
@@ -153,11 +159,11 @@ class RobotForceAdapter final : public AnyEstimator {
 
 }  // namespace
 
-std::unique_ptr<AnyEstimator> make_estimator(const SystemConfig& c) {
+std::unique_ptr<AnyEstimator> make_estimator(const SystemConfig& c, const EstimatorOptions& options) {
   if (c.estimator.model == "agnostic") return std::make_unique<AgnosticAdapter>(c);
   if (is_ekf_model(c.estimator.model)) return std::make_unique<EkfAdapter>(c);
   if (c.estimator.model == "robot_force") return std::make_unique<RobotForceAdapter>(c);
-  return std::make_unique<BenchAdapter>(c);
+  return std::make_unique<BenchAdapter>(c, options);
 }
 
 }  // namespace lucid::estimator

@@ -30,15 +30,30 @@ run() {  # name, args...
     echo "FAIL: the $name run failed:"; tail -30 "$work/$name.stderr"; exit 1
   fi
 }
-mkdir -p "$work/capture"
 run passive --port "$port" --set controller.mode=disabled --summary "$work/passive.json"
 run host --port $((port + 1)) --set controller.mode=full --summary "$work/host.json"
-start=$SECONDS
-run pil --port $((port + 2)) --set controller.mode=full --board qemu --capture "$work/capture" \
-  --summary "$work/pil.json" --bridge-summary "$work/pil-link.json"
-echo "PIL run: ${duration} s simulated in $((SECONDS - start)) s"
-
-"$build/firmware/lucid-fw-pil-replay" "$work/capture" | tee "$work/replay.out" || { echo "FAIL: the PIL run and the host float replay differ"; exit 1; }
+# A board that finds the host silent for the heartbeat timeout (1 s, the most CONFIG allows)
+# ticks free, and those ticks are not in the replay. That happens only when this machine stalls
+# QEMU or the bridge for over a second (QEMU's virtual clock follows the real one while the board
+# waits), which a busy CI machine does now and then: the replay names it, and the run is repeated
+# once, in full. Any other difference, or silence twice, fails.
+for attempt in 1 2; do
+  rm -rf "$work/capture" && mkdir -p "$work/capture"
+  start=$SECONDS
+  run pil --port $((port + 2)) --set controller.mode=full --board qemu --capture "$work/capture" \
+    --summary "$work/pil.json" --bridge-summary "$work/pil-link.json"
+  echo "PIL run: ${duration} s simulated in $((SECONDS - start)) s"
+  if "$build/firmware/lucid-fw-pil-replay" "$work/capture" > "$work/replay.out"; then
+    cat "$work/replay.out"; break
+  fi
+  cat "$work/replay.out"
+  if [ "$attempt" = 1 ] && grep -q "found the host silent" "$work/replay.out" \
+      && [ "$(grep -c '^FAIL' "$work/replay.out")" -eq 1 ]; then
+    echo "NOTE: this machine held QEMU or the bridge for over the board's heartbeat timeout; running the PIL once more"
+    continue
+  fi
+  echo "FAIL: the PIL run and the host float replay differ"; exit 1
+done
 # Every sample of the run answered, and equal: the replay compares what both sent.
 frames=$(sed -n 's/.*bit for bit: \([0-9]*\) TELEMETRY.*/\1/p' "$work/replay.out")
 [ "${frames:-0}" -ge $(python3 -c "print(round($duration * 5000))") ] || { echo "FAIL: only ${frames:-0} TELEMETRY frames compared"; exit 1; }

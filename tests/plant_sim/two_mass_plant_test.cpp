@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -108,6 +109,45 @@ TEST(TwoMassPlant, SumOfSinesIsTheConfiguredProfile) {
   const SumOfSines s(1.5, a, f, ph, 2);
   const double t = 0.37;
   EXPECT_DOUBLE_EQ(s(t), 1.5 + 2.0 * std::sin(2 * M_PI * 1.0 * t + 0.5) + 3.0 * std::sin(2 * M_PI * 2.0 * t - 1.0));
+}
+
+// The walk that replaces sine calls over a tick's sub-steps (Simulation::advance) against the
+// direct sum, and the plant stepped with it against tick() with the function.
+TEST(SumOfSines, AWalkGivesTheDirectValuesAtEveryHalfSubStep) {
+  const double amplitudes[] = {30.0, 12.0, 5.0}, frequencies[] = {0.5, 1.3, 2.9}, phases[] = {0.3, -1.0, 2.0};
+  const SumOfSines f(1.5, amplitudes, frequencies, phases, 3);
+  const double step = 0.5 * 2e-4 / 4;  // half a sub-step at 5 kHz, 4 sub-steps
+  const SumOfSines::Rotation r = f.rotation(step);
+  double worst = 0.0;
+  for (const double t0 : {0.0, 0.37, 12.5, 599.9998}) {  // also late in a 10-minute run
+    SumOfSines::Walk walk(f, r, t0);
+    for (int j = 0; j <= 8; ++j) worst = std::max(worst, std::fabs(walk.next() - f(t0 + j * step)));
+  }
+  // The direct sum rounds its own arguments: at t = 600 s, omega t = 1.1e4 rad has an ulp of
+  // 1.8e-12 rad, and 47 N of amplitudes turn a few of those into ~1e-11 N.
+  EXPECT_LT(worst, 1e-10);
+  EXPECT_GT(worst, 0.0) << "the walk is not computed as the direct sum: this checks nothing";
+}
+
+TEST(TwoMassPlant, TickWalkingEqualsTickWithTheFunction) {
+  const double amplitudes[] = {30.0, 12.0}, frequencies[] = {0.5, 3.1}, phases[] = {0.0, 1.0};
+  const SumOfSines f(0.0, amplitudes, frequencies, phases, 2);
+  PlantParams p;
+  p.actuator_bandwidth_hz = 100.0;
+  const TwoMassPlant plant(p);
+  const double dt = 2e-4;
+  const int substeps = 4;
+  const SumOfSines::Rotation r = f.rotation(0.5 * dt / substeps);
+  PlantState direct, walked;
+  for (int k = 0; k < 5000; ++k) {
+    direct = plant.tick(direct, k * dt, dt, substeps, 40.0 * std::sin(k * 1e-3), f);
+    SumOfSines::Walk walk(f, r, k * dt);
+    walked = plant.tick_walking(walked, dt, substeps, 40.0 * std::sin(k * 1e-3), [&walk] { return walk.next(); });
+  }
+  EXPECT_NEAR(walked.x_r, direct.x_r, 1e-12 * (1.0 + std::fabs(direct.x_r)));
+  EXPECT_NEAR(walked.xd_h, direct.xd_h, 1e-11 * (1.0 + std::fabs(direct.xd_h)));
+  EXPECT_NEAR(walked.f_a, direct.f_a, 1e-9 * (1.0 + std::fabs(direct.f_a)));
+  EXPECT_GT(std::fabs(direct.x_r), 1e-4) << "the plant did not move: this compares nothing";
 }
 
 }  // namespace

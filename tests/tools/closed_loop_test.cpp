@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 namespace lucid::tools {
 namespace {
@@ -44,6 +45,40 @@ TEST(ClosedLoop, SameSeedSameNumbersOtherSeedOtherNumbers) {
   EXPECT_EQ(a.estimate_rmse_n, b.estimate_rmse_n);
   c.plant_sim.seed = 99;
   EXPECT_NE(run_closed_loop(c).estimate_rmse_n, a.estimate_rmse_n);
+}
+
+// ClosedLoopOptions::reuse_covariance (lucid-closed-loop --reuse-covariance, the fast sim-speed
+// variant): the board's covariance schedule in the host loop. While both runs see the same
+// sensor readings, the estimate and the command stay within what the schedule's own tests
+// bound. The tiny difference moves the plant, and sooner or later an encoder reading one count
+// apart (1 um: 0.01 N of strap force) sends the two runs down different, equally good paths:
+// from there the loop's figures are compared.
+TEST(ClosedLoop, TheCovarianceScheduleGivesTheComputedLoop) {
+  const SystemConfig c = nominal("full", 3.0);
+  std::vector<TickRecord> computed_ticks, schedule_ticks;
+  const auto computed = run_closed_loop(c, [&](const TickRecord& t) { computed_ticks.push_back(t); });
+  const auto schedule = run_closed_loop(c, [&](const TickRecord& t) { schedule_ticks.push_back(t); }, {true});
+  ASSERT_EQ(computed_ticks.size(), schedule_ticks.size());
+  std::size_t same_readings = 0;
+  double worst_estimate = 0.0, worst_command = 0.0;
+  int differing = 0;
+  for (; same_readings < computed_ticks.size(); ++same_readings) {
+    const TickRecord& a = computed_ticks[same_readings];
+    const TickRecord& b = schedule_ticks[same_readings];
+    if (a.sensed.x_r != b.sensed.x_r || a.sensed.x_h != b.sensed.x_h) break;
+    worst_estimate = std::max(worst_estimate, std::fabs(b.f_i_est - a.f_i_est));
+    worst_command = std::max(worst_command, std::fabs(b.f_r - a.f_r));
+    differing += b.f_i_est != a.f_i_est;
+  }
+  EXPECT_GT(same_readings, 1000U) << "the runs parted before the schedule had settled: this compares little";
+  EXPECT_GT(differing, 0) << "the schedule was never used: this compares the computed loop with itself";
+  EXPECT_LT(worst_estimate, 1e-4);  // N; the double bound of BenchEstimator.TheCovarianceSchedule*
+  EXPECT_LT(worst_command, 1e-3);   // N; the law scales the estimate by K_pf = 8 and its rate by K_df
+  // Then two paths of the same bench: the same transparency and estimate error.
+  EXPECT_NEAR(schedule.rms_f_i_n, computed.rms_f_i_n, 0.02 * computed.rms_f_i_n);
+  EXPECT_NEAR(schedule.estimate_rmse_n, computed.estimate_rmse_n, 0.02 * computed.estimate_rmse_n);
+  EXPECT_EQ(schedule.safe_stops, computed.safe_stops);
+  EXPECT_EQ(schedule.saturated, computed.saturated);
 }
 
 TEST(ClosedLoop, SaturationLimitsTheCommand) {

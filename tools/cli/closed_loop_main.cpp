@@ -13,10 +13,14 @@ int main(int argc, char** argv) {
   return lucid::run_process("lucid-closed-loop", [&] {
     CLI::App app{"lucid-closed-loop: in-process plant + estimator + controller (lockstep semantics), prints metrics."};
     lucid::SystemConfig config;
+    lucid::tools::ClosedLoopOptions options;
+    app.add_flag("--reuse-covariance", options.reuse_covariance,
+                 "the bench estimator takes its covariance from the board's periodic schedule: faster, within ~1e-5 N "
+                 "of the computed filter (default: computed every tick, equal to the LCM processes)");
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
-    const auto m = lucid::tools::run_closed_loop(config);
+    const auto m = lucid::tools::run_closed_loop(config, {}, options);
     std::printf(
         "mode=%s ticks=%lld rms_f_i_n=%.6g max_abs_f_i_n=%.6g rms_f_h_n=%.6g estimate_rmse_n=%.6g "
         "estimate_max_abs_error_n=%.6g rms_f_r_step_n=%.4g rms_f_fb_force_n=%.4g saturated=%lld safe_stops=%lld\n",

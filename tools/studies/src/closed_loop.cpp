@@ -9,20 +9,20 @@
 #include "lucid/controller/setup.hpp"
 #include "lucid/estimator/any_estimator.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
+#include "lucid/tools/closed_loop_tick.hpp"
 
 namespace lucid::tools {
 
-ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<void(const TickRecord&)>& observer) {
+ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<void(const TickRecord&)>& observer,
+                                  const ClosedLoopOptions& options) {
   plant_sim::Simulation sim(plant_sim::simulation_params(c));
-  const std::unique_ptr<estimator::AnyEstimator> est = estimator::make_estimator(c);
+  const std::unique_ptr<estimator::AnyEstimator> est = estimator::make_estimator(c, {options.reuse_covariance});
   // A simulation: it starts in controller.mode as soon as the inputs are healthy, exactly as
   // lucid-controller does with controller.autostart = true.
   SystemConfig autostart = c;
   autostart.controller.autostart = true;
   controller::Supervisor<double> supervisor(controller::supervisor_config(autostart));
-  const bool estimate_signals = c.controller.signal_source == "estimate";
-  constexpr uint32_t kHumanAndRobotSignals =
-      sensor_bit::kXddH | sensor_bit::kXddR | sensor_bit::kXdH | sensor_bit::kXdR;
+  const ControlInputOptions inputs = control_input_options(c);
   const auto total = static_cast<int64_t>(std::llround(c.plant_sim.duration_s * c.loop.rate_hz));
 
   ClosedLoopMetrics m;
@@ -33,18 +33,8 @@ ClosedLoopMetrics run_closed_loop(const SystemConfig& c, const std::function<voi
     const auto meas = sim.measure();
     const auto truth = sim.truth();
     estimator::AnyOutput e{};
-    est->step(
-        {meas.x_r, meas.xd_r, meas.xdd_r, meas.f_r, meas.x_h, meas.xd_h, meas.xdd_h, meas.f_i, meas.valid, meas.fresh},
-        1, e);
-    controller::TickInput<double> in{};
-    in.sensor_inputs = {meas.xdd_h, meas.xdd_r, meas.xd_h, meas.xd_r, 0.0, 0.0, 0.0, 0.0};
-    in.estimate_inputs =
-        estimate_signals
-            ? controller::Inputs<double>{e.xdd_h, e.xdd_r, e.xd_h, e.xd_r, e.f_i, e.fd_i, 0.0, 0.0}
-            : controller::Inputs<double>{meas.xdd_h, meas.xdd_r, meas.xd_h, meas.xd_r, e.f_i, e.fd_i, 0.0, 0.0};
-    in.sensor_signals_fitted = (meas.valid & kHumanAndRobotSignals) == kHumanAndRobotSignals;
-    in.estimate = controller::estimate_health(e.status, 0, c.controller.max_estimate_age_ticks);
-    const controller::TickOutput<double> out = supervisor.step(in);
+    est->step(estimator_sample(meas), 1, e);
+    const controller::TickOutput<double> out = supervisor.step(control_input(inputs, meas, e));
     const controller::Command<double>& cmd = out.command;
     if (cmd.flags & controller::flag::kSaturated) ++m.saturated;
     const bool safe_stop = (cmd.flags & controller::flag::kSafeStop) != 0U;

@@ -23,6 +23,7 @@
 // Portable: fixed capacity, no heap, no I/O.
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 
 namespace lucid::estimator {
@@ -201,7 +202,7 @@ class CovarianceSchedule {
     return -1;
   }
 
-  Entry entries_[Capacity];
+  std::array<Entry, Capacity> entries_{};
   int size_ = 0;
   int hint_ = -1;
   int victim_ = 0;

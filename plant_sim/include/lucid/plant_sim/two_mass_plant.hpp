@@ -89,9 +89,12 @@ class TwoMassPlant {
   /// One RK4 step of h seconds; f_cmd is held, f_h is a function of time evaluated at t, t+h/2, t+h.
   template <typename HumanForce>
   [[nodiscard]] PlantState rk4(const PlantState& s, double t, double h, double f_cmd, const HumanForce& f_h) const {
-    const double fh0 = f_h(t);
-    const double fh1 = f_h(t + 0.5 * h);
-    const double fh2 = f_h(t + h);
+    return rk4_step(s, h, f_cmd, f_h(t), f_h(t + 0.5 * h), f_h(t + h));
+  }
+
+  /// One RK4 step of h seconds with f_h given at its start, middle and end.
+  [[nodiscard]] PlantState rk4_step(const PlantState& s, double h, double f_cmd, double fh0, double fh1,
+                                    double fh2) const {
     const PlantState k1 = derivative(s, f_cmd, fh0);
     const PlantState k2 = derivative(axpy(s, 0.5 * h, k1), f_cmd, fh1);
     const PlantState k3 = derivative(axpy(s, 0.5 * h, k2), f_cmd, fh1);
@@ -114,6 +117,24 @@ class TwoMassPlant {
     PlantState x = s;
     const double h = dt / substeps;
     for (int i = 0; i < substeps; ++i) x = rk4(x, t + i * h, h, f_cmd, f_h);
+    return x;
+  }
+
+  /// tick() with f_h from `next_half_step()`, which returns f_h at t, t + h/2, t + h, ... in turn
+  /// (2 substeps + 1 calls): a human force that is cheaper to walk than to evaluate, as
+  /// SumOfSines::Walk.
+  template <typename NextHalfStep>
+  [[nodiscard]] PlantState tick_walking(const PlantState& s, double dt, int substeps, double f_cmd,
+                                        NextHalfStep&& next_half_step) const {
+    PlantState x = s;
+    const double h = dt / substeps;
+    double fh0 = next_half_step();
+    for (int i = 0; i < substeps; ++i) {
+      const double fh1 = next_half_step();
+      const double fh2 = next_half_step();
+      x = rk4_step(x, h, f_cmd, fh0, fh1, fh2);
+      fh0 = fh2;
+    }
     return x;
   }
 
@@ -155,6 +176,51 @@ class SumOfSines {
     for (std::size_t i = 0; i < count_; ++i) f += amplitude_[i] * std::sin(omega_[i] * t + phase_[i]);
     return f;
   }
+
+  /// Each term's rotation by one step of `step_s` seconds (Walk), computed once.
+  struct Rotation {
+    std::array<double, kMaxTerms> cos_step{};
+    std::array<double, kMaxTerms> sin_step{};
+  };
+  [[nodiscard]] Rotation rotation(double step_s) const {
+    Rotation r;
+    for (std::size_t i = 0; i < count_; ++i) {
+      r.cos_step[i] = std::cos(omega_[i] * step_s);
+      r.sin_step[i] = std::sin(omega_[i] * step_s);
+    }
+    return r;
+  }
+
+  /// f_h at t0, t0 + step, t0 + 2 step, ... (next() returns one and moves on): one sine and
+  /// cosine per term at t0, then a rotation per value (4 multiplications per term) instead of a
+  /// sine. Within n ulp of each amplitude of operator() after n steps, so a walk is meant to be
+  /// short (one tick's RK4 sub-steps) and started again from t0.
+  class Walk {
+   public:
+    Walk(const SumOfSines& f, const Rotation& r, double t0) : f_(f), r_(r) {
+      for (std::size_t i = 0; i < f.count_; ++i) {
+        const double angle = f.omega_[i] * t0 + f.phase_[i];
+        sin_[i] = std::sin(angle);
+        cos_[i] = std::cos(angle);
+      }
+    }
+    [[nodiscard]] double next() {
+      double v = f_.offset_n_;
+      for (std::size_t i = 0; i < f_.count_; ++i) {
+        v += f_.amplitude_[i] * sin_[i];
+        const double s = sin_[i] * r_.cos_step[i] + cos_[i] * r_.sin_step[i];
+        cos_[i] = cos_[i] * r_.cos_step[i] - sin_[i] * r_.sin_step[i];
+        sin_[i] = s;
+      }
+      return v;
+    }
+
+   private:
+    const SumOfSines& f_;
+    const Rotation& r_;
+    std::array<double, kMaxTerms> sin_{};
+    std::array<double, kMaxTerms> cos_{};
+  };
 
  private:
   double offset_n_ = 0.0;

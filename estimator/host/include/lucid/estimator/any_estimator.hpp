@@ -68,7 +68,17 @@ class AnyEstimator {
   virtual void restart() = 0;
 };
 
+/// How a model runs, where that is not part of the configuration: choices that change what it
+/// estimates by rounding only.
+struct EstimatorOptions {
+  /// The bench model takes its posterior covariance from a CovarianceSchedule, as the board
+  /// does: about 3x faster on this host, within 4e-6 N of the computed filter in double
+  /// (BenchEstimator.TheCovarianceScheduleGivesTheComputedEstimateInDouble). Other models
+  /// compute it as always.
+  bool reuse_covariance = false;
+};
+
 /// The model of estimator.model; throws ConfigError for a bad configuration.
-[[nodiscard]] std::unique_ptr<AnyEstimator> make_estimator(const SystemConfig& c);
+[[nodiscard]] std::unique_ptr<AnyEstimator> make_estimator(const SystemConfig& c, const EstimatorOptions& options = {});
 
 }  // namespace lucid::estimator

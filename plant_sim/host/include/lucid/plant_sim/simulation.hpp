@@ -34,7 +34,12 @@ struct TickTruth {
 class Simulation {
  public:
   explicit Simulation(const SimulationParams& p)
-      : p_(p), plant_(p.plant), sensors_(p.sensors), dt_s_(1.0 / p.loop_rate_hz) {
+      : p_(p),
+        plant_(p.plant),
+        sensors_(p.sensors),
+        dt_s_(1.0 / p.loop_rate_hz),
+        half_step_(p_.human_force.rotation(0.5 * dt_s_ / p.substeps)),
+        f_h_now_(p_.human_force(0.0)) {
     // Preload: the strap starts stretched by initial_force / K, both masses at rest.
     state_.x_r = deflection_for(p.initial_force_n);
     state_.x_h = 0.0;
@@ -59,9 +64,7 @@ class Simulation {
 
   /// Truth at t_k (does not consume noise).
   [[nodiscard]] TickTruth truth() const {
-    const double t = time_s();
-    const double f_h = p_.human_force(t);
-    return {seq_, t, state_, plant_.outputs(state_, f_cmd_, f_h), f_h, plant_.saturate(f_cmd_)};
+    return {seq_, time_s(), state_, plant_.outputs(state_, f_cmd_, f_h_now_), f_h_now_, plant_.saturate(f_cmd_)};
   }
 
   /// Sensor reading at t_k; call once per tick, before advance().
@@ -72,10 +75,14 @@ class Simulation {
   }
 
   /// Integrates to t_k+1 with f_cmd (saturated by the actuator) and moves to tick k+1.
+  /// The human force over the sub-steps comes from a walk of its sines (SumOfSines::Walk): it
+  /// cost more than half of a closed-loop tick as 2 substeps + 1 sine evaluations per term.
   void advance(double f_cmd) {
     f_cmd_ = f_cmd;
-    state_ = plant_.tick(state_, time_s(), dt_s_, p_.substeps, f_cmd, p_.human_force);
+    SumOfSines::Walk walk(p_.human_force, half_step_, time_s());
+    state_ = plant_.tick_walking(state_, dt_s_, p_.substeps, f_cmd, [&walk] { return walk.next(); });
     ++seq_;
+    f_h_now_ = p_.human_force(time_s());
   }
 
  private:
@@ -83,6 +90,8 @@ class Simulation {
   TwoMassPlant plant_;
   SensorModel sensors_;
   double dt_s_;
+  SumOfSines::Rotation half_step_;  ///< the human force's sines turned by half a sub-step
+  double f_h_now_;                  ///< f_h at time_s(), exactly (truth() and the metrics use it)
   PlantState state_{};
   double f_cmd_ = 0.0;
   int64_t seq_ = 0;

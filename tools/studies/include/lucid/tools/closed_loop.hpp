@@ -44,9 +44,18 @@ struct TickRecord {
   } sensed;
 };
 
+/// How the loop runs, beyond the configuration.
+struct ClosedLoopOptions {
+  /// The bench estimator takes its covariance from the board's schedule
+  /// (estimator::EstimatorOptions): faster, and within ~1e-5 N of the computed filter. Off by
+  /// default, so that the loop equals the LCM processes in lockstep exactly.
+  bool reuse_covariance = false;
+};
+
 /// Runs config.plant_sim.duration_s with the controller in config.controller.mode; calls
 /// `observer` (if set) once per tick.
 [[nodiscard]] ClosedLoopMetrics run_closed_loop(const SystemConfig& config,
-                                                const std::function<void(const TickRecord&)>& observer = {});
+                                                const std::function<void(const TickRecord&)>& observer = {},
+                                                const ClosedLoopOptions& options = {});
 
 }  // namespace lucid::tools
