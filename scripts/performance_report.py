@@ -30,8 +30,8 @@ def num(d, key):
 def fmt(v, digits=3):
     if v != v:
         return "n/a"
-    if abs(v) >= 1e5:
-        return f"{v:.3g}"
+    if abs(v) >= 1000:
+        return f"{v:,.0f}"
     return f"{v:.{digits}g}"
 
 
@@ -58,8 +58,8 @@ HEADLINES = [
      "latency_over_rtt_p99", "<= 2x (two hops)", lambda d: num(d, "latency_over_rtt_p99") <= 2),
     ("loop", "deadline misses [%]", "deadline_miss_pct", "", None, None, "<= 0.1 %",
      lambda d: num(d, "deadline_miss_pct") <= 0.1),
-    ("replay", "samples/s estimating (median)", "samples_per_s_median", "decode only [samples/s]",
-     "decode_only_samples_per_s", "median_ratio_vs_decode", ">= 1e6/s and >= 0.5",
+    ("replay", "samples/s estimating (median)", "samples_per_s_median", "decode only, median [samples/s]",
+     "decode_only_samples_per_s_median", "median_ratio_vs_decode", ">= 1e6/s and >= 0.5",
      lambda d: num(d, "goal_met") == 1),
     ("firmware", "board tick, max [instructions]", "tick_max_instr", "budget [cycles]", "budget_cycles",
      "tick_max_share", "<= 1500", lambda d: num(d, "goal_met") == 1),

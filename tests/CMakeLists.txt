@@ -147,14 +147,15 @@ add_test(NAME docs.link_budget_current
 # Thin mains and subcommand files (issue 17): logic lives in the tested libraries.
 add_test(NAME lint.thin_mains COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/thin_mains.sh" "${PROJECT_SOURCE_DIR}")
 add_test(NAME lint.format COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" format "${CMAKE_BINARY_DIR}")
-# clang-tidy is ~20 s of one core per source (its matchers walk Eigen, fmt and CLI11 too): four
-# shards of one core each, so that CTest's -j counts the cores they take and a slow machine's
-# shard still ends inside its own timeout.
-set(LUCID_TIDY_SHARDS 4)
+# clang-tidy is ~20 s of one core per source here, ~2x that on CI (its matchers walk Eigen, fmt
+# and CLI11 too): six shards of one core each, so that CTest's -j counts the cores they take and
+# a slow machine's shard still ends inside its own timeout (a quarter of the sources once took
+# over 900 s there).
+set(LUCID_TIDY_SHARDS 6)
 foreach(shard RANGE 1 ${LUCID_TIDY_SHARDS})
   add_test(NAME lint.tidy_${shard}
     COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}" "${shard}/${LUCID_TIDY_SHARDS}")
-  set_tests_properties(lint.tidy_${shard} PROPERTIES TIMEOUT 900 PROCESSORS 1)
+  set_tests_properties(lint.tidy_${shard} PROPERTIES TIMEOUT 1500 PROCESSORS 1)
 endforeach()
 
 add_test(NAME system.spy
@@ -221,13 +222,15 @@ set_tests_properties(system.demo_interrupt PROPERTIES TIMEOUT 120 RESOURCE_LOCK 
 
 # Every benchmark at a tiny size (issue 15), so that none rots: it must end in a well-formed
 # RESULT line. `scripts/bench all` runs them full size (docs/PERFORMANCE.md). Not here: rebuild
-# (it rebuilds build/ under the running tests) and fuzz-link (link.fuzz runs the same fuzzer).
+# (it rebuilds build/ under the running tests), fuzz-link (link.fuzz runs the same fuzzer) and
+# all (every bench at full size, about 20 minutes).
+# The lock: system.demo may run scripts/build on this build directory.
 function(lucid_bench_tiny name)
   cmake_parse_arguments(BT "SERIAL" "" "ARGS" ${ARGN})
   add_test(NAME bench.${name}
     COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/bench_tiny_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
             ${name} ${BT_ARGS})
-  set_tests_properties(bench.${name} PROPERTIES TIMEOUT 300)
+  set_tests_properties(bench.${name} PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir)
   if(BT_SERIAL)
     set_tests_properties(bench.${name} PROPERTIES RUN_SERIAL TRUE)
   endif()
@@ -241,8 +244,12 @@ lucid_bench_tiny(link ARGS --samples 20)
 lucid_bench_tiny(transparency ARGS --seeds 1 --plant_sim.duration_s 1.5)
 lucid_bench_tiny(sensitivity ARGS --plant_sim.duration_s 1.5)
 # Simulated recordings have no dataset KF to compare with, and no rest to tare on.
+lucid_bench_tiny(scaling ARGS --log-lengths 0.2,0.4 --grid-sizes 1,2 --plots @WORK@/plots --port 17646)
 lucid_bench_tiny(estimation-ic2d
   ARGS --nan-allowed "(mean|session[0-9]+)_over_anchor|pairs_tared_mean_rmse_n" --sim-recordings 2 4 --sim-duration 4)
+# The writer of docs/PERFORMANCE.md on a made-up run (scripts/bench all runs it on a real one).
+add_test(NAME bench.performance_report
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/performance_report_test.sh" "${PROJECT_SOURCE_DIR}" "${LUCID_PYTHON}")
 # Real time, and QEMU with the board's heartbeat: alone, as the tests of the same paths.
 lucid_bench_tiny(loop SERIAL ARGS --duration 1 --port 17642)
 lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644)

@@ -35,8 +35,9 @@ run host --port $((port + 1)) --set controller.mode=full --summary "$work/host.j
 # A board that finds the host silent for the heartbeat timeout (1 s, the most CONFIG allows)
 # ticks free, and those ticks are not in the replay. That happens only when this machine stalls
 # QEMU or the bridge for over a second (QEMU's virtual clock follows the real one while the board
-# waits), which a busy CI machine does now and then: the replay names it, and the run is repeated
-# once, in full. Any other difference, or silence twice, fails.
+# waits), which a busy CI machine does now and then: the replay names it (and compares nothing
+# else in that run), and the run is repeated once and compared in full. Any other failure, or
+# silence twice, fails.
 for attempt in 1 2; do
   rm -rf "$work/capture" && mkdir -p "$work/capture"
   start=$SECONDS

@@ -6,6 +6,7 @@
 # value a finite number. The figures of a tiny run mean nothing, so no goal is checked here:
 # `scripts/bench all` runs them full size.
 # Usage: bench_tiny_test.sh SOURCE_DIR BUILD_DIR NAME [--nan-allowed REGEX] [--sim-recordings N S] [ARGS...]
+#   ARGS                  the bench's own; @WORK@ in them is this test's scratch directory
 #   --nan-allowed REGEX   keys (the whole key matches REGEX) that may be nan: figures that do not
 #                         exist for the tiny input (a ratio to a dataset's anchor, for recordings
 #                         that have none)
@@ -30,8 +31,9 @@ if [ "${1:-}" = --sim-recordings ]; then
   done
   args+=("$work/recordings")
 fi
+for a in "$@"; do args+=("${a//@WORK@/$work}"); done  # @WORK@: this test's scratch directory
 start=$SECONDS
-LUCID_BENCH_NO_BUILD=1 LUCID_BUILD_DIR=$build TMPDIR=$work "$src/scripts/bench" "$name" "${args[@]}" "$@" > "$work/out.txt" 2>&1
+LUCID_BENCH_NO_BUILD=1 LUCID_BUILD_DIR=$build TMPDIR=$work "$src/scripts/bench" "$name" "${args[@]}" > "$work/out.txt" 2>&1
 rc=$?
 tail -n 30 "$work/out.txt"
 echo "scripts/bench $name: exit $rc after $((SECONDS - start)) s"

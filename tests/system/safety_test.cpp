@@ -504,7 +504,13 @@ TEST(Safety, UndecodableMessagesAreCountedAndReportedAtABoundedRate) {
   sleep_s(0.3);
   const auto st = w.status();
   EXPECT_GE(st.decode_errors, 1500);
-  EXPECT_EQ(w.command().mode, actuator_cmd_t::MODE_FULL);
+  // Still running the law: a machine this test shares may delay an estimate, and the supervisor
+  // then rightly steps down to FF+acc for a while (CI saw it beside clang-tidy); garbage must
+  // not stop or fault it.
+  const int8_t mode = w.command().mode;
+  EXPECT_TRUE(mode == actuator_cmd_t::MODE_FULL || mode == actuator_cmd_t::MODE_FF_ACC ||
+              mode == actuator_cmd_t::MODE_FF)
+      << "mode " << static_cast<int>(mode);
   rig.stop_all();
   for (const auto* p : {rig.controller.get(), rig.estimator.get()}) {
     const std::string out = p->output();

@@ -119,9 +119,9 @@ void bm_plant(benchmark::State& state) {
   set_ticks(state, r.commands_n.size());
 }
 
-void bm_estimator(benchmark::State& state) {
+void estimator(benchmark::State& state, bool reuse_covariance) {
   const Recording& r = recording();
-  const std::unique_ptr<est::AnyEstimator> e = est::make_estimator(r.config);
+  const std::unique_ptr<est::AnyEstimator> e = est::make_estimator(r.config, {reuse_covariance});
   est::AnyOutput out{};
   for (auto _ : state) {
     e->restart();
@@ -132,25 +132,19 @@ void bm_estimator(benchmark::State& state) {
   }
   set_ticks(state, r.samples.size());
 }
+void bm_estimator(benchmark::State& state) { estimator(state, false); }
 
 void bm_estimator_schedule(benchmark::State& state) {
+  estimator(state, true);
+  // On how many of the samples the schedule supplied the covariance, untimed.
   const Recording& r = recording();
   est::bench::Config<double> cfg = est::bench_config(r.config);
   cfg.reuse_covariance = true;
+  est::bench::Estimator<double> e(cfg);
   est::bench::Output<double> out{};
-  int64_t reused = 0;
-  for (auto _ : state) {
-    state.PauseTiming();
-    auto e = std::make_unique<est::bench::Estimator<double>>(cfg);
-    state.ResumeTiming();
-    for (const auto& s : r.samples) {
-      e->step(s, out);
-      benchmark::DoNotOptimize(out.f_i);
-    }
-    reused = e->reused_covariance_ticks();
-  }
-  set_ticks(state, r.samples.size());
-  state.counters["reused_share"] = static_cast<double>(reused) / static_cast<double>(r.samples.size());
+  for (const auto& s : r.samples) e.step(s, out);
+  state.counters["reused_share"] =
+      static_cast<double>(e.reused_covariance_ticks()) / static_cast<double>(r.samples.size());
 }
 
 void bm_controller(benchmark::State& state) {

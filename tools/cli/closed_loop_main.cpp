@@ -15,7 +15,7 @@ int main(int argc, char** argv) {
     lucid::SystemConfig config;
     lucid::tools::ClosedLoopOptions options;
     app.add_flag("--reuse-covariance", options.reuse_covariance,
-                 "the bench estimator takes its covariance from the board's periodic schedule: faster, within ~1e-5 N "
+                 "the bench estimator takes its covariance from the board's periodic schedule: faster, within 1e-4 N "
                  "of the computed filter (default: computed every tick, equal to the LCM processes)");
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     lucid::parse_command_line(app, argc, argv);

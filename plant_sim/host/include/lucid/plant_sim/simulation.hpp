@@ -75,8 +75,8 @@ class Simulation {
   }
 
   /// Integrates to t_k+1 with f_cmd (saturated by the actuator) and moves to tick k+1.
-  /// The human force over the sub-steps comes from a walk of its sines (SumOfSines::Walk): it
-  /// cost more than half of a closed-loop tick as 2 substeps + 1 sine evaluations per term.
+  /// The human force over the sub-steps comes from a walk of its sines (SumOfSines::Walk): as
+  /// 2 substeps + 1 sine evaluations per term it was 31 % of a closed-loop tick (perf).
   void advance(double f_cmd) {
     f_cmd_ = f_cmd;
     SumOfSines::Walk walk(p_.human_force, half_step_, time_s());

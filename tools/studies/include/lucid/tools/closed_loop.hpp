@@ -47,7 +47,7 @@ struct TickRecord {
 /// How the loop runs, beyond the configuration.
 struct ClosedLoopOptions {
   /// The bench estimator takes its covariance from the board's schedule
-  /// (estimator::EstimatorOptions): faster, and within ~1e-5 N of the computed filter. Off by
+  /// (estimator::EstimatorOptions): faster, within 1e-4 N of the computed filter. Off by
   /// default, so that the loop equals the LCM processes in lockstep exactly.
   bool reuse_covariance = false;
 };
