@@ -28,7 +28,7 @@ lucid_gtest(board_test SOURCES hw_bridge/board/config_check_test.cpp hw_bridge/b
 lucid_gtest(bridge_test SOURCES hw_bridge/node/bridge_node_test.cpp LIBS lucid::hw_bridge_node lucid::board_emu)
 # libFuzzer on the decoder (clang-14, ASan + UBSan), briefly; `scripts/bench fuzz-link` runs it long.
 add_test(NAME link.fuzz
-  COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/fuzz-link" --seconds 5 --out "${CMAKE_BINARY_DIR}/fuzz-link-ctest")
+  COMMAND nice -n 19 bash "${PROJECT_SOURCE_DIR}/scripts/fuzz-link" --seconds 5 --out "${CMAKE_BINARY_DIR}/fuzz-link-ctest")
 set_tests_properties(link.fuzz PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 lucid_gtest(common_test
@@ -150,11 +150,13 @@ add_test(NAME lint.format COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" form
 # clang-tidy is ~20 s of one core per source here, ~2x that on CI (its matchers walk Eigen, fmt
 # and CLI11 too): six shards of one core each, so that CTest's -j counts the cores they take and
 # a slow machine's shard still ends inside its own timeout (a quarter of the sources once took
-# over 900 s there).
+# over 900 s there). At nice 19, so that the real-time tests beside them (the loop at 5 kHz on
+# two shared cores) get the CPU first: a shard next to the request flood once stalled the
+# controller for 120 ms.
 set(LUCID_TIDY_SHARDS 6)
 foreach(shard RANGE 1 ${LUCID_TIDY_SHARDS})
   add_test(NAME lint.tidy_${shard}
-    COMMAND bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}" "${shard}/${LUCID_TIDY_SHARDS}")
+    COMMAND nice -n 19 bash "${PROJECT_SOURCE_DIR}/scripts/lint" tidy "${CMAKE_BINARY_DIR}" "${shard}/${LUCID_TIDY_SHARDS}")
   set_tests_properties(lint.tidy_${shard} PROPERTIES TIMEOUT 1500 PROCESSORS 1)
 endforeach()
 
