@@ -3,7 +3,8 @@
 # (toml++), the bench's physical parameters, the bus seam
 # (LCM, and the in-memory FakeBus), checked file output, logging, signals. Not for the MCU:
 # the portable cores live in core/ and the packages' include/ folders.
-add_library(lucid_common STATIC src/params.cpp src/bench_params.cpp src/toml_reader.cpp src/bus.cpp src/process.cpp src/file_io.cpp)
+add_library(lucid_common STATIC src/params.cpp src/bench_params.cpp src/toml_reader.cpp src/bus.cpp src/process.cpp src/file_io.cpp
+                         src/realtime.cpp)
 add_library(lucid::common ALIAS lucid_common)
 target_include_directories(lucid_common PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_common

@@ -30,3 +30,10 @@ target_link_libraries(lucid_controller_node PUBLIC lucid::controller_setup lucid
 
 add_executable(lucid-controller src/controller_main.cpp)
 target_link_libraries(lucid-controller PRIVATE lucid::controller_node lucid::build_flags)
+
+# lucid-node: estimator and controller composed in one process (ComposedNode).
+add_library(lucid_composed_node STATIC node/src/composed_node.cpp)
+add_library(lucid::composed_node ALIAS lucid_composed_node)
+target_link_libraries(lucid_composed_node PUBLIC lucid::controller_node lucid::estimator_node PRIVATE lucid::build_flags)
+add_executable(lucid-node src/node_main.cpp)
+target_link_libraries(lucid-node PRIVATE lucid::composed_node lucid::build_flags)

@@ -54,10 +54,21 @@ HEADLINES = [
      "loop_over_parts", "real time x >= 500", lambda d: num(d, "real_time_factor") >= 500),
     ("sim-speed", "real-time factor", "real_time_factor", "", None, None, ">= 500",
      lambda d: num(d, "real_time_factor") >= 500),
-    ("loop", "sample -> command p99 [us]", "latency_us_p99", "LCM round trip p99 [us]", "rtt_us_p99",
+    ("loop", "separate: sample -> command p99 [us]", "latency_us_p99", "LCM round trip p99 [us]", "rtt_us_p99",
      "latency_over_rtt_p99", "<= 2x (two hops)", lambda d: num(d, "latency_over_rtt_p99") <= 2),
-    ("loop", "deadline misses [%]", "deadline_miss_pct", "", None, None, "<= 0.1 %",
-     lambda d: num(d, "deadline_miss_pct") <= 0.1),
+    ("loop", "separate: deadline misses [%]", "deadline_miss_pct", "", None, None, "", None),
+]
+# The composed node (lucid-node) and its scheduling options: one hop from sample to command.
+for _v, _label in (("composed", "composed"), ("composed_busy", "composed, busy-poll"),
+                   ("composed_tuned", "composed, busy-poll + CPU + FIFO + mlock")):
+    HEADLINES += [
+        ("loop", f"{_label}: sample -> command p99 [us]", f"{_v}_latency_us_p99", "LCM one way p99 [us]",
+         "one_way_us_p99", f"{_v}_latency_over_one_way_p99", "<= 2x (one hop)",
+         lambda d, v=_v: num(d, f"{v}_latency_over_one_way_p99") <= 2),
+        ("loop", f"{_label}: deadline misses [%]", f"{_v}_deadline_miss_pct", "", None, None, "<= 0.1 %",
+         lambda d, v=_v: num(d, f"{v}_deadline_miss_pct") <= 0.1),
+    ]
+HEADLINES += [
     ("replay", "samples/s estimating (median)", "samples_per_s_median", "decode only, median [samples/s]",
      "decode_only_samples_per_s_median", "median_ratio_vs_decode", ">= 1e6/s and >= 0.5",
      lambda d: num(d, "goal_met") == 1),

@@ -18,6 +18,7 @@ check() {  # LIMIT FILE...
   done
 }
 check 60 "$root"/estimator/src/estimator_main.cpp "$root"/controller/src/controller_main.cpp \
+  "$root"/controller/src/node_main.cpp \
   "$root"/plant_sim/src/plant_sim_main.cpp "$root"/hw_bridge/src/hw_bridge_main.cpp \
   "$root"/hw_bridge/emu/src/board_emu_main.cpp
 check 150 "$root"/tools/cli/*.cpp

@@ -33,7 +33,8 @@ set_tests_properties(link.fuzz PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 lucid_gtest(common_test
   SOURCES config/config_test.cpp common/params_test.cpp common/histogram_test.cpp common/file_io_test.cpp
-          common/fake_bus_test.cpp common/spsc_queue_test.cpp common/process_test.cpp
+          common/fake_bus_test.cpp common/spsc_queue_test.cpp common/process_test.cpp common/bus_test.cpp
+          common/realtime_test.cpp
   LIBS lucid::config lucid::lcmtypes
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
@@ -63,8 +64,9 @@ lucid_gtest(controller_test
 # The process nodes on an in-memory bus: no UDP, no processes, a fake clock.
 lucid_gtest(node_test
   SOURCES estimator/node/estimate_stream_test.cpp controller/node/estimate_pairing_test.cpp
-          controller/node/controller_node_test.cpp plant_sim/node/plant_node_test.cpp
-  LIBS lucid::estimator_node lucid::controller_node lucid::plant_sim_node lucid::studies)
+          controller/node/controller_node_test.cpp controller/node/composed_node_test.cpp
+          plant_sim/node/plant_node_test.cpp
+  LIBS lucid::estimator_node lucid::controller_node lucid::composed_node lucid::plant_sim_node lucid::studies)
 
 lucid_gtest(closed_loop_test
   SOURCES tools/closed_loop_test.cpp tools/closed_loop_thesis_test.cpp tools/sensitivity_test.cpp
@@ -90,7 +92,7 @@ add_dependencies(tools_test lucid)
 # Launches the real processes over LCM.
 lucid_gtest(system_test
   SOURCES system/lcm_lockstep_test.cpp system/controller_fault_test.cpp system/record_replay_test.cpp
-          system/safety_test.cpp
+          system/safety_test.cpp system/composed_node_test.cpp
           testing/process.cpp
   LIBS lucid::studies lucid::config lucid::lcmtypes lucid::logio
   DEFINITIONS
@@ -98,8 +100,9 @@ lucid_gtest(system_test
     LUCID_PLANT_SIM_EXE="$<TARGET_FILE:lucid-plant-sim>"
     LUCID_ESTIMATOR_EXE="$<TARGET_FILE:lucid-estimator>"
     LUCID_CONTROLLER_EXE="$<TARGET_FILE:lucid-controller>"
+    LUCID_NODE_EXE="$<TARGET_FILE:lucid-node>"
     LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-add_dependencies(system_test lucid lucid-plant-sim lucid-estimator lucid-controller)
+add_dependencies(system_test lucid lucid-plant-sim lucid-estimator lucid-controller lucid-node)
 
 # Command-line behaviour of every process: --help, bad options, bad config values.
 add_test(NAME cli.errors

@@ -4,6 +4,8 @@
 #include <spdlog/spdlog.h>
 #include <sys/select.h>
 
+#include <algorithm>
+#include <array>
 #include <cerrno>
 #include <chrono>
 #include <random>
@@ -41,16 +43,104 @@ int64_t new_random_id() {
 
 Bus::~Bus() = default;
 
+namespace {
+
+/// FNV-1a, 64 bits: tells this bus's own messages from others' on an in-process channel.
+uint64_t content_hash(const uint8_t* data, std::size_t size) {
+  uint64_t h = 14695981039346656037ULL;
+  for (std::size_t i = 0; i < size; ++i) h = (h ^ data[i]) * 1099511628211ULL;
+  return h;
+}
+
+}  // namespace
+
 struct LcmBus::Impl {
   explicit Impl(const std::string& url) : lcm(url) {}
-  struct Sub {
-    RawHandler fn;
-    void handle(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/) {
-      fn(static_cast<const uint8_t*>(rbuf->data), static_cast<std::size_t>(rbuf->data_size));
+  /// A channel whose own messages are delivered in process (deliver_in_process()).
+  struct Local {
+    std::string name;
+    std::vector<RawHandler*> handlers;  ///< this bus's subscribers of the channel
+    struct Slot {
+      std::vector<uint8_t> bytes;  ///< grows to the largest message once, then reused
+      std::size_t size = 0;
+    };
+    std::array<Slot, kLocalSlots> pending{};  ///< ring of messages waiting for delivery
+    int head = 0;
+    int count = 0;
+    struct Echo {
+      uint64_t hash = 0;
+      std::size_t size = 0;
+      bool live = false;
+    };
+    std::array<Echo, kLocalSlots> echoes{};  ///< own messages whose network copy is still to come
+    int next_echo = 0;
+
+    /// Queues an own message; false when the ring is full (its network copy then delivers it).
+    bool push(const uint8_t* data, std::size_t size) {
+      if (count == kLocalSlots) return false;
+      Slot& s = pending[static_cast<std::size_t>((head + count) % kLocalSlots)];
+      if (s.bytes.size() < size) s.bytes.resize(size);
+      std::copy(data, data + size, s.bytes.begin());
+      s.size = size;
+      ++count;
+      echoes[static_cast<std::size_t>(next_echo)] = {content_hash(data, size), size, true};
+      next_echo = (next_echo + 1) % kLocalSlots;
+      return true;
+    }
+    /// True (and forgotten) when `data` is the network copy of an own message.
+    bool take_echo(const uint8_t* data, std::size_t size) {
+      const uint64_t h = content_hash(data, size);
+      for (Echo& e : echoes) {
+        if (e.live && e.size == size && e.hash == h) {
+          e.live = false;
+          return true;
+        }
+      }
+      return false;
     }
   };
+  struct Sub {
+    std::string channel;
+    RawHandler fn;
+    Local* local = nullptr;
+    int64_t* echoes = nullptr;
+    void handle(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/) {
+      const auto* data = static_cast<const uint8_t*>(rbuf->data);
+      const auto size = static_cast<std::size_t>(rbuf->data_size);
+      if (local != nullptr && local->take_echo(data, size)) {
+        ++*echoes;
+        return;
+      }
+      fn(data, size);
+    }
+  };
+  /// Delivers what waits on every in-process channel; returns how many messages.
+  int deliver_pending() {
+    int n = 0;
+    for (auto& l : locals) {
+      while (l->count > 0) {
+        // The slot stays taken while its handlers run: one of them may publish on the channel.
+        const Local::Slot& s = l->pending[static_cast<std::size_t>(l->head)];
+        for (RawHandler* h : l->handlers) (*h)(s.bytes.data(), s.size);
+        l->head = (l->head + 1) % kLocalSlots;
+        --l->count;
+        ++n;
+      }
+    }
+    delivered += n;
+    return n;
+  }
+  [[nodiscard]] Local* local(const std::string& channel) const {
+    for (const auto& l : locals) {
+      if (l->name == channel) return l.get();
+    }
+    return nullptr;
+  }
   lcm::LCM lcm;
   std::vector<std::unique_ptr<Sub>> subs;
+  std::vector<std::unique_ptr<Local>> locals;
+  int64_t delivered = 0;
+  int64_t echoes = 0;
 };
 
 LcmBus::LcmBus(const std::string& url) : url_(lcm_url_with_buffers(url)), impl_(std::make_unique<Impl>(url_)) {
@@ -65,14 +155,39 @@ LcmBus::~LcmBus() = default;
 
 void LcmBus::subscribe_raw(const std::string& channel, RawHandler handler) {
   auto sub = std::make_unique<Impl::Sub>();
+  sub->channel = channel;
   sub->fn = std::move(handler);
+  sub->echoes = &impl_->echoes;
+  if (Impl::Local* l = impl_->local(channel); l != nullptr) {
+    sub->local = l;
+    l->handlers.push_back(&sub->fn);
+  }
   lcm::Subscription* s = impl_->lcm.subscribe(channel, &Impl::Sub::handle, sub.get());
   s->setQueueCapacity(kQueueCapacity);
   impl_->subs.push_back(std::move(sub));
 }
 
+void LcmBus::deliver_in_process(const std::string& channel) {
+  if (impl_->local(channel) != nullptr) return;
+  auto l = std::make_unique<Impl::Local>();
+  l->name = channel;
+  for (const auto& sub : impl_->subs) {
+    if (sub->channel != channel) continue;
+    sub->local = l.get();
+    l->handlers.push_back(&sub->fn);
+  }
+  impl_->locals.push_back(std::move(l));
+}
+
+int64_t LcmBus::delivered_in_process() const { return impl_->delivered; }
+int64_t LcmBus::own_echoes() const { return impl_->echoes; }
+
 int LcmBus::publish_raw(const std::string& channel, const uint8_t* data, std::size_t size) {
-  return impl_->lcm.publish(channel, data, static_cast<unsigned int>(size));
+  const int rc = impl_->lcm.publish(channel, data, static_cast<unsigned int>(size));
+  if (rc == 0 && !impl_->locals.empty()) {
+    if (Impl::Local* l = impl_->local(channel); l != nullptr && !l->handlers.empty()) l->push(data, size);
+  }
+  return rc;
 }
 
 void Bus::report_errors(int64_t now_us, int64_t min_interval_us) {
@@ -91,8 +206,9 @@ int LcmBus::fileno() const { return impl_->lcm.getFileno(); }
 int LcmBus::handle_for(int64_t timeout_us) {
   lcm::LCM& lcm = impl_->lcm;
   const int fd = lcm.getFileno();
-  int handled = 0;
-  int64_t wait_us = timeout_us < 0 ? 0 : timeout_us;
+  // Own messages published outside a dispatch (timers) go first, without waiting.
+  int handled = impl_->deliver_pending();
+  int64_t wait_us = timeout_us < 0 || handled > 0 ? 0 : timeout_us;
   for (;;) {
     fd_set fds;
     FD_ZERO(&fds);
@@ -104,6 +220,9 @@ int LcmBus::handle_for(int64_t timeout_us) {
     if (ready <= 0) return handled;  // timeout, or EINTR from a signal: the caller checks stop
     if (lcm.handle() != 0) return handled;
     ++handled;
+    // What that dispatch published in process (an estimate for the controller beside the
+    // estimator) is handled now, before anything else: no hop, no wait.
+    handled += impl_->deliver_pending();
     // Drain what is already queued, but give the caller its loop back after a bounded batch:
     // a flood must not keep it from its timers (sample timeout, requests, status).
     if (handled >= kMaxBatch) return handled;

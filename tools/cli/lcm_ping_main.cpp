@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
-// lucid-lcm-ping: the baseline for the loop benchmark. An echo thread with its own LCM
+// lucid-lcm-ping: the baselines for the loop benchmark. An echo thread with its own LCM
 // instance answers pings of the size of a sensor_sample_t; the main thread measures the round
-// trip through the same multicast transport the process set uses.
+// trip (two hops) through the same multicast transport the process set uses, and the echo
+// thread the one-way time of each ping (one hop; one process, so one clock).
 
 #include <CLI/CLI.hpp>
 
@@ -25,8 +26,11 @@ int main(int argc, char** argv) {
 
     std::atomic<bool> stop{false};
     lucid::LcmBus echo_bus(url);
-    echo_bus.subscribe<lucid::sensor_sample_t>(
-        "LUCID_PING", [&](const lucid::sensor_sample_t& m) { echo_bus.publish("LUCID_PONG", m); });
+    lucid::MicrosHistogram one_way(100000);  // the echo thread's until it is joined
+    echo_bus.subscribe<lucid::sensor_sample_t>("LUCID_PING", [&](const lucid::sensor_sample_t& m) {
+      one_way.record(lucid::monotonic_us() - m.sample_utime);
+      echo_bus.publish("LUCID_PONG", m);
+    });
     std::thread echo([&] {
       while (!stop) echo_bus.handle_for(10000);
     });
@@ -50,8 +54,11 @@ int main(int argc, char** argv) {
     }
     stop = true;
     echo.join();
-    std::printf("pings=%lld lost=%lld rtt_us_p50=%.0f rtt_us_p99=%.0f rtt_us_max=%lld\n", static_cast<long long>(count),
-                static_cast<long long>(lost), rtt.quantile(0.5), rtt.quantile(0.99), static_cast<long long>(rtt.max()));
+    std::printf(
+        "pings=%lld lost=%lld rtt_us_p50=%.0f rtt_us_p99=%.0f rtt_us_max=%lld one_way_us_p50=%.0f "
+        "one_way_us_p99=%.0f\n",
+        static_cast<long long>(count), static_cast<long long>(lost), rtt.quantile(0.5), rtt.quantile(0.99),
+        static_cast<long long>(rtt.max()), one_way.quantile(0.5), one_way.quantile(0.99));
     return lost == 0 ? 0 : 1;
   });
 }

@@ -79,7 +79,7 @@ void ControllerNode::run(const std::function<bool()>& stop) {
   while (!stop()) spin_once();
 }
 
-void ControllerNode::spin_once() {
+void ControllerNode::spin_once(int64_t max_wait_us) {
   poll();
   const int64_t now = bus_.now_us();
   // As before the node split: a mode change noted while the periodic status is due is
@@ -95,7 +95,8 @@ void ControllerNode::spin_once() {
     bus_.report_errors(now);
   }
   // Wake at least every 5 ms: checked requests and the sample timeout need the loop.
-  bus_.handle_for(wait_budget_us(std::clamp<int64_t>(next_status_us_ - bus_.now_us(), 0, 5000)));
+  const int64_t limit_us = std::clamp<int64_t>(max_wait_us, 0, kMaxWaitUs);
+  bus_.handle_for(wait_budget_us(std::clamp<int64_t>(next_status_us_ - bus_.now_us(), 0, limit_us)));
 }
 
 int64_t ControllerNode::wait_budget_us(int64_t limit_us) const {

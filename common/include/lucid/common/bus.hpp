@@ -157,15 +157,33 @@ class Bus {
 
 /// The bus over LCM. Every subscription gets a deep queue (LCM 1.3.1 silently drops beyond 30
 /// queued messages otherwise) and udpm:// URLs a receive buffer sized for 5 kHz bursts.
+///
+/// In-process delivery (composed nodes, `lucid-node --estimator --controller`): a channel named
+/// by deliver_in_process() that this bus both publishes and reads takes no network hop to its
+/// own subscribers. Every message is still published on LCM (loggers, lcm-spy and other hosts
+/// see it), handed to this bus's subscribers of the channel right after the dispatch that
+/// published it (or at the next handle_for()), and its copy looped back by the network is
+/// dropped (matched by size and content hash; counted in own_echoes()). A message on the channel
+/// from another process is delivered as usual, so a second publisher is still seen. If more
+/// than kLocalSlots messages wait, the rest travel the network way (never lost, only slower).
 class LcmBus final : public Bus {
  public:
   /// Queue depth for every subscription: 20 s of a 5 kHz channel. A stalled reader loses
   /// messages only beyond this, and its sequence tracking reports the loss.
   static constexpr int kQueueCapacity = 100000;
+  /// In-process messages waiting for delivery, and own messages awaiting their network echo.
+  static constexpr int kLocalSlots = 64;
 
   /// Throws lucid::ConfigError when LCM cannot be initialised with `url`.
   explicit LcmBus(const std::string& url);
   ~LcmBus() override;
+
+  /// Delivers this bus's own messages on `channel` in process (see the class comment). Call
+  /// before or after subscribing; setup only (allocates).
+  void deliver_in_process(const std::string& channel);
+  /// Messages delivered in process, and network echoes of them dropped, since the start.
+  [[nodiscard]] int64_t delivered_in_process() const;
+  [[nodiscard]] int64_t own_echoes() const;
 
   int handle_for(int64_t timeout_us) override;
   [[nodiscard]] int64_t now_us() const override { return monotonic_us(); }

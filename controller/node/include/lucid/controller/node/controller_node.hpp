@@ -36,11 +36,15 @@ class ControllerNode {
 
   ControllerNode(const SystemConfig& config, Bus& bus, const Channels& channels, RequestIntake& intake);
 
+  /// The longest a round waits for traffic: checked requests and the sample timeout need the loop.
+  static constexpr int64_t kMaxWaitUs = 5000;
+
   /// One round of the process loop: due answers, requests, the sample timeout, the status,
-  /// then traffic for up to 5 ms. Runs until `stop()` (the process then stops the intake and
-  /// publishes the final status).
+  /// then traffic for up to `max_wait_us` (at most kMaxWaitUs; 0: poll without waiting, for a
+  /// busy-polling loop). Runs until `stop()` (the process then stops the intake and publishes
+  /// the final status).
   void run(const std::function<bool()>& stop);
-  void spin_once();
+  void spin_once(int64_t max_wait_us = kMaxWaitUs);
 
   /// Answers a sample whose estimate did not come in time, applies checked requests and
   /// watches the sample stream for silence.

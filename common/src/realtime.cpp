@@ -1,0 +1,86 @@
+// SPDX-License-Identifier: MIT
+#include "lucid/common/realtime.hpp"
+
+#include <sched.h>
+#include <spdlog/spdlog.h>
+#include <sys/mman.h>
+
+#include <CLI/CLI.hpp>
+#include <cerrno>
+#include <cstring>
+#include <string>
+
+#include "lucid/common/config_error.hpp"
+
+namespace lucid {
+
+namespace {
+
+std::string allowed_cpus(const cpu_set_t& set) {
+  std::string out;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (CPU_ISSET(c, &set)) out += (out.empty() ? "" : ", ") + std::to_string(c);
+  }
+  return out.empty() ? "none" : out;
+}
+
+}  // namespace
+
+void add_realtime_options(CLI::App& app, RealtimeOptions& options) {
+  app.add_option("--cpu", options.cpu, "pin the loop thread to this CPU (default: any)")
+      ->check(CLI::Range(0, CPU_SETSIZE - 1));
+  app.add_option("--fifo-priority", options.fifo_priority,
+                 "run the loop thread SCHED_FIFO at this priority, 1..99 (needs CAP_SYS_NICE or an rtprio limit; "
+                 "refused: a warning, and the normal scheduler)")
+      ->check(CLI::Range(1, 99));
+  app.add_flag("--lock-memory", options.lock_memory,
+               "mlockall: no page faults in the loop (needs CAP_IPC_LOCK or a memlock limit; refused: a warning)");
+  app.add_flag("--busy-poll", options.busy_poll, "poll the bus without sleeping (takes one core at 100 %)");
+}
+
+std::string apply_realtime(const RealtimeOptions& options) {
+  std::string out;
+  const auto add = [&out](const std::string& s) { out += (out.empty() ? "" : ", ") + s; };
+  if (options.cpu >= 0) {
+    cpu_set_t allowed;
+    CPU_ZERO(&allowed);
+    if (sched_getaffinity(0, sizeof allowed, &allowed) != 0) {
+      throw ConfigError(std::string("--cpu ") + std::to_string(options.cpu) + ": cannot read this process's CPUs (" +
+                        std::strerror(errno) + ")");
+    }
+    if (options.cpu >= CPU_SETSIZE || !CPU_ISSET(options.cpu, &allowed)) {
+      throw ConfigError("--cpu " + std::to_string(options.cpu) +
+                        ": this process may not run there (allowed: " + allowed_cpus(allowed) + ")");
+    }
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(options.cpu, &one);
+    if (sched_setaffinity(0, sizeof one, &one) != 0) {
+      throw ConfigError("--cpu " + std::to_string(options.cpu) + ": " + std::strerror(errno));
+    }
+    add("pinned to CPU " + std::to_string(options.cpu));
+  }
+  if (options.fifo_priority > 0) {
+    sched_param p{};
+    p.sched_priority = options.fifo_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &p) == 0) {
+      add("SCHED_FIFO " + std::to_string(options.fifo_priority));
+    } else {
+      spdlog::warn("--fifo-priority {}: SCHED_FIFO refused ({}): running on the normal scheduler",
+                   options.fifo_priority, std::strerror(errno));
+      add("SCHED_FIFO refused");
+    }
+  }
+  if (options.lock_memory) {
+    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+      add("memory locked");
+    } else {
+      spdlog::warn("--lock-memory: mlockall refused ({}): pages may fault in the loop", std::strerror(errno));
+      add("mlockall refused");
+    }
+  }
+  if (options.busy_poll) add("busy-polling");
+  return out.empty() ? "normal scheduling" : out;
+}
+
+}  // namespace lucid
