@@ -60,7 +60,7 @@ HEADLINES = [
 ]
 # The composed node (lucid-node) and its scheduling options: one hop from sample to command.
 for _v, _label in (("composed", "composed"), ("composed_busy", "composed, busy-poll"),
-                   ("composed_tuned", "composed, busy-poll + CPU + FIFO + mlock")):
+                   ("composed_fifo", "composed, pinned + SCHED_FIFO + mlockall")):
     HEADLINES += [
         ("loop", f"{_label}: sample -> command p99 [us]", f"{_v}_latency_us_p99", "LCM one way p99 [us]",
          "one_way_us_p99", f"{_v}_latency_over_one_way_p99", "<= 2x (one hop)",

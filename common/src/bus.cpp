@@ -56,24 +56,34 @@ uint64_t content_hash(const uint8_t* data, std::size_t size) {
 
 struct LcmBus::Impl {
   explicit Impl(const std::string& url) : lcm(url) {}
+  /// Own messages whose network copy may still come, per in-process channel: a backlog of this
+  /// many (200 ms of a 5 kHz channel) unread by this bus before the oldest is forgotten.
+  static constexpr int kEchoSlots = 1024;
   /// A channel whose own messages are delivered in process (deliver_in_process()).
   struct Local {
     std::string name;
     std::vector<RawHandler*> handlers;  ///< this bus's subscribers of the channel
     struct Slot {
-      std::vector<uint8_t> bytes;  ///< grows to the largest message once, then reused
+      std::vector<uint8_t> bytes;  ///< reserved at set-up; grows once if a message is larger
       std::size_t size = 0;
     };
     std::array<Slot, kLocalSlots> pending{};  ///< ring of messages waiting for delivery
     int head = 0;
     int count = 0;
     struct Echo {
-      uint64_t hash = 0;
-      std::size_t size = 0;
-      bool live = false;
+      uint64_t hash;
+      std::size_t size;
     };
-    std::array<Echo, kLocalSlots> echoes{};  ///< own messages whose network copy is still to come
-    int next_echo = 0;
+    /// FIFO of own messages delivered in process, in publish order: their network copies come
+    /// back over one socket in that order, so a copy that matches entry i also tells that the
+    /// copies of the entries before i were lost.
+    std::array<Echo, kEchoSlots> echoes{};
+    int echo_head = 0;
+    int echo_count = 0;
+    int64_t echo_overflows = 0;  ///< forgotten unmatched (their late copies would be delivered)
+    /// The verdict for the message of one dispatch, shared by every subscription to the channel.
+    uint64_t verdict_dispatch = 0;
+    bool verdict_echo = false;
 
     /// Queues an own message; false when the ring is full (its network copy then delivers it).
     bool push(const uint8_t* data, std::size_t size) {
@@ -83,16 +93,25 @@ struct LcmBus::Impl {
       std::copy(data, data + size, s.bytes.begin());
       s.size = size;
       ++count;
-      echoes[static_cast<std::size_t>(next_echo)] = {content_hash(data, size), size, true};
-      next_echo = (next_echo + 1) % kLocalSlots;
+      if (echo_count == kEchoSlots) {  // forget the oldest
+        echo_head = (echo_head + 1) % kEchoSlots;
+        --echo_count;
+        ++echo_overflows;
+      }
+      echoes[static_cast<std::size_t>((echo_head + echo_count) % kEchoSlots)] = {content_hash(data, size), size};
+      ++echo_count;
       return true;
     }
-    /// True (and forgotten) when `data` is the network copy of an own message.
+    /// True (and forgotten, with every older entry) when `data` is the network copy of an own
+    /// message delivered in process.
     bool take_echo(const uint8_t* data, std::size_t size) {
+      if (echo_count == 0) return false;
       const uint64_t h = content_hash(data, size);
-      for (Echo& e : echoes) {
-        if (e.live && e.size == size && e.hash == h) {
-          e.live = false;
+      for (int i = 0; i < echo_count; ++i) {
+        const Echo& e = echoes[static_cast<std::size_t>((echo_head + i) % kEchoSlots)];
+        if (e.size == size && e.hash == h) {
+          echo_head = (echo_head + i + 1) % kEchoSlots;
+          echo_count -= i + 1;
           return true;
         }
       }
@@ -103,13 +122,18 @@ struct LcmBus::Impl {
     std::string channel;
     RawHandler fn;
     Local* local = nullptr;
-    int64_t* echoes = nullptr;
+    Impl* impl = nullptr;
     void handle(const lcm::ReceiveBuffer* rbuf, const std::string& /*channel*/) {
       const auto* data = static_cast<const uint8_t*>(rbuf->data);
       const auto size = static_cast<std::size_t>(rbuf->data_size);
-      if (local != nullptr && local->take_echo(data, size)) {
-        ++*echoes;
-        return;
+      if (local != nullptr) {
+        // LCM hands one message to every subscription of its channel: judge it once.
+        if (local->verdict_dispatch != impl->dispatch) {
+          local->verdict_dispatch = impl->dispatch;
+          local->verdict_echo = local->take_echo(data, size);
+          if (local->verdict_echo) ++impl->echoes;
+        }
+        if (local->verdict_echo) return;
       }
       fn(data, size);
     }
@@ -139,6 +163,7 @@ struct LcmBus::Impl {
   lcm::LCM lcm;
   std::vector<std::unique_ptr<Sub>> subs;
   std::vector<std::unique_ptr<Local>> locals;
+  uint64_t dispatch = 0;  ///< counts lcm.handle() calls: one message each
   int64_t delivered = 0;
   int64_t echoes = 0;
 };
@@ -157,7 +182,7 @@ void LcmBus::subscribe_raw(const std::string& channel, RawHandler handler) {
   auto sub = std::make_unique<Impl::Sub>();
   sub->channel = channel;
   sub->fn = std::move(handler);
-  sub->echoes = &impl_->echoes;
+  sub->impl = impl_.get();
   if (Impl::Local* l = impl_->local(channel); l != nullptr) {
     sub->local = l;
     l->handlers.push_back(&sub->fn);
@@ -171,6 +196,7 @@ void LcmBus::deliver_in_process(const std::string& channel) {
   if (impl_->local(channel) != nullptr) return;
   auto l = std::make_unique<Impl::Local>();
   l->name = channel;
+  for (auto& slot : l->pending) slot.bytes.resize(kReservedMessageBytes);  // no allocation in the loop
   for (const auto& sub : impl_->subs) {
     if (sub->channel != channel) continue;
     sub->local = l.get();
@@ -181,6 +207,11 @@ void LcmBus::deliver_in_process(const std::string& channel) {
 
 int64_t LcmBus::delivered_in_process() const { return impl_->delivered; }
 int64_t LcmBus::own_echoes() const { return impl_->echoes; }
+int64_t LcmBus::echoes_forgotten() const {
+  int64_t n = 0;
+  for (const auto& l : impl_->locals) n += l->echo_overflows;
+  return n;
+}
 
 int LcmBus::publish_raw(const std::string& channel, const uint8_t* data, std::size_t size) {
   const int rc = impl_->lcm.publish(channel, data, static_cast<unsigned int>(size));
@@ -218,6 +249,7 @@ int LcmBus::handle_for(int64_t timeout_us) {
     tv.tv_usec = static_cast<suseconds_t>(wait_us % 1000000);
     const int ready = select(fd + 1, &fds, nullptr, nullptr, &tv);
     if (ready <= 0) return handled;  // timeout, or EINTR from a signal: the caller checks stop
+    ++impl_->dispatch;
     if (lcm.handle() != 0) return handled;
     ++handled;
     // What that dispatch published in process (an estimate for the controller beside the

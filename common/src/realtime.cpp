@@ -4,6 +4,8 @@
 #include <sched.h>
 #include <spdlog/spdlog.h>
 #include <sys/mman.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <CLI/CLI.hpp>
 #include <cerrno>
@@ -15,6 +17,16 @@
 namespace lucid {
 
 namespace {
+
+/// The process's CPUs before apply_realtime() pinned the loop (for leave_realtime()).
+struct Before {
+  bool saved = false;
+  cpu_set_t cpus{};
+};
+Before& before() {
+  static Before b;
+  return b;
+}
 
 std::string allowed_cpus(const cpu_set_t& set) {
   std::string out;
@@ -39,6 +51,11 @@ void add_realtime_options(CLI::App& app, RealtimeOptions& options) {
 }
 
 std::string apply_realtime(const RealtimeOptions& options) {
+  if (options.busy_poll && options.fifo_priority > 0) {
+    throw ConfigError("--busy-poll with --fifo-priority " + std::to_string(options.fifo_priority) +
+                      ": a SCHED_FIFO loop that never sleeps starves LCM's receive thread (same priority) until "
+                      "the kernel's RT throttling steps in; use one of them");
+  }
   std::string out;
   const auto add = [&out](const std::string& s) { out += (out.empty() ? "" : ", ") + s; };
   if (options.cpu >= 0) {
@@ -52,6 +69,8 @@ std::string apply_realtime(const RealtimeOptions& options) {
       throw ConfigError("--cpu " + std::to_string(options.cpu) +
                         ": this process may not run there (allowed: " + allowed_cpus(allowed) + ")");
     }
+    before().cpus = allowed;
+    before().saved = true;
     cpu_set_t one;
     CPU_ZERO(&one);
     CPU_SET(options.cpu, &one);
@@ -72,7 +91,14 @@ std::string apply_realtime(const RealtimeOptions& options) {
     }
   }
   if (options.lock_memory) {
-    if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
+    rlimit limit{};
+    if (geteuid() != 0 && getrlimit(RLIMIT_MEMLOCK, &limit) == 0 && limit.rlim_cur != RLIM_INFINITY) {
+      spdlog::warn(
+          "--lock-memory: not tried: the memlock limit is {} bytes, and with every future page locked a "
+          "later allocation could fail in the loop (raise it: ulimit -l unlimited)",
+          static_cast<unsigned long long>(limit.rlim_cur));
+      add("mlockall not tried (memlock limit)");
+    } else if (mlockall(MCL_CURRENT | MCL_FUTURE) == 0) {
       add("memory locked");
     } else {
       spdlog::warn("--lock-memory: mlockall refused ({}): pages may fault in the loop", std::strerror(errno));
@@ -81,6 +107,13 @@ std::string apply_realtime(const RealtimeOptions& options) {
   }
   if (options.busy_poll) add("busy-polling");
   return out.empty() ? "normal scheduling" : out;
+}
+
+void leave_realtime() {
+  sched_param p{};
+  p.sched_priority = 0;
+  (void)sched_setscheduler(0, SCHED_OTHER, &p);  // lowering is always permitted
+  if (before().saved) (void)sched_setaffinity(0, sizeof before().cpus, &before().cpus);
 }
 
 }  // namespace lucid

@@ -25,30 +25,29 @@ int main(int argc, char** argv) {
     std::string summary_path;
     lucid::add_common_options(app, common);
     app.add_flag("--estimator", parts.estimator, "run the estimator node");
-    app.add_flag("--controller", parts.controller, "run the controller node");
+    CLI::Option* with_controller = app.add_flag("--controller", parts.controller, "run the controller node");
     lucid::add_realtime_options(app, realtime);
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
-    app.add_option("--summary", summary_path, "at exit, write the controller's loop statistics as JSON to this file");
+    app.add_option("--summary", summary_path, "at exit, write the controller's loop statistics as JSON to this file")
+        ->needs(with_controller);
     lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
     lucid::setup_logging("node", common.log_level);
     lucid::install_stop_signals();
 
-    lucid::LcmBus bus(common.lcm_url);
-    const lucid::Channels channels{common.channel_prefix};
-    ctl::ComposedNode node(config, bus, channels, parts, parts.controller ? ctl::request_bus(common.lcm_url) : nullptr);
-    node.start();
+    // LCM starts a bus's receive thread at its first use: the requests' before the loop turns
+    // real-time (it keeps normal scheduling), the loop's bus after (its thread inherits it).
+    std::unique_ptr<lucid::Bus> requests = parts.controller ? ctl::request_bus(common.lcm_url) : nullptr;
+    if (requests) (void)requests->fileno();
     const std::string scheduling = lucid::apply_realtime(realtime);
-    spdlog::info("{} on {}; model {}, m_r = {} kg; {}", node.parts_text(), bus.url(), config.estimator.model,
-                 config.robot.mass_kg, scheduling);
+    lucid::LcmBus bus(common.lcm_url);
+    ctl::ComposedNode node(config, bus, lucid::Channels{common.channel_prefix}, parts, std::move(requests));
+    node.log_startup(config);
+    spdlog::info("scheduling: {}", scheduling);
+    node.start();  // the intake's thread leaves the loop's CPU and priority (leave_realtime)
     node.run(lucid::stop_requested, realtime.busy_poll ? 0 : ctl::ControllerNode::kMaxWaitUs);
-    if (ctl::ControllerNode* c = node.controller(); c != nullptr) {
-      c->log_summary();
-      if (!summary_path.empty()) lucid::write_text_file(summary_path, c->summary_json());  // IoError: exit 3
-    }
-    if (node.estimator() != nullptr) spdlog::info("estimator: {}", node.estimator()->summary());
-    spdlog::info("in process: {} estimates delivered, {} network echoes dropped", bus.delivered_in_process(),
-                 bus.own_echoes());
+    node.log_summary();
+    if (!summary_path.empty()) lucid::write_text_file(summary_path, node.controller()->summary_json());  // exit 3
     return 0;
   });
 }

@@ -2,8 +2,9 @@
 // LcmBus's in-process delivery (lucid-node): an own message on a deliver_in_process() channel
 // reaches this bus's subscribers exactly once, within the dispatch that published it, and still
 // goes out on the network (another LcmBus hears it); another process's messages on the channel
-// arrive as usual; an overfull ring falls back to the network copy and loses nothing. Over UDP
-// multicast on a port of each test's own.
+// arrive as usual; an overfull ring falls back to the network copy and loses nothing; a backlog
+// of echoes, two subscribers and a handler publishing on its own channel double nothing. Over
+// UDP multicast on a port of each test's own.
 #include "lucid/common/bus.hpp"
 
 #include <gtest/gtest.h>
@@ -12,6 +13,7 @@
 #include <lucid/sensor_sample_t.hpp>
 #include <map>
 #include <string>
+#include <vector>
 
 namespace lucid {
 namespace {
@@ -110,6 +112,63 @@ TEST(LcmBus, BeyondItsRingOwnMessagesTakeTheNetworkWayAndNoneIsLostOrDoubled) {
   for (const auto& [seq, n] : seen) EXPECT_EQ(n, 1) << seq;
   EXPECT_EQ(bus.delivered_in_process(), LcmBus::kLocalSlots);
   EXPECT_EQ(bus.own_echoes(), LcmBus::kLocalSlots);
+}
+
+TEST(LcmBus, ABacklogOfSamplesDoesNotLetAnEchoThroughTwice) {
+  // 300 samples wait unread; each one's estimate is delivered in process at once, while its
+  // network copy queues behind the rest of the backlog: far more than kLocalSlots copies are
+  // outstanding at a time, and none may reach the subscriber a second time.
+  LcmBus bus(url(17658));
+  LcmBus other(url(17658));
+  bus.deliver_in_process("E");
+  std::map<int64_t, int> seen;
+  bus.subscribe<estimate_t>("E", [&](const estimate_t& e) { ++seen[e.seq]; });
+  bus.subscribe<sensor_sample_t>("S", [&](const sensor_sample_t& s) { bus.publish("E", estimate(s.seq, 7)); });
+  constexpr int64_t kSamples = 300;
+  for (int64_t k = 0; k < kSamples; ++k) {
+    sensor_sample_t s{};
+    s.seq = k;
+    other.publish("S", s);
+  }
+  pump(bus, [&] { return bus.own_echoes() >= kSamples; });
+  ASSERT_EQ(seen.size(), static_cast<std::size_t>(kSamples));
+  for (const auto& [seq, n] : seen) EXPECT_EQ(n, 1) << "seq " << seq << " delivered " << n << " times";
+  EXPECT_EQ(bus.own_echoes(), kSamples);
+  EXPECT_EQ(bus.echoes_forgotten(), 0);
+}
+
+TEST(LcmBus, EverySubscriberOfAnInProcessChannelGetsEachOwnMessageOnce) {
+  LcmBus bus(url(17659));
+  bus.deliver_in_process("E");
+  std::map<int64_t, int> first;
+  std::map<int64_t, int> second;
+  bus.subscribe<estimate_t>("E", [&](const estimate_t& e) { ++first[e.seq]; });
+  bus.subscribe<estimate_t>("E", [&](const estimate_t& e) { ++second[e.seq]; });
+  for (int64_t k = 0; k < 10; ++k) bus.publish("E", estimate(k, 1));
+  pump(bus, [&] { return bus.own_echoes() >= 10; });
+  ASSERT_EQ(first.size(), 10U);
+  ASSERT_EQ(second.size(), 10U);
+  for (int64_t k = 0; k < 10; ++k) {
+    EXPECT_EQ(first[k], 1) << k;
+    EXPECT_EQ(second[k], 1) << k;
+  }
+}
+
+TEST(LcmBus, AHandlerMayPublishOnTheChannelItIsDeliveredFromInOrder) {
+  // Each delivery publishes the next message on the same in-process channel, up to 200: more
+  // than the ring holds in all, never more than one at a time.
+  LcmBus bus(url(17661));
+  bus.deliver_in_process("E");
+  std::vector<int64_t> order;
+  bus.subscribe<estimate_t>("E", [&](const estimate_t& e) {
+    order.push_back(e.seq);
+    if (e.seq < 199) bus.publish("E", estimate(e.seq + 1, 1));
+  });
+  bus.publish("E", estimate(0, 1));
+  pump(bus, [&] { return bus.own_echoes() >= 200; });
+  ASSERT_EQ(order.size(), 200U);
+  for (std::size_t k = 0; k < order.size(); ++k) EXPECT_EQ(order[k], static_cast<int64_t>(k));
+  EXPECT_EQ(bus.delivered_in_process(), 200);
 }
 
 TEST(LcmBus, AChannelNotDeliveredInProcessKeepsTheNetworkWay) {

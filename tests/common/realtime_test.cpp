@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 // apply_realtime: a CPU outside the process's set is an error naming the allowed ones; a valid
 // one pins the thread; SCHED_FIFO is either in effect or reported refused, never claimed
-// falsely. Each test restores the thread's scheduling.
+// falsely, and never with busy polling; leave_realtime undoes both. Each test restores the
+// thread's scheduling.
 #include "lucid/common/realtime.hpp"
 
 #include <gtest/gtest.h>
@@ -71,16 +72,46 @@ TEST(Realtime, FifoIsInEffectOrReportedRefused) {
   RestoreScheduling restore;
   RealtimeOptions o;
   o.fifo_priority = 10;
-  o.busy_poll = true;
   const std::string text = apply_realtime(o);
   if (sched_getscheduler(0) == SCHED_FIFO) {
-    EXPECT_EQ(text, "SCHED_FIFO 10, busy-polling");
+    EXPECT_EQ(text, "SCHED_FIFO 10");
     sched_param p{};
     ASSERT_EQ(sched_getparam(0, &p), 0);
     EXPECT_EQ(p.sched_priority, 10);
   } else {
-    EXPECT_EQ(text, "SCHED_FIFO refused, busy-polling");
+    EXPECT_EQ(text, "SCHED_FIFO refused");
   }
+}
+
+TEST(Realtime, BusyPollingAtFifoPriorityIsRefusedSayingWhy) {
+  RestoreScheduling restore;
+  RealtimeOptions o;
+  o.fifo_priority = 10;
+  o.busy_poll = true;
+  try {
+    (void)apply_realtime(o);
+    FAIL() << "busy-poll with SCHED_FIFO accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("--busy-poll with --fifo-priority 10: a SCHED_FIFO loop that never sleeps "
+                                         "starves LCM's receive thread"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_NE(sched_getscheduler(0), SCHED_FIFO) << "refused, yet applied";
+}
+
+TEST(Realtime, LeavingGivesTheThreadBackTheNormalSchedulerAndEveryCpu) {
+  RestoreScheduling restore;
+  RealtimeOptions o;
+  o.cpu = first_allowed_cpu(restore.cpus);
+  o.fifo_priority = 10;
+  (void)apply_realtime(o);
+  leave_realtime();
+  EXPECT_EQ(sched_getscheduler(0), SCHED_OTHER);
+  cpu_set_t now;
+  CPU_ZERO(&now);
+  ASSERT_EQ(sched_getaffinity(0, sizeof now, &now), 0);
+  EXPECT_TRUE(CPU_EQUAL(&now, &restore.cpus)) << CPU_COUNT(&now) << " CPUs, before " << CPU_COUNT(&restore.cpus);
 }
 
 TEST(Realtime, TheOptionsCheckTheirRanges) {

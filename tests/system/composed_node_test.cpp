@@ -2,10 +2,12 @@
 // lucid-node --estimator --controller over LCM (a UDP port per test): in lockstep it gives the
 // in-process closed loop's numbers exactly, as the separate processes do (lcm_lockstep_test),
 // every estimate reaches the controller in process and also goes out on the network (its copy
-// comes back and is dropped); in real time it closes the loop; a composition of nothing, or a
-// CPU it may not run on, is refused naming what is allowed.
+// comes back and is dropped); in real time it closes the loop, and a second estimator on the
+// network is still a conflict; a composition of nothing, or a CPU it may not run on, is refused
+// naming what is allowed.
 #include <gtest/gtest.h>
 
+#include <lucid/controller_status_t.hpp>
 #include <regex>
 #include <string>
 #include <vector>
@@ -113,6 +115,32 @@ TEST(ComposedNodeProcess, InRealTimeItClosesTheLoop) {
   EXPECT_GT(testing::json_number(ctl, "commands"), 0.5 * ticks) << ctl;
   EXPECT_LT(testing::json_number(ctl, "latency_us_p50"), 20000.0) << ctl;
   EXPECT_GE(in_process_counts(node.output()).delivered, 0.5 * ticks) << node.output();
+}
+
+TEST(ComposedNodeProcess, ASecondEstimatorOnTheNetworkIsStillAConflict) {
+  // The in-process estimates do not hide another publisher's: a lucid-estimator started beside
+  // lucid-node on the same channels faults the controller (docs/SAFETY.md, conflicts).
+  constexpr double kSeconds = 3.0;
+  const std::string dir = ::testing::TempDir();
+  const std::string url = testing::lcm_url_for_port(17662);
+  const std::string node_summary = dir + "/lucid_composed_conflict_node.json";
+  const std::vector<std::string> common = {
+      "--lcm-url", url, "--controller.autostart", "true", "--controller.max_sample_age_s", "0"};
+  std::vector<std::string> node_args = {"--estimator", "--controller", "--summary", node_summary};
+  node_args.insert(node_args.end(), common.begin(), common.end());
+  ChildProcess node(LUCID_NODE_EXE, node_args, dir + "/lucid_composed_conflict_node.log");
+  ChildProcess second(LUCID_ESTIMATOR_EXE, common, dir + "/lucid_composed_conflict_estimator.log");
+  std::vector<std::string> plant_args = common;
+  plant_args.insert(plant_args.end(), {"--clock", "realtime", "--duration", std::to_string(kSeconds),
+                                       "--plant_sim.startup_timeout_s", "30"});
+  ChildProcess plant(LUCID_PLANT_SIM_EXE, plant_args, dir + "/lucid_composed_conflict_plant.log");
+  ASSERT_EQ(plant.wait(60.0), 0) << plant.output();
+  EXPECT_EQ(second.stop(10.0), 0) << second.output();
+  EXPECT_EQ(node.stop(10.0), 0) << node.output();
+  const std::string ctl = testing::read_file(node_summary);
+  EXPECT_GT(testing::json_number(ctl, "stream_conflicts"), 0.0) << ctl;
+  const auto faults = static_cast<int>(testing::json_number(ctl, "faults"));
+  EXPECT_NE(faults & controller_status_t::FAULT_STREAM_CONFLICT, 0) << ctl;
 }
 
 TEST(ComposedNodeProcess, NothingToRunOrAForbiddenCpuIsAConfigurationError) {

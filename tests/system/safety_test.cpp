@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -350,12 +351,22 @@ TEST(Safety, AStalledControllerResumesThroughItsRampNeverWithAStep) {
   const double first = truth.at(resume_seq).f_r_applied;
   const double after = max_rise(resume_seq - 1, resume_seq + 500);
   const double before = max_rise(stopped_at - 600, stopped_at - 100);
+  // The command the drive followed there, found by its exact value among the controller's: it
+  // must come through the re-entry ramp. On a loaded machine the ramp's first commands may come
+  // late and never apply, so the first one applied can be a few ramp steps in.
+  const double followed = truth.at(resume_seq).f_r_commanded;
+  const auto cmds = w.commands();
+  const auto source = std::find_if(cmds.lower_bound(stopped_at), cmds.end(),
+                                   [followed](const auto& c) { return c.second.f_r == followed; });
   std::printf(
-      "stall: %lld zero ticks, first force after it %.3f N (seq %lld), largest rise per tick %.3f N after, "
-      "%.3f N before the stall\n",
-      static_cast<long long>(zero_run), first, static_cast<long long>(resume_seq), after, before);
-  EXPECT_LT(std::fabs(first), 1.0);  // one ramp step; was a step to -16.6 N
-  EXPECT_LT(after, 10.0);            // was -149.6 N
+      "stall: %lld zero ticks, first force after it %.3f N (seq %lld, following %.3f N of the command for seq "
+      "%lld), largest rise per tick %.3f N after, %.3f N before the stall\n",
+      static_cast<long long>(zero_run), first, static_cast<long long>(resume_seq), followed,
+      static_cast<long long>(source == cmds.end() ? -1 : source->first), after, before);
+  ASSERT_NE(source, cmds.end()) << "the drive followed " << followed << " N, which the controller never sent";
+  EXPECT_NE(source->second.flags & actuator_cmd_t::FLAG_RAMPING, 0) << "re-entered without its ramp: a step";
+  EXPECT_LT(std::fabs(followed), 10.0);  // a few ramp steps; was a step to -16.6 N
+  EXPECT_LT(after, 10.0);                // was -149.6 N
   rig.stop_all();
   const std::string ctl = rig.controller_summary();
   EXPECT_GE(testing::json_number(ctl, "drive_restarts"), 1.0) << ctl;

@@ -8,7 +8,7 @@ src=$1 build=$2 port=$3
 export LUCID_BUILD_DIR=$build
 fail=0
 tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"; pkill -KILL -f "239.255.76.67:($port|$((port+1))|$((port+2)))" 2>/dev/null' EXIT
+trap 'rm -rf "$tmp"; pkill -KILL -f "239.255.76.67:($port|$((port+1))|$((port+2))|$((port+3)))" 2>/dev/null' EXIT
 leftovers() { pgrep -f "239.255.76.67:$1" >/dev/null; }
 
 # 1. A normal lockstep run ends by itself with status 0 and leaves nothing behind.
@@ -53,4 +53,24 @@ sleep 0.2
 leftovers "$p3" && { echo "FAIL SIGTERM: processes left running"; fail=1; }
 [ -s "$tmp/3.lcmlog" ] || { echo "FAIL SIGTERM: no log"; fail=1; }
 [ $fail = "$before" ] && echo "ok   SIGTERM stops everything"
+
+# 4. --composed: lucid-node instead of lucid-estimator and lucid-controller, same loop.
+before=$fail
+p4=$((port + 3))
+"$src/scripts/sim" --lockstep --duration 0.5 --port "$p4" --no-logger --composed --summary "$tmp/4.json" 2> "$tmp/4.err"
+rc=$?
+[ $rc -eq 0 ] || { echo "FAIL composed run: exit $rc"; cat "$tmp/4.err"; fail=1; }
+grep -q "pids: lucid-node=[0-9]* lucid-plant-sim=" "$tmp/4.err" || { echo "FAIL composed run: not lucid-node alone"; cat "$tmp/4.err"; fail=1; }
+grep -q '"estimates_missing": 0' "$tmp/4.json" || { echo "FAIL composed run: estimates missing"; cat "$tmp/4.json"; fail=1; }
+sleep 0.2
+leftovers "$p4" && { echo "FAIL composed run left processes behind"; fail=1; }
+[ $fail = "$before" ] && echo "ok   composed run"
+
+# 5. Options that do not go together are refused before anything starts.
+before=$fail
+out=$("$src/scripts/sim" --port "$p4" --no-logger --node-option --busy-poll 2>&1); rc=$?
+[ $rc -eq 2 ] && grep -q -- "--node-option needs --composed" <<< "$out" || { echo "FAIL --node-option alone: exit $rc: $out"; fail=1; }
+out=$("$src/scripts/sim" --port "$p4" --no-logger --composed --board emu 2>&1); rc=$?
+[ $rc -eq 2 ] && grep -q -- "--composed runs the simulated set's estimator and controller" <<< "$out" || { echo "FAIL --composed --board: exit $rc: $out"; fail=1; }
+[ $fail = "$before" ] && echo "ok   conflicting options refused"
 exit $fail

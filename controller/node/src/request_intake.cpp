@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "lucid/common/realtime.hpp"
 #include "lucid/controller/setup.hpp"
 
 namespace lucid::controller {
@@ -56,6 +57,8 @@ void RequestIntake::stop() {
 }
 
 void RequestIntake::run() {
+  // Never at the loop's real-time priority or on its CPU: a request flood must not compete with it.
+  leave_realtime();
   while (!stop_.load(std::memory_order_relaxed)) step(20000);
 }
 

@@ -183,6 +183,10 @@ void EstimatorNode::on_request(const estimator_request_t& r) {
 
 void EstimatorNode::spin_once(int64_t timeout_us) {
   bus_.handle_for(timeout_us);
+  report_now();
+}
+
+void EstimatorNode::report_now() {
   const int64_t now = bus_.now_us();
   report(now);
   bus_.report_errors(now);

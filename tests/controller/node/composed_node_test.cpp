@@ -46,6 +46,37 @@ TEST(ComposedNode, EstimatorAndControllerInOneNodeCloseTheLoopWithTheInProcessNu
   EXPECT_NEAR(m.estimate_error.rms(), reference.estimate_rmse_n, 1e-9 * reference.estimate_rmse_n);
 }
 
+TEST(ComposedNode, ItsOwnLoopAnswersASampleWithOneEstimateAndOneCommand) {
+  // The composed loop itself (spin_once, not a plant driving the bus): the estimate made in the
+  // sample's dispatch answers it in the same round.
+  SystemConfig c;
+  c.controller.max_sample_age_s = 0.0;
+  FakeBus bus;
+  const Channels channels{"ONE_"};
+  ComposedNode node(c, bus, channels, {true, true}, std::make_unique<FakeBus>());
+  node.start();
+  sensor_sample_t s{};
+  s.seq = 0;
+  s.stream_id = 5;
+  s.sample_utime = 1000;
+  s.valid = sensor_sample_t::X_R | sensor_sample_t::XD_R | sensor_sample_t::XDD_R | sensor_sample_t::F_R |
+            sensor_sample_t::X_H | sensor_sample_t::XDD_H;
+  s.fresh = s.valid;
+  bus.inject(channels.sensor(), s);
+  node.spin_once(0);
+  const auto estimates = bus.published<estimate_t>(channels.estimate());
+  const auto commands = bus.published<actuator_cmd_t>(channels.command());
+  ASSERT_EQ(estimates.size(), 1U);
+  ASSERT_EQ(commands.size(), 1U);
+  EXPECT_EQ(estimates[0].seq, 0);
+  EXPECT_EQ(commands[0].seq, 0);
+  EXPECT_EQ(commands[0].stream_id, 5);
+  EXPECT_EQ(commands[0].f_r, 0.0);  // DISABLED (no autostart): zero force
+  EXPECT_EQ(commands[0].mode, actuator_cmd_t::MODE_DISABLED);
+  node.run([] { return true; }, 0);  // stops the intake, publishes the final status
+  EXPECT_FALSE(bus.published<controller_status_t>(channels.controller_status()).empty());
+}
+
 TEST(ComposedNode, OneNodeAloneIsThatNodesProcess) {
   SystemConfig c;
   FakeBus bus;

@@ -163,16 +163,22 @@ class Bus {
 /// own subscribers. Every message is still published on LCM (loggers, lcm-spy and other hosts
 /// see it), handed to this bus's subscribers of the channel right after the dispatch that
 /// published it (or at the next handle_for()), and its copy looped back by the network is
-/// dropped (matched by size and content hash; counted in own_echoes()). A message on the channel
-/// from another process is delivered as usual, so a second publisher is still seen. If more
-/// than kLocalSlots messages wait, the rest travel the network way (never lost, only slower).
+/// dropped: the copies come back in publish order, matched by size and content hash (counted in
+/// own_echoes()). A message on the channel from another process is delivered as usual, so a
+/// second publisher is still seen. Limits: more than kLocalSlots own messages published without
+/// a dispatch in between take the network way (delivered, possibly after later ones); if this
+/// bus leaves more than 1024 own copies unread, the oldest is forgotten (echoes_forgotten()) and
+/// its copy, should it still come, is delivered a second time. fileno() does not signal
+/// messages waiting in process: a caller that poll()s it calls handle_for(0) after publishing.
 class LcmBus final : public Bus {
  public:
   /// Queue depth for every subscription: 20 s of a 5 kHz channel. A stalled reader loses
   /// messages only beyond this, and its sequence tracking reports the loss.
   static constexpr int kQueueCapacity = 100000;
-  /// In-process messages waiting for delivery, and own messages awaiting their network echo.
+  /// In-process messages waiting for delivery, per channel.
   static constexpr int kLocalSlots = 64;
+  /// Bytes reserved for each of them at set-up (a larger message grows its slot once).
+  static constexpr std::size_t kReservedMessageBytes = 512;
 
   /// Throws lucid::ConfigError when LCM cannot be initialised with `url`.
   explicit LcmBus(const std::string& url);
@@ -184,6 +190,8 @@ class LcmBus final : public Bus {
   /// Messages delivered in process, and network echoes of them dropped, since the start.
   [[nodiscard]] int64_t delivered_in_process() const;
   [[nodiscard]] int64_t own_echoes() const;
+  /// Own messages whose copy was still awaited when 1024 newer ones were (see the class comment).
+  [[nodiscard]] int64_t echoes_forgotten() const;
 
   int handle_for(int64_t timeout_us) override;
   [[nodiscard]] int64_t now_us() const override { return monotonic_us(); }

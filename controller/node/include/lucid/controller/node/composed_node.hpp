@@ -44,12 +44,20 @@ class ComposedNode {
   /// Runs until `stop()`, stops the intake and publishes the final status.
   void run(const std::function<bool()>& stop, int64_t max_wait_us);
 
+  /// What runs, with which gains and model, on which URL (lucid-controller's and
+  /// lucid-estimator's start-up lines).
+  void log_startup(const SystemConfig& config) const;
+  /// At exit: the controller's summary, the estimator's counters, the in-process deliveries.
+  void log_summary() const;
+
   [[nodiscard]] ControllerNode* controller() { return controller_.get(); }
   [[nodiscard]] estimator::EstimatorNode* estimator() { return estimator_.get(); }
   /// "estimator + controller", "estimator" or "controller".
   [[nodiscard]] std::string parts_text() const;
 
  private:
+  Bus& bus_;
+  Channels channels_;
   std::unique_ptr<RequestIntake> intake_;
   // The controller subscribes first: it holds each sample when the estimator's answer arrives.
   std::unique_ptr<ControllerNode> controller_;

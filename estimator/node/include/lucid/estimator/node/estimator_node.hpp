@@ -44,6 +44,9 @@ class EstimatorNode {
 
   /// Handles traffic for up to `timeout_us`, then reports. The process calls it until stopped.
   void spin_once(int64_t timeout_us);
+  /// The reports alone (a silent stream, refused samples, decode errors), for a loop that
+  /// handles the bus itself (lucid-node).
+  void report_now();
   /// Runs until `stop()` is true.
   void run(const std::function<bool()>& stop);
 
