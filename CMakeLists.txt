@@ -20,6 +20,7 @@ include(LucidOptions)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 pkg_check_modules(MATIO REQUIRED IMPORTED_TARGET matio)  # lucid export --format mat
+pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)  # authenticated requests (crypto_auth)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)

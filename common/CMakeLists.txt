@@ -4,9 +4,9 @@
 # (LCM, and the in-memory FakeBus), checked file output, logging, signals. Not for the MCU:
 # the portable cores live in core/ and the packages' include/ folders.
 add_library(lucid_common STATIC src/params.cpp src/bench_params.cpp src/toml_reader.cpp src/bus.cpp src/process.cpp src/file_io.cpp
-                         src/realtime.cpp)
+                         src/realtime.cpp src/request_auth.cpp)
 add_library(lucid::common ALIAS lucid_common)
 target_include_directories(lucid_common PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_link_libraries(lucid_common
   PUBLIC lucid::core PkgConfig::LCM CLI11::CLI11 spdlog::spdlog Threads::Threads
-  PRIVATE tomlplusplus::tomlplusplus lucid::build_flags)
+  PRIVATE tomlplusplus::tomlplusplus PkgConfig::SODIUM lucid::build_flags)

@@ -34,8 +34,8 @@ set_tests_properties(link.fuzz PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 lucid_gtest(common_test
   SOURCES config/config_test.cpp common/params_test.cpp common/histogram_test.cpp common/file_io_test.cpp
           common/fake_bus_test.cpp common/spsc_queue_test.cpp common/process_test.cpp common/bus_test.cpp
-          common/realtime_test.cpp
-  LIBS lucid::config lucid::lcmtypes
+          common/realtime_test.cpp common/request_auth_test.cpp
+  LIBS lucid::config lucid::lcmtypes PkgConfig::SODIUM
   DEFINITIONS LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 lucid_gtest(estimator_test
@@ -120,6 +120,12 @@ add_test(NAME tools.python_metrics
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/tools/python_metrics_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
           "${LUCID_PYTHON}" $<TARGET_FILE:lucid> 17421)
 set_tests_properties(tools.python_metrics PROPERTIES TIMEOUT 300)
+
+# A Python client without the key is refused; with it (an independent MAC) it is obeyed.
+add_test(NAME system.python_requests
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/python_request_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
+          "${LUCID_PYTHON}" $<TARGET_FILE:lucid-controller> $<TARGET_FILE:lucid> 17472)
+set_tests_properties(system.python_requests PROPERTIES TIMEOUT 120)
 
 # Every lucid subcommand's --help, and its errors on bad use.
 add_test(NAME tools.lucid_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/lucid_cli_test.sh" $<TARGET_FILE:lucid>)

@@ -68,7 +68,7 @@ target_link_libraries(lucid_studies
   PRIVATE lucid::analysis lucid::estimator_setup lucid::plant_sim_setup lucid::controller_setup lucid::build_flags)
 
 # --- cli
-add_executable(lucid cli/lucid_main.cpp cli/cli_common.cpp cli/calibrate_cmd.cpp cli/estimate_cmd.cpp cli/params_cmd.cpp cli/link_budget_cmd.cpp cli/tune_cmd.cpp cli/request_cmd.cpp cli/export_cmd.cpp
+add_executable(lucid cli/lucid_main.cpp cli/cli_common.cpp cli/calibrate_cmd.cpp cli/estimate_cmd.cpp cli/params_cmd.cpp cli/link_budget_cmd.cpp cli/tune_cmd.cpp cli/request_cmd.cpp cli/keygen_cmd.cpp cli/export_cmd.cpp
                      cli/record_cmd.cpp cli/replay_cmd.cpp cli/metrics_cmd.cpp cli/plot_cmd.cpp cli/sweep_cmd.cpp cli/simulate_cmd.cpp cli/request_tare.cpp)
 target_compile_definitions(lucid PRIVATE LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}" LUCID_BINARY_DIR="${PROJECT_BINARY_DIR}")
 target_link_libraries(lucid PRIVATE lucid::link lucid::log_metrics lucid::calibration lucid::replay

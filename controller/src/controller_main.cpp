@@ -8,6 +8,7 @@
 #include "lucid/common/bus.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/controller/node/controller_node.hpp"
 
 int main(int argc, char** argv) {
@@ -21,17 +22,20 @@ int main(int argc, char** argv) {
     lucid::CommonOptions common;
     lucid::SystemConfig config;
     std::string summary_path;
+    std::string key_file;
     lucid::add_common_options(app, common);
+    lucid::add_key_file_option(app, key_file);
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     app.add_option("--summary", summary_path, "at exit, write loop statistics as JSON to this file");
     lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
     lucid::setup_logging("controller", common.log_level);
     lucid::install_stop_signals();
+    const auto key = lucid::load_key(key_file);
 
     lucid::LcmBus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};
-    ctl::RequestIntake intake(config, ctl::request_bus(common.lcm_url), channels.controller_request());
+    ctl::RequestIntake intake(config, ctl::request_bus(common.lcm_url), channels.controller_request(), key);
     ctl::ControllerNode node(config, bus, channels, intake);
     intake.start();
     spdlog::info(
@@ -44,6 +48,7 @@ int main(int argc, char** argv) {
     } else {
       spdlog::info("DISABLED: waiting for requests on {}", channels.controller_request());
     }
+    lucid::log_auth_startup(key, config.controller.require_auth, lucid::key_source(key_file));
     node.run(lucid::stop_requested);
     intake.stop();
     node.publish_status();  // after the intake stopped: its counters are final

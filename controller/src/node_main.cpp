@@ -9,6 +9,7 @@
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
 #include "lucid/common/realtime.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/controller/node/composed_node.hpp"
 
 int main(int argc, char** argv) {
@@ -23,7 +24,9 @@ int main(int argc, char** argv) {
     lucid::RealtimeOptions realtime;
     ctl::ComposedNode::Parts parts{false, false};
     std::string summary_path;
+    std::string key_file;
     lucid::add_common_options(app, common);
+    lucid::add_key_file_option(app, key_file);
     app.add_flag("--estimator", parts.estimator, "run the estimator node");
     CLI::Option* with_controller = app.add_flag("--controller", parts.controller, "run the controller node");
     lucid::add_realtime_options(app, realtime);
@@ -34,6 +37,7 @@ int main(int argc, char** argv) {
     cli_config.resolve();
     lucid::setup_logging("node", common.log_level);
     lucid::install_stop_signals();
+    const auto key = lucid::load_key(key_file);
 
     // LCM starts a bus's receive thread at its first use: the requests' before the loop turns
     // real-time (it keeps normal scheduling), the loop's bus after (its thread inherits it).
@@ -41,8 +45,9 @@ int main(int argc, char** argv) {
     if (requests) (void)requests->fileno();
     const std::string scheduling = lucid::apply_realtime(realtime);
     lucid::LcmBus bus(common.lcm_url);
-    ctl::ComposedNode node(config, bus, lucid::Channels{common.channel_prefix}, parts, std::move(requests));
+    ctl::ComposedNode node(config, bus, lucid::Channels{common.channel_prefix}, parts, std::move(requests), key);
     node.log_startup(config);
+    lucid::log_auth_startup(key, config.controller.require_auth, lucid::key_source(key_file));
     spdlog::info("scheduling: {}", scheduling);
     node.start();  // the intake's thread leaves the loop's CPU and priority (leave_realtime)
     node.run(lucid::stop_requested, realtime.busy_poll ? 0 : ctl::ControllerNode::kMaxWaitUs);

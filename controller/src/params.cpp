@@ -53,6 +53,12 @@ const ParamTable<ControllerParams>& controller_table() {
               "requests beyond this sustained rate are dropped unread (disarm has a budget of its own)"),
        number("request_burst", &ControllerParams::request_burst, 10.0, {1, 1000}, "",
               "requests allowed at once before the rate limit applies"),
+       flag("require_auth", &ControllerParams::require_auth, true,
+            "controller, estimator and bridge refuse requests without a valid MAC under the key of --key-file or "
+            "$LUCID_KEY_FILE (false, without a key: anyone who can reach the network can arm the robot)"),
+       number("request_max_age_s", &ControllerParams::request_max_age_s, 1.0, {0.01, 60}, "s",
+              "a request whose utime is further than this from the receiver's clock is refused as stale (the "
+              "operators' clocks must agree within it: NTP)"),
        number("max_estimate_n", &ControllerParams::max_estimate_n, 1000.0, {1, 1e6}, "N",
               "plausibility: an estimate with |f_i| above this is refused"),
        number("max_estimate_step_n", &ControllerParams::max_estimate_step_n, 10.0, {0.01, 1e6}, "N",

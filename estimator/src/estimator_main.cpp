@@ -8,6 +8,7 @@
 
 #include "lucid/common/bus.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/config/config.hpp"
 #include "lucid/estimator/node/estimator_node.hpp"
 
@@ -19,7 +20,9 @@ int main(int argc, char** argv) {
     lucid::CommonOptions common;
     lucid::SystemConfig config;
     lucid::Channels channels;
+    std::string key_file;
     lucid::add_common_options(app, common);
+    lucid::add_key_file_option(app, key_file);
     app.add_option("--estimate-channel", channels.estimate_name,
                    "publish on this channel (after the prefix) instead of ESTIMATE: shadow mode next to an "
                    "interface board's own estimate, for comparison")
@@ -29,13 +32,15 @@ int main(int argc, char** argv) {
     cli_config.resolve();
     lucid::setup_logging("estimator", common.log_level);
     lucid::install_stop_signals();
+    const auto key = lucid::load_key(key_file);
 
     lucid::LcmBus bus(common.lcm_url);
     channels.prefix = common.channel_prefix;
-    lucid::estimator::EstimatorNode node(config, bus, channels);
+    lucid::estimator::EstimatorNode node(config, bus, channels, key);
     spdlog::info("model {}, K = {} N/m, m_r = {} kg, m_h = {} kg, {} Hz; {} -> {} on {}", config.estimator.model,
                  config.coupling.stiffness_n_per_m, config.robot.mass_kg, config.human.mass_kg, config.loop.rate_hz,
                  channels.sensor(), channels.estimate(), bus.url());
+    lucid::log_auth_startup(key, config.controller.require_auth, lucid::key_source(key_file));
     node.run(lucid::stop_requested);
     spdlog::info("stopped: {}", node.summary());
     return 0;

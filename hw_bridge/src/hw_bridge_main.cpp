@@ -9,6 +9,7 @@
 #include "lucid/common/bus.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/config/config.hpp"
 #include "lucid/hw_bridge/node/bridge_node.hpp"
 
@@ -19,7 +20,9 @@ int main(int argc, char** argv) {
     lucid::SystemConfig config;
     lucid::hw_bridge::BridgeOptions o;
     std::string summary_path;
+    std::string key_file;
     lucid::add_common_options(app, common);
+    lucid::add_key_file_option(app, key_file);
     app.add_option("--device", o.device, "serial device or pty, e.g. /dev/serial/by-id/usb-...")->required();
     app.add_option("--baud", o.baud, "serial rate (ignored by a pty)")->check(CLI::Range(9600, 4000000));
     app.add_option("--expect-build", o.expect_build, "firmware build id the board must report (0: any)");
@@ -39,6 +42,8 @@ int main(int argc, char** argv) {
     cli_config.resolve();
     lucid::setup_logging("hw-bridge", common.log_level);
     lucid::install_stop_signals();
+    o.key = lucid::load_key(key_file);
+    lucid::log_auth_startup(o.key, config.controller.require_auth, lucid::key_source(key_file));
 
     lucid::LcmBus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};

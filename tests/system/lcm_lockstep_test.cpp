@@ -14,6 +14,7 @@
 #include "lucid/tools/closed_loop.hpp"
 #include "lucid/tools/csv.hpp"
 #include "testing/process.hpp"
+#include "testing/request_key.hpp"
 
 namespace lucid {
 namespace {
@@ -187,6 +188,7 @@ TEST(LcmLockstep, LucidRequestTareTaresTheLiveEstimatorOverLcm) {
   // for the tare's end and prints the correction (~ +3 N: the estimate at rest is ~ 0 N).
   const std::string dir = ::testing::TempDir();
   const std::string url = testing::lcm_url_for_port(17551);
+  (void)testing::throwaway_key();  // $LUCID_KEY_FILE, for the estimator and lucid request
   const std::vector<std::string> common = {"--lcm-url",
                                            url,
                                            "--log-level",

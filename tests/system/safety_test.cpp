@@ -154,7 +154,7 @@ bool request_flood_trial(int port, const std::string& tag, bool may_retry) {
     for (int i = 0; i < 40; ++i) {
       r.session_id = 1000 + sent;
       r.request_id = ++sent;
-      w.publish("CONTROLLER_REQUEST", r);
+      w.request(r);
     }
     sleep_s(0.001);
   }
@@ -163,10 +163,10 @@ bool request_flood_trial(int port, const std::string& tag, bool may_retry) {
   disarm.kind = controller_request_t::KIND_DISARM;
   disarm.session_id = 42;
   disarm.request_id = 424242;
-  w.publish("CONTROLLER_REQUEST", disarm);
+  w.request(disarm);
   for (int i = 0; i < 2000; ++i) {
     r.request_id = ++sent;
-    w.publish("CONTROLLER_REQUEST", r);
+    w.request(r);
   }
   EXPECT_TRUE(w.wait_for([&] { return w.answer(424242).utime != 0; }, 5.0));
   const auto st = w.answer(424242);
@@ -190,7 +190,7 @@ bool request_flood_trial(int port, const std::string& tag, bool may_retry) {
     for (int i = 0; i < 40; ++i) {
       r.session_id = 1000 + sent;
       r.request_id = ++sent;
-      w.publish("CONTROLLER_REQUEST", r);
+      w.request(r);
     }
     sleep_s(0.001);
   }
@@ -228,6 +228,101 @@ TEST(Safety, ARequestFloodCostsTheLoopNothingAndADisarmStillGetsThrough) {
   if (request_flood_trial(17521, "flood", /*may_retry=*/true)) request_flood_trial(17533, "flood_again", false);
 }
 
+// Issue 16, item 1: with scripts/sim's process set running, a stranger holding only the public
+// message types sent DISARM, then ARM + RUN under a fresh session, and became the owner. Now
+// the controller refuses, counts and names every request that lacks the operators' key.
+TEST(Safety, AStrangerWithoutTheKeyCanNeitherDisarmNorTakeOverTheController) {
+  Rig rig(17534, "stranger", 30.0);
+  Watch& w = rig.watch;
+  ASSERT_TRUE(w.wait_full(2500)) << rig.controller->output();
+  const auto stranger = [&](int8_t kind, int64_t session, int64_t id, const AuthKey* key) {
+    controller_request_t r{};
+    r.utime = wall_utime();
+    r.kind = kind;
+    r.mode = actuator_cmd_t::MODE_FULL;
+    r.session_id = session;
+    r.request_id = id;
+    if (key != nullptr) (void)sign_request(r, "CONTROLLER_REQUEST", *key, id);
+    w.publish("CONTROLLER_REQUEST", r);
+    EXPECT_TRUE(w.wait_for([&] { return w.answer(id).utime != 0; }, 10.0)) << id;
+    return w.answer(id);
+  };
+  const int64_t owner = w.status().owner_session;
+  const AuthKey other = generate_key();
+  struct Try {
+    int8_t kind;
+    int64_t session;
+    const AuthKey* key;
+  };
+  const Try tries[] = {
+      {controller_request_t::KIND_DISARM, owner, nullptr}, {controller_request_t::KIND_DISARM, 0x5eed, nullptr},
+      {controller_request_t::KIND_ARM, 0x5eed, nullptr},   {controller_request_t::KIND_RUN, 0x5eed, nullptr},
+      {controller_request_t::KIND_DISARM, owner, &other},  {controller_request_t::KIND_RESET_FAULT, 0x5eed, &other}};
+  int64_t id = 9000;
+  for (const Try& t : tries) {
+    const auto st = stranger(t.kind, t.session, ++id, t.key);
+    EXPECT_FALSE(st.accepted) << id;
+    EXPECT_EQ(st.refusal, controller_status_t::REFUSAL_UNAUTHENTICATED) << id << ": " << st.refusal_text;
+    EXPECT_NE(st.refusal_text.find("unauthenticated"), std::string::npos) << st.refusal_text;
+    EXPECT_EQ(st.mode, actuator_cmd_t::MODE_FULL) << id;
+    EXPECT_EQ(st.owner_session, owner) << id;
+  }
+  // The operator's own request, recorded and sent again within the age window: a replay.
+  controller_request_t force{};
+  force.kind = controller_request_t::KIND_SET_FORCE_TARGET;
+  force.f_des_n = 0.0;
+  force.session_id = 77;
+  force.request_id = 9100;
+  force.utime = wall_utime();
+  const controller_request_t recorded =
+      testing::signed_request(force, "CONTROLLER_REQUEST", testing::throwaway_key().key);
+  w.publish("CONTROLLER_REQUEST", recorded);
+  ASSERT_TRUE(w.wait_for([&] { return w.answer(9100).utime != 0; }, 10.0));
+  // Authentic: taken (autostart leaves the controller without an owner) or refused as another session's.
+  EXPECT_TRUE(w.answer(9100).accepted || w.answer(9100).refusal == controller_status_t::REFUSAL_SESSION_BUSY)
+      << w.answer(9100).refusal_text;
+  controller_request_t again = recorded;
+  again.request_id = 9100;
+  w.publish("CONTROLLER_REQUEST", again);
+  ASSERT_TRUE(w.wait_for([&] { return w.status().requests_replayed >= 1; }, 10.0));
+  const auto st = w.status();
+  EXPECT_EQ(st.refusal, controller_status_t::REFUSAL_REPLAYED) << st.refusal_text;
+  EXPECT_NE(st.refusal_text.find("replayed: auth_counter"), std::string::npos) << st.refusal_text;
+  EXPECT_EQ(st.requests_unauthenticated, 6);
+  EXPECT_EQ(st.requests_replayed, 1);
+  EXPECT_EQ(st.mode, actuator_cmd_t::MODE_FULL);
+  // Still pushing in FULL: the drive followed none of it.
+  const int64_t now_seq = w.command().seq;
+  ASSERT_TRUE(w.wait_for_command([&](const actuator_cmd_t& c) { return c.seq > now_seq + 1000; }, 10.0));
+  EXPECT_EQ(w.command().mode, actuator_cmd_t::MODE_FULL);
+  // A stranger's flood uses up only the budget of refusals: the operator's next request is answered.
+  for (int i = 0; i < 500; ++i) {
+    controller_request_t junk{};
+    junk.utime = wall_utime();
+    junk.kind = controller_request_t::KIND_ARM;
+    junk.session_id = 0x5eed;
+    junk.request_id = 20000 + i;
+    w.publish("CONTROLLER_REQUEST", junk);
+  }
+  force.request_id = 9150;
+  w.request(force);
+  ASSERT_TRUE(w.wait_for([&] { return w.answer(9150).utime != 0; }, 10.0)) << "the operator's request was dropped";
+  EXPECT_TRUE(w.answer(9150).accepted || w.answer(9150).refusal == controller_status_t::REFUSAL_SESSION_BUSY)
+      << w.answer(9150).refusal_text;
+  // The operator, with the key, still disarms at once.
+  controller_request_t disarm{};
+  disarm.kind = controller_request_t::KIND_DISARM;
+  disarm.session_id = owner != 0 ? owner : 77;
+  disarm.request_id = 9200;
+  w.request(disarm);
+  ASSERT_TRUE(w.wait_for([&] { return w.answer(9200).utime != 0; }, 10.0));
+  EXPECT_TRUE(w.answer(9200).accepted) << w.answer(9200).refusal_text;
+  EXPECT_EQ(w.answer(9200).mode, actuator_cmd_t::MODE_DISABLED);
+  rig.stop_all();
+  EXPECT_NE(rig.controller->output().find("requests: authenticated with the key of"), std::string::npos)
+      << rig.controller->output();
+}
+
 // Point 8: SET_GAINS accepted robot_mass_kg -16, 0, 1e-300, kp_force -0.5, kd_force_s -0.01.
 TEST(Safety, GainsOutsideTheConfigurationsRangesAreRefusedNamingTheField) {
   const std::string url = testing::lcm_url_for_port(17522);
@@ -256,7 +351,7 @@ TEST(Safety, GainsOutsideTheConfigurationsRangesAreRefusedNamingTheField) {
     r.kd_force_s = 0.01;
     double* const f[] = {&r.robot_mass_kg, &r.kp_acc_kg, &r.ki_acc_n_s_per_m, &r.kp_force, &r.kd_force_s};
     *f[k.field] = k.value;
-    w.publish("CONTROLLER_REQUEST", r);
+    w.request(r);
     ASSERT_TRUE(w.wait_for([&] { return w.answer(id).utime != 0; }, 10.0)) << controller.output();
     const auto st = w.answer(id);
     EXPECT_FALSE(st.accepted) << k.text;

@@ -19,6 +19,7 @@
 #include <thread>
 
 #include "lucid/common/bus.hpp"
+#include "testing/request_key.hpp"
 
 namespace lucid::testing {
 
@@ -27,7 +28,9 @@ inline void sleep_s(double s) { std::this_thread::sleep_for(std::chrono::duratio
 /// Records every channel of one process set on its own thread; publishes forgeries.
 class Watch {
  public:
-  explicit Watch(const std::string& url) : bus_(url), raw_(url) {
+  /// Also makes the test process's throwaway key (testing/request_key.hpp), before the test
+  /// starts any process: they find it in $LUCID_KEY_FILE.
+  explicit Watch(const std::string& url) : key_(throwaway_key()), bus_(url), raw_(url) {
     bus_.subscribe<sensor_sample_t>("SENSOR", [this](const sensor_sample_t& s) {
       std::lock_guard<std::mutex> lock(mutex_);
       if (s.stream_id == stream_id_ || stream_id_ == 0) {
@@ -69,6 +72,12 @@ class Watch {
   template <class Msg>
   void publish(const std::string& channel, const Msg& m) {
     bus_.publish(channel, m);
+  }
+  /// A request as an operator sends it: stamped now and signed with the throwaway key.
+  template <class Msg>
+  void request(Msg r, const std::string& channel = "CONTROLLER_REQUEST") {
+    r.utime = wall_utime();
+    bus_.publish(channel, signed_request(r, channel, key_.key));
   }
   void publish_raw(const std::string& channel, const std::string& bytes) {
     raw_.publish(channel, bytes.data(), static_cast<unsigned>(bytes.size()));
@@ -132,6 +141,7 @@ class Watch {
   }
 
  private:
+  const ThrowawayKey& key_;
   LcmBus bus_;
   lcm::LCM raw_;
   std::mutex mutex_;

@@ -6,9 +6,11 @@
 #include <CLI/CLI.hpp>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "lucid/common/process.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/tools/csv.hpp"
 
 namespace lucid::tools {
@@ -32,6 +34,9 @@ Subcommand add_tune_command(CLI::App& parent);
 
 /// `lucid request`: sends a controller_request_t and waits for the supervisor's answer.
 Subcommand add_request_command(CLI::App& parent);
+
+/// `lucid keygen`: a new key for authenticated requests, in a file of mode 0600.
+Subcommand add_keygen_command(CLI::App& parent);
 
 /// `lucid export`: an LCM log to CSV files or a MATLAB .mat file, every field by the schema.
 Subcommand add_export_command(CLI::App& parent);
@@ -63,7 +68,8 @@ Subcommand add_estimate_command(CLI::App& parent);
 
 /// `lucid request tare [S]` (request_tare.cpp): asks lucid-estimator for a tare, waits for its end.
 /// Exit 0 done, 1 refused or failed, 3 no answer.
-int run_tare_request(const CommonOptions& common, int64_t session, const std::string& value, double timeout_s);
+int run_tare_request(const CommonOptions& common, int64_t session, const std::string& value, double timeout_s,
+                     const std::optional<AuthKey>& key);
 
 /// `lucid simulate`: one simulated session as a CSV recording (simulate_cmd.cpp).
 Subcommand add_simulate_command(CLI::App& parent);

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
         t::add_link_budget_command(app),
         t::add_tune_command(app),
         t::add_request_command(app),
+        t::add_keygen_command(app),
     };
     if (argc > 1 && argv[1][0] != '-') {  // CLI11 would only say "a subcommand is required"
       std::string names;

@@ -12,6 +12,7 @@
 #include "commands.hpp"
 #include "lucid/common/bus.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/config/config.hpp"
 
 namespace lucid::tools {
@@ -26,6 +27,7 @@ struct RequestOptions {
   std::string value;
   int64_t session = 0;
   double timeout_s = 2.0;
+  std::string key_file;
 };
 
 int8_t mode_code(const std::string& name) {
@@ -43,7 +45,14 @@ const char* mode_name(int8_t m) {
 int run_request(RequestOptions& o) {
   o.cli->resolve();
   const int64_t session = o.session != 0 ? o.session : default_session();
-  if (o.action == "tare") return run_tare_request(o.common, session, o.value, o.timeout_s);
+  const std::optional<AuthKey> key = load_key(o.key_file);  // ConfigError: a missing or readable-by-others file
+  if (!key) {
+    std::fprintf(stderr,
+                 "lucid request: no key (--key-file, $%s): the request goes unsigned and a receiver with "
+                 "controller.require_auth refuses it\n",
+                 kKeyFileEnv);
+  }
+  if (o.action == "tare") return run_tare_request(o.common, session, o.value, o.timeout_s, key);
   controller_request_t r{};
   r.session_id = session;
   r.request_id = wall_utime();  // unique enough per session; echoed back
@@ -91,9 +100,11 @@ int run_request(RequestOptions& o) {
   });
   const int64_t deadline = monotonic_us() + static_cast<int64_t>(o.timeout_s * 1e6);
   int64_t next_send = 0;
+  AuthCounter counter;
   while (!answered && monotonic_us() < deadline) {
     if (monotonic_us() >= next_send) {  // re-sent until answered: requests are idempotent per id
       r.utime = wall_utime();
+      if (key) (void)sign_request(r, channels.controller_request(), *key, counter.next(r.utime));
       bus.publish(channels.controller_request(), r);
       next_send = monotonic_us() + 200000;
     }
@@ -123,6 +134,7 @@ Subcommand add_request_command(CLI::App& parent) {
   o->cli = std::make_unique<CliConfig>(*app, o->config, std::vector<std::string>{"robot", "controller"});
   app->add_option("action", o->action, "arm, run, disarm, reset, gains, force or tare")->required();
   app->add_option("value", o->value, "run: the mode (default full); force: f_des in N; tare: seconds (default 2)");
+  add_key_file_option(*app, o->key_file);
   app->add_option("--session", o->session, "session id (default: $LUCID_SESSION, else a hash of user@host)");
   app->add_option("--timeout", o->timeout_s, "wait this long for the answer [s]")
       ->check(CLI::Range(0.01, 600.0))

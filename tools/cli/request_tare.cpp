@@ -11,6 +11,7 @@
 #include "commands.hpp"
 #include "lucid/common/bus.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/config/config.hpp"
 
 namespace lucid::tools {
@@ -26,7 +27,8 @@ const char* tare_name(int8_t t) {
 
 /// `lucid request tare [S]`: a tare of lucid-estimator over S s (default 2) with robot and human
 /// at rest; waits for the answer, then for the tare's end.
-int run_tare_request(const CommonOptions& common, int64_t session, const std::string& value, double timeout_s) {
+int run_tare_request(const CommonOptions& common, int64_t session, const std::string& value, double timeout_s,
+                     const std::optional<AuthKey>& key) {
   estimator_request_t r{};
   r.session_id = session;
   r.request_id = wall_utime();
@@ -51,9 +53,11 @@ int run_tare_request(const CommonOptions& common, int64_t session, const std::st
   });
   const int64_t deadline = monotonic_us() + static_cast<int64_t>((timeout_s + r.tare_s) * 1e6);
   int64_t next_send = 0;
+  AuthCounter counter;
   while (!ended && monotonic_us() < deadline) {
     if (!answered && monotonic_us() >= next_send) {  // re-sent until answered: the same id gets the same answer
       r.utime = wall_utime();
+      if (key) (void)sign_request(r, channels.estimator_request(), *key, counter.next(r.utime));
       bus.publish(channels.estimator_request(), r);
       next_send = monotonic_us() + 200000;
     }

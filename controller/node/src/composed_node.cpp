@@ -8,7 +8,7 @@
 namespace lucid::controller {
 
 ComposedNode::ComposedNode(const SystemConfig& config, Bus& bus, const Channels& channels, Parts parts,
-                           std::unique_ptr<Bus> request_bus)
+                           std::unique_ptr<Bus> request_bus, const std::optional<AuthKey>& key)
     : bus_(bus), channels_(channels) {
   if (!parts.estimator && !parts.controller) {
     throw ConfigError("lucid-node: nothing to run (give --estimator, --controller or both)");
@@ -18,10 +18,10 @@ ComposedNode::ComposedNode(const SystemConfig& config, Bus& bus, const Channels&
   }
   if (parts.controller) {
     if (!request_bus) throw ConfigError("lucid-node: the controller needs a bus for its requests");
-    intake_ = std::make_unique<RequestIntake>(config, std::move(request_bus), channels.controller_request());
+    intake_ = std::make_unique<RequestIntake>(config, std::move(request_bus), channels.controller_request(), key);
     controller_ = std::make_unique<ControllerNode>(config, bus, channels, *intake_);
   }
-  if (parts.estimator) estimator_ = std::make_unique<estimator::EstimatorNode>(config, bus, channels);
+  if (parts.estimator) estimator_ = std::make_unique<estimator::EstimatorNode>(config, bus, channels, key);
 }
 
 ComposedNode::~ComposedNode() {

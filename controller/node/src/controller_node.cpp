@@ -48,6 +48,9 @@ static_assert(Status::REASON_ESTIMATE_DIVERGED == static_cast<int8_t>(Reason::kE
                   Status::REFUSAL_RUNNING == static_cast<int8_t>(Refusal::kRunning) &&
                   Status::REFUSAL_RATE_LIMITED == static_cast<int8_t>(Refusal::kRateLimited) &&
                   Status::REFUSAL_STREAM_CONFLICT == static_cast<int8_t>(Refusal::kStreamConflict) &&
+                  Status::REFUSAL_UNAUTHENTICATED == static_cast<int8_t>(Refusal::kUnauthenticated) &&
+                  Status::REFUSAL_REPLAYED == static_cast<int8_t>(Refusal::kReplayed) &&
+                  Status::REFUSAL_STALE == static_cast<int8_t>(Refusal::kStale) &&
                   Request::KIND_SET_FORCE_TARGET == static_cast<int8_t>(RequestKind::kSetForceTarget),
               "reason, refusal or request codes of the core and of the messages differ");
 
@@ -178,6 +181,9 @@ void ControllerNode::publish_status() {
   st.rejected_estimates = rejected_estimates_;
   st.requests_received = intake_.received();
   st.requests_dropped = intake_.dropped();
+  st.requests_unauthenticated = intake_.unauthenticated();
+  st.requests_replayed = intake_.replayed();
+  st.requests_stale = intake_.stale();
   st.drive_timeouts = drive_timeouts_;
   st.decode_errors = bus_.decode_errors() + intake_.decode_errors();
   st.sample_lost = sample_lost_;
@@ -214,6 +220,9 @@ std::string ControllerNode::summary_json() const {
   j["rejected_estimates"] = rejected_estimates_;
   j["requests_received"] = intake_.received();
   j["requests_dropped"] = intake_.dropped();
+  j["requests_unauthenticated"] = intake_.unauthenticated();
+  j["requests_replayed"] = intake_.replayed();
+  j["requests_stale"] = intake_.stale();
   j["drive_timeouts"] = drive_timeouts_;
   j["drive_restarts"] = supervisor_->drive_restarts();
   j["recoveries"] = supervisor_->recoveries();
@@ -228,12 +237,13 @@ void ControllerNode::log_summary() const {
       "stopped in {}: {} commands, {} samples ({} lost), {} estimates ({} lost), {} answered without an "
       "estimate, {} degraded, {} in fault, {} saturated, {} mode changes; latency p50 {} us p99 {} us max {} "
       "us, {} over one period; {} handler errors; {} stream conflicts, {} samples and {} estimates refused, "
-      "{} drive timeouts, {} of {} requests dropped by the rate limit, {} messages that did not decode",
+      "{} drive timeouts, {} of {} requests dropped by the rate limit, {} refused as unauthenticated, {} as "
+      "replayed, {} as stale, {} messages that did not decode",
       to_string(supervisor_->mode()), commands_, stream_.tracker().received(), stream_.tracker().lost(), est.received(),
       est.lost(), no_estimate_, degraded_ticks_, fault_ticks_, saturated_, transitions_, latency_us_.quantile(0.5),
       latency_us_.quantile(0.99), latency_us_.max(), latency_us_.count_above(period_us_), bus_.handler_errors(),
       conflicts(), refused_samples(), rejected_estimates_, drive_timeouts_, intake_.dropped(), intake_.received(),
-      bus_.decode_errors() + intake_.decode_errors());
+      intake_.unauthenticated(), intake_.replayed(), intake_.stale(), bus_.decode_errors() + intake_.decode_errors());
 }
 
 void ControllerNode::restart_stream() {

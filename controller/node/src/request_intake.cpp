@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "lucid/common/realtime.hpp"
+#include "lucid/controller/auth_refusal.hpp"
 #include "lucid/controller/setup.hpp"
 
 namespace lucid::controller {
@@ -36,10 +37,15 @@ std::string modes_text(uint32_t mask) {
   return out.empty() ? "none" : out;
 }
 
-RequestIntake::RequestIntake(const SystemConfig& config, std::unique_ptr<Bus> bus, const std::string& channel)
+RequestIntake::RequestIntake(const SystemConfig& config, std::unique_ptr<Bus> bus, const std::string& channel,
+                             std::optional<AuthKey> key)
     : config_(config),
       bus_(std::move(bus)),
+      channel_(channel),
+      auth_(key, config.controller.require_auth, static_cast<int64_t>(config.controller.request_max_age_s * 1e6),
+            bus_->wall_us()),
       limit_(config.controller.request_rate_hz, config.controller.request_burst),
+      refusal_limit_(config.controller.request_rate_hz, config.controller.request_burst),
       analysis_limit_(kAnalysesPerS, kAnalysesPerS) {
   bus_->subscribe<Request>(channel, [this](const Request& r) { on_request(r); });
 }
@@ -84,8 +90,16 @@ void RequestIntake::report_drops(int64_t now_us) {
 void RequestIntake::on_request(const Request& r) {
   received_.fetch_add(1, std::memory_order_relaxed);
   const int64_t now = bus_->now_us();
+  const int64_t wall = bus_->wall_us();
+  // Authenticated first: the disarm's own queue must not be open to a forged session id. A MAC
+  // costs about a microsecond of this thread, never the loop's.
+  const AuthVerdict verdict = auth_.check(channel_, r, wall);
+  unauthenticated_.store(auth_.unauthenticated(), std::memory_order_relaxed);
+  replayed_.store(auth_.replayed(), std::memory_order_relaxed);
+  stale_.store(auth_.stale(), std::memory_order_relaxed);
   const int64_t owner = owner_.load(std::memory_order_relaxed);
-  if (r.kind == Request::KIND_DISARM && r.session_id != 0 && (owner == 0 || r.session_id == owner)) {
+  if (verdict == AuthVerdict::kOk && r.kind == Request::KIND_DISARM && r.session_id != 0 &&
+      (owner == 0 || r.session_id == owner)) {
     CheckedRequest d{};
     d.msg = r;
     d.refusal = Refusal::kNone;
@@ -93,14 +107,19 @@ void RequestIntake::on_request(const Request& r) {
     if (!disarms_.push(d)) dropped_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
-  if (!limit_.allow(now)) {
+  // Refusals of unauthenticated requests have a budget of their own: a stranger's flood does not
+  // use up the operators' requests.
+  if (!(verdict == AuthVerdict::kOk ? limit_ : refusal_limit_).allow(now)) {
     dropped_.fetch_add(1, std::memory_order_relaxed);
     return;
   }
   CheckedRequest c{};
   c.msg = r;
   c.refusal = Refusal::kNone;
-  if (r.kind < Request::KIND_ARM || r.kind > Request::KIND_SET_FORCE_TARGET) {
+  if (verdict != AuthVerdict::kOk) {
+    c.refusal = refusal_of(verdict);
+    copy_text(c.text, auth_.explain(verdict, r.session_id, r.utime, r.auth_counter, wall));
+  } else if (r.kind < Request::KIND_ARM || r.kind > Request::KIND_SET_FORCE_TARGET) {
     c.refusal = Refusal::kBadValue;
     copy_text(c.text, "kind = " + std::to_string(static_cast<int>(r.kind)) +
                           ": allowed 1..6 (KIND_ARM..KIND_SET_FORCE_TARGET)");

@@ -41,12 +41,15 @@ static_assert(estimator_status_t::TARE_UNSUPPORTED == static_cast<int8_t>(TareSt
                   estimator_status_t::TARE_IMPLAUSIBLE == static_cast<int8_t>(TareState::kImplausible),
               "tare states of the core and of estimator_status_t differ");
 
-EstimatorNode::EstimatorNode(const SystemConfig& config, Bus& bus, const Channels& channels)
+EstimatorNode::EstimatorNode(const SystemConfig& config, Bus& bus, const Channels& channels,
+                             const std::optional<AuthKey>& key)
     : bus_(bus),
       channels_(channels),
       source_id_(new_random_id()),
       stream_(config, source_id_),
-      loop_rate_hz_(config.loop.rate_hz) {
+      loop_rate_hz_(config.loop.rate_hz),
+      auth_(key, config.controller.require_auth, static_cast<int64_t>(config.controller.request_max_age_s * 1e6),
+            bus.wall_us()) {
   bus_.subscribe<sensor_sample_t>(channels_.sensor(), [this](const sensor_sample_t& s) { on_sample(s); });
   bus_.subscribe<estimator_request_t>(channels_.estimator_request(),
                                       [this](const estimator_request_t& r) { on_request(r); });
@@ -108,6 +111,9 @@ void EstimatorNode::publish_status(const estimator_request_t& r, bool accepted, 
   status_.accepted = accepted;
   status_.reason = reason;
   status_.tare = static_cast<int8_t>(t.state);
+  status_.requests_unauthenticated = auth_.unauthenticated();
+  status_.requests_replayed = auth_.replayed();
+  status_.requests_stale = auth_.stale();
   status_.tare_correction_n = t.correction_n;
   status_.offset_std_n = t.offset_std_n;
   bus_.publish(channels_.estimator_status(), status_);
@@ -123,11 +129,8 @@ void EstimatorNode::on_request(const estimator_request_t& r) {
   };
   if (r.session_id == 0) return refuse("session_id 0 (allowed: a nonzero id)");
   const int64_t wall = bus_.wall_us();
-  if (r.utime < wall - kRequestClockToleranceUs || r.utime > wall + kRequestClockToleranceUs) {
-    return refuse(
-        fmt::format("utime {} us, this clock {} us (allowed: within {:.1f} s): late, replayed or another "
-                    "clock",
-                    r.utime, wall, static_cast<double>(kRequestClockToleranceUs) * 1e-6));
+  if (const AuthVerdict v = auth_.check(channels_.estimator_request(), r, wall); v != AuthVerdict::kOk) {
+    return refuse(auth_.explain(v, r.session_id, r.utime, r.auth_counter, wall));
   }
   if (r.session_id == tare_request_.session_id && r.request_id == tare_request_.request_id) {
     // A re-send of the tare's own request (clients repeat until answered): its state again.
@@ -140,11 +143,11 @@ void EstimatorNode::on_request(const estimator_request_t& r) {
   }
   if (last == sessions_.end() && sessions_.size() >= kMaxSessions) {
     for (auto it = sessions_.begin(); it != sessions_.end();) {  // forget sessions past the clock tolerance
-      it = it->second.utime < wall - kRequestClockToleranceUs ? sessions_.erase(it) : std::next(it);
+      it = it->second.utime < wall - auth_.max_age_us() ? sessions_.erase(it) : std::next(it);
     }
     if (sessions_.size() >= kMaxSessions) {
       return refuse(fmt::format("{} sessions asked within {:.1f} s (allowed: {})", sessions_.size(),
-                                static_cast<double>(kRequestClockToleranceUs) * 1e-6, kMaxSessions));
+                                static_cast<double>(auth_.max_age_us()) * 1e-6, kMaxSessions));
     }
   }
   sessions_[r.session_id] = {r.request_id, r.utime};

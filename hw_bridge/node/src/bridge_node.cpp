@@ -12,6 +12,7 @@
 #include <cstring>
 #include <limits>
 
+#include "lucid/controller/auth_refusal.hpp"
 #include "lucid/controller/supervisor.hpp"
 
 namespace lucid::hw_bridge {
@@ -103,7 +104,10 @@ BridgeNode::BridgeNode(const SystemConfig& config, Bus& bus, const Channels& cha
       backoff_s_(options.backoff_min_s),
       heartbeat_period_us_(std::max<int64_t>(1000, seconds_to_us(config.board.heartbeat_timeout_s / 4.0))),
       rtt_us_(kNaN),
-      limiter_(config.controller.request_rate_hz, config.controller.request_burst) {
+      limiter_(config.controller.request_rate_hz, config.controller.request_burst),
+      refusal_limiter_(config.controller.request_rate_hz, config.controller.request_burst),
+      auth_(options.key, config.controller.require_auth,
+            static_cast<int64_t>(config.controller.request_max_age_s * 1e6), start_wall_us_) {
   tx_.reserve(tx_limit_);
   // The link timeout must outlast the board's slowest frame, or the bridge reconnects forever.
   const double telemetry_period_s = static_cast<double>(payload_.telemetry_decimation) / config.loop.rate_hz;
@@ -664,23 +668,26 @@ void BridgeNode::answer(const Pending& p, bool accepted, int8_t refusal, const s
 
 void BridgeNode::on_request(const controller_request_t& r) {
   const int64_t wall = bus_.wall_us();
+  // Authenticated first, so the owner's disarm below cannot be forged to skip the rate limit.
+  const AuthVerdict verdict = auth_.check(channels_.controller_request(), r, wall);
   // As lucid-controller: the owner's disarm (or anyone's while nobody owns the board) is never
   // rate limited, so a flood of other requests cannot keep the force up.
-  const bool owners_disarm =
-      r.kind == controller_request_t::KIND_DISARM && (owner_session_id_ == 0 || r.session_id == owner_session_id_);
+  const bool owners_disarm = verdict == AuthVerdict::kOk && r.kind == controller_request_t::KIND_DISARM &&
+                             (owner_session_id_ == 0 || r.session_id == owner_session_id_);
+  if (verdict != AuthVerdict::kOk) {
+    // A budget of its own, so a stranger's flood does not use up the operators' requests.
+    if (refusal_limiter_.allow(bus_.now_us())) {
+      answer(r, false, static_cast<int8_t>(controller::refusal_of(verdict)),
+             auth_.explain(verdict, r.session_id, r.utime, r.auth_counter, wall));
+    }
+    return;
+  }
   if (!owners_disarm && !limiter_.allow(bus_.now_us())) {
     answer(r, false, controller_status_t::REFUSAL_RATE_LIMITED, "too many requests: the bridge's rate limit");
     return;
   }
   if (r.session_id == 0) {
     answer(r, false, controller_status_t::REFUSAL_BAD_VALUE, "session_id 0: a request names its client");
-    return;
-  }
-  if (r.utime < start_wall_us_ - kMaxRequestAgeUs || std::llabs(r.utime - wall) > kMaxRequestAgeUs) {
-    answer(r, false, controller_status_t::REFUSAL_BAD_VALUE,
-           fmt::format("utime {} is {:.3f} s from the bridge's clock (allowed: {:.1f} s): not a live request "
-                       "(a replayed log?)",
-                       r.utime, static_cast<double>(r.utime - wall) * 1e-6, kMaxRequestAgeUs * 1e-6));
     return;
   }
   auto it = last_request_id_.find(r.session_id);
@@ -775,7 +782,10 @@ void BridgeNode::publish_controller_status(int64_t now) {
   s.estimator_id = source_id_;
   s.rejected_samples = 0;
   s.requests_received = requests_forwarded_ + requests_refused_;
-  s.requests_dropped = limiter_.refused();
+  s.requests_dropped = limiter_.refused() + refusal_limiter_.refused();
+  s.requests_unauthenticated = auth_.unauthenticated();
+  s.requests_replayed = auth_.replayed();
+  s.requests_stale = auth_.stale();
   s.decode_errors = counted_.crc_errors + decoder_.counters().crc_errors;
   s.sample_lost = state_ != LinkState::kReady;
   bus_.publish(channels_.controller_status(), s);

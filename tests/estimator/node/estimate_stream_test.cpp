@@ -19,6 +19,7 @@
 #include "lucid/estimator/node/estimator_node.hpp"
 #include "lucid/plant_sim/sample_message.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
+#include "testing/request_key.hpp"
 
 namespace lucid::estimator {
 namespace {
@@ -171,7 +172,7 @@ struct TareNode {
     c.calibration.rest_force_n = 3.0;
     return c;
   }
-  explicit TareNode(const SystemConfig& c = config()) : node(c, bus, ch) {}
+  explicit TareNode(const SystemConfig& c = config()) : node(c, bus, ch, testing::throwaway_key().key) {}
   /// `n` samples of the robot at rest (pushing 10 N on a sensor with an unknown offset).
   void rest(int n, double xd_r = 0.0) {
     for (int k = 0; k < n; ++k, ++seq) {
@@ -209,6 +210,10 @@ struct TareNode {
     r.request_id = id;
     r.kind = kind;
     r.tare_s = tare_s;
+    return send(testing::signed_request(r, ch.estimator_request()));
+  }
+  /// `r` as it is (signed or not); the last status after it.
+  estimator_status_t send(const estimator_request_t& r) {
     bus.inject(ch.estimator_request(), r);
     drain();
     const auto st = bus.published<estimator_status_t>(ch.estimator_status());
@@ -311,6 +316,40 @@ TEST(EstimatorNode, ARequestFloodIsDroppedBeforeAnyWork) {
   t.drain();
   EXPECT_EQ(t.bus.published<estimator_status_t>(t.ch.estimator_status()).size(), 5U);  // the burst
   EXPECT_EQ(t.node.requests_dropped(), 95);
+}
+
+TEST(EstimatorNode, ATareRequestWithoutTheOperatorsKeyOrReplayedIsRefusedAndCounted) {
+  TareNode t;
+  t.rest(100);
+  const auto fresh = [&] {  // a disarmed controller just heard, a request stamped now
+    t.controller(actuator_cmd_t::MODE_DISABLED);
+    t.bus.advance_us(300000);  // the rate limit: 5/s
+    estimator_request_t r{};
+    r.utime = t.bus.wall_us();
+    r.session_id = 8;
+    r.request_id = 1;
+    r.kind = estimator_request_t::KIND_TARE;
+    r.tare_s = 0.1;
+    return r;
+  };
+  auto st = t.send(fresh());  // unsigned: what a stranger holding only the message types sends
+  EXPECT_FALSE(st.accepted);
+  EXPECT_NE(st.reason.find("unauthenticated: auth_mac is all zero"), std::string::npos) << st.reason;
+  st = t.send(testing::signed_request(fresh(), t.ch.estimator_request(), generate_key()));  // another key
+  EXPECT_NE(st.reason.find("does not verify"), std::string::npos) << st.reason;
+  st = t.send(testing::signed_request(fresh(), "OTHER_BENCH_ESTIMATOR_REQUEST"));  // signed for another channel
+  EXPECT_NE(st.reason.find("does not verify"), std::string::npos) << st.reason;
+  EXPECT_EQ(st.requests_unauthenticated, 3);
+  EXPECT_EQ(t.node.status().tare, estimator_status_t::TARE_NONE);
+  const estimator_request_t good = testing::signed_request(fresh(), t.ch.estimator_request());
+  st = t.send(good);
+  EXPECT_TRUE(st.accepted) << st.reason;
+  t.bus.advance_us(300000);
+  st = t.send(good);  // the same bytes again
+  EXPECT_FALSE(st.accepted);
+  EXPECT_NE(st.reason.find("replayed: auth_counter"), std::string::npos) << st.reason;
+  EXPECT_EQ(st.requests_replayed, 1);
+  EXPECT_EQ(st.requests_unauthenticated, 3);
 }
 
 TEST(EstimatorNode, ATareRequestThatIsLateReplayedAbsurdOrForAModelWithoutATareIsRefused) {

@@ -25,6 +25,7 @@
 #include "lucid/common/fake_bus.hpp"
 #include "lucid/hw_bridge/config_payload.hpp"
 #include "lucid/hw_bridge/emu/board_emu.hpp"
+#include "testing/request_key.hpp"
 
 namespace lucid::hw_bridge {
 namespace {
@@ -148,17 +149,21 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
   listen(bus, heard, ch);
   BridgeOptions bo;
   bo.device = eo.link_path;
+  bo.key = testing::throwaway_key().key;
   BridgeNode bridge(c, bus, ch, bo);
   ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
   (void)poll_until(bridge, 0.05, [] { return false; });  // a healthy estimate on the board first
-  const auto request = [&](int64_t id, int8_t kind, int64_t utime, int8_t mode = 0) {
+  const auto make = [&](int64_t id, int8_t kind, int64_t utime, int8_t mode = 0) {
     controller_request_t r{};
     r.utime = utime;
     r.session_id = 0x1234567890LL;
     r.request_id = id;
     r.kind = kind;
     r.mode = mode;
-    bus.publish(ch.controller_request(), r);
+    return r;
+  };
+  const auto request = [&](int64_t id, int8_t kind, int64_t utime, int8_t mode = 0) {
+    bus.publish(ch.controller_request(), testing::signed_request(make(id, kind, utime, mode), ch.controller_request()));
   };
   const auto answer_to = [&](int64_t id) {
     const controller_status_t* a = nullptr;
@@ -174,8 +179,25 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
   request(1, controller_request_t::KIND_ARM, bus.wall_us() - 3600LL * 1000000);
   controller_status_t a = answer_to(1);
   EXPECT_FALSE(a.accepted);
-  EXPECT_NE(a.refusal_text.find("not a live request"), std::string::npos) << a.refusal_text;
-  request(2, controller_request_t::KIND_ARM, bus.wall_us());
+  EXPECT_EQ(a.refusal, controller_status_t::REFUSAL_STALE);
+  EXPECT_NE(a.refusal_text.find("stale: utime"), std::string::npos) << a.refusal_text;
+  // A stranger's ARM: unsigned, or signed under another key, or changed after signing.
+  bus.publish(ch.controller_request(), make(10, controller_request_t::KIND_ARM, bus.wall_us()));
+  a = answer_to(10);
+  EXPECT_FALSE(a.accepted);
+  EXPECT_EQ(a.refusal, controller_status_t::REFUSAL_UNAUTHENTICATED) << a.refusal_text;
+  bus.publish(ch.controller_request(), testing::signed_request(make(11, controller_request_t::KIND_ARM, bus.wall_us()),
+                                                               ch.controller_request(), generate_key()));
+  a = answer_to(11);
+  EXPECT_EQ(a.refusal, controller_status_t::REFUSAL_UNAUTHENTICATED) << a.refusal_text;
+  EXPECT_NE(a.refusal_text.find("does not verify"), std::string::npos) << a.refusal_text;
+  controller_request_t changed = testing::signed_request(
+      make(12, controller_request_t::KIND_SET_FORCE_TARGET, bus.wall_us()), ch.controller_request());
+  changed.f_des_n = 50.0;
+  bus.publish(ch.controller_request(), changed);
+  a = answer_to(12);
+  EXPECT_EQ(a.refusal, controller_status_t::REFUSAL_UNAUTHENTICATED) << a.refusal_text;
+  request(2, controller_request_t::KIND_ARM, bus.wall_us());  // accepted: none of the three armed the board
   a = answer_to(2);
   EXPECT_TRUE(a.accepted) << a.refusal_text;
   request(2, controller_request_t::KIND_DISARM, bus.wall_us());  // the same request_id again
@@ -183,12 +205,27 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
   a = answer_to(2);
   EXPECT_FALSE(a.accepted);
   EXPECT_NE(a.refusal_text.find("repeat or a replay"), std::string::npos) << a.refusal_text;
-  request(3, controller_request_t::KIND_RUN, bus.wall_us(), actuator_cmd_t::MODE_FF);
+  const controller_request_t run = testing::signed_request(
+      make(3, controller_request_t::KIND_RUN, bus.wall_us(), actuator_cmd_t::MODE_FF), ch.controller_request());
+  bus.publish(ch.controller_request(), run);
   a = answer_to(3);
   EXPECT_TRUE(a.accepted) << a.refusal_text;
   ASSERT_TRUE(poll_until(bridge, 2.0, [&] {
     return !heard.controller.empty() && heard.controller.back().mode == actuator_cmd_t::MODE_FF;
   }));
+  // The same signed bytes again (a recording played back within the age window): a replay.
+  heard.controller.clear();
+  bus.publish(ch.controller_request(), run);
+  a = answer_to(3);
+  EXPECT_EQ(a.refusal, controller_status_t::REFUSAL_REPLAYED) << a.refusal_text;
+  // The owner's disarm, forged: unsigned. Refused, and the board keeps running.
+  heard.controller.clear();
+  bus.publish(ch.controller_request(), make(13, controller_request_t::KIND_DISARM, bus.wall_us()));
+  a = answer_to(13);
+  EXPECT_EQ(a.refusal, controller_status_t::REFUSAL_UNAUTHENTICATED) << a.refusal_text;
+  EXPECT_GE(a.requests_unauthenticated, 4);
+  EXPECT_EQ(a.requests_replayed, 1);
+  EXPECT_EQ(a.requests_stale, 1);
   // A flood from another client: rate limited; the owner's disarm still goes through.
   for (int64_t id = 100; id < 140; ++id) {
     controller_request_t r{};
@@ -196,7 +233,7 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
     r.session_id = 0x777;
     r.request_id = id;
     r.kind = controller_request_t::KIND_SET_FORCE_TARGET;
-    bus.publish(ch.controller_request(), r);
+    bus.publish(ch.controller_request(), testing::signed_request(r, ch.controller_request()));
   }
   (void)poll_until(bridge, 0.05, [] { return false; });
   EXPECT_GT(bridge.bridge_status().requests_refused, 20);

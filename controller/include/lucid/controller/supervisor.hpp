@@ -107,6 +107,9 @@ enum class Refusal : uint8_t {
   kRunning,            ///< gains change only when not running
   kRateLimited,        ///< too many requests: dropped unread (the caller's refusal)
   kStreamConflict,     ///< a second publisher of samples or estimates was heard recently
+  kUnauthenticated,    ///< no key held, unsigned, or a MAC that does not verify (the intake's refusal)
+  kReplayed,           ///< auth_counter not above the session's last (the intake's refusal)
+  kStale,              ///< utime too far from the receiver's clock (the intake's refusal)
 };
 
 [[nodiscard]] constexpr const char* to_string(Mode m) {
@@ -191,6 +194,12 @@ enum class Refusal : uint8_t {
       return "too many requests: rate limit";
     case Refusal::kStreamConflict:
       return "a second publisher of samples or estimates was heard recently";
+    case Refusal::kUnauthenticated:
+      return "unauthenticated: no valid MAC under the operators' key";
+    case Refusal::kReplayed:
+      return "replayed or out of order: auth_counter not above the session's last";
+    case Refusal::kStale:
+      return "stale: utime too far from the receiver's clock";
   }
   return "?";
 }

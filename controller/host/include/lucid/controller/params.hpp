@@ -33,6 +33,8 @@ struct ControllerParams {
   double sample_timeout_s{};     ///< no sample this long while engaged -> FAULT, s
   double request_rate_hz{};      ///< sustained request rate; beyond it requests are dropped unread, Hz
   double request_burst{};        ///< requests allowed at once
+  bool require_auth{};           ///< refuse requests not signed with the operators' key (docs/SAFETY.md)
+  double request_max_age_s{};    ///< a request whose utime is further than this from the receiver's clock is stale, s
   double max_estimate_n{};       ///< plausibility: |f_i| of an estimate, N
   double max_estimate_step_n{};  ///< plausibility: |f_i| change per tick, N
   double max_estimate_rate_n_per_s{};  ///< plausibility: |fd_i| of an estimate, N/s

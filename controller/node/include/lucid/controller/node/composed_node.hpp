@@ -28,9 +28,10 @@ class ComposedNode {
   };
 
   /// Throws ConfigError when `parts` names neither node. `request_bus` feeds the controller's
-  /// intake (unused without the controller; may be null then).
+  /// intake (unused without the controller; may be null then). `key` authenticates the
+  /// requests of both nodes.
   ComposedNode(const SystemConfig& config, Bus& bus, const Channels& channels, Parts parts,
-               std::unique_ptr<Bus> request_bus);
+               std::unique_ptr<Bus> request_bus, const std::optional<AuthKey>& key = std::nullopt);
   ComposedNode(const ComposedNode&) = delete;
   ComposedNode& operator=(const ComposedNode&) = delete;
   ~ComposedNode();

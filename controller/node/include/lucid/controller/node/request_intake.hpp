@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 // CONTROLLER_REQUEST off the loop's thread (docs/SAFETY.md, "requests"). A thread of its own,
-// with an LCM instance of its own, reads every request, drops what exceeds the rate limit
+// with an LCM instance of its own, reads every request, authenticates it (RequestAuthenticator:
+// MAC, freshness, counter; a refusal is counted and, within the rate limit, answered with its
+// reason), drops what exceeds the rate limit
 // unread (a flood then costs the loop little), checks values against the configuration's
 // ranges, runs the stability analysis of SET_GAINS, and hands the result to the loop through a
 // lock-free queue. A disarm from the owner (or while nobody owns the controller) is never
@@ -13,10 +15,12 @@
 #include <cstdint>
 #include <lucid/controller_request_t.hpp>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 
 #include "lucid/common/bus.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/common/spsc_queue.hpp"
 #include "lucid/config/config.hpp"
 #include "lucid/controller/supervisor.hpp"
@@ -54,7 +58,10 @@ class RequestIntake {
  public:
   /// Reads `channel` on `bus`, a bus of its own (the process gives it a second LcmBus on the
   /// same network URL; tests a FakeBus). Without start(), step() runs it on the caller's thread.
-  RequestIntake(const SystemConfig& config, std::unique_ptr<Bus> bus, const std::string& channel);
+  /// `key`: the operators' key; without one every request is refused while
+  /// controller.require_auth is true.
+  RequestIntake(const SystemConfig& config, std::unique_ptr<Bus> bus, const std::string& channel,
+                std::optional<AuthKey> key = std::nullopt);
   RequestIntake(const RequestIntake&) = delete;
   RequestIntake& operator=(const RequestIntake&) = delete;
   ~RequestIntake();
@@ -82,6 +89,11 @@ class RequestIntake {
   [[nodiscard]] int64_t received() const { return received_.load(std::memory_order_relaxed); }
   [[nodiscard]] int64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
   [[nodiscard]] int64_t decode_errors() const { return decode_errors_.load(std::memory_order_relaxed); }
+  /// Requests refused by the authentication, by kind (RequestAuthenticator's counters).
+  [[nodiscard]] int64_t unauthenticated() const { return unauthenticated_.load(std::memory_order_relaxed); }
+  [[nodiscard]] int64_t replayed() const { return replayed_.load(std::memory_order_relaxed); }
+  [[nodiscard]] int64_t stale() const { return stale_.load(std::memory_order_relaxed); }
+  [[nodiscard]] bool has_key() const { return auth_.has_key(); }
 
  private:
   void run();
@@ -91,6 +103,8 @@ class RequestIntake {
 
   SystemConfig config_;
   std::unique_ptr<Bus> bus_;
+  std::string channel_;
+  RequestAuthenticator auth_;
   SpscQueue<CheckedRequest, 64> checked_;
   SpscQueue<CheckedRequest, 8> disarms_;  ///< the owner's disarms: never rate-limited
   SpscQueue<RequestOutcome, 64> outcomes_;
@@ -98,6 +112,7 @@ class RequestIntake {
   [[nodiscard]] static bool same_gains(const Gains<double>& a, const Gains<double>& b);
 
   RateLimiter limit_;
+  RateLimiter refusal_limit_;  ///< answers to requests that fail authentication
   RateLimiter analysis_limit_;
   Gains<double> analysed_{};  ///< the last gains analysed, and their verdict
   uint32_t analysed_modes_ = 0U;
@@ -109,6 +124,9 @@ class RequestIntake {
   std::atomic<int64_t> dropped_{0};
   std::atomic<int64_t> decode_errors_{0};
   std::atomic<int64_t> outcomes_lost_{0};
+  std::atomic<int64_t> unauthenticated_{0};
+  std::atomic<int64_t> replayed_{0};
+  std::atomic<int64_t> stale_{0};
   int64_t reported_dropped_ = 0;
   int64_t last_drop_report_us_ = 0;
   std::thread thread_;

@@ -3,8 +3,9 @@
 // lucid-estimator as a node on a lucid::Bus: SENSOR in, one estimate_t per sample on ESTIMATE
 // (EstimateStream decides what to answer). Warns when the followed stream falls silent and, at
 // most once a second, about refused samples. Requests (a tare) on ESTIMATOR_REQUEST, answered
-// on ESTIMATOR_STATUS; a request is taken only if it is live (its utime within
-// kRequestClockToleranceUs of this clock), new (its request_id above the session's last), sane,
+// on ESTIMATOR_STATUS; a request is taken only if it is authenticated (RequestAuthenticator:
+// its MAC, its utime within controller.request_max_age_s of this clock and after this node
+// started, its auth_counter above the session's last), new (its request_id above the session's last), sane,
 // within the request rate, and while CONTROLLER_STATUS says the controller exerts no force (heard
 // within the last second, and no running mode heard in it); a controller that starts running
 // cancels a running tare. Tests run it on a FakeBus.
@@ -15,9 +16,11 @@
 #include <lucid/estimator_request_t.hpp>
 #include <lucid/estimator_status_t.hpp>
 #include <map>
+#include <optional>
 #include <string>
 
 #include "lucid/common/bus.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/config/config.hpp"
 #include "lucid/core/rate_limiter.hpp"
 #include "lucid/estimator/node/estimate_stream.hpp"
@@ -28,7 +31,7 @@ class EstimatorNode {
  public:
   /// A stream silent this long is reported as dead, us.
   static constexpr int64_t kSilentAfterUs = 100000;
-  /// A request stamped further from this clock is refused (late, replayed or another clock), us.
+  /// The controller is seen disarmed when its CONTROLLER_STATUS was heard within this, us.
   static constexpr int64_t kRequestClockToleranceUs = 1000000;
   /// The shortest and longest tare a request may ask for, s.
   static constexpr double kMinTareS = 0.1;
@@ -40,7 +43,10 @@ class EstimatorNode {
   static constexpr double kRequestRateHz = 5.0;
   static constexpr double kRequestBurst = 5.0;
 
-  EstimatorNode(const SystemConfig& config, Bus& bus, const Channels& channels);
+  /// `key`: the operators' key; without one every request is refused while
+  /// controller.require_auth is true.
+  EstimatorNode(const SystemConfig& config, Bus& bus, const Channels& channels,
+                const std::optional<AuthKey>& key = std::nullopt);
 
   /// Handles traffic for up to `timeout_us`, then reports. The process calls it until stopped.
   void spin_once(int64_t timeout_us);
@@ -76,6 +82,7 @@ class EstimatorNode {
   int64_t reported_refused_ = 0;
   bool reported_silent_ = false;
   double loop_rate_hz_;
+  RequestAuthenticator auth_;
   struct SessionRecord {
     int64_t request_id;
     int64_t utime;

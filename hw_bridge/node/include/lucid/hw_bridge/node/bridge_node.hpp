@@ -13,8 +13,9 @@
 //            estimate on ESTIMATE, and in board-loop mode the applied force on COMMAND and the
 //            board supervisor's state on CONTROLLER_STATUS: lcm-spy, lucid record, replay,
 //            metrics and plot work as with the simulator.
-//   requests CONTROLLER_REQUEST -> REQUEST, only live ones: rate limited, utime within
-//            kMaxRequestAgeUs of now and after the bridge started (a replayed log is refused),
+//   requests CONTROLLER_REQUEST -> REQUEST, only authenticated live ones (RequestAuthenticator:
+//            the MAC under the operators' key, utime within controller.request_max_age_s of now
+//            and after the bridge started, auth_counter growing per session), rate limited,
 //            request_id growing per session, and only when READY (a fault reset also before,
 //            so a board left in FAULT can be recovered). The board's ACK is the answer.
 //   host loop COMMAND of the board's stream -> HOST_COMMAND (the board's gate decides).
@@ -38,10 +39,12 @@
 #include <lucid/sensor_sample_t.hpp>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "lucid/common/bus.hpp"
+#include "lucid/common/request_auth.hpp"
 #include "lucid/config/config.hpp"
 #include "lucid/core/rate_limiter.hpp"
 #include "lucid/hw_bridge/config_payload.hpp"
@@ -63,7 +66,8 @@ struct BridgeOptions {
   /// Processor in the loop: the board computes on the plant's samples (lucid-plant-sim --pil on
   /// PIL_SENSOR) forwarded as PIL_SENSOR frames, and its force goes back on PIL_COMMAND.
   bool pil = false;
-  std::string capture_dir;  ///< "": none; else host_to_board.bin and board_to_host.bin, every byte
+  std::string capture_dir;     ///< "": none; else host_to_board.bin and board_to_host.bin, every byte
+  std::optional<AuthKey> key;  ///< the operators' request key (none: requests refused while controller.require_auth)
 };
 
 enum class LinkState : int8_t {
@@ -80,7 +84,6 @@ enum class LinkState : int8_t {
 class BridgeNode {
  public:
   /// A request more than this away from the bridge's wall clock is not live (a replayed log).
-  static constexpr int64_t kMaxRequestAgeUs = 1000000;
 
   /// Throws ConfigError when the configuration cannot be sent (config_payload()).
   BridgeNode(const SystemConfig& config, Bus& bus, const Channels& channels, const BridgeOptions& options);
@@ -197,6 +200,8 @@ class BridgeNode {
 
   // requests
   RateLimiter limiter_;
+  RateLimiter refusal_limiter_;  ///< answers to requests that fail authentication
+  RequestAuthenticator auth_;
   std::map<int64_t, int64_t> last_request_id_;  ///< per session_id (bounded: oldest dropped)
   std::deque<Pending> pending_;
   int64_t requests_forwarded_ = 0;

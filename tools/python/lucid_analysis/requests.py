@@ -1,0 +1,62 @@
+# SPDX-License-Identifier: MIT
+"""Authenticated requests from Python (docs/SAFETY.md, "Authenticated requests").
+
+The same MAC as lucid's C++ (libsodium crypto_auth = HMAC-SHA-512 truncated to 32 bytes) over
+the channel name, a zero byte and the message's LCM encoding with auth_mac zeroed, written with
+the standard library only:
+
+    import lucid
+    from lucid_analysis.requests import load_key, sign
+    key = load_key()                      # --key-file's file, default $LUCID_KEY_FILE
+    r = lucid.controller_request_t()
+    r.utime = int(time.time() * 1e6); r.session_id = 7; r.request_id = 1
+    r.kind = lucid.controller_request_t.KIND_DISARM
+    lc.publish("CONTROLLER_REQUEST", sign(r, "CONTROLLER_REQUEST", key).encode())
+
+Re-send with a new utime and a larger counter each time: a counter seen before is a replay.
+"""
+import hashlib
+import hmac
+import os
+import stat
+
+KEY_BYTES = 32
+MAC_BYTES = 32
+KEY_FILE_ENV = "LUCID_KEY_FILE"
+
+
+def load_key(path=None):
+    """The key in `path` (default $LUCID_KEY_FILE): 64 hex digits in a file only its owner can read."""
+    path = path or os.environ.get(KEY_FILE_ENV)
+    if not path:
+        raise ValueError(f"no key file: give a path or set ${KEY_FILE_ENV} (make one with: lucid keygen -o FILE)")
+    st = os.stat(path)
+    if not stat.S_ISREG(st.st_mode):
+        raise ValueError(f"key file '{path}': not a regular file")
+    if st.st_mode & 0o077:
+        raise ValueError(f"key file '{path}' has mode {stat.S_IMODE(st.st_mode):04o}: allowed 0600 or stricter")
+    with open(path, encoding="ascii") as f:
+        text = f.read()
+    text = text[:-1] if text.endswith("\n") else text
+    if len(text) != 2 * KEY_BYTES or any(c not in "0123456789abcdefABCDEF" for c in text):
+        raise ValueError(f"key file '{path}': allowed content is {2 * KEY_BYTES} hex digits and a newline")
+    return bytes.fromhex(text)
+
+
+def mac(msg, channel, key):
+    """The tag of `msg` (a controller_request_t or estimator_request_t) for `channel`, as bytes."""
+    saved = list(msg.auth_mac)
+    msg.auth_mac = [0] * MAC_BYTES
+    try:
+        data = msg.encode()
+    finally:
+        msg.auth_mac = saved
+    return hmac.new(key, channel.encode() + b"\0" + data, hashlib.sha512).digest()[:MAC_BYTES]
+
+
+def sign(msg, channel, key, counter=None):
+    """Sets msg.auth_counter (default: msg.utime, which grows with every send) and msg.auth_mac."""
+    msg.auth_counter = msg.utime if counter is None else counter
+    tag = mac(msg, channel, key)
+    msg.auth_mac = [b - 256 if b > 127 else b for b in tag]  # LCM int8_t
+    return msg
