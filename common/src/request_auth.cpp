@@ -82,7 +82,11 @@ bool equal(const uint8_t (&a)[kAuthMacBytes], const int8_t (&b)[kAuthMacBytes]) 
 
 RequestAuthenticator::RequestAuthenticator(std::optional<AuthKey> key, bool required, int64_t max_age_us,
                                            int64_t not_before_us)
-    : key_(key), required_(required), max_age_us_(max_age_us), not_before_us_(not_before_us) {
+    : key_(key),
+      required_(required),
+      max_age_us_(max_age_us),
+      not_before_us_(not_before_us),
+      last_wall_us_(not_before_us) {
   init_sodium();
 }
 
@@ -94,14 +98,19 @@ const RequestAuthenticator::Seen* RequestAuthenticator::find(int64_t session_id)
 }
 
 AuthVerdict RequestAuthenticator::fresh_and_in_order(int64_t session_id, int64_t utime, int64_t counter,
-                                                     int64_t wall_now_us) {
+                                                     int64_t wall_now_us, bool check_order) {
+  // The wall clock stepped back (NTP correcting a clock that ran ahead): the start moves with
+  // it, or every request, a disarm too, would be "before the start" until the clock caught up.
+  if (wall_now_us < last_wall_us_) not_before_us_ -= last_wall_us_ - wall_now_us;
+  last_wall_us_ = wall_now_us;
   // Written so that a huge |utime| cannot overflow: compare against bounds, never subtract.
   if (utime < wall_now_us - max_age_us_ || utime > wall_now_us + max_age_us_) return AuthVerdict::kStale;
   if (utime < not_before_us_) return AuthVerdict::kBeforeStart;
+  if (!check_order || session_id == 0) return AuthVerdict::kOk;  // 0 would mark a slot free
   Seen* slot = nullptr;
   Seen* oldest = seen_.data();  // a free slot, else the session heard longest ago
   for (auto& s : seen_) {
-    if (s.session_id == session_id && session_id != 0) {
+    if (s.session_id == session_id) {
       slot = &s;
       break;
     }
@@ -182,36 +191,61 @@ AuthKey generate_key() {
 }
 
 void write_key_file(const std::string& path, const AuthKey& key, bool overwrite) {
-  const int flags = O_WRONLY | O_CREAT | O_CLOEXEC | O_NOFOLLOW | (overwrite ? O_TRUNC : O_EXCL);
-  const int fd = ::open(path.c_str(), flags, 0600);
-  if (fd < 0) {
-    const int e = errno;
-    throw ConfigError("key file '" + path + "': " + std::strerror(e) +
-                      (e == EEXIST ? " (it exists: give --force to replace it)" : ""));
+  const auto fail = [&](const std::string& what, int e) {
+    return ConfigError("key file '" + path + "': " + what + std::strerror(e));
+  };
+  // The key goes into a new file of mode 0600 beside the target (mkstemp), and only then takes
+  // the target's name, in one step: no other mode, hard link or half-written file ever holds it,
+  // and a failure leaves an existing key as it was.
+  std::string tmp = path + ".XXXXXX";
+  const int fd = ::mkstemp(tmp.data());
+  if (fd < 0) throw fail("cannot create a file beside it: ", errno);
+  char hex[2 * kAuthKeyBytes + 2];
+  sodium_bin2hex(hex, sizeof hex - 1, key.data(), key.size());
+  hex[2 * kAuthKeyBytes] = '\n';
+  hex[2 * kAuthKeyBytes + 1] = '\0';
+  int e = 0;
+  if (::fchmod(fd, 0600) != 0) e = errno;
+  std::size_t done = 0;
+  while (e == 0 && done < 2 * kAuthKeyBytes + 1) {
+    const ssize_t n = ::write(fd, hex + done, 2 * kAuthKeyBytes + 1 - done);
+    if (n < 0 && errno != EINTR) e = errno;
+    if (n > 0) done += static_cast<std::size_t>(n);
   }
-  char hex[2 * kAuthKeyBytes + 1];
-  sodium_bin2hex(hex, sizeof hex, key.data(), key.size());
-  std::string text(hex);
   sodium_memzero(hex, sizeof hex);
-  text += '\n';
-  // An existing file keeps its mode under O_TRUNC: make it 0600 before the key goes in.
-  const bool ok = ::fchmod(fd, 0600) == 0 &&
-                  ::write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size()) && ::fsync(fd) == 0;
-  const int e = errno;
-  sodium_memzero(text.data(), text.size());
-  if (::close(fd) != 0 || !ok) throw ConfigError("key file '" + path + "': write failed: " + std::strerror(e));
+  if (e == 0 && ::fsync(fd) != 0) e = errno;
+  if (::close(fd) != 0 && e == 0) e = errno;
+  if (e != 0) {
+    ::unlink(tmp.c_str());
+    throw fail("write failed: ", e);
+  }
+  // rename replaces the target (a symlink itself, not what it points to); link refuses one.
+  if (overwrite ? ::rename(tmp.c_str(), path.c_str()) != 0 : ::link(tmp.c_str(), path.c_str()) != 0) e = errno;
+  ::unlink(tmp.c_str());  // after link: the second name; after rename: already gone
+  if (e == EEXIST) {
+    throw ConfigError("key file '" + path + "': " + std::strerror(e) + " (it exists: give --force to replace it)");
+  }
+  if (e != 0) throw fail("", e);
 }
 
 AuthKey read_key_file(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  // Non-blocking: a FIFO in its place must not hang the open before fstat refuses it.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) {
-    throw ConfigError("key file '" + path + "': " + std::strerror(errno) + " (make one with: lucid keygen -o " + path +
+    const int e = errno;
+    throw ConfigError("key file '" + path + "': " + std::strerror(e) + " (make one with: lucid keygen -o " + path +
                       ")");
   }
   struct stat st {};
   if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) {
     ::close(fd);
     throw ConfigError("key file '" + path + "': not a regular file");
+  }
+  // Another user's file (in a directory others can write) would let them choose the key.
+  if (st.st_uid != ::geteuid() && st.st_uid != 0) {
+    ::close(fd);
+    throw ConfigError("key file '" + path + "' is owned by uid " + std::to_string(st.st_uid) +
+                      ": allowed this process's user (uid " + std::to_string(::geteuid()) + ") or root");
   }
   if ((st.st_mode & 077U) != 0U) {
     ::close(fd);

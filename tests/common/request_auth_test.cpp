@@ -7,8 +7,10 @@
 #include <sodium.h>
 #include <stdlib.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <lucid/controller_request_t.hpp>
@@ -110,14 +112,37 @@ TEST(RequestAuth, WithoutAKeyEverythingIsRefusedUnlessAuthIsNotRequired) {
   ASSERT_TRUE(sign_request(r, kChannel, key_of(1), 1));
   EXPECT_EQ(strict.check(kChannel, r, kNowUs), AuthVerdict::kNoKey);
   EXPECT_EQ(strict.unauthenticated(), 2);
-  // Not required: the MAC goes unchecked, freshness and order still hold.
+  // Not required: unsigned requests are taken, checked for freshness only (a counter anyone
+  // could forge proves nothing): one session's requests at counter 0, one after the other.
   RequestAuthenticator open(std::nullopt, false, kAgeUs, 0);
-  r.auth_counter = 1;
-  EXPECT_EQ(open.check(kChannel, r, kNowUs), AuthVerdict::kOk);
-  EXPECT_EQ(open.check(kChannel, r, kNowUs), AuthVerdict::kReplayed);
-  r.utime = kNowUs - 2 * kAgeUs;
-  r.auth_counter = 2;
-  EXPECT_EQ(open.check(kChannel, r, kNowUs), AuthVerdict::kStale);
+  controller_request_t unsigned_arm = arm(5);
+  EXPECT_EQ(open.check(kChannel, unsigned_arm, kNowUs), AuthVerdict::kOk);
+  unsigned_arm.kind = controller_request_t::KIND_DISARM;
+  EXPECT_EQ(open.check(kChannel, unsigned_arm, kNowUs), AuthVerdict::kOk);
+  unsigned_arm.utime = kNowUs - 2 * kAgeUs;
+  EXPECT_EQ(open.check(kChannel, unsigned_arm, kNowUs), AuthVerdict::kStale);
+}
+
+TEST(RequestAuth, ABackwardClockStepMovesTheStartWithItAndSessionZeroIsNeverRemembered) {
+  const AuthKey k = key_of(5);
+  RequestAuthenticator a(k, true, kAgeUs, kNowUs);  // started now
+  EXPECT_EQ(signed_check(a, k, 5, kNowUs, 1), AuthVerdict::kOk);
+  // NTP steps the clock back 20 s: requests stamped by the corrected clocks are still taken.
+  const int64_t stepped = kNowUs - 20 * kAgeUs;
+  controller_request_t r = arm(5, stepped);
+  (void)sign_request(r, kChannel, k, 2);
+  EXPECT_EQ(a.check(kChannel, r, stepped), AuthVerdict::kOk);
+  // ... and one signed before the start, on the corrected clock, is still refused.
+  controller_request_t before = arm(6, stepped - 1000);
+  (void)sign_request(before, kChannel, k, 1);
+  EXPECT_EQ(a.check(kChannel, before, stepped), AuthVerdict::kBeforeStart);
+  // Session 0 (refused by every receiver) takes no place: a full table keeps all its sessions.
+  RequestAuthenticator full = authenticator(k);
+  constexpr auto kSessions = static_cast<int64_t>(RequestAuthenticator::kMaxSessions);
+  for (int64_t s = 1; s <= kSessions; ++s) ASSERT_EQ(signed_check(full, k, s, kNowUs, 1), AuthVerdict::kOk);
+  for (int64_t i = 0; i < 3; ++i) EXPECT_EQ(signed_check(full, k, 0, kNowUs, 1), AuthVerdict::kOk);
+  EXPECT_EQ(full.evicted_fresh(), 0);
+  for (int64_t s = 1; s <= kSessions; ++s) EXPECT_EQ(signed_check(full, k, s, kNowUs, 1), AuthVerdict::kReplayed);
 }
 
 TEST(RequestAuth, StaleFutureBeforeStartReplayedAndOutOfOrderAreRefusedAndCounted) {
@@ -224,11 +249,35 @@ TEST(RequestAuth, KeyFilesAreWrittenWithMode0600AndReadOnlyWhenNobodyElseCanRead
     EXPECT_NE(error_of(bad).find("allowed content is 64 hex digits"), std::string::npos) << text;
   }
   EXPECT_NE(error_of(dir).find("not a regular file"), std::string::npos) << error_of(dir);
+  const std::string fifo = dir + "/fifo";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_NE(error_of(fifo).find("not a regular file"), std::string::npos);  // and no hang in open
+  // Another user's file would let that user choose the key (only root can make one here).
+  const std::string foreign = dir + "/foreign";
+  write_key_file(foreign, generate_key(), false);
+  if (::chown(foreign.c_str(), 4242, 4242) == 0) {
+    EXPECT_NE(error_of(foreign).find("is owned by uid 4242: allowed this process's user"), std::string::npos)
+        << error_of(foreign);
+  } else {
+    std::printf("NOTE: not root, so no file of another owner can be made: the owner check went untested here\n");
+  }
+  // --force replaces the name, never the file a hard link shares, and leaves no temporary file.
+  const std::string other = dir + "/other";
+  ASSERT_EQ(::link(path.c_str(), other.c_str()), 0);
+  const AuthKey k3 = generate_key();
+  write_key_file(path, k3, true);
+  EXPECT_EQ(read_key_file(other), k2);
+  EXPECT_EQ(read_key_file(path), k3);
+  int leftovers = 0;  // mkstemp's "key.XXXXXX" and "foreign.XXXXXX"
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().filename().string().find('.') != std::string::npos) ++leftovers;
+  }
+  EXPECT_EQ(leftovers, 0);
   EXPECT_NE(error_of(dir + "/none").find("make one with: lucid keygen"), std::string::npos);
   // The option first, then the environment.
   ASSERT_EQ(setenv(kKeyFileEnv, path.c_str(), 1), 0);
   EXPECT_EQ(key_source(""), path);
-  EXPECT_EQ(load_key(""), std::optional<AuthKey>(k2));
+  EXPECT_EQ(load_key(""), std::optional<AuthKey>(k3));
   EXPECT_EQ(key_source("/elsewhere"), "/elsewhere");
   ASSERT_EQ(unsetenv(kKeyFileEnv), 0);
   EXPECT_EQ(load_key(""), std::nullopt);

@@ -266,6 +266,7 @@ TEST(Safety, AStrangerWithoutTheKeyCanNeitherDisarmNorTakeOverTheController) {
     EXPECT_NE(st.refusal_text.find("unauthenticated"), std::string::npos) << st.refusal_text;
     EXPECT_EQ(st.mode, actuator_cmd_t::MODE_FULL) << id;
     EXPECT_EQ(st.owner_session, owner) << id;
+    EXPECT_EQ(st.request_session, 0) << "an unauthenticated request's answer names no session";
   }
   // The operator's own request, recorded and sent again within the age window: a replay.
   controller_request_t force{};

@@ -104,7 +104,8 @@ int run_request(RequestOptions& o) {
   while (!answered && monotonic_us() < deadline) {
     if (monotonic_us() >= next_send) {  // re-sent until answered: requests are idempotent per id
       r.utime = wall_utime();
-      if (key) (void)sign_request(r, channels.controller_request(), *key, counter.next(r.utime));
+      r.auth_counter = counter.next(r.utime);  // every send a new one, signed or not
+      if (key) (void)sign_request(r, channels.controller_request(), *key, r.auth_counter);
       bus.publish(channels.controller_request(), r);
       next_send = monotonic_us() + 200000;
     }

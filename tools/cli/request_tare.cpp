@@ -57,7 +57,8 @@ int run_tare_request(const CommonOptions& common, int64_t session, const std::st
   while (!ended && monotonic_us() < deadline) {
     if (!answered && monotonic_us() >= next_send) {  // re-sent until answered: the same id gets the same answer
       r.utime = wall_utime();
-      if (key) (void)sign_request(r, channels.estimator_request(), *key, counter.next(r.utime));
+      r.auth_counter = counter.next(r.utime);  // every send a new one, signed or not
+      if (key) (void)sign_request(r, channels.estimator_request(), *key, r.auth_counter);
       bus.publish(channels.estimator_request(), r);
       next_send = monotonic_us() + 200000;
     }

@@ -119,6 +119,9 @@ void RequestIntake::on_request(const Request& r) {
   if (verdict != AuthVerdict::kOk) {
     c.refusal = refusal_of(verdict);
     copy_text(c.text, auth_.explain(verdict, r.session_id, r.utime, r.auth_counter, wall));
+    // Not the session it claims: the answer names none, so a forged copy of an operator's
+    // pending request cannot pass for the answer to it.
+    if (is_unauthenticated(verdict)) c.msg.session_id = 0;
   } else if (r.kind < Request::KIND_ARM || r.kind > Request::KIND_SET_FORCE_TARGET) {
     c.refusal = Refusal::kBadValue;
     copy_text(c.text, "kind = " + std::to_string(static_cast<int>(r.kind)) +

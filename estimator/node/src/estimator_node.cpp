@@ -120,18 +120,25 @@ void EstimatorNode::publish_status(const estimator_request_t& r, bool accepted, 
 }
 
 void EstimatorNode::on_request(const estimator_request_t& r) {
-  // The rate limit comes before any work: a flood must not stall the sample path.
+  // A cap before any work, the MAC included: a flood must not stall the sample path.
   const int64_t now_us = bus_.now_us();
-  if (!request_limit_.allow(now_us)) return;
+  if (!request_cap_.allow(now_us)) return;
   const auto refuse = [&](const std::string& why) {
     spdlog::warn("request {} of session {} refused: {}", r.request_id, r.session_id, why);
     publish_status(r, false, why);
   };
-  if (r.session_id == 0) return refuse("session_id 0 (allowed: a nonzero id)");
   const int64_t wall = bus_.wall_us();
   if (const AuthVerdict v = auth_.check(channels_.estimator_request(), r, wall); v != AuthVerdict::kOk) {
-    return refuse(auth_.explain(v, r.session_id, r.utime, r.auth_counter, wall));
+    // Refusals have a budget of their own: a stranger's flood does not use up the operators'.
+    if (!refusal_limit_.allow(now_us)) return;
+    estimator_request_t unproven = r;
+    if (is_unauthenticated(v)) unproven.session_id = 0;  // not the session it claims: no answer to it
+    const std::string why = auth_.explain(v, r.session_id, r.utime, r.auth_counter, wall);
+    spdlog::warn("request {} refused: {}", r.request_id, why);
+    return publish_status(unproven, false, why);
   }
+  if (!request_limit_.allow(now_us)) return;
+  if (r.session_id == 0) return refuse("session_id 0 (allowed: a nonzero id)");
   if (r.session_id == tare_request_.session_id && r.request_id == tare_request_.request_id) {
     // A re-send of the tare's own request (clients repeat until answered): its state again.
     return publish_status(r, true, tare_reason_);
@@ -208,7 +215,7 @@ void EstimatorNode::report(int64_t now_us) {
   }
   reported_silent_ = silent;
   if (now_us - last_report_us_ < 1000000) return;
-  const int64_t requests_dropped = request_limit_.refused();
+  const int64_t requests_dropped = this->requests_dropped();
   if (requests_dropped != reported_dropped_) {
     spdlog::warn("{} requests dropped by the rate limit ({:.0f}/s) since the last report",
                  requests_dropped - reported_dropped_, kRequestRateHz);

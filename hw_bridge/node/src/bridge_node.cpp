@@ -677,7 +677,9 @@ void BridgeNode::on_request(const controller_request_t& r) {
   if (verdict != AuthVerdict::kOk) {
     // A budget of its own, so a stranger's flood does not use up the operators' requests.
     if (refusal_limiter_.allow(bus_.now_us())) {
-      answer(r, false, static_cast<int8_t>(controller::refusal_of(verdict)),
+      controller_request_t unproven = r;
+      if (is_unauthenticated(verdict)) unproven.session_id = 0;  // not the session it claims: no answer to it
+      answer(unproven, false, static_cast<int8_t>(controller::refusal_of(verdict)),
              auth_.explain(verdict, r.session_id, r.utime, r.auth_counter, wall));
     }
     return;

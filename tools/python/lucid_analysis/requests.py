@@ -30,13 +30,16 @@ def load_key(path=None):
     path = path or os.environ.get(KEY_FILE_ENV)
     if not path:
         raise ValueError(f"no key file: give a path or set ${KEY_FILE_ENV} (make one with: lucid keygen -o FILE)")
-    st = os.stat(path)
-    if not stat.S_ISREG(st.st_mode):
-        raise ValueError(f"key file '{path}': not a regular file")
-    if st.st_mode & 0o077:
-        raise ValueError(f"key file '{path}' has mode {stat.S_IMODE(st.st_mode):04o}: allowed 0600 or stricter")
-    with open(path, encoding="ascii") as f:
-        text = f.read()
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # checked on the descriptor read: no swap in between
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(f.fileno())
+        if not stat.S_ISREG(st.st_mode):
+            raise ValueError(f"key file '{path}': not a regular file")
+        if st.st_uid not in (os.geteuid(), 0):
+            raise ValueError(f"key file '{path}' is owned by uid {st.st_uid}: allowed this user or root")
+        if st.st_mode & 0o077:
+            raise ValueError(f"key file '{path}' has mode {stat.S_IMODE(st.st_mode):04o}: allowed 0600 or stricter")
+        text = f.read(2 * KEY_BYTES + 2).decode("ascii", "replace")
     text = text[:-1] if text.endswith("\n") else text
     if len(text) != 2 * KEY_BYTES or any(c not in "0123456789abcdefABCDEF" for c in text):
         raise ValueError(f"key file '{path}': allowed content is {2 * KEY_BYTES} hex digits and a newline")

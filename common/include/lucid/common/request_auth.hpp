@@ -102,8 +102,9 @@ class RequestAuthenticator {
   /// Sessions remembered: when more ask within max_age, the one heard longest ago is forgotten.
   static constexpr std::size_t kMaxSessions = 64;
 
-  /// `key`: none means every request is refused (kNoKey) when `required`, and every request's
-  /// MAC goes unchecked when not (freshness and order are checked either way).
+  /// `key`: none means every request is refused (kNoKey) when `required`, and when not, every
+  /// request is taken unsigned, checked for freshness only. Session 0 is never remembered (the
+  /// receivers refuse it themselves).
   /// `not_before_us`: the receiver's start on the wall clock.
   RequestAuthenticator(std::optional<AuthKey> key, bool required, int64_t max_age_us, int64_t not_before_us);
 
@@ -154,16 +155,20 @@ class RequestAuthenticator {
     } else if (required_) {
       return AuthVerdict::kNoKey;
     }
-    return fresh_and_in_order(m.session_id, m.utime, m.auth_counter, wall_now_us);
+    // Unsigned (no key, not required): a counter proves nothing anyone could not forge, so only
+    // freshness is checked.
+    return fresh_and_in_order(m.session_id, m.utime, m.auth_counter, wall_now_us, key_.has_value());
   }
-  AuthVerdict fresh_and_in_order(int64_t session_id, int64_t utime, int64_t counter, int64_t wall_now_us);
+  AuthVerdict fresh_and_in_order(int64_t session_id, int64_t utime, int64_t counter, int64_t wall_now_us,
+                                 bool check_order);
   void count(AuthVerdict v);
   [[nodiscard]] const Seen* find(int64_t session_id) const;
 
   std::optional<AuthKey> key_;
   bool required_;
   int64_t max_age_us_;
-  int64_t not_before_us_;
+  int64_t not_before_us_;  ///< the start on the wall clock, moved back with every backward clock step
+  int64_t last_wall_us_;   ///< the wall clock at the last check
   std::array<Seen, kMaxSessions> seen_{};
   int64_t unauthenticated_ = 0;
   int64_t replayed_ = 0;

@@ -39,9 +39,13 @@ class EstimatorNode {
   /// Sessions whose last request_id is remembered; beyond, those older than the clock tolerance
   /// are forgotten (their requests fail the clock check anyway), else a new session is refused.
   static constexpr std::size_t kMaxSessions = 64;
-  /// Requests handled per second, sustained and in a burst; more are dropped unanswered (counted).
+  /// Authenticated requests handled per second, sustained and in a burst, and as many refusals
+  /// of unauthenticated ones; more are dropped unanswered (counted).
   static constexpr double kRequestRateHz = 5.0;
   static constexpr double kRequestBurst = 5.0;
+  /// Requests looked at (their MAC computed) per second at most, on the sample thread.
+  static constexpr double kRequestCapHz = 50.0;
+  static constexpr double kRequestCapBurst = 20.0;
 
   /// `key`: the operators' key; without one every request is refused while
   /// controller.require_auth is true.
@@ -62,7 +66,9 @@ class EstimatorNode {
   /// The last estimator_status_t published (what a request got).
   [[nodiscard]] const estimator_status_t& status() const { return status_; }
   /// Requests dropped by the rate limit.
-  [[nodiscard]] int64_t requests_dropped() const { return request_limit_.refused(); }
+  [[nodiscard]] int64_t requests_dropped() const {
+    return request_cap_.refused() + refusal_limit_.refused() + request_limit_.refused();
+  }
   /// One line with the node's counters (logged at exit).
   [[nodiscard]] std::string summary() const;
 
@@ -88,6 +94,8 @@ class EstimatorNode {
     int64_t utime;
   };
   std::map<int64_t, SessionRecord> sessions_;  ///< per session; requests are rare: not the sample path
+  RateLimiter request_cap_{kRequestCapHz, kRequestCapBurst};
+  RateLimiter refusal_limit_{kRequestRateHz, kRequestBurst};
   RateLimiter request_limit_{kRequestRateHz, kRequestBurst};
   int64_t reported_dropped_ = 0;
   int64_t controller_heard_us_ = -1;    ///< bus time of the last CONTROLLER_STATUS (-1: none)

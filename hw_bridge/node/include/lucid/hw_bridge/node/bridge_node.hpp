@@ -83,8 +83,6 @@ enum class LinkState : int8_t {
 
 class BridgeNode {
  public:
-  /// A request more than this away from the bridge's wall clock is not live (a replayed log).
-
   /// Throws ConfigError when the configuration cannot be sent (config_payload()).
   BridgeNode(const SystemConfig& config, Bus& bus, const Channels& channels, const BridgeOptions& options);
 
