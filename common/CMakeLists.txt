@@ -10,3 +10,8 @@ target_include_directories(lucid_common PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/incl
 target_link_libraries(lucid_common
   PUBLIC lucid::core PkgConfig::LCM CLI11::CLI11 spdlog::spdlog Threads::Threads
   PRIVATE tomlplusplus::tomlplusplus PkgConfig::SODIUM lucid::build_flags)
+
+# scripts/bench auth: what authenticating a request costs (Google Benchmark).
+find_package(benchmark REQUIRED)
+add_executable(lucid-bench-auth bench/request_auth_bench.cpp)
+target_link_libraries(lucid-bench-auth PRIVATE lucid::common lucid::lcmtypes benchmark::benchmark lucid::build_flags)

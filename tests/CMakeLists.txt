@@ -252,6 +252,7 @@ endif()
 lucid_bench_tiny(sim-speed ARGS --duration 0.2 --min-time 0.01)
 lucid_bench_tiny(replay ARGS --duration 0.3 --repeat 1 --port 17640)
 lucid_bench_tiny(link ARGS --samples 20)
+lucid_bench_tiny(auth ARGS --min-time 0.01)
 lucid_bench_tiny(transparency ARGS --seeds 1 --plant_sim.duration_s 1.5)
 lucid_bench_tiny(sensitivity ARGS --plant_sim.duration_s 1.5)
 # Simulated recordings have no dataset KF to compare with, and no rest to tare on.

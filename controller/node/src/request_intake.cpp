@@ -92,7 +92,7 @@ void RequestIntake::on_request(const Request& r) {
   const int64_t now = bus_->now_us();
   const int64_t wall = bus_->wall_us();
   // Authenticated first: the disarm's own queue must not be open to a forged session id. A MAC
-  // costs about a microsecond of this thread, never the loop's.
+  // costs this thread, never the loop.
   const AuthVerdict verdict = auth_.check(channel_, r, wall);
   unauthenticated_.store(auth_.unauthenticated(), std::memory_order_relaxed);
   replayed_.store(auth_.replayed(), std::memory_order_relaxed);
