@@ -392,14 +392,39 @@ TEST(Safety, AKilledEstimatorChangesTheCommandWithin51TicksUnderTheSimSettings) 
   rig.controller->stop(10.0);
 }
 
-TEST(Safety, AKilledEstimatorWithStopReachesZeroWithin151Ticks) {
-  Rig rig(17524, "eststop", 3.0, {"--controller.on_estimate_loss", "stop"});
+// With on_estimate_loss = "stop", an estimate 50 ticks late faults the controller: a stall of
+// this shared machine in the first second (CI runs other tests and clang-tidy beside it) can
+// fault it before the estimator is killed, which tests nothing. Then, and only then, the trial
+// runs once more, strictly, with a NOTE. Returns true when it should.
+bool estimator_stop_trial(int port, const std::string& tag, bool may_retry) {
+  Rig rig(port, tag, 3.0, {"--controller.on_estimate_loss", "stop"});
   Watch& w = rig.watch;
-  ASSERT_TRUE(w.wait_full(2500)) << rig.controller->output();
+  const bool ready = w.wait_for(
+      [&] {
+        const auto c = w.command();
+        return c.mode == actuator_cmd_t::MODE_FAULT ||
+               (c.mode == actuator_cmd_t::MODE_FULL && c.seq > 2500 && std::fabs(c.f_r) > 0.5);
+      },
+      60.0);
+  if (!ready || w.command().mode == actuator_cmd_t::MODE_FAULT) {
+    if (may_retry && ready) {
+      std::printf(
+          "NOTE: the controller faulted before the estimator was killed (%s: this machine stalled the "
+          "start): running the trial once more\n",
+          w.status().transition_text.c_str());
+      rig.stop_all();
+      return true;
+    }
+    ADD_FAILURE() << "never 2500 commands in FULL: " << rig.controller->output();
+    return false;
+  }
   rig.estimator->signal(SIGKILL);
   sleep_s(0.3);
   const int64_t last_estimate = w.estimate().seq;
-  ASSERT_TRUE(w.wait_for([&] { return w.command().seq > last_estimate + 1000; }, 30.0));
+  if (!w.wait_for([&] { return w.command().seq > last_estimate + 1000; }, 30.0)) {
+    ADD_FAILURE() << "no commands after the estimator was killed: " << rig.controller->output();
+    return false;
+  }
   for (const auto& [seq, c] : w.commands()) {
     if (seq > last_estimate + 51 + 100) {
       EXPECT_EQ(c.f_r, 0.0) << seq;
@@ -407,6 +432,11 @@ TEST(Safety, AKilledEstimatorWithStopReachesZeroWithin151Ticks) {
   }
   rig.plant->stop(10.0);
   rig.controller->stop(10.0);
+  return false;
+}
+
+TEST(Safety, AKilledEstimatorWithStopReachesZeroWithin151Ticks) {
+  if (estimator_stop_trial(17524, "eststop", /*may_retry=*/true)) estimator_stop_trial(17535, "eststop_again", false);
 }
 
 // Point 4: after SIGSTOP of the controller the command stepped 0 -> -16.6 N on resume.
