@@ -37,30 +37,6 @@ std::string octal_mode(mode_t m) {
 
 }  // namespace
 
-const char* to_string(AuthVerdict v) {
-  switch (v) {
-    case AuthVerdict::kOk:
-      return "authenticated";
-    case AuthVerdict::kNoKey:
-      return "unauthenticated: this process holds no key";
-    case AuthVerdict::kUnsigned:
-      return "unauthenticated: the request is not signed";
-    case AuthVerdict::kBadMac:
-      return "unauthenticated: the MAC does not verify";
-    case AuthVerdict::kStale:
-      return "stale: utime too far from this clock";
-    case AuthVerdict::kBeforeStart:
-      return "stale: signed before this process started";
-    case AuthVerdict::kReplayed:
-      return "replayed: auth_counter seen before";
-    case AuthVerdict::kOutOfOrder:
-      return "out of order: auth_counter below the session's last";
-    case AuthVerdict::kTooLarge:
-      return "unauthenticated: not a request type";
-  }
-  return "?";
-}
-
 namespace auth_detail {
 
 void mac(const AuthKey& key, const char* channel, const uint8_t* data, std::size_t n, uint8_t (&out)[kAuthMacBytes]) {

@@ -51,7 +51,6 @@ enum class AuthVerdict : uint8_t {
 [[nodiscard]] constexpr bool is_stale(AuthVerdict v) {
   return v == AuthVerdict::kStale || v == AuthVerdict::kBeforeStart;
 }
-[[nodiscard]] const char* to_string(AuthVerdict v);
 
 namespace auth_detail {
 inline constexpr std::size_t kMaxEncodedBytes = 512;
