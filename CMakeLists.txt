@@ -4,6 +4,7 @@ project(lucid VERSION 0.1.0 LANGUAGES C CXX)
 
 option(LUCID_STRICT "Treat warnings as errors" OFF)
 option(LUCID_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(LUCID_FUZZ "Build the libFuzzer targets (clang; ASan + UBSan on all of lucid's code)" OFF)
 option(BUILD_TESTING "Build the tests" ON)
 
 set(CMAKE_CXX_STANDARD 17)
@@ -48,4 +49,6 @@ if(BUILD_TESTING)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+elseif(LUCID_FUZZ)
+  add_subdirectory(tests/fuzz)  # a fuzz tree configured without the tests: the fuzzers alone
 endif()

@@ -17,3 +17,12 @@ if(LUCID_SANITIZE)
     -fno-sanitize-recover=undefined)
   target_link_options(lucid_build_flags INTERFACE -fsanitize=address,undefined -fno-sanitize=vptr)
 endif()
+if(LUCID_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "LUCID_FUZZ needs clang (libFuzzer): configure with CXX=clang++-14 (scripts/fuzz does)")
+  endif()
+  # Coverage for libFuzzer on everything lucid compiles; the fuzzers link -fsanitize=fuzzer.
+  target_compile_options(lucid_build_flags INTERFACE
+    -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  target_link_options(lucid_build_flags INTERFACE -fsanitize=address,undefined)
+endif()

@@ -26,10 +26,8 @@ lucid_gtest(board_test SOURCES hw_bridge/board/config_check_test.cpp hw_bridge/b
   lucid::estimator_setup)
 # lucid-hw-bridge against lucid-board-emu over a real pty, in one process.
 lucid_gtest(bridge_test SOURCES hw_bridge/node/bridge_node_test.cpp LIBS lucid::hw_bridge_node lucid::board_emu)
-# libFuzzer on the decoder (clang-14, ASan + UBSan), briefly; `scripts/bench fuzz-link` runs it long.
-add_test(NAME link.fuzz
-  COMMAND nice -n 19 bash "${PROJECT_SOURCE_DIR}/scripts/fuzz-link" --seconds 5 --out "${CMAKE_BINARY_DIR}/fuzz-link-ctest")
-set_tests_properties(link.fuzz PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
+# The fuzz targets (the link's frame decoder among them): their corpora replayed, and libFuzzer.
+add_subdirectory(fuzz)
 
 lucid_gtest(common_test
   SOURCES config/config_test.cpp common/params_test.cpp common/histogram_test.cpp common/file_io_test.cpp
@@ -126,6 +124,12 @@ add_test(NAME system.python_requests
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/python_request_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
           "${LUCID_PYTHON}" $<TARGET_FILE:lucid-controller> $<TARGET_FILE:lucid> 17472)
 set_tests_properties(system.python_requests PROPERTIES TIMEOUT 120)
+# Estimator and controller on two "machines" (network namespaces, a veth link, ttl=1): the loop
+# closes and authentication holds across them. Skipped (77) without root or namespaces.
+add_test(NAME system.multi_host
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/multi_host_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
+          "${LUCID_PYTHON}" 17700)
+set_tests_properties(system.multi_host PROPERTIES TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 # Every lucid subcommand's --help, and its errors on bad use.
 add_test(NAME tools.lucid_cli COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/lucid_cli_test.sh" $<TARGET_FILE:lucid>)
@@ -233,7 +237,7 @@ set_tests_properties(system.demo_interrupt PROPERTIES TIMEOUT 120 RESOURCE_LOCK 
 
 # Every benchmark at a tiny size (issue 15), so that none rots: it must end in a well-formed
 # RESULT line. `scripts/bench all` runs them full size (docs/PERFORMANCE.md). Not here: rebuild
-# (it rebuilds build/ under the running tests), fuzz-link (link.fuzz runs the same fuzzer) and
+# (it rebuilds build/ under the running tests), fuzz (sanitized.subset runs it, 4 s a target) and
 # all (every bench at full size, about 20 minutes).
 # The lock: system.demo may run scripts/build on this build directory.
 function(lucid_bench_tiny name)

@@ -39,7 +39,8 @@ double parse_double(const std::string& text) {
   errno = 0;
   char* end = nullptr;
   const double v = std::strtod(text.c_str(), &end);
-  if (end != text.c_str() + text.size() || errno == ERANGE) {
+  // Overflow is refused; underflow (ERANGE with the nearest subnormal or zero) is a number.
+  if (end != text.c_str() + text.size() || (errno == ERANGE && std::isinf(v))) {
     throw ConfigError("'" + text + "' is not a number");
   }
   if (!std::isfinite(v)) throw ConfigError("'" + text + "' is not a finite number");

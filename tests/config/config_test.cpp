@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -142,6 +143,17 @@ TEST(Config, OutOfRangeNamesValueAndAllowedRange) {
   EXPECT_NE(e.find("robot.mass_kg"), std::string::npos) << e;
   EXPECT_NE(e.find("-1"), std::string::npos) << e;
   EXPECT_NE(e.find("[0.01, 1000] kg"), std::string::npos) << e;
+}
+
+TEST(Config, AnUnderflowingValueIsANumberAndAnOverflowingOneIsNot) {
+  // strtod reports both with ERANGE; only the overflow is not the number written (found by
+  // fuzzing the CSV reader, which shared the mistake).
+  SystemConfig c;
+  ConfigSchema s(c);
+  s.apply_text("[robot]\nviscous_friction_n_s_per_m = 1e-310\n", "test.toml");
+  EXPECT_EQ(c.robot.viscous_friction_n_s_per_m, std::strtod("1e-310", nullptr));
+  EXPECT_GT(c.robot.viscous_friction_n_s_per_m, 0.0);
+  EXPECT_NE(error_of("[robot]\nviscous_friction_n_s_per_m = 1e400\n"), "");
 }
 
 TEST(Config, BadValuesAreErrors) {

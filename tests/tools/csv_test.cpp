@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 
 #include "lucid/config/config.hpp"
 
@@ -102,6 +103,19 @@ TEST(Csv, NonFiniteAndNonNumericCellsAreNamedByLineAndColumn) {
             std::string::npos)
       << t.problems[1];
   EXPECT_NE(t.problems[2].find("cells.csv:5: column 3 'y': 'x1' is not a number"), std::string::npos) << t.problems[2];
+}
+
+TEST(Csv, SubnormalCellsLoadAndAnOverflowIsNotANumber) {
+  // A subnormal reads as itself, so that what write_csv writes reads back (tests/fuzz found a
+  // hex subnormal taken and its decimal form refused).
+  const auto t = read_csv(write("tiny.csv", "t,x\n0,4.9406564584124654e-324\n0.001,0x1p-1074\n0.002,1e400\n"));
+  EXPECT_EQ(t.lines, (std::vector<std::size_t>{2, 3}));
+  ASSERT_EQ(t.rows(), 2U);
+  EXPECT_EQ(t.data[1][0], std::numeric_limits<double>::denorm_min());
+  EXPECT_EQ(t.data[1][1], std::numeric_limits<double>::denorm_min());
+  ASSERT_EQ(t.problems.size(), 1U);
+  EXPECT_NE(t.problems[0].find("tiny.csv:4: column 2 'x': '1e400' is not a number"), std::string::npos)
+      << t.problems[0];
 }
 
 TEST(Csv, HeaderProblemsAreErrors) {

@@ -38,7 +38,9 @@ bool parse_number(const std::string& s, double& v) {
   errno = 0;
   char* end = nullptr;
   v = std::strtod(s.c_str(), &end);
-  if (end != s.c_str() + s.size() || errno == ERANGE) return false;
+  // Overflow is not a number; underflow is (strtod gives the nearest subnormal or zero, and
+  // sets ERANGE for it: a value write_csv writes must read back).
+  if (end != s.c_str() + s.size() || (errno == ERANGE && std::isinf(v))) return false;
   return true;  // NaN is a valid cell value ("not available")
 }
 

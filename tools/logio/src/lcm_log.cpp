@@ -165,7 +165,7 @@ bool LogReader::next(LogEvent& event) {
     const std::size_t left = size_ - start;
     const uint8_t* p = data_ + start;
     if (left < 4) {
-      resync(start, "file ends inside a sync word (cut log)");
+      resync(start, "file ends inside a sync word (cut log)");  // no sync word fits after it
       break;
     }
     if (be32(p) != kSync) {
@@ -173,8 +173,10 @@ bool LogReader::next(LogEvent& event) {
       continue;
     }
     if (left < kHeaderBytes) {
-      resync(start, "file ends inside an event header (cut log)");
-      break;
+      // A sync word may follow inside those bytes (a damaged header): it is looked at too, so
+      // every byte is either in an event or counted as skipped.
+      if (!resync(start, "file ends inside an event header (cut log)")) break;
+      continue;
     }
     const int64_t number = be64(p + 4);
     const int64_t timestamp = be64(p + 12);
@@ -209,7 +211,10 @@ bool LogReader::next(LogEvent& event) {
     offset_ = start + total;
     if (spots_in_gap_ > 0) {
       // lcm-logger numbers its events 0, 1, 2, ...: the gap says how many the damage took.
-      const int64_t gap = have_number_ ? number - last_number_ - 1 : number;
+      // The numbers are the file's (any int64): a difference that overflows is no gap either.
+      int64_t gap = have_number_ ? -1 : number;
+      int64_t diff = 0;
+      if (have_number_ && !__builtin_sub_overflow(number, last_number_, &diff) && diff > 0) gap = diff - 1;
       lost_events_ += gap >= 0 && gap < kMaxNumberGap ? gap : spots_in_gap_;
       spots_in_gap_ = 0;
     }

@@ -155,11 +155,13 @@ class Parser {
         } else {
           const int idx = st.field_index(size);
           if (idx < 0) fail("array size '" + size + "' of " + f.name + " is not an earlier member");
-          const LcmPrimitive pt = st.fields[static_cast<std::size_t>(idx)].type;
+          const LcmField& sf = st.fields[static_cast<std::size_t>(idx)];
+          const LcmPrimitive pt = sf.type;
           if (pt != LcmPrimitive::kInt8 && pt != LcmPrimitive::kInt16 && pt != LcmPrimitive::kInt32 &&
               pt != LcmPrimitive::kInt64) {
             fail("array size '" + size + "' of " + f.name + " is not an integer member");
           }
+          if (!sf.dims.empty()) fail("array size '" + size + "' of " + f.name + " is an array, not one integer");
           d.variable = true;
         }
         f.dims.push_back(d);

@@ -3,7 +3,7 @@
 // crashes, reads out of bounds or hangs (ASan, UBSan); a frame it accepts decodes as a payload
 // exactly when its type and size are that payload's, and re-encodes to a frame that decodes to
 // the same bytes.
-// Built and run by scripts/fuzz-link (clang's -fsanitize=fuzzer).
+// Built and run by scripts/fuzz (clang's -fsanitize=fuzzer); replayed by fuzz.replay.link_frame.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
