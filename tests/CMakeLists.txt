@@ -3,13 +3,22 @@
 # ctest runs never hear each other (LCM 1.3.1 does not isolate groups on one port).
 include(GoogleTest)
 
+# SERIAL: tests (gtest names) that run alone, nothing beside them (real time that a loaded
+# machine stalls at start-up: the test then measures the machine, not the code).
 function(lucid_gtest name)
-  cmake_parse_arguments(arg "" "" "SOURCES;LIBS;DEFINITIONS;PROPERTIES" ${ARGN})
+  cmake_parse_arguments(arg "" "" "SOURCES;LIBS;DEFINITIONS;PROPERTIES;SERIAL" ${ARGN})
   add_executable(${name} ${arg_SOURCES})
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${arg_LIBS} lucid::build_flags)
   target_include_directories(${name} PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
   target_compile_definitions(${name} PRIVATE ${arg_DEFINITIONS})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ${arg_PROPERTIES})
+  if(arg_SERIAL)
+    list(JOIN arg_SERIAL ":" serial)
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "-${serial}" PROPERTIES TIMEOUT 300 ${arg_PROPERTIES})
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_FILTER "${serial}"
+                         PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE ${arg_PROPERTIES})
+  else()
+    gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ${arg_PROPERTIES})
+  endif()
 endfunction()
 
 # The portable cores: nothing but the core target (no host runtime, no LCM).
@@ -99,7 +108,10 @@ lucid_gtest(system_test
     LUCID_ESTIMATOR_EXE="$<TARGET_FILE:lucid-estimator>"
     LUCID_CONTROLLER_EXE="$<TARGET_FILE:lucid-controller>"
     LUCID_NODE_EXE="$<TARGET_FILE:lucid-node>"
-    LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+    LUCID_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  # Strict (on_estimate_loss = stop, 50 ticks): beside clang-tidy and a clang build its estimator
+  # fell 10 ms behind at start-up twice in a row, in two clean-clone CI runs; alone it never did.
+  SERIAL Safety.AKilledEstimatorWithStopReachesZeroWithin151Ticks)
 add_dependencies(system_test lucid lucid-plant-sim lucid-estimator lucid-controller lucid-node)
 
 # Command-line behaviour of every process: --help, bad options, bad config values.
@@ -269,3 +281,4 @@ add_test(NAME bench.performance_report
 # Real time, and QEMU with the board's heartbeat: alone, as the tests of the same paths.
 lucid_bench_tiny(loop SERIAL ARGS --duration 1 --port 17642)
 lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644)
+lucid_bench_tiny(soak SERIAL ARGS --duration 8 --warmup 3 --port 17647)

@@ -114,6 +114,7 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
     return 1;
   }
   LogReader r(path);
+  r.copy_data(false);  // counting: no copy of every message (a 10 min log is 2.4 GB)
   LogEvent ev;
   int64_t events = 0;
   while (r.next(ev)) ++events;
