@@ -112,28 +112,13 @@ on_a env PYTHONPATH="$src/tools/python:$build/python" "$python" - "$url" "$answe
 import os, sys, time
 import lcm
 import lucid
-from lucid_analysis.requests import sign
+from lucid_analysis.requests import RequestClient, sign
 
-url = sys.argv[1]
-lc = lcm.LCM(url)
-answers = {}
-def on_status(channel, data):
-    s = lucid.controller_status_t.decode(data)
-    if s.request_id:
-        answers[s.request_id] = s
-lc.subscribe("CONTROLLER_STATUS", on_status)
+url, wait_s = sys.argv[1], float(sys.argv[2])
+client = RequestClient(lcm.LCM(url))
+request = client.request
+ask = lambda r: client.ask(r, wait_s=wait_s, resend_s=0.2)  # noqa: E731 (a veth path may drop one)
 S, K = lucid.controller_status_t, lucid.controller_request_t
-def request(kind, request_id):
-    r = K()
-    r.utime, r.session_id, r.request_id, r.kind = int(time.time() * 1e6), 0x5eed, request_id, kind
-    return r
-def ask(r):
-    end = time.time() + float(sys.argv[2])
-    while r.request_id not in answers and time.time() < end:
-        lc.publish("CONTROLLER_REQUEST", r.encode())
-        lc.handle_timeout(200)
-    assert r.request_id in answers, f"no answer from machine B to request {r.request_id}"
-    return answers.pop(r.request_id)
 st = ask(request(K.KIND_DISARM, 21))  # the stranger
 assert not st.accepted and st.refusal == S.REFUSAL_UNAUTHENTICATED, (st.refusal, st.refusal_text)
 st = ask(sign(request(K.KIND_ARM, 22), "CONTROLLER_REQUEST", os.urandom(32)))  # another key

@@ -20,43 +20,16 @@ PYTHONPATH="$src/tools/python:$build/python" "$python" - "$url" "$tmp/key" <<'PY
 import os, sys, time
 import lcm
 import lucid
-from lucid_analysis.requests import load_key, sign
+from lucid_analysis.requests import RequestClient, load_key, sign
 
 url, key_path = sys.argv[1], sys.argv[2]
-lc = lcm.LCM(url)
-answers = {}
-def on_status(channel, data):
-    s = lucid.controller_status_t.decode(data)
-    if s.request_id:
-        answers[s.request_id] = s
-lc.subscribe("CONTROLLER_STATUS", on_status)
-
-def ask(r, wait_s=10.0):
-    lc.publish("CONTROLLER_REQUEST", r.encode())
-    end = time.time() + wait_s
-    while r.request_id not in answers and time.time() < end:
-        lc.handle_timeout(50)
-    assert r.request_id in answers, f"no answer to request {r.request_id}"
-    return answers.pop(r.request_id)
-
-def request(kind, request_id, session=0x5eed):
-    r = lucid.controller_request_t()
-    r.utime = int(time.time() * 1e6)
-    r.session_id = session
-    r.request_id = request_id
-    r.kind = kind
-    return r
-
+client = RequestClient(lcm.LCM(url))
+ask, request = client.ask, client.request
 S = lucid.controller_status_t
 K = lucid.controller_request_t
-# Wait for the controller's first status.
-end = time.time() + 30
-while not answers and time.time() < end:
-    probe = request(K.KIND_SET_FORCE_TARGET, 1)
-    lc.publish("CONTROLLER_REQUEST", probe.encode())
-    lc.handle_timeout(200)
-assert answers, "lucid-controller never answered"
-answers.clear()
+# Wait for the controller's first answer (it may still be starting).
+ask(request(K.KIND_SET_FORCE_TARGET, 1), wait_s=30, resend_s=0.2)
+client.answers.clear()
 
 key = load_key(key_path)
 for kind, rid in ((K.KIND_DISARM, 10), (K.KIND_ARM, 11), (K.KIND_RUN, 12)):

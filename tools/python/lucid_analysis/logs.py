@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import struct
 import sys
 from dataclasses import dataclass, field
 
@@ -82,6 +83,7 @@ def load_log(path, prefix=""):
     import lcm
 
     rows = {}
+    types_seen = {}
     result = LoadedLog()
     log = lcm.EventLog(path, "r")
     for event in log:
@@ -97,9 +99,14 @@ def load_log(path, prefix=""):
         if msg_type is None:
             result.unknown_channels[channel] = result.unknown_channels.get(channel, 0) + 1
             continue
+        if types_seen.setdefault(name, msg_type) is not msg_type:
+            # A channel found by fingerprint holds one type: another type's message there is
+            # someone else's (a forger's, a misconfigured publisher's), counted, not mixed in.
+            result.decode_errors[channel] = result.decode_errors.get(channel, 0) + 1
+            continue
         try:
             msg = msg_type.decode(event.data)
-        except ValueError:
+        except (ValueError, struct.error):  # another type's fingerprint, or truncated (struct: too short)
             result.decode_errors[channel] = result.decode_errors.get(channel, 0) + 1
             continue
         if msg_type is _lucid.run_info_t:

@@ -19,6 +19,8 @@ import hashlib
 import hmac
 import os
 import stat
+import struct
+import time
 
 KEY_BYTES = 32
 MAC_BYTES = 32
@@ -63,3 +65,47 @@ def sign(msg, channel, key, counter=None):
     tag = mac(msg, channel, key)
     msg.auth_mac = [b - 256 if b > 127 else b for b in tag]  # LCM int8_t
     return msg
+
+
+class RequestClient:
+    """Sends controller requests on an `lcm.LCM` and waits for the CONTROLLER_STATUS that
+    answers each (matched by request_id):
+
+        client = RequestClient(lcm.LCM(url))
+        status = client.ask(sign(client.request(K.KIND_DISARM, 1), "CONTROLLER_REQUEST", key))
+    """
+
+    def __init__(self, lc, channel="CONTROLLER_REQUEST", status_channel="CONTROLLER_STATUS"):
+        import lucid  # the generated types (build/python on the path)
+
+        self.lc, self.channel, self.types = lc, channel, lucid
+        self.answers = {}
+        lc.subscribe(status_channel, self._on_status)
+
+    def _on_status(self, _channel, data):
+        try:
+            s = self.types.controller_status_t.decode(data)
+        except (ValueError, struct.error):  # garbage on the channel: not an answer
+            return
+        if s.request_id:
+            self.answers[s.request_id] = s
+
+    def request(self, kind, request_id, session=0x5eed):
+        """An unsigned controller_request_t of `kind`, stamped now."""
+        r = self.types.controller_request_t()
+        r.utime, r.session_id, r.request_id, r.kind = int(time.time() * 1e6), session, request_id, kind
+        return r
+
+    def ask(self, r, wait_s=10.0, resend_s=None):
+        """Publishes `r` (again every `resend_s`, for a lossy path) and returns the status that
+        answers it; AssertionError if none comes within `wait_s`."""
+        end = time.time() + wait_s
+        self.lc.publish(self.channel, r.encode())
+        sent = time.time()
+        while r.request_id not in self.answers and time.time() < end:
+            if resend_s is not None and time.time() - sent >= resend_s:
+                self.lc.publish(self.channel, r.encode())
+                sent = time.time()
+            self.lc.handle_timeout(50)
+        assert r.request_id in self.answers, f"no answer to request {r.request_id} within {wait_s} s"
+        return self.answers.pop(r.request_id)
