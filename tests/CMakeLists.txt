@@ -131,6 +131,12 @@ add_test(NAME tools.python_metrics
           "${LUCID_PYTHON}" $<TARGET_FILE:lucid> 17421)
 set_tests_properties(tools.python_metrics PROPERTIES TIMEOUT 300)
 
+# The fault matrix's reading of a trial, on recordings made with a known answer.
+add_test(NAME tools.python_faults_analysis
+  COMMAND env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools/python:${CMAKE_BINARY_DIR}/python"
+          "${LUCID_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/tools/python/faults_analysis_test.py")
+set_tests_properties(tools.python_faults_analysis PROPERTIES TIMEOUT 120)
+
 # A Python client without the key is refused; with it (an independent MAC) it is obeyed.
 add_test(NAME system.python_requests
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/python_request_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
@@ -282,3 +288,5 @@ add_test(NAME bench.performance_report
 lucid_bench_tiny(loop SERIAL ARGS --duration 1 --port 17642)
 lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644)
 lucid_bench_tiny(soak SERIAL ARGS --duration 8 --warmup 3 --port 17647)
+# One trial of a process fault, a forged sample and garbage: each must fail safe (exit 1 if not).
+lucid_bench_tiny(faults SERIAL ARGS --trials 1 --faults kill_controller,clock_forward,garbage --port 17648)
