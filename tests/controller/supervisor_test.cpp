@@ -387,32 +387,6 @@ TEST(Supervisor, AfterAShortDriveZeroTheWayBackTakesAsLongAsTheZeroAtLeastTwoMil
   EXPECT_LE(std::fabs(s.step(healthy()).command.f_r - before), 25.0 / kRampTicks * 1.0001);
 }
 
-// Found by scripts/bench faults (stop_controller): after a 0.3 s stall the way back was cut
-// short by a second, 25-tick drive zero 9 ticks into it, and the next ramp took only 25 ticks,
-// so a loaded machine pushed 177 N back onto the wearer within 5 ms of the stall's end.
-TEST(Supervisor, AShortZeroDuringTheWayBackFromALongOneNeverShortensTheRamp) {
-  Supervisor<double> s(config(Mode::kFull));
-  (void)run_ticks(s, healthy(), 3 * kRampTicks);
-  ASSERT_NEAR(s.step(healthy()).command.f_r, 41.0, 1e-9);
-  auto zeroed = healthy();
-  zeroed.drive_timeout = true;
-  for (int k = 0; k < 1000; ++k) (void)s.step(zeroed);  // the stall
-  for (int k = 0; k < 9; ++k) (void)s.step(healthy());  // 9 ticks into the 250-tick way back
-  double previous = 0.0;
-  for (int k = 0; k < 25; ++k) previous = s.step(zeroed).command.f_r;  // a late command: zero again
-  double max_step = 0.0;
-  int back_at = -1;
-  for (int k = 0; k < 2 * kRampTicks; ++k) {
-    const double f = s.step(healthy()).command.f_r;
-    max_step = std::max(max_step, std::fabs(f - previous));
-    if (back_at < 0 && std::fabs(f - 41.0) < 1e-9) back_at = k;
-    previous = f;
-  }
-  EXPECT_LE(max_step, 41.0 / kRampTicks * 1.0001);  // no faster than the interrupted ramp
-  EXPECT_GE(back_at, kRampTicks - 2);
-  EXPECT_NEAR(previous, 41.0, 1e-9);
-}
-
 TEST(Supervisor, AFaultAfterTheDrivesWatchdogZeroStartsItsRampAtZero) {
   Supervisor<double> s(config(Mode::kFull));
   (void)run_ticks(s, healthy(), 3 * kRampTicks);

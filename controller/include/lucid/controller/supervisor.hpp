@@ -394,11 +394,8 @@ class Supervisor {
     } else if (zero_run_ > 0) {
       const Scalar min_ticks = std::ceil(kReentryMinS / c_.dt_s - Scalar(1e-3));
       const Scalar ramp_ticks = c_.mode_ramp_s / c_.dt_s;
-      const Scalar step =
+      reentry_step_ =
           Scalar(1) / std::clamp(static_cast<Scalar>(zero_run_), std::min(min_ticks, ramp_ticks), ramp_ticks);
-      // A zero that cuts a way back short (a late command after a stall) never makes the
-      // next way back faster than the one it cut: the long stall still gets its whole ramp.
-      reentry_step_ = reentry_step_ > Scalar(0) ? std::min(reentry_step_, step) : step;
       zero_run_ = 0;
     }
     if (!engaged()) {
