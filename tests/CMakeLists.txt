@@ -136,6 +136,11 @@ add_test(NAME tools.python_faults_analysis
   COMMAND env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools/python:${CMAKE_BINARY_DIR}/python"
           "${LUCID_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/tools/python/faults_analysis_test.py")
 set_tests_properties(tools.python_faults_analysis PROPERTIES TIMEOUT 120)
+# RequestClient against a scripted LCM: a repeated earlier answer is never taken for a new one.
+add_test(NAME tools.python_request_client
+  COMMAND env "PYTHONPATH=${PROJECT_SOURCE_DIR}/tools/python:${CMAKE_BINARY_DIR}/python"
+          "${LUCID_PYTHON}" "${CMAKE_CURRENT_SOURCE_DIR}/tools/python/requests_client_test.py")
+set_tests_properties(tools.python_request_client PROPERTIES TIMEOUT 60)
 
 # A Python client without the key is refused; with it (an independent MAC) it is obeyed.
 add_test(NAME system.python_requests

@@ -29,7 +29,6 @@ S = lucid.controller_status_t
 K = lucid.controller_request_t
 # Wait for the controller's first answer (it may still be starting).
 ask(request(K.KIND_SET_FORCE_TARGET, 1), wait_s=30, resend_s=0.2)
-client.answers.clear()
 
 key = load_key(key_path)
 for kind, rid in ((K.KIND_DISARM, 10), (K.KIND_ARM, 11), (K.KIND_RUN, 12)):

@@ -73,6 +73,11 @@ class RequestClient:
 
         client = RequestClient(lcm.LCM(url))
         status = client.ask(sign(client.request(K.KIND_DISARM, 1), "CONTROLLER_REQUEST", key))
+
+    The controller repeats its last answer in every status it publishes. An answer counts for a
+    send only if the controller had read more requests (requests_received) than any status seen
+    before the send said: a repeat of an earlier answer to the same request_id, still in flight
+    when the request is sent again, is not taken for the answer to the new send.
     """
 
     def __init__(self, lc, channel="CONTROLLER_REQUEST", status_channel="CONTROLLER_STATUS"):
@@ -80,6 +85,7 @@ class RequestClient:
 
         self.lc, self.channel, self.types = lc, channel, lucid
         self.answers = {}
+        self.requests_received = -1  # the most any status has reported so far
         lc.subscribe(status_channel, self._on_status)
 
     def _on_status(self, _channel, data):
@@ -87,6 +93,7 @@ class RequestClient:
             s = self.types.controller_status_t.decode(data)
         except (ValueError, struct.error):  # garbage on the channel: not an answer
             return
+        self.requests_received = max(self.requests_received, s.requests_received)
         if s.request_id:
             self.answers[s.request_id] = s
 
@@ -96,16 +103,22 @@ class RequestClient:
         r.utime, r.session_id, r.request_id, r.kind = int(time.time() * 1e6), session, request_id, kind
         return r
 
+    def _answered(self, request_id, seen_before):
+        s = self.answers.get(request_id)
+        return s is not None and s.requests_received > seen_before
+
     def ask(self, r, wait_s=10.0, resend_s=None):
         """Publishes `r` (again every `resend_s`, for a lossy path) and returns the status that
         answers it; AssertionError if none comes within `wait_s`."""
         end = time.time() + wait_s
+        self.answers.pop(r.request_id, None)
+        seen_before = self.requests_received
         self.lc.publish(self.channel, r.encode())
         sent = time.time()
-        while r.request_id not in self.answers and time.time() < end:
+        while not self._answered(r.request_id, seen_before) and time.time() < end:
             if resend_s is not None and time.time() - sent >= resend_s:
                 self.lc.publish(self.channel, r.encode())
                 sent = time.time()
             self.lc.handle_timeout(50)
-        assert r.request_id in self.answers, f"no answer to request {r.request_id} within {wait_s} s"
+        assert self._answered(r.request_id, seen_before), f"no answer to request {r.request_id} within {wait_s} s"
         return self.answers.pop(r.request_id)
