@@ -81,6 +81,9 @@ target_link_libraries(lucid-closed-loop PRIVATE lucid::studies lucid::build_flag
 add_executable(lucid-lcm-ping cli/lcm_ping_main.cpp)
 target_link_libraries(lucid-lcm-ping PRIVATE lucid::config lucid::lcmtypes lucid::build_flags)
 
+add_executable(lucid-lcm-flood cli/lcm_flood_main.cpp)
+target_link_libraries(lucid-lcm-flood PRIVATE lucid::config lucid::lcmtypes lucid::build_flags)
+
 # --- shim: LD_PRELOAD shim that sizes lcm-logger's subscription queue (see the source).
 add_library(lucid_lcm_queue_shim SHARED shim/lcm_queue_shim.c)
 target_link_libraries(lucid_lcm_queue_shim PRIVATE PkgConfig::LCM ${CMAKE_DL_LIBS})

@@ -387,6 +387,50 @@ TEST(Supervisor, AfterAShortDriveZeroTheWayBackTakesAsLongAsTheZeroAtLeastTwoMil
   EXPECT_LE(std::fabs(s.step(healthy()).command.f_r - before), 25.0 / kRampTicks * 1.0001);
 }
 
+// Issue 16's fault matrix: a late command 9 ticks into the way back from a 0.3 s stall gave a
+// 25-tick zero, and the next way back took 25 ticks: 177 N back within 5 ms.
+TEST(Supervisor, AShortZeroThatCutsALongWayBackShortDoesNotMakeTheNextOneFaster) {
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  auto zeroed = healthy();
+  zeroed.drive_timeout = true;
+  (void)run_ticks(s, zeroed, 1500);                        // 0.3 s stall: the way back takes the whole ramp
+  (void)run_ticks(s, healthy(), 9);                        // 9 ticks into it
+  double previous = run_ticks(s, zeroed, 25).command.f_r;  // a 25-tick zero cuts it short
+  double max_step = 0.0;
+  int back_at = -1;
+  for (int k = 0; k < 2 * kRampTicks; ++k) {
+    const double f = s.step(healthy()).command.f_r;
+    max_step = std::max(max_step, std::fabs(f - previous));
+    if (back_at < 0 && std::fabs(f - 41.0) < 1e-9) back_at = k;
+    previous = f;
+  }
+  EXPECT_LE(max_step, 41.0 / kRampTicks * 1.0001);  // the whole ramp's step, not 1/25 of the force
+  EXPECT_GE(back_at, kRampTicks - 2);
+}
+
+TEST(Supervisor, ShortZerosAfterTheCutWayBackWouldHaveEndedGetTheirOwnShortRampsAgain) {
+  Supervisor<double> s(config(Mode::kFull));
+  (void)run_ticks(s, healthy(), 3 * kRampTicks);
+  auto zeroed = healthy();
+  zeroed.drive_timeout = true;
+  (void)run_ticks(s, zeroed, 1500);
+  (void)run_ticks(s, healthy(), 9);
+  (void)run_ticks(s, zeroed, 25);
+  (void)run_ticks(s, healthy(), 2 * kRampTicks);  // back in, past where the cut way back would end
+  double previous = s.step(zeroed).command.f_r;   // a one-sample blip
+  constexpr int kMinTicks = 10;                   // kReentryMinS at 5 kHz
+  int back_at = -1;
+  for (int k = 0; k < 3 * kMinTicks && back_at < 0; ++k) {
+    const double f = s.step(healthy()).command.f_r;
+    if (std::fabs(f - 41.0) < 1e-9) back_at = k;
+    previous = f;
+  }
+  EXPECT_GE(back_at, kMinTicks - 2);
+  EXPECT_LE(back_at, kMinTicks);
+  EXPECT_NEAR(previous, 41.0, 1e-9);
+}
+
 TEST(Supervisor, AFaultAfterTheDrivesWatchdogZeroStartsItsRampAtZero) {
   Supervisor<double> s(config(Mode::kFull));
   (void)run_ticks(s, healthy(), 3 * kRampTicks);

@@ -336,37 +336,17 @@ def plausible_sample(stream_id, seq, utime):
     return s
 
 
-def flood(url, channel, frames, rate_hz):
-    """Publishes `frames` at `rate_hz` from a child process of its own (no thread of this one
-    shares its interpreter) and returns (sent, seconds, utime of the first). Paced on the clock: when the OS holds
-    the child it catches up in a burst, and gives up after twice the planned time."""
-    read_end, write_end = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child: publish, report, and leave without running the parent's cleanup
-        try:
-            import lcm
-
-            lc = lcm.LCM(url)
-            period_s, planned_s = 1.0 / rate_hz, len(frames) / rate_hz
-            t0 = time.perf_counter()
-            first_us = now_us()  # the fault begins with the first packet, not with the fork
-            n = 0
-            while n < len(frames):
-                t = time.perf_counter() - t0
-                if t >= 2 * planned_s:
-                    break
-                due = min(len(frames), int(t / period_s) + 1)
-                while n < due:
-                    lc.publish(channel, frames[n])
-                    n += 1
-            os.write(write_end, f"{n} {time.perf_counter() - t0} {first_us}".encode())
-        finally:
-            os._exit(0)
-    os.close(write_end)
-    with os.fdopen(read_end) as f:
-        answer = f.read().split()
-    os.waitpid(pid, 0)
-    return (int(answer[0]), float(answer[1]), int(answer[2])) if len(answer) == 3 else (0, 0.0, 0)
+def flood(exe, url, channel, stream_id, rate_hz, duration_s):
+    """Runs lucid-lcm-flood (`exe`): a rogue stream of plausible samples with `stream_id` at
+    `rate_hz` for `duration_s`, paced on the clock (it catches up in a burst when the OS holds
+    it and gives up after twice the planned time). Returns (sent, seconds, utime of the first)."""
+    out = subprocess.run([exe, "--lcm-url", url, "--channel", channel, "--stream-id", str(stream_id),
+                          "--rate-hz", str(rate_hz), "--duration-s", str(duration_s)],
+                         capture_output=True, text=True, timeout=30 + 4 * duration_s)
+    if out.returncode != 0:
+        raise RuntimeError(f"lucid-lcm-flood exited with {out.returncode}: {out.stderr.strip()[-300:]}")
+    kv = dict(x.split("=", 1) for x in out.stdout.split() if "=" in x)
+    return int(kv["sent"]), float(kv["seconds"]), int(kv["first_utime"])
 
 
 def inject(fault, rig, bus, trial, rng, stall_s):
@@ -385,13 +365,8 @@ def inject(fault, rig, bus, trial, rng, stall_s):
     pub = bus.pub
     if fault.name == "flood_sensor":
         rogue = rng.getrandbits(62) + 1
-        count = int(FLOOD_HZ * FLOOD_S)
-        t0 = time.perf_counter()
-        probe = [plausible_sample(rogue, k, 0).encode() for k in range(100)]
-        # Encoded ahead (Python publishes faster than it encodes), stamped for when they go out.
-        base = now_us() + int((time.perf_counter() - t0) / len(probe) * count * 1e6)
-        frames = [plausible_sample(rogue, k, base + k * 20).encode() for k in range(count)]
-        trial.rogue_sent, seconds, trial.inject_us = flood(rig.url, "SENSOR", frames, FLOOD_HZ)
+        exe = os.path.join(rig.args.build, "tools", "lucid-lcm-flood")
+        trial.rogue_sent, seconds, trial.inject_us = flood(exe, rig.url, "SENSOR", rogue, FLOOD_HZ, FLOOD_S)
         trial.rogue_rate_hz = trial.rogue_sent / seconds if seconds > 0 else 0.0
         if trial.rogue_rate_hz < 0.9 * FLOOD_HZ:
             trial.notes.append(f"the flood reached {trial.rogue_rate_hz / 1e3:.1f} of {FLOOD_HZ / 1e3:.0f} kHz")

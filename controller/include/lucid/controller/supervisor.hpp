@@ -373,6 +373,7 @@ class Supervisor {
   [[nodiscard]] TickOutput<Scalar> step(const TickInput<Scalar>& in) {
     TickOutput<Scalar> out{};
     out.previous_mode = reported_mode_;
+    ++tick_;
     have_sample_ = true;
     last_ = in;
 
@@ -394,8 +395,14 @@ class Supervisor {
     } else if (zero_run_ > 0) {
       const Scalar min_ticks = std::ceil(kReentryMinS / c_.dt_s - Scalar(1e-3));
       const Scalar ramp_ticks = c_.mode_ramp_s / c_.dt_s;
-      reentry_step_ =
-          Scalar(1) / std::clamp(static_cast<Scalar>(zero_run_), std::min(min_ticks, ramp_ticks), ramp_ticks);
+      Scalar step = Scalar(1) / std::clamp(static_cast<Scalar>(zero_run_), std::min(min_ticks, ramp_ticks), ramp_ticks);
+      // A zero that cut a way back short does not make the next one faster while the cut one
+      // would still have been under way (a short zero 9 ticks into the way back from a 0.3 s
+      // stall must not bring the force back within 5 ms); after that, short zeros get their
+      // own short ramps again (a loaded host loop has many).
+      if (tick_ < reentry_end_tick_) step = std::min(step, reentry_last_step_);
+      reentry_step_ = reentry_last_step_ = step;
+      reentry_end_tick_ = tick_ + static_cast<int64_t>(std::ceil(Scalar(1) / step - Scalar(1e-3)));
       zero_run_ = 0;
     }
     if (!engaged()) {
@@ -545,6 +552,7 @@ class Supervisor {
 
   void set_mode(Mode m, Reason why) {
     reentry_step_ = Scalar(0);  // a requested change fades at the normal rate
+    reentry_end_tick_ = 0;
     mode_ = m;
     reason_ = why;
   }
@@ -620,8 +628,11 @@ class Supervisor {
   int64_t healthy_ticks_ = 0;
   int64_t recoveries_ = 0;
   int64_t drive_restarts_ = 0;
-  int64_t zero_run_ = 0;             ///< consecutive samples whose drive applied zero
-  Scalar reentry_step_ = Scalar(0);  ///< > 0: the weights' step per tick on the way back from a drive zero
+  int64_t zero_run_ = 0;                  ///< consecutive samples whose drive applied zero
+  Scalar reentry_step_ = Scalar(0);       ///< > 0: the weights' step per tick on the way back from a drive zero
+  Scalar reentry_last_step_ = Scalar(0);  ///< the step of the last way back from a drive zero
+  int64_t reentry_end_tick_ = 0;          ///< tick_ at which that way back would have ended
+  int64_t tick_ = 0;                      ///< samples stepped
   Mode reported_mode_ = Mode::kDisabled;
   bool reported_degraded_ = false;
 };
