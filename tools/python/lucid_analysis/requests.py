@@ -111,8 +111,7 @@ class RequestClient:
         """Publishes `r` (again every `resend_s`, for a lossy path) and returns the status that
         answers it; AssertionError if none comes within `wait_s`."""
         end = time.time() + wait_s
-        self.answers.pop(r.request_id, None)
-        seen_before = self.requests_received
+        seen_before = self.requests_received  # any answer stored so far read no more than this
         self.lc.publish(self.channel, r.encode())
         sent = time.time()
         while not self._answered(r.request_id, seen_before) and time.time() < end:
