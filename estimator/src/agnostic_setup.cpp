@@ -49,6 +49,8 @@ agnostic::Config<double> agnostic_config(const SystemConfig& c, double dt_s) {
             c.estimator.tare_acceleration_tolerance_m_per_s2,
             c.estimator.tare_max_correction_n,
             c.estimator.tare_ramp_s};
+  s.offset = {cal.offset_tracking, cal.interaction_mean_n, cal.interaction_noise_n2_s, cal.offset_max_n,
+              cal.offset_forget_s};
   return agnostic::make_config<double>(s);
 }
 

@@ -81,13 +81,15 @@ class AgnosticAdapter final : public AnyEstimator {
     write_state(o.state, o.var_state, agnostic::kStateSize, out);
   }
   [[nodiscard]] int64_t resets() const override { return 0; }
-  /// A new stream is the same session: a done tare survives the restart; a running one is
-  /// cancelled (its mean would mix two filters, one of them still converging).
+  /// A new stream is the same session: a done tare and the tracked offset survive the restart;
+  /// a running tare is cancelled (its mean would mix two filters, one of them still converging).
   void restart() override {
     est_.cancel_tare();
     const auto kept = est_.tare();
+    const auto offset = est_.offset();
     est_ = agnostic::Estimator<double>(cfg_);
     est_.restore_tare(kept);
+    est_.restore_offset(offset);
   }
   void cancel_tare() override { est_.cancel_tare(); }
   TareState begin_tare(int64_t samples) override { return state(est_.begin_tare(samples)); }

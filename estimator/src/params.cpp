@@ -171,6 +171,20 @@ const ParamTable<CalibrationParams>& calibration_table() {
               "f_i the calibration's load cell read while robot and human were at rest (the tare's reference)"),
        number("rest_s", &CalibrationParams::rest_s, 0.0, {0, 1e6}, "s",
               "seconds of rest rest_force_n was measured over (0: none, a tare is refused)"),
+       flag("offset_tracking", &CalibrationParams::offset_tracking, false,
+            "track the force offset of this session: the estimate's long-run mean is pulled towards "
+            "interaction_mean_n, with session_offset_std_n as the prior (`lucid calibrate` turns it on)"),
+       number("interaction_mean_n", &CalibrationParams::interaction_mean_n, 0.0, {-1e4, 1e4}, "N",
+              "mean of the load cell's f_i over the calibration files (offset tracking's reference)"),
+       number("interaction_noise_n2_s", &CalibrationParams::interaction_noise_n2_s, 100.0, {1e-6, 1e9}, "N^2*s",
+              "variance of a one-second mean of f_i, 2 T_int var(f_i) with T_int its integral time scale: "
+              "what a second of estimate tells the offset tracker"),
+       number("offset_forget_s", &CalibrationParams::offset_forget_s, 120.0, {1, 600}, "s",
+              "the offset tracker forgets older seconds with this time constant (follows a drift; bounds how "
+              "much of a long push it absorbs)"),
+       number("offset_max_n", &CalibrationParams::offset_max_n, 30.0, {0, 1e3}, "N",
+              "the tracked offset is clamped to +-this: a larger one is no sensor drift (a stuck or forged "
+              "force reading must not be learnt away)"),
        number("fit_residual_rms_n", &CalibrationParams::fit_residual_rms_n, 0.0, {0, 1e6}, "N",
               "report: dynamics fit residual"),
        integer("fit_samples", &CalibrationParams::fit_samples, 0, 0, std::numeric_limits<int64_t>::max(),

@@ -148,6 +148,7 @@ agn::Config<fw_real> make_agnostic_config() {
   s.output_lead_s = 4e-4;
   s.session_offset_std_n = 5.5;
   s.tare = {false, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  s.offset = {true, 0.3, 40.0, 30.0, 120.0};  // offset tracking on, as lucid calibrate writes it
   return agn::cast_config<fw_real>(agn::make_config<double>(s));
 }
 

@@ -88,7 +88,12 @@ constexpr const char* kModelKeys[] = {"calibration.effective_mass_kg",
                                       "calibration.regression_position_min_m",
                                       "calibration.regression_position_max_m",
                                       "calibration.output_lead_s",
-                                      "calibration.session_offset_std_n"};
+                                      "calibration.session_offset_std_n",
+                                      "calibration.offset_tracking",
+                                      "calibration.interaction_mean_n",
+                                      "calibration.interaction_noise_n2_s",
+                                      "calibration.offset_max_n",
+                                      "calibration.offset_forget_s"};
 constexpr int32_t kModelFieldCount = sizeof kModelKeys / sizeof kModelKeys[0];
 
 /// What the link protocol cannot carry: refused with the key, its value and what is allowed.
@@ -153,6 +158,11 @@ link::ModelPayload model_payload(const SystemConfig& c) {
   m.regression_position_max_m = f(cal.regression_position_max_m);
   m.output_lead_s = f(cal.output_lead_s);
   m.session_offset_std_n = f(cal.session_offset_std_n);
+  m.offset_tracking = cal.offset_tracking ? 1 : 0;
+  m.interaction_mean_n = f(cal.interaction_mean_n);
+  m.interaction_noise_n2_s = f(cal.interaction_noise_n2_s);
+  m.offset_max_n = f(cal.offset_max_n);
+  m.offset_forget_s = f(cal.offset_forget_s);
   return m;
 }
 

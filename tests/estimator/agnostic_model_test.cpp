@@ -7,6 +7,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
@@ -182,6 +184,161 @@ TEST(AgnosticTare, ANewTareKeepsTheOldCorrectionUntilItIsDoneAndARestartKeepsIt)
   b.est = agnostic::Estimator<double>(agnostic_config(TareBench::config(), 1.0 / 5000.0));
   b.est.restore_tare(kept);
   EXPECT_NEAR(b.steps(2000).f_i, 3.0, 0.1);
+}
+
+// Offset tracking (agnostic_model.hpp): a session whose f_r sensor carries an offset the
+// calibration did not see. The calibration session (seed 1, no offset) gives the mean f_i the
+// tracker pulls towards; the session itself has another seed and a 6 N offset.
+struct OffsetSession {
+  static SystemConfig config(bool tracking, double robot_force_offset_n, int64_t seed) {
+    SystemConfig c;
+    c.estimator.model = "agnostic";
+    c.controller.signal_source = "sensor";
+    c.sensors.robot_force_offset_n = robot_force_offset_n;
+    c.plant_sim.seed = seed;
+    c.calibration.session_offset_std_n = 5.5;
+    c.calibration.offset_tracking = tracking;
+    c.calibration.interaction_noise_n2_s = 60.0;
+    c.calibration.offset_forget_s = 30.0;
+    return c;
+  }
+  /// Mean of the true f_i over `steps` ticks of the calibration session.
+  static double calibration_mean(int steps) {
+    plant_sim::Simulation sim(plant_sim::simulation_params(config(false, 0.0, 1)));
+    double sum = 0.0;
+    for (int k = 0; k < steps; ++k) {
+      sum += sim.truth().out.f_i;
+      sim.advance(0.0);
+    }
+    return sum / steps;
+  }
+  struct Tick {
+    double f_i, var_f_i, truth;
+  };
+  static std::vector<Tick> run(bool tracking, double mean_n, int steps) {
+    SystemConfig c = config(tracking, 6.0, 2);
+    c.calibration.interaction_mean_n = mean_n;
+    plant_sim::Simulation sim(plant_sim::simulation_params(c));
+    agnostic::Estimator<double> est(agnostic_config(c, 1.0 / c.loop.rate_hz));
+    std::vector<Tick> out;
+    for (int k = 0; k < steps; ++k) {
+      const auto m = sim.measure();
+      const double acc = (m.fresh & sensor_bit::kXddR) != 0U ? m.xdd_r : std::nan("");
+      agnostic::Output<double> o{};
+      est.step({m.x_r, m.xd_r, acc, m.f_r, m.x_h, m.xd_h, m.xdd_h}, o);
+      out.push_back({o.f_i, o.var_f_i, sim.truth().out.f_i});
+      sim.advance(0.0);
+    }
+    return out;
+  }
+};
+
+double mean_error(const std::vector<OffsetSession::Tick>& t, std::size_t from) {
+  double sum = 0.0;
+  for (std::size_t k = from; k < t.size(); ++k) sum += t[k].f_i - t[k].truth;
+  return sum / static_cast<double>(t.size() - from);
+}
+
+TEST(AgnosticOffset, TrackingRemovesAForceSensorOffsetTheCalibrationDidNotSee) {
+  constexpr int kSteps = 5000 * 40;  // 40 s at 5 kHz
+  const double mean = OffsetSession::calibration_mean(kSteps);
+  const auto off = OffsetSession::run(false, mean, kSteps);
+  const auto on = OffsetSession::run(true, mean, kSteps);
+  const std::size_t last_half = kSteps / 2;
+  // The untracked estimate carries the offset (f_r reads 6 N too much: f_i looks 6 N larger).
+  EXPECT_NEAR(mean_error(off, last_half), 6.0, 0.5);
+  EXPECT_LT(std::fabs(mean_error(on, last_half)), 1.5) << "tracked bias over the last 20 s";
+}
+
+TEST(AgnosticOffset, TheTrackedOffsetIsTheBayesianMeanOfTheEstimateAndItsVarianceItsPosterior) {
+  // Independent reference: the untracked estimate r_k = f_k - mean, weights e^{-(n-k) dt / tau},
+  // offset = sum w r / (sum w dt + noise / std^2) in closed form, variance 1 / (1/std^2 + W / noise).
+  constexpr int kSteps = 5000 * 20;
+  const double mean = 0.7, dt = 1.0 / 5000.0, tau = 30.0, noise = 60.0, std0 = 5.5;
+  const auto off = OffsetSession::run(false, mean, kSteps);
+  const auto on = OffsetSession::run(true, mean, kSteps);
+  const double decay = std::exp(-dt / tau);
+  double w = 0.0, z = 0.0, worst = 0.0, worst_var = 0.0;
+  for (int k = 0; k < kSteps; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    w = w * decay + dt;
+    z = z * decay + dt * (off[i].f_i - mean);
+    const double offset = z / (w + noise / (std0 * std0));
+    worst = std::max(worst, std::fabs((off[i].f_i - offset) - on[i].f_i));
+    const double var = 1.0 / (1.0 / (std0 * std0) + w / noise);
+    worst_var = std::max(worst_var, std::fabs((off[i].var_f_i - std0 * std0 + var) - on[i].var_f_i));
+  }
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(worst_var, 1e-6);
+}
+
+/// TareBench's robot at rest with offset tracking towards mean_n = 0 (noise 60 N^2 s, tau 30 s).
+SystemConfig tracking_rest_config() {
+  SystemConfig c = TareBench::config();
+  c.calibration.offset_tracking = true;
+  c.calibration.interaction_mean_n = 0.0;
+  c.calibration.interaction_noise_n2_s = 60.0;
+  c.calibration.offset_forget_s = 30.0;
+  return c;
+}
+
+TEST(AgnosticOffset, ALongPushIsAbsorbedOnlyAsFarAsTheForgettingAllows) {
+  // At rest pushing a steady 10 N for 60 s with mean_n = 0: the tracker takes the share
+  // W / (W + W0) of it, W = tau (1 - e^{-t/tau}), W0 = noise / std^2; never all of it.
+  TareBench b(tracking_rest_config());
+  const auto out = b.steps(5000 * 60);
+  const double w = 30.0 * (1.0 - std::exp(-60.0 / 30.0)), w0 = 60.0 / (5.5 * 5.5);
+  EXPECT_NEAR(out.f_i, 10.0 * (1.0 - w / (w + w0)), 0.02);
+  EXPECT_GT(out.f_i, 10.0 * w0 / (30.0 + w0) - 0.02);  // the bound over any duration
+}
+
+TEST(AgnosticOffset, TheTrackedOffsetNeverExceedsItsCap) {
+  // A stuck or forged 100 N reading is not a sensor drift: at most offset_max_n is taken off.
+  SystemConfig c = tracking_rest_config();
+  c.calibration.offset_max_n = 5.0;
+  TareBench b(c);
+  agnostic::Output<double> out{};
+  for (int k = 0; k < 5000 * 10; ++k) out = b.step(0.0, 100.0);
+  EXPECT_GT(b.est.offset().mean_n, 90.0);
+  EXPECT_EQ(b.est.tracked_offset_n(), 5.0);
+  EXPECT_NEAR(out.f_i, 95.0, 0.05);
+}
+
+TEST(AgnosticOffset, ATareRestartsTheTrackerFromTheTaresPriorWithoutAStep) {
+  TareBench b(tracking_rest_config());
+  auto out = b.steps(5000 * 5);
+  EXPECT_LT(out.f_i, 10.0 - 1.0);  // the tracker has taken part of the 10 N
+  ASSERT_EQ(b.est.begin_tare(500), agnostic::TareStatus::kRunning);
+  double previous = out.f_i, largest_step = 0.0;
+  for (int k = 0; k < 500 + 2500; ++k) {
+    out = b.step();
+    largest_step = std::max(largest_step, std::fabs(out.f_i - previous));
+    previous = out.f_i;
+    if (k == 499) {
+      ASSERT_EQ(b.est.tare().status, agnostic::TareStatus::kDone);
+      EXPECT_NEAR(b.est.offset().weight_s, 1.0 / 5000.0, 1e-15);  // restarted: this sample only
+    }
+  }
+  EXPECT_LT(largest_step, 0.01);
+  out = b.steps(5000 * 5);
+  // After the ramp the tare's 3 N, less what the tracker now takes with the tare's prior (1.5 N).
+  const double w = b.est.offset().weight_s, w0 = 60.0 / (1.5 * 1.5);
+  EXPECT_NEAR(b.est.tracked_offset_n(), b.est.offset().mean_n * w / (w + w0), 1e-9);
+  EXPECT_GT(b.est.tracked_offset_n(), 0.3);
+  EXPECT_NEAR(out.f_i, 3.0 - b.est.tracked_offset_n(), 0.05);
+}
+
+TEST(AgnosticOffset, OffTheEstimateIsTheUntrackedOneExactly) {
+  SystemConfig c = TareBench::config();
+  c.calibration.interaction_mean_n = 4.0;
+  c.calibration.interaction_noise_n2_s = 60.0;
+  TareBench with_fields(c), plain;
+  for (int k = 0; k < 3000; ++k) {
+    const auto a = with_fields.step(0.001 * std::sin(k * 0.01), 10.0 + std::sin(k * 0.003));
+    const auto b = plain.step(0.001 * std::sin(k * 0.01), 10.0 + std::sin(k * 0.003));
+    ASSERT_EQ(a.f_i, b.f_i);
+    ASSERT_EQ(a.var_f_i, b.var_f_i);
+  }
 }
 
 }  // namespace

@@ -148,22 +148,29 @@ TEST(LcmLockstep, ACalibrationFromOneSessionCarriesTheLiveEstimatorThroughAnothe
            {b, "simulate_b"},
            {{"estimate", dir + "/carry_b.csv", "--calibration", dir + "/carry_cal.toml", "-o",
              dir + "/carry_b_est.csv"},
-            "estimate"}}) {
+            "estimate"},
+           {{"estimate", dir + "/carry_b.csv", "--calibration", dir + "/carry_cal.toml", "--no-offset-tracking", "-o",
+             dir + "/carry_b_untracked.csv"},
+            "estimate_untracked"}}) {
     const auto run = lucid(args, tag);
     ASSERT_EQ(run.first, 0) << tag << ": " << run.second;
   }
-  const tools::CsvTable offline = tools::read_csv(dir + "/carry_b_est.csv");
-  const auto& est = offline.data[offline.require({"f_i_est"}, "offline")];
-  const auto& truth = offline.data[offline.require({"f_i_true"}, "offline")];
-  const auto& time = offline.data[offline.require({"t"}, "offline")];
-  double se = 0.0;
-  std::size_t n = 0;
-  for (std::size_t k = 0; k < offline.rows(); ++k) {
-    if (time[k] < 0.5) continue;  // the plant's metrics window (plant_sim.metrics_start_s)
-    se += (est[k] - truth[k]) * (est[k] - truth[k]);
-    ++n;
-  }
-  const double offline_rmse = std::sqrt(se / static_cast<double>(n));
+  const auto offline_rmse_of = [](const std::string& path) {
+    const tools::CsvTable offline = tools::read_csv(path);
+    const auto& est = offline.data[offline.require({"f_i_est"}, "offline")];
+    const auto& truth = offline.data[offline.require({"f_i_true"}, "offline")];
+    const auto& time = offline.data[offline.require({"t"}, "offline")];
+    double se = 0.0;
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < offline.rows(); ++k) {
+      if (time[k] < 0.5) continue;  // the plant's metrics window (plant_sim.metrics_start_s)
+      se += (est[k] - truth[k]) * (est[k] - truth[k]);
+      ++n;
+    }
+    return std::sqrt(se / static_cast<double>(n));
+  };
+  const double offline_rmse = offline_rmse_of(dir + "/carry_b_est.csv");
+  const double offline_untracked_rmse = offline_rmse_of(dir + "/carry_b_untracked.csv");
 
   std::vector<std::string> live = {"--controller.signal_source", "sensor", "--config", dir + "/carry_cal.toml"};
   live.insert(live.end(), bench.begin() + 2, bench.end());  // the mode is run_lockstep's
@@ -171,15 +178,29 @@ TEST(LcmLockstep, ACalibrationFromOneSessionCarriesTheLiveEstimatorThroughAnothe
   const auto r = run_lockstep(17550, "ff", 4.0, "carry", "", live);
   ASSERT_EQ(r.plant_rc, 0) << r.plant_log;
   EXPECT_EQ(testing::json_number(r.summary, "estimates_missing"), 0);
+  std::vector<std::string> live_untracked = live;
+  live_untracked.insert(live_untracked.end(), {"--calibration.offset_tracking", "false"});
+  const auto u = run_lockstep(17559, "ff", 4.0, "carry_untracked", "", live_untracked);
+  ASSERT_EQ(u.plant_rc, 0) << u.plant_log;
   const double live_rmse = testing::json_number(r.summary, "estimate_rmse_n");
-  std::printf("calibrated on session A, session B: live RMSE %.3f N, offline %.3f N (against the true force)\n",
-              live_rmse, offline_rmse);
+  const double live_untracked_rmse = testing::json_number(u.summary, "estimate_rmse_n");
+  std::printf(
+      "calibrated on session A, session B: live RMSE %.3f N, offline %.3f N; without offset tracking live %.3f N, "
+      "offline %.3f N (against the true force)\n",
+      live_rmse, offline_rmse, live_untracked_rmse, offline_untracked_rmse);
   // The live path adds nothing to the error (both against the true force; live, the IMU rows are
   // used only when fresh, offline every row holds the last IMU sample), and the calibration
   // carries over: the old default (positions and deflection among the terms) was 726 N off here.
-  EXPECT_NEAR(live_rmse, offline_rmse, 0.1) << "live " << live_rmse << " N, offline " << offline_rmse << " N";
-  EXPECT_LT(live_rmse, 2.0);
-  EXPECT_LT(offline_rmse, 2.0);
+  EXPECT_NEAR(live_untracked_rmse, offline_untracked_rmse, 0.1)
+      << "live " << live_untracked_rmse << " N, offline " << offline_untracked_rmse << " N";
+  EXPECT_LT(live_untracked_rmse, 2.0);
+  EXPECT_LT(offline_untracked_rmse, 2.0);
+  // With offset tracking (the calibration's default) the TOML's tracker runs live too. Session B
+  // has no force offset and lasts 4 s, starting with a -17 N swing: its f_i averages -2.2 N, not
+  // the calibration's 0, and the tracker takes part of that for an offset. What it may cost here
+  // is bounded; what it gains with an offset is AgnosticOffset.* and scripts/bench estimation-ic2d.
+  EXPECT_LT(live_rmse, 3.5);
+  EXPECT_LT(offline_rmse, 3.5);
 }
 
 TEST(LcmLockstep, LucidRequestTareTaresTheLiveEstimatorOverLcm) {

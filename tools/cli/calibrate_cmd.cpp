@@ -61,30 +61,9 @@ void print_rest(const analysis::Calibration& cal) {
       }
     }
   }
-  const auto& ss = cal.sessions;
-  std::printf("  sessions (the force offset between them is not observable; it is added to var_f_i):\n");
-  for (const auto& f : ss.files) {
-    if (f.rest_s > 0.0) {
-      std::printf("    %-40s rest %5.2f s at %7.2f N", f.path.c_str(), f.rest_s, f.rest_force_n);
-    } else {
-      std::printf("    %-40s no rest at the start      ", f.path.c_str());
-    }
-    if (ss.measured) {
-      std::printf("   offset leaving it out %7.2f N", f.offset_n);
-      if (std::isfinite(f.tare_offset_n)) std::printf(", after a tare %7.2f N", f.tare_offset_n);
-    }
-    std::printf("\n");
-  }
-  if (ss.measured) {
-    std::printf("    session offset std %.2f N, after a tare %.2f N (leave one file out)\n",
-                cal.params.session_offset_std_n, cal.params.tare_offset_std_n);
-  } else {
-    std::printf("    session offset std %.2f N, after a tare %.2f N (defaults: one file cannot show them)\n",
-                cal.params.session_offset_std_n, cal.params.tare_offset_std_n);
-  }
-  if (cal.params.rest_s <= 0.0) {
-    std::printf("    no file starts at rest: `lucid estimate --tare` will be refused with this calibration\n");
-  }
+  const analysis::SessionReport sessions = analysis::session_report(cal);
+  std::fputs(sessions.text.c_str(), stdout);
+  if (!sessions.warning.empty()) std::fprintf(stderr, "lucid calibrate: warning: %s\n", sessions.warning.c_str());
   std::printf("  output lead (robot signals behind the force), RMSE on the training rows:");
   for (std::size_t step = 0; step < cal.lead_rmse_n.size(); ++step)
     std::printf(" %zu:%.3f", step, cal.lead_rmse_n[step]);
@@ -118,6 +97,7 @@ Subcommand add_calibrate_command(CLI::App& parent) {
     std::string out;
     analysis::CalibrationOptions options;
     bool no_regression = false;
+    bool no_offset_tracking = false;
   };
   auto a = std::make_shared<Args>();
   auto* cal = parent.add_subcommand("calibrate", "fit the robot dynamics from recordings with a load cell (f_i/f_int)");
@@ -135,6 +115,8 @@ Subcommand add_calibrate_command(CLI::App& parent) {
                 "also fit a linear strap (needs x_h, xd_h|v_h) and use it as a pseudo-measurement");
   cal->add_flag("--no-regression", a->no_regression,
                 "do not fit the regression of f_i on the measured signals (robot dynamics only)");
+  cal->add_flag("--no-offset-tracking", a->no_offset_tracking,
+                "do not track a session's force offset against the files' mean f_i (calibration.offset_tracking)");
   cal->add_option("--terms", a->options.regression_terms,
                   "the regression's terms, comma separated, from: f_r, xdd_r, xd_r, coulomb, one, p, p2, p3, xd_h, "
                   "xdd_h, deflection (default: f_r, xdd_r, xd_r, coulomb, one and, when every file has them, xd_h, "
@@ -142,6 +124,7 @@ Subcommand add_calibrate_command(CLI::App& parent) {
       ->delimiter(',');
   return {cal, [a] {
             a->options.regression = !a->no_regression;
+            a->options.offset_tracking = !a->no_offset_tracking;
             return calibrate(a->files, a->out, a->options);
           }};
 }

@@ -61,8 +61,9 @@ int run_estimate_log(const std::string& path, const SystemConfig& c, const std::
 }
 
 int estimate(const std::string& path, const std::vector<std::string>& calibration_files, const std::string& out_path,
-             const std::string& prefix, bool allow_damaged, double tare_s) {
-  const SystemConfig c = load_config(calibration_files);
+             const std::string& prefix, bool allow_damaged, double tare_s, bool no_offset_tracking) {
+  SystemConfig c = load_config(calibration_files);
+  if (no_offset_tracking) c.calibration.offset_tracking = false;
   if (is_lcm_log(path)) {
     if (tare_s > 0.0) {
       throw ConfigError("estimate --tare: " + path +
@@ -95,6 +96,12 @@ int estimate(const std::string& path, const std::vector<std::string>& calibratio
         tare_s, r.tare_end_row, r.tare_correction_n, r.tare_end_row, c.calibration.rest_force_n,
         c.calibration.tare_offset_std_n, c.calibration.session_offset_std_n);
   }
+  if (c.calibration.offset_tracking) {
+    std::printf(
+        "lucid estimate: offset tracking (towards the calibration's mean f_i %.3f N, forgetting after %.0f s): "
+        "%+.3f N taken off the estimate at the end, from %.1f s of it\n",
+        c.calibration.interaction_mean_n, c.calibration.offset_forget_s, r.tracked_offset_n, r.tracked_weight_s);
+  }
   return 0;
 }
 
@@ -106,6 +113,7 @@ Subcommand add_estimate_command(CLI::App& parent) {
     std::vector<std::string> calibration;
     bool allow_damaged = false;
     double tare_s = 0.0;
+    bool no_offset_tracking = false;
   };
   auto a = std::make_shared<Args>();
   auto* est = parent.add_subcommand("estimate", "run the calibrated estimator over a CSV recording");
@@ -124,7 +132,13 @@ Subcommand add_estimate_command(CLI::App& parent) {
                   "CSV: tare the force offset over the first S seconds, robot and human at rest (the estimate then "
                   "reads the calibration's rest force there) [s]")
       ->check(CLI::Range(0.1, 3600.0));
-  return {est, [a] { return estimate(a->file, a->calibration, a->out, a->prefix, a->allow_damaged, a->tare_s); }};
+  est->add_flag("--no-offset-tracking", a->no_offset_tracking,
+                "do not track this session's force offset (calibration.offset_tracking = false): the "
+                "calibration's offset holds");
+  return {est, [a] {
+            return estimate(a->file, a->calibration, a->out, a->prefix, a->allow_damaged, a->tare_s,
+                            a->no_offset_tracking);
+          }};
 }
 
 }  // namespace lucid::tools

@@ -301,6 +301,21 @@ TEST(EstimatorNode, ATareIsTakenOnlyWhileTheControllerExertsNoForceAndCancelledW
   EXPECT_NEAR(t.f_i(), 10.0, 0.1);  // no correction
 }
 
+TEST(EstimatorNode, TheTrackedOffsetSurvivesARestartOfTheStream) {
+  SystemConfig c = TareNode::config();
+  c.calibration.offset_tracking = true;
+  c.calibration.interaction_mean_n = 0.0;
+  c.calibration.interaction_noise_n2_s = 60.0;
+  c.calibration.offset_forget_s = 30.0;
+  TareNode t(c);
+  t.rest(5000 * 4);  // 4 s pushing 10 N: the tracker takes part of it as this session's offset
+  const double before = t.f_i();
+  EXPECT_LT(before, 10.0 - 2.0);
+  t.bus.advance_us(1100000);  // silence: the stream resynchronises and the filter restarts
+  t.rest(1000);
+  EXPECT_NEAR(t.f_i(), before, 0.3) << "the offset of the session is kept, not learnt again";
+}
+
 TEST(EstimatorNode, ARequestFloodIsDroppedBeforeAnyWork) {
   TareNode t;
   t.rest(10);

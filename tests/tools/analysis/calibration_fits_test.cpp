@@ -92,5 +92,32 @@ TEST(CalibrationFits, TheStrapFitRecoversStiffnessDampingAndOffset) {
   EXPECT_NEAR(s.offset_n, 1.5, 1e-9);
 }
 
+TEST(CalibrationFits, TheIntegralTimeScaleOfASineIsOneOverItsAngularFrequency) {
+  // rho(tau) = cos(w tau): first zero at pi / (2 w), its integral up to there sin(pi/2) / w.
+  const double dt = 1e-3, w = 2.0 * M_PI * 0.8;
+  Eigen::VectorXd x(200000);  // 200 s: the finite-record bias of rho is below 1e-3
+  for (Eigen::Index k = 0; k < x.size(); ++k) x(k) = 3.0 + 12.0 * std::sin(w * static_cast<double>(k) * dt);
+  EXPECT_NEAR(integral_time_scale_s(x, dt, 10.0), 1.0 / w, 2e-3 / w);
+}
+
+TEST(CalibrationFits, WhiteNoiseHasHalfASampleAndItsMeanTheTextbookVariance) {
+  std::mt19937_64 rng(11);
+  std::normal_distribution<double> noise(0.0, 2.0);
+  const double dt = 2e-4;
+  Eigen::VectorXd x(100000);
+  for (Eigen::Index k = 0; k < x.size(); ++k) x(k) = noise(rng);
+  const double t_int = integral_time_scale_s(x, dt, 1.0);
+  // 2 T_int var / T is the variance of a mean over T: for white noise var / n, so T_int = dt / 2
+  // (a few lags of sampling noise before the first negative one can add up to ~2 / sqrt(n) each).
+  EXPECT_NEAR(t_int, dt / 2.0, 0.05 * dt);
+}
+
+TEST(CalibrationFits, AConstantOrTooShortSignalHasNoTimeScale) {
+  EXPECT_EQ(integral_time_scale_s(Eigen::VectorXd::Constant(100, 4.0), 1e-3, 1.0), 0.0);
+  EXPECT_EQ(integral_time_scale_s(Eigen::VectorXd::Constant(1, 4.0), 1e-3, 1.0), 0.0);
+  Eigen::VectorXd ramp = Eigen::VectorXd::LinSpaced(1000, 0.0, 1.0);  // never decorrelates within the cap
+  EXPECT_LE(integral_time_scale_s(ramp, 1e-3, 0.05), 0.05 + 1e-12);
+}
+
 }  // namespace
 }  // namespace lucid::analysis

@@ -348,6 +348,10 @@ TEST(Calibration, ATareOnAnotherSessionRemovesItsOffset) {
     for (std::size_t k = 2000; k < next.rows(); ++k) sum += r.f_i_est[k] - next.data[8][k];
     return sum / static_cast<double>(next.rows() - 2000);
   };
+  ASSERT_TRUE(c.calibration.offset_tracking);  // lucid calibrate's default
+  const AgnosticRun tracked = run_agnostic(next, c, "b.csv");
+  EXPECT_LT(std::fabs(bias(tracked)), 3.0);  // 8 s of the session: tracking has taken most of the 6 N
+  c.calibration.offset_tracking = false;     // the tare alone from here
   const AgnosticRun plain = run_agnostic(next, c, "b.csv");
   EXPECT_NEAR(bias(plain), 6.0, 0.3);
   const AgnosticRun tared = run_agnostic(next, c, "b.csv", 0.5);
@@ -376,6 +380,37 @@ TEST(Calibration, RefusesUnknownOrRepeatedRegressionTerms) {
       EXPECT_NE(std::string(e.what()).find(terms.back()), std::string::npos) << e.what();
     }
   }
+}
+
+TEST(Calibration, OffsetTrackingGetsTheMeanVarianceAndTimeScaleOfTheLoadCell) {
+  const tools::CsvTable a = recording(Truth{}, 6000), b = recording(Truth{}, 4000);
+  CalibrationOptions o = options(false);
+  o.train_fraction = 1.0;  // every row: the reference below sums them all
+  const Calibration cal = calibrate_agnostic({a, b}, {"a.csv", "b.csv"}, o);
+  // Independent reference: the pooled mean and variance of f_int computed here.
+  double sum = 0.0, sq = 0.0;
+  std::size_t n = 0;
+  for (const auto* t : {&a, &b}) {
+    for (double v : t->data[8]) {
+      sum += v;
+      sq += v * v;
+      ++n;
+    }
+  }
+  const double mean = sum / static_cast<double>(n), var = sq / static_cast<double>(n) - mean * mean;
+  EXPECT_TRUE(cal.params.offset_tracking);
+  EXPECT_NEAR(cal.params.interaction_mean_n, mean, 1e-9);
+  EXPECT_NEAR(cal.interaction_std_n * cal.interaction_std_n, var, 1e-6 * var);
+  EXPECT_GT(cal.interaction_time_scale_s, 0.01);
+  EXPECT_LT(cal.interaction_time_scale_s, 1.0);  // the 0.7 Hz part dominates: about 1 / (2 pi 0.7) s
+  EXPECT_NEAR(cal.params.interaction_noise_n2_s, 2.0 * cal.interaction_time_scale_s * var, 1e-6 * var);
+  EXPECT_NE(session_report(cal).text.find("offset tracking on"), std::string::npos) << session_report(cal).text;
+  CalibrationOptions off = options(false);
+  off.offset_tracking = false;
+  const Calibration untracked = calibrate_agnostic({a}, {"a.csv"}, off);
+  EXPECT_FALSE(untracked.params.offset_tracking);
+  EXPECT_NE(session_report(untracked).text.find("offset tracking off"), std::string::npos);
+  EXPECT_TRUE(session_report(untracked).warning.empty());
 }
 
 }  // namespace

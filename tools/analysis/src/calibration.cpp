@@ -4,6 +4,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
 #include <limits>
 #include <sstream>
 
@@ -328,6 +330,8 @@ AgnosticRun run_agnostic(const CsvTable& t, const SystemConfig& c, const std::st
   }
   r.tare = est.tare().status;
   r.tare_correction_n = est.tare().correction_n;
+  r.tracked_offset_n = est.tracked_offset_n();
+  r.tracked_weight_s = est.offset().weight_s;
   if (tare_s > 0.0) {
     const std::string at = path + " at t = " + num(time[r.tare_end_row]) + " s";
     switch (r.tare) {
@@ -456,6 +460,30 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
     out.sessions.files.push_back(fs);
   }
   cal.rest_force_n = with_rest > 0 ? rest_sum / static_cast<double>(with_rest) : 0.0;
+  // What offset tracking pulls the long-run estimate towards, and what a second of it says:
+  // the mean and variance of f_i over every training row, and each file's integral time scale
+  // (its own mean removed; a file's sampling period from its time span).
+  cal.offset_tracking = o.offset_tracking;
+  cal.interaction_mean_n = f_i.mean();
+  out.interaction_std_n = std::sqrt((f_i.array() - cal.interaction_mean_n).square().mean());
+  double scale_sum = 0.0;
+  {
+    Eigen::Index first = 0;
+    for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+      const auto m = static_cast<Eigen::Index>(out.files[fi].rows);
+      const auto& time = tables[fi].data[tables[fi].require(col::kTime, paths[fi])];
+      const double dt = m > 1 ? (time[static_cast<std::size_t>(m - 1)] - time[0]) / static_cast<double>(m - 1) : 0.0;
+      scale_sum += static_cast<double>(m) * integral_time_scale_s(f_i.segment(first, m), dt, o.max_correlation_lag_s);
+      first += m;
+    }
+  }
+  out.interaction_time_scale_s = scale_sum / static_cast<double>(rows_total);
+  const double noise = 2.0 * out.interaction_time_scale_s * out.interaction_std_n * out.interaction_std_n;
+  if (noise > 1e-6) {
+    cal.interaction_noise_n2_s = noise;
+  } else {
+    cal.offset_tracking = false;  // a constant f_i: nothing to tell an offset from
+  }
   if (o.regression) {
     out.regression = fit_regression(tables, paths, o, rest, out.sessions, cal);
   } else {
@@ -474,6 +502,55 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
   out.params = cal;
   fit_output_lead(tables, paths, o, c, out);
   return out;
+}
+
+namespace {
+/// printf into a string (the report's lines).
+__attribute__((format(printf, 2, 3))) void append(std::string& out, const char* format, ...) {
+  char line[512];
+  va_list args;
+  va_start(args, format);
+  const int n = std::vsnprintf(line, sizeof line, format, args);
+  va_end(args);
+  if (n > 0) out.append(line, std::min(static_cast<std::size_t>(n), sizeof line - 1));
+}
+}  // namespace
+
+SessionReport session_report(const Calibration& cal) {
+  SessionReport r;
+  std::string& t = r.text;
+  const auto& ss = cal.sessions;
+  const auto& p = cal.params;
+  append(t, "  sessions (the force offset between them is not observable from the robot's signals):\n");
+  for (const auto& f : ss.files) {
+    if (f.rest_s > 0.0) {
+      append(t, "    %-40s rest %5.2f s at %7.2f N", f.path.c_str(), f.rest_s, f.rest_force_n);
+    } else {
+      append(t, "    %-40s no rest at the start      ", f.path.c_str());
+    }
+    if (ss.measured) {
+      append(t, "   offset leaving it out %7.2f N", f.offset_n);
+      if (std::isfinite(f.tare_offset_n)) append(t, ", after a tare %7.2f N", f.tare_offset_n);
+    }
+    append(t, "\n");
+  }
+  append(t, "    session offset std %.2f N, after a tare %.2f N (%s)\n", p.session_offset_std_n, p.tare_offset_std_n,
+         ss.measured ? "leave one file out" : "defaults: one file cannot show them");
+  if (p.rest_s <= 0.0)
+    append(t, "    no file starts at rest: `lucid estimate --tare` will be refused with this calibration\n");
+  append(t, "  f_i over the files: mean %.3f N, std %.3f N, integral time scale %.3f s\n", p.interaction_mean_n,
+         cal.interaction_std_n, cal.interaction_time_scale_s);
+  if (p.offset_tracking) {
+    append(t,
+           "    offset tracking on: a session's long-run estimate is pulled towards %.3f N (a second of it worth "
+           "%.1f N^2*s; the %.2f N offset std is its prior, forgetting after %.0f s)\n",
+           p.interaction_mean_n, p.interaction_noise_n2_s, p.session_offset_std_n, p.offset_forget_s);
+  } else if (!(2.0 * cal.interaction_time_scale_s * cal.interaction_std_n * cal.interaction_std_n > 1e-6)) {
+    r.warning = "f_i does not vary in the files: offset tracking is off";
+  } else {
+    append(t, "    offset tracking off (--no-offset-tracking)\n");
+  }
+  return r;
 }
 
 std::string calibration_toml(const CalibrationParams& params, const std::vector<std::string>& sources,

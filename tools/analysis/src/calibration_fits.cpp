@@ -2,6 +2,7 @@
 #include "lucid/analysis/calibration_fits.hpp"
 
 #include <Eigen/QR>
+#include <algorithm>
 #include <cmath>
 
 #include "lucid/estimator/portable_math.hpp"
@@ -50,6 +51,22 @@ StrapFit fit_strap(const Eigen::VectorXd& deflection_m, const Eigen::VectorXd& d
   s.damping_n_s_per_m = s.fit.coef(1);
   s.offset_n = s.fit.coef(2);
   return s;
+}
+
+double integral_time_scale_s(const Eigen::VectorXd& x, double dt_s, double max_lag_s) {
+  const Eigen::Index n = x.size();
+  if (n < 2 || !(dt_s > 0.0)) return 0.0;
+  const Eigen::VectorXd d = x.array() - x.mean();
+  const double c0 = d.squaredNorm();
+  if (!(c0 > 0.0)) return 0.0;
+  const auto max_lag = std::min<Eigen::Index>(n - 1, static_cast<Eigen::Index>(max_lag_s / dt_s));
+  double sum = 0.5;  // lag 0, by the trapezoid rule: white noise gets dt / 2, var of a mean var / n
+  for (Eigen::Index lag = 1; lag <= max_lag; ++lag) {
+    const double rho = d.head(n - lag).dot(d.tail(n - lag)) / c0;
+    if (!(rho > 0.0)) break;
+    sum += rho;
+  }
+  return sum * dt_s;
 }
 
 }  // namespace lucid::analysis

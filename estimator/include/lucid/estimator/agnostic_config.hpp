@@ -25,6 +25,16 @@ struct TareSettings {
   Scalar ramp_s;
 };
 
+/// What offset tracking needs (OffsetTracking, with its forgetting as a time constant).
+template <typename Scalar>
+struct OffsetSettings {
+  bool enabled;
+  Scalar mean_n;
+  Scalar noise_n2_s;
+  Scalar max_n;
+  Scalar forget_s;  ///< > 0
+};
+
 template <typename Scalar>
 struct Settings {
   Dynamics<Scalar> dynamics;
@@ -37,6 +47,7 @@ struct Settings {
   Scalar output_lead_s;
   Scalar session_offset_std_n;
   TareSettings<Scalar> tare;
+  OffsetSettings<Scalar> offset;
 };
 
 /// Discretised for a filter stepping at s.loop_rate_hz (exact ZOH + Van Loan).
@@ -65,6 +76,12 @@ template <typename Scalar>
               s.tare.acceleration_tolerance_m_per_s2,
               s.tare.max_correction_n,
               ramp < 1 ? int64_t{1} : ramp};
+  cfg.offset = {s.offset.enabled,
+                s.offset.mean_n,
+                s.offset.noise_n2_s,
+                s.offset.max_n,
+                static_cast<Scalar>(-std::expm1(-static_cast<double>(dt_s) / static_cast<double>(s.offset.forget_s))),
+                dt_s};
   return cfg;
 }
 
@@ -100,6 +117,8 @@ template <typename To, typename From>
               to(t.acceleration_tolerance_m_per_s2),
               to(t.max_correction_n),
               t.ramp_samples};
+  out.offset = {c.offset.enabled,   to(c.offset.mean_n), to(c.offset.noise_n2_s),
+                to(c.offset.max_n), to(c.offset.loss),   to(c.offset.dt_s)};
   return out;
 }
 

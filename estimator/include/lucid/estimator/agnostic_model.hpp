@@ -193,6 +193,27 @@ enum class TareStatus : int {
   kCancelled,    ///< cancelled (cancel_tare()), or not complete within twice its samples: no new correction
 };
 
+/// Offset tracking: the force offset between sessions (a drifting f_r sensor, a re-donned
+/// strap) is not observable from the robot's signals at any instant, but over a session the
+/// interaction force averages to about what it averaged to in the calibration (the wearer does
+/// not lean on the robot for minutes; a transparent robot drives f_i towards zero). The
+/// tracker is the Bayesian mean of r = estimate - mean_n over the session: the prior is the
+/// offset's std (session_offset_std_n, or the tare's after a tare), and a second of r is worth
+/// one measurement of variance noise_n2_s (2 T_int var(f_i): the calibration's own f_i, T_int
+/// its integral time scale). Older seconds are forgotten with a time constant (forget_s), so a
+/// drift is followed and a long push is absorbed at most to W/(W + W0) (docs/design.md).
+/// Output only: the filter's state is not changed. Forgetting is applied as
+/// W += dt - loss W (loss = 1 - exp(-dt/forget_s), exact in float on the board).
+template <typename Scalar>
+struct OffsetTracking {
+  bool enabled;
+  Scalar mean_n;      ///< mean of f_i over the calibration, N
+  Scalar noise_n2_s;  ///< variance of a one-second mean of f_i, N^2 s (> 0)
+  Scalar max_n;       ///< the offset taken off is clamped to +-max_n: more is not a sensor's drift, N
+  Scalar loss;        ///< 1 - exp(-dt / forget_s): the share of the weight forgotten per sample
+  Scalar dt_s;        ///< the sample period the weight counts in, s
+};
+
 template <typename Scalar>
 struct Config {
   Dynamics<Scalar> dynamics;
@@ -206,6 +227,7 @@ struct Config {
   /// added to var_f_i (N) until a tare replaces it by tare.offset_std_n.
   Scalar session_offset_std_n;
   TareConfig<Scalar> tare;
+  OffsetTracking<Scalar> offset;
 };
 
 /// Per-sample step. No heap, no I/O.
@@ -290,6 +312,7 @@ class Estimator {
     if (!filter_.healthy(Scalar(1e12))) initialised_ = false;  // restart on the next sample
     last_u_ = u;
     if (tare_.status == TareStatus::kRunning) tare_step(s);
+    if (c_.offset.enabled && initialised_ && mask != 0U) track_offset();
     write(out);
     if (tare_.applied && tare_.ramped < c_.tare.ramp_samples) ++tare_.ramped;
   }
@@ -334,6 +357,23 @@ class Estimator {
   [[nodiscard]] const TareState& tare() const { return tare_; }
   void restore_tare(const TareState& t) { tare_ = t; }
 
+  /// What the offset tracker holds (OffsetTracking); survives a restart of the filter.
+  struct OffsetState {
+    Scalar weight_s = Scalar(0);  ///< W: seconds of estimate behind the mean (after forgetting)
+    Scalar mean_n = Scalar(0);    ///< their weighted mean of r = estimate - OffsetTracking::mean_n, N
+  };
+  [[nodiscard]] const OffsetState& offset() const { return offset_; }
+  void restore_offset(const OffsetState& o) { offset_ = o; }
+  /// The offset subtracted from the estimate now (0 without tracking), N.
+  [[nodiscard]] Scalar tracked_offset_n() const {
+    const Scalar std = offset_prior_std();
+    if (!c_.offset.enabled || !(std > Scalar(0))) return Scalar(0);
+    const Scalar w = offset_.weight_s * std * std;  // W / W0 with W0 = noise / std^2
+    const Scalar offset = offset_.mean_n * w / (c_.offset.noise_n2_s + w);
+    const Scalar cap = c_.offset.max_n;
+    return offset > cap ? cap : (offset < -cap ? -cap : offset);
+  }
+
  private:
   [[nodiscard]] bool at_rest(const Sample<Scalar>& s) const {
     const auto still = [](Scalar v, Scalar tol) { return std::isnan(v) || std::fabs(v) <= tol; };
@@ -360,11 +400,25 @@ class Estimator {
       tare_.status = TareStatus::kImplausible;
       return;
     }
-    tare_.previous_n = output_correction();  // from what is on the output now (an earlier ramp may run)
+    tare_.previous_n = output_correction() - tracked_offset_n();  // what is on the output now
     tare_.ramped = 0;
     tare_.status = TareStatus::kDone;
     tare_.applied = true;
     tare_.correction_n = correction;
+    offset_ = OffsetState{};  // the tare measured the offset: the tracker starts again from its prior
+  }
+
+  /// The prior std of the offset the tracker estimates: the session's, or the tare's after one.
+  [[nodiscard]] Scalar offset_prior_std() const {
+    return tare_.applied ? c_.tare.offset_std_n : c_.session_offset_std_n;
+  }
+
+  void track_offset() {
+    const Scalar r = filter_.state()(kFi) + output_correction() - c_.offset.mean_n;
+    if (!std::isfinite(r)) return;
+    const Scalar dt = c_.offset.dt_s;
+    offset_.weight_s += dt - c_.offset.loss * offset_.weight_s;
+    offset_.mean_n += dt / offset_.weight_s * (r - offset_.mean_n);
   }
 
   /// The correction on the output now: the new one fades in linearly over ramp_samples.
@@ -380,7 +434,7 @@ class Estimator {
     if (last_u_ready_) {
       for (int i = 0; i < c_.output_lead_steps; ++i) x = c_.model.a * x + c_.model.b * last_u_;
     }
-    x(kFi) += output_correction();
+    x(kFi) += output_correction() - tracked_offset_n();
     out.state = x;
     out.var_state = filter_.covariance().diagonal();
     // While a correction fades in, the larger of the two stds: the estimate is between them.
@@ -388,7 +442,11 @@ class Estimator {
     const Scalar tared_std =
         ramping && c_.session_offset_std_n > c_.tare.offset_std_n ? c_.session_offset_std_n : c_.tare.offset_std_n;
     const Scalar offset_std = tare_.applied ? tared_std : c_.session_offset_std_n;
-    out.var_state(kFi) += offset_std * offset_std;
+    Scalar offset_var = offset_std * offset_std;
+    if (c_.offset.enabled) {  // the posterior of the tracked offset: 1 / (1 / std^2 + W / noise)
+      offset_var = offset_var * c_.offset.noise_n2_s / (c_.offset.noise_n2_s + offset_.weight_s * offset_var);
+    }
+    out.var_state(kFi) += offset_var;
     out.f_i = out.state(kFi);
     out.fd_i = out.state(kFdI);
     out.var_f_i = out.var_state(kFi);
@@ -400,6 +458,7 @@ class Estimator {
   typename Filter::Input last_u_ = Filter::Input::Zero();
   bool last_u_ready_ = false;
   TareState tare_{};
+  OffsetState offset_{};
 };
 
 }  // namespace lucid::estimator::agnostic

@@ -45,7 +45,7 @@ template <typename Scalar>
 
 /// The attachment-agnostic estimator from a CONFIG and the MODEL it names: the host's own
 /// agnostic::make_config (agnostic_setup.cpp), in double, cast to the board's scalar. The board
-/// takes no tare (no rest reference): the session offset's variance stays in var_f_i.
+/// takes no tare (no rest reference), but tracks the session offset as the host does.
 template <typename Scalar>
 [[nodiscard]] estimator::agnostic::Config<Scalar> agnostic_estimator_config(const link::ConfigPayload& c,
                                                                             const link::ModelPayload& m) {
@@ -74,6 +74,8 @@ template <typename Scalar>
   s.output_lead_s = d(m.output_lead_s);
   s.session_offset_std_n = d(m.session_offset_std_n);
   s.tare = {false, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  s.offset = {m.offset_tracking != 0U, d(m.interaction_mean_n), d(m.interaction_noise_n2_s), d(m.offset_max_n),
+              d(m.offset_forget_s)};
   return agn::cast_config<Scalar>(agn::make_config<double>(s));
 }
 

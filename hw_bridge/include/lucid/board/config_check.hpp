@@ -113,6 +113,11 @@ inline constexpr FieldRange kModelRanges[] = {
     {-1e3, 1e3, false},  // regression_position_max_m
     {0, 0.1, false},     // output_lead_s
     {0, 1e4, false},     // session_offset_std_n
+    {0, 1, false},       // offset_tracking
+    {-1e4, 1e4, false},  // interaction_mean_n
+    {1e-6, 1e9, false},  // interaction_noise_n2_s
+    {0, 1e3, false},     // offset_max_n
+    {1, 600, false},     // offset_forget_s
 };
 inline constexpr std::size_t kModelFields = sizeof kModelRanges / sizeof kModelRanges[0];
 

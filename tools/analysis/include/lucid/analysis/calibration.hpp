@@ -31,6 +31,8 @@ struct AgnosticRun {
   estimator::agnostic::TareStatus tare = estimator::agnostic::TareStatus::kNone;
   double tare_correction_n = 0.0;
   std::size_t tare_end_row = 0;
+  double tracked_offset_n = 0.0;  ///< offset tracking: the offset taken off the estimate at the end, N
+  double tracked_weight_s = 0.0;  ///< ... and the seconds of estimate behind it (after forgetting)
 };
 /// Columns by name (csv.hpp aliases): t, x_r, f_r required; xd_r, xdd_r, x_h, xd_h, xdd_h used
 /// when present (x_h, xd_h required with a strap). `path` names the recording in errors.
@@ -46,6 +48,8 @@ struct CalibrationOptions {
   double coulomb_velocity_m_per_s = 0.01;  ///< v_c of tanh(xd_r / v_c)
   bool strap = false;                      ///< also fit a linear strap (x_h, xd_h needed)
   bool regression = true;                  ///< also fit the regression pseudo-measurement
+  bool offset_tracking = true;             ///< turn the session-offset tracker on (its statistics are measured anyway)
+  double max_correlation_lag_s = 10.0;     ///< the integral time scale of f_i is summed up to this lag
   /// Its terms by name (regression_term_names()); empty: the default, the terms that carry over
   /// to another session (f_r, xdd_r, xd_r, coulomb, one; xd_h, xdd_h when every file has the human side).
   std::vector<std::string> regression_terms;
@@ -108,9 +112,20 @@ struct Calibration {
   std::optional<LinearFit> strap;      ///< coef: K, c, offset
   std::optional<RegressionFit> regression;
   SessionOffsets sessions;
-  std::vector<double> lead_rmse_n;  ///< RMSE on the training rows per lead step
-  double lead_step_s = 0.0;         ///< one lead step (the last file's mean period), s
+  std::vector<double> lead_rmse_n;        ///< RMSE on the training rows per lead step
+  double lead_step_s = 0.0;               ///< one lead step (the last file's mean period), s
+  double interaction_std_n = 0.0;         ///< std of f_i over the training rows (about interaction_mean_n), N
+  double interaction_time_scale_s = 0.0;  ///< T_int of f_i: each file's, weighted by its rows, s
 };
+
+/// What `lucid calibrate` prints about the sessions: each file's rest and offset, the offset
+/// stds, the statistics of f_i and whether offset tracking is on; a warning when it had to be
+/// turned off.
+struct SessionReport {
+  std::string text;     ///< lines, each ending in a newline
+  std::string warning;  ///< empty, or one line without a newline
+};
+[[nodiscard]] SessionReport session_report(const Calibration& cal);
 
 /// The regression's term names in agnostic_model.hpp's RegressionTerm order.
 [[nodiscard]] const std::vector<std::string>& regression_term_names();

@@ -41,4 +41,10 @@ struct StrapFit {
 [[nodiscard]] StrapFit fit_strap(const Eigen::VectorXd& deflection_m, const Eigen::VectorXd& deflection_rate_m_per_s,
                                  const Eigen::VectorXd& f_i);
 
+/// The integral time scale of x (evenly sampled every dt_s): its autocorrelation (about x's
+/// mean) integrated by the trapezoid rule from lag 0 to the last lag before it first drops to
+/// zero or below, at most max_lag_s. With it the variance of a mean over T >> T_int seconds is
+/// 2 T_int var(x) / T. 0 for fewer than 2 values or a constant x.
+[[nodiscard]] double integral_time_scale_s(const Eigen::VectorXd& x, double dt_s, double max_lag_s);
+
 }  // namespace lucid::analysis
