@@ -110,7 +110,10 @@ TEST(LucidCli, RegressionFindsTheStrapWhenTheHumanSideIsRecorded) {
       EXPECT_EQ(fitted.calibration.regression_coefficients.size(), 11U);
       EXPECT_LT(fitted.calibration.regression_std_n, 1.0);
     }
-    testing::ChildProcess estimate(LUCID_EXE, {"estimate", csv, "--calibration", cal, "-o", out},
+    // Within the calibration's own session, where the offset is known: what the regression adds
+    // to the model is compared without offset tracking's own noise (AgnosticOffset.* test that).
+    testing::ChildProcess estimate(LUCID_EXE,
+                                   {"estimate", csv, "--calibration", cal, "--no-offset-tracking", "-o", out},
                                    dir + "/estimate_human.log");
     ASSERT_EQ(estimate.wait(60.0), 0) << estimate.output();
     rmse[with] = holdout_rmse(out);

@@ -203,7 +203,7 @@ enum class TareStatus : int {
 /// its integral time scale). Older seconds are forgotten with a time constant (forget_s), so a
 /// drift is followed and a long push is absorbed at most to W/(W + W0) (docs/design.md).
 /// Output only: the filter's state is not changed. Forgetting is applied as
-/// W += dt - loss W (loss = 1 - exp(-dt/forget_s), exact in float on the board).
+/// W += dt - loss W (loss = 1 - exp(-dt/forget_s), computed in double: accurate in float too).
 template <typename Scalar>
 struct OffsetTracking {
   bool enabled;
