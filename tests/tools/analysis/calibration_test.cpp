@@ -411,6 +411,9 @@ TEST(Calibration, OffsetTrackingGetsTheMeanVarianceAndTimeScaleOfTheLoadCell) {
   EXPECT_FALSE(untracked.params.offset_tracking);
   EXPECT_NE(session_report(untracked).text.find("offset tracking off"), std::string::npos);
   EXPECT_TRUE(session_report(untracked).warning.empty());
+  const std::string long_path = std::string(600, 'd') + "/a.csv";  // longer than any fixed line buffer
+  const Calibration named = calibrate_agnostic({a}, {long_path}, off);
+  EXPECT_NE(session_report(named).text.find(long_path + " "), std::string::npos);
 }
 
 }  // namespace

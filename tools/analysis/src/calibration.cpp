@@ -479,7 +479,8 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
   }
   out.interaction_time_scale_s = scale_sum / static_cast<double>(rows_total);
   const double noise = 2.0 * out.interaction_time_scale_s * out.interaction_std_n * out.interaction_std_n;
-  if (noise > 1e-6) {
+  out.offset_trackable = noise > 1e-6;
+  if (out.offset_trackable) {
     cal.interaction_noise_n2_s = noise;
   } else {
     cal.offset_tracking = false;  // a constant f_i: nothing to tell an offset from
@@ -505,14 +506,21 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
 }
 
 namespace {
-/// printf into a string (the report's lines).
+/// printf onto the end of a string (the report's lines; a long path is not cut).
 __attribute__((format(printf, 2, 3))) void append(std::string& out, const char* format, ...) {
-  char line[512];
   va_list args;
   va_start(args, format);
-  const int n = std::vsnprintf(line, sizeof line, format, args);
+  va_list again;
+  va_copy(again, args);
+  const int n = std::vsnprintf(nullptr, 0, format, args);
   va_end(args);
-  if (n > 0) out.append(line, std::min(static_cast<std::size_t>(n), sizeof line - 1));
+  if (n > 0) {
+    const std::size_t at = out.size();
+    out.resize(at + static_cast<std::size_t>(n) + 1);
+    (void)std::vsnprintf(&out[at], static_cast<std::size_t>(n) + 1, format, again);
+    out.resize(at + static_cast<std::size_t>(n));
+  }
+  va_end(again);
 }
 }  // namespace
 
@@ -545,7 +553,7 @@ SessionReport session_report(const Calibration& cal) {
            "    offset tracking on: a session's long-run estimate is pulled towards %.3f N (a second of it worth "
            "%.1f N^2*s; the %.2f N offset std is its prior, forgetting after %.0f s)\n",
            p.interaction_mean_n, p.interaction_noise_n2_s, p.session_offset_std_n, p.offset_forget_s);
-  } else if (!(2.0 * cal.interaction_time_scale_s * cal.interaction_std_n * cal.interaction_std_n > 1e-6)) {
+  } else if (!cal.offset_trackable) {
     r.warning = "f_i does not vary in the files: offset tracking is off";
   } else {
     append(t, "    offset tracking off (--no-offset-tracking)\n");

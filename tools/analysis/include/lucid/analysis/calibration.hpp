@@ -116,6 +116,7 @@ struct Calibration {
   double lead_step_s = 0.0;               ///< one lead step (the last file's mean period), s
   double interaction_std_n = 0.0;         ///< std of f_i over the training rows (about interaction_mean_n), N
   double interaction_time_scale_s = 0.0;  ///< T_int of f_i: each file's, weighted by its rows, s
+  bool offset_trackable = false;          ///< f_i varies enough to tell an offset from (tracking possible)
 };
 
 /// What `lucid calibrate` prints about the sessions: each file's rest and offset, the offset
