@@ -9,6 +9,7 @@
 // No heap (the link fails on any allocator reference), no exceptions, nothing in an interrupt
 // waits without a bound. docs/firmware.md has the memory map, the priorities and what QEMU models.
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 #include <new>
@@ -130,7 +131,7 @@ void usart_init() {
 }
 
 /// Bytes the tick writes to the transmitter itself at most (see start_tx).
-constexpr int kTxPrimeBytes = 1024;
+constexpr std::size_t kTxPrimeBytes = 1024;
 
 struct Platform {
   /// Primes the transmitter while it is free, then leaves the rest to the TX interrupt. On
@@ -141,10 +142,18 @@ struct Platform {
   void start_tx() {
     const uintptr_t u = reg::kUsart1;
     asm volatile("msr basepri, %0" : : "r"(0x40U) : "memory");
-    for (int i = 0; i < kTxPrimeBytes && (reg::at(u + reg::kUsartSr) & reg::kUsartSrTxe) != 0U; ++i) {
-      uint8_t byte = 0;
-      if (!g_tx.pop(byte)) break;
-      reg::at(u + reg::kUsartDr) = byte;
+    // The ring's bytes in place (at most two pieces: up to its end, then from its start), taken
+    // in one go per piece: no atomic index update per byte.
+    std::size_t budget = kTxPrimeBytes;
+    for (int piece = 0; piece < 2 && budget > 0; ++piece) {
+      const uint8_t* bytes = nullptr;
+      const std::size_t n = std::min(g_tx.peek(bytes), budget);
+      std::size_t sent = 0;
+      while (sent < n && (reg::at(u + reg::kUsartSr) & reg::kUsartSrTxe) != 0U)
+        reg::at(u + reg::kUsartDr) = bytes[sent++];
+      g_tx.consume(sent);
+      budget -= sent;
+      if (sent < n || n == 0) break;
     }
     if (!g_tx.empty()) reg::at(u + reg::kUsartCr1) |= reg::kUsartCr1Txeie;  // the TX interrupt drains the rest
     asm volatile("msr basepri, %0" : : "r"(0U) : "memory");

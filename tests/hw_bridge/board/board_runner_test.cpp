@@ -37,6 +37,15 @@ TEST(ByteRing, KeepsOrderRefusesWhenFullAndWrapsAround) {
   }
   EXPECT_EQ(out, (std::vector<uint8_t>{5, 6, 7, 10, 11, 12, 13, 14}));
   EXPECT_TRUE(r.empty());
+  // A bulk push across the ring's end (it starts at slot 5 of 8): the first three bytes before
+  // the end, the rest from the start, read back in order.
+  const uint8_t across[] = {20, 21, 22, 23, 24, 25};
+  EXPECT_EQ(r.push(across, sizeof across), sizeof across);
+  EXPECT_EQ(r.peek(p), 3U);
+  out.clear();
+  while (r.pop(b)) out.push_back(b);
+  EXPECT_EQ(out, (std::vector<uint8_t>(across, across + sizeof across)));
+  EXPECT_EQ(r.push(across, 0), 0U);
 }
 
 struct NoPlatform {

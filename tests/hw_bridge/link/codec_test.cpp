@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <tuple>
 #include <type_traits>
 #include <vector>
 
@@ -85,6 +86,50 @@ TEST(Cobs, EncodesThePublishedExamplesAndDecodesThemBack) {
     ASSERT_EQ(cobs_decode(e.data(), e.size(), back.data(), back.size(), n_back), CobsStatus::kOk) << n;
     back.resize(n_back);
     EXPECT_EQ(back, data) << n;
+  }
+}
+
+/// Cheshire and Baker's encoder as the paper gives it (StuffData, one byte at a time), as the
+/// independent reference for the block-wise one.
+std::vector<uint8_t> paper_cobs(const std::vector<uint8_t>& in) {
+  std::vector<uint8_t> out(1);
+  std::size_t code_at = 0;
+  uint8_t code = 1;
+  for (const uint8_t b : in) {
+    if (b == 0U) {
+      out[code_at] = code;
+      code_at = out.size();
+      out.push_back(0);
+      code = 1;
+      continue;
+    }
+    out.push_back(b);
+    if (++code == 0xFFU) {
+      out[code_at] = code;
+      code_at = out.size();
+      out.push_back(0);
+      code = 1;
+    }
+  }
+  out[code_at] = code;
+  return out;
+}
+
+TEST(Cobs, EncodesAsThePapersByteWiseEncoderDoes) {
+  // Runs of non-zero bytes around the block limit (253, 254, 255, 508, 509) and random zeros.
+  std::mt19937 rng(19);
+  for (const std::size_t run : {0U, 1U, 253U, 254U, 255U, 256U, 508U, 509U, 700U}) {
+    for (const bool zero_after : {false, true}) {
+      std::vector<uint8_t> data(run, 0x7E);
+      if (zero_after) data.push_back(0);
+      EXPECT_EQ(cobs(data), paper_cobs(data)) << run << " " << zero_after;
+    }
+  }
+  for (int trial = 0; trial < 500; ++trial) {
+    std::vector<uint8_t> data(rng() % 800);
+    const auto zero_one_in = 1U + rng() % 300;  // from mostly zeros to long non-zero runs
+    for (auto& b : data) b = rng() % zero_one_in == 0 ? 0 : static_cast<uint8_t>(1U + rng() % 255);
+    ASSERT_EQ(cobs(data), paper_cobs(data)) << trial;
   }
 }
 
@@ -513,6 +558,75 @@ TEST(Frames, TheDecoderResynchronisesAfterGarbageAndAnOverlongRun) {
   EXPECT_EQ(overflow, (std::vector<DecodeStatus>{DecodeStatus::kOverflow}));
   EXPECT_EQ(e.counters().overflows, 1U);
   EXPECT_EQ(feed(e, wire(hc, 5)), (std::vector<DecodeStatus>{DecodeStatus::kFrame}));
+}
+
+TEST(Frames, PushingASpanIsPushingItsBytesOneByOne) {
+  // Frames, garbage, lost delimiters and overlong runs, fed byte by byte to one decoder and in
+  // random spans to another: the same statuses, frames and counters.
+  std::mt19937 rng(23);
+  std::vector<uint8_t> stream;
+  for (int round = 0; round < 300; ++round) {
+    PilSensorPayload p;
+    p.tick = static_cast<uint32_t>(round);
+    p.sensor.x_r = static_cast<float>(round) * 0.25F;
+    std::vector<uint8_t> w = wire(p, static_cast<uint32_t>(round));
+    switch (rng() % 5) {
+      case 0:
+        w[1 + rng() % (w.size() - 2)] ^= static_cast<uint8_t>(1U << (rng() % 8));  // a bit error
+        break;
+      case 1:
+        w.pop_back();  // a lost delimiter
+        break;
+      case 2:
+        w.insert(w.begin(), kMaxWireSize + rng() % 50, 0x33);  // an overlong run
+        break;
+      default:
+        break;
+    }
+    stream.insert(stream.end(), w.begin(), w.end());
+    for (unsigned g = rng() % 4; g > 0; --g) stream.push_back(static_cast<uint8_t>(rng()));
+  }
+  for (const bool join : {false, true}) {
+    FrameDecoder bytewise(join), spans(join);
+    std::vector<DecodeStatus> expected, got;
+    std::vector<uint32_t> expected_ticks, got_ticks;
+    const auto tick_of = [](const FrameDecoder& d) {
+      PilSensorPayload p;
+      return decode_payload(d, p) ? p.tick : 0xFFFFFFFFU;
+    };
+    for (const uint8_t b : stream) {
+      const DecodeStatus st = bytewise.push(b);
+      if (st == DecodeStatus::kNeedMore) continue;
+      expected.push_back(st);
+      if (st == DecodeStatus::kFrame) expected_ticks.push_back(tick_of(bytewise));
+    }
+    std::size_t at = 0;
+    while (at < stream.size()) {
+      const std::size_t n = std::min<std::size_t>(stream.size() - at, rng() % 300);
+      std::size_t taken = 0;
+      const DecodeStatus st = spans.push(stream.data() + at, n, taken);
+      ASSERT_LE(taken, n);
+      at += taken;
+      if (st == DecodeStatus::kNeedMore) {
+        ASSERT_EQ(taken, n);  // only the end of the span stops it without a status
+        continue;
+      }
+      got.push_back(st);
+      if (st == DecodeStatus::kFrame) got_ticks.push_back(tick_of(spans));
+    }
+    EXPECT_EQ(got, expected) << join;
+    EXPECT_EQ(got_ticks, expected_ticks) << join;
+    EXPECT_GT(expected_ticks.size(), 100U);
+    const DecodeCounters& a = bytewise.counters();
+    const DecodeCounters& b = spans.counters();
+    EXPECT_EQ(b.bytes, stream.size());
+    EXPECT_EQ(
+        std::make_tuple(a.bytes, a.frames, a.cobs_errors, a.crc_errors, a.length_errors, a.version_errors, a.overflows),
+        std::make_tuple(b.bytes, b.frames, b.cobs_errors, b.crc_errors, b.length_errors, b.version_errors, b.overflows))
+        << join;
+    EXPECT_GT(a.overflows, 0U);
+    EXPECT_GT(a.crc_errors + a.cobs_errors, 0U);
+  }
 }
 
 TEST(Frames, JoiningAStreamMidFrameDropsThePartWithoutAnError) {

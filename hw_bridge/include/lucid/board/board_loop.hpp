@@ -145,8 +145,12 @@ class BoardLoop {
 
   /// Bytes from the host, in order (any amount, from a UART ring or a read()).
   void receive(const uint8_t* data, std::size_t n, uint32_t now_us) {
-    for (std::size_t i = 0; i < n; ++i) {
-      if (decoder_.push(data[i]) == link::DecodeStatus::kFrame) handle_frame(now_us);
+    while (n > 0) {
+      std::size_t taken = 0;
+      const link::DecodeStatus status = decoder_.push(data, n, taken);
+      data += taken;
+      n -= taken;
+      if (status == link::DecodeStatus::kFrame) handle_frame(now_us);
     }
   }
 
@@ -155,11 +159,15 @@ class BoardLoop {
   /// frame before sample k is handled before tick k, every frame after it after tick k, so the
   /// loop's result is a function of the byte stream alone, not of when the bytes arrived.
   std::size_t receive_until_sample(const uint8_t* data, std::size_t n, uint32_t now_us) {
-    for (std::size_t i = 0; i < n; ++i) {
-      if (decoder_.push(data[i]) != link::DecodeStatus::kFrame) continue;
+    std::size_t used = 0;
+    while (used < n) {
+      std::size_t taken = 0;
+      const link::DecodeStatus status = decoder_.push(data + used, n - used, taken);
+      used += taken;
+      if (status != link::DecodeStatus::kFrame) continue;
       const bool was_pending = pil_pending_;
       handle_frame(now_us);
-      if (pil_pending_ && !was_pending) return i + 1;
+      if (pil_pending_ && !was_pending) return used;
     }
     return n;
   }
@@ -266,7 +274,7 @@ class BoardLoop {
                                 : configured() ? holder_.config().telemetry_decimation
                                                : kUnconfiguredDecimation;
     const uint32_t framing = stamp();
-    if (k % decimation == 0) (void)outbox_.push(t, static_cast<uint32_t>(k), /*bulk=*/true);
+    if (telemetry_due(k, decimation)) (void)outbox_.push(t, static_cast<uint32_t>(k), /*bulk=*/true);
     if (status_due(now_us)) send_status(now_us);
     step_parts_[link::kPartFrames] += stamp() - framing;
     if (configured()) step_parts_[link::kPartControl] += framing - control_start_;
@@ -471,6 +479,21 @@ class BoardLoop {
       sc.autostart = controller::Mode::kDisabled;
       sup_.emplace(sc);
     }
+  }
+
+  /// k % decimation == 0, without a 64-bit division per tick (a library call of ~100
+  /// instructions on the Cortex-M4): the phase is counted, and computed afresh only when the
+  /// decimation changes or a tick was skipped.
+  [[nodiscard]] bool telemetry_due(int64_t k, uint32_t decimation) {
+    if (decimation <= 1U) return true;
+    if (decimation != phase_decimation_ || k != phase_tick_) {
+      phase_ = static_cast<uint32_t>(k % decimation);
+      phase_decimation_ = decimation;
+    }
+    const bool due = phase_ == 0U;
+    phase_ = phase_ + 1U == decimation ? 0U : phase_ + 1U;
+    phase_tick_ = k + 1;
+    return due;
   }
 
   [[nodiscard]] bool status_due(uint32_t now_us) const {
@@ -784,6 +807,9 @@ class BoardLoop {
   uint32_t last_status_us_ = 0;
   uint32_t status_period_us_ = kUnconfiguredStatusUs;
   uint32_t status_seq_ = 0;
+  uint32_t phase_ = 0;             ///< telemetry_due: phase_tick_ % phase_decimation_
+  uint32_t phase_decimation_ = 0;  ///< 0: no phase counted yet
+  int64_t phase_tick_ = -1;
   uint32_t ack_seq_ = 0;
   uint32_t period_us_ = static_cast<uint32_t>(1e6F / id_.loop_rate_hz);
   uint16_t loop_time_us_ = 0;

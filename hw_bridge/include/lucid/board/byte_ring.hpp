@@ -9,6 +9,7 @@
 #include <atomic>
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 
 namespace lucid::board {
 
@@ -37,7 +38,11 @@ class ByteRing {
     const uint32_t head = head_.load(std::memory_order_relaxed);
     const std::size_t room = Capacity - static_cast<std::size_t>(head - tail_.load(std::memory_order_acquire));
     const std::size_t take = n < room ? n : room;
-    for (std::size_t i = 0; i < take; ++i) data_[(head + i) & kMask] = bytes[i];
+    if (take == 0) return 0;
+    const std::size_t offset = head & kMask;
+    const std::size_t first = take < Capacity - offset ? take : Capacity - offset;  // up to the ring's end
+    std::memcpy(data_ + offset, bytes, first);
+    std::memcpy(data_, bytes + first, take - first);
     head_.store(head + static_cast<uint32_t>(take), std::memory_order_release);
     return take;
   }

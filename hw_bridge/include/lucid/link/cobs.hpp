@@ -17,25 +17,27 @@ constexpr std::size_t cobs_max_encoded_size(std::size_t size) { return size + si
 /// encoded size, or 0 when `out` is too small.
 inline std::size_t cobs_encode(const uint8_t* in, std::size_t size, uint8_t* out, std::size_t capacity) {
   if (capacity < cobs_max_encoded_size(size)) return 0;
-  std::size_t code_at = 0;  // where the current block's code byte goes
-  std::size_t o = 1;
-  uint8_t code = 1;
-  for (std::size_t i = 0; i < size; ++i) {
-    if (in[i] == 0U) {
-      out[code_at] = code;
-      code_at = o++;
-      code = 1;
-      continue;
+  constexpr std::size_t kFullBlock = 254;  // non-zero bytes a block holds at most (code 0xFF)
+  std::size_t o = 0;
+  std::size_t i = 0;
+  for (;;) {
+    // A block: its code byte, then up to 254 non-zero bytes, ended by a zero (not written: the
+    // code says where it was), by being full, or by the input's end.
+    const std::size_t limit = size - i < kFullBlock ? size - i : kFullBlock;
+    uint8_t* block = out + o + 1;
+    std::size_t run = 0;
+    for (; run < limit; ++run) {
+      const uint8_t byte = in[i + run];
+      if (byte == 0U) break;
+      block[run] = byte;
     }
-    out[o++] = in[i];
-    if (++code == 0xFFU) {  // a full block of 254 non-zero bytes
-      out[code_at] = code;
-      code_at = o++;
-      code = 1;
-    }
+    out[o] = static_cast<uint8_t>(run + 1U);
+    o += run + 1U;
+    i += run;
+    if (run == kFullBlock) continue;  // full: the next block starts here (at the end: an empty one)
+    if (i == size) return o;
+    ++i;  // the zero that ended the block
   }
-  out[code_at] = code;
-  return o;
 }
 
 enum class CobsStatus : uint8_t {

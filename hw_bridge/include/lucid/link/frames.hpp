@@ -455,26 +455,47 @@ class FrameDecoder {
   explicit FrameDecoder(bool join_mid_stream = false) : dropping_(join_mid_stream) {}
 
   DecodeStatus push(uint8_t byte) {
-    ++counters_.bytes;
-    if (byte != 0U) {
-      if (dropping_) return DecodeStatus::kNeedMore;
-      if (size_ == sizeof wire_) {  // no delimiter where one must have been
-        dropping_ = true;
-        size_ = 0;
-        ++counters_.overflows;
-        return DecodeStatus::kOverflow;
+    std::size_t taken = 0;
+    return push(&byte, 1, taken);
+  }
+
+  /// The bytes of `data` up to the first that ends a frame (valid or not: a delimiter after
+  /// bytes, or an overflow), or all `n`: `taken` receives how many were consumed, the result is
+  /// the last one's status (kNeedMore when none ended a frame). The same as pushing them one by
+  /// one, without a call per byte (the board takes ~80 bytes per tick this way).
+  DecodeStatus push(const uint8_t* data, std::size_t n, std::size_t& taken) {
+    // The state in locals: a byte stored into wire_ may alias any member, which would otherwise
+    // be reloaded after every byte.
+    std::size_t i = 0;
+    std::size_t size = size_;
+    bool dropping = dropping_;
+    DecodeStatus status = DecodeStatus::kNeedMore;
+    while (i < n && status == DecodeStatus::kNeedMore) {
+      const uint8_t byte = data[i++];
+      if (byte != 0U) {
+        if (dropping) continue;
+        if (size == sizeof wire_) {  // no delimiter where one must have been
+          dropping = true;
+          size = 0;
+          ++counters_.overflows;
+          status = DecodeStatus::kOverflow;
+          continue;
+        }
+        wire_[size++] = byte;
+        continue;
       }
-      wire_[size_++] = byte;
-      return DecodeStatus::kNeedMore;
+      if (dropping) {
+        dropping = false;
+      } else if (size > 0) {  // back-to-back delimiters: every frame leads with one
+        status = finish(size);
+      }
+      size = 0;
     }
-    const std::size_t n = size_;
-    size_ = 0;
-    if (dropping_) {
-      dropping_ = false;
-      return DecodeStatus::kNeedMore;
-    }
-    if (n == 0) return DecodeStatus::kNeedMore;  // back-to-back delimiters: every frame leads with one
-    return finish(n);
+    size_ = size;
+    dropping_ = dropping;
+    counters_.bytes += static_cast<uint32_t>(i);
+    taken = i;
+    return status;
   }
 
   /// True from a kFrame until the next push() that ends a frame (valid or not): only then do

@@ -2,8 +2,11 @@
 #pragma once
 // Explicit little-endian packing of the link's fields (shifts, not memcpy of structs: no
 // padding, no host byte order, no alignment assumptions). Floats are IEEE 754 binary32 on both
-// ends (static_assert), sent as their bit pattern. Portable: no heap, no exceptions; a write or
-// read past the buffer sets ok() false and does nothing.
+// ends (static_assert), sent as their bit pattern. On a little-endian machine (the Cortex-M4, x86,
+// AArch64) a field's bytes are already in wire order and are copied as one unaligned access
+// (memcpy of a fixed size: one LDR/STR on the M4, which the board does ~30 times per frame);
+// elsewhere they are shifted byte by byte. Portable: no heap, no exceptions; a write or read
+// past the buffer sets ok() false and does nothing.
 
 #include <cstddef>
 #include <cstdint>
@@ -14,29 +17,43 @@ namespace lucid::link {
 
 static_assert(std::numeric_limits<float>::is_iec559 && sizeof(float) == 4, "the link sends IEEE 754 binary32");
 
+namespace detail {
+#if defined(__BYTE_ORDER__) && defined(__ORDER_LITTLE_ENDIAN__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+constexpr bool kLittleEndian = true;  ///< a field's bytes in memory are its wire bytes
+#else
+constexpr bool kLittleEndian = false;
+#endif
+}  // namespace detail
+
 class WireWriter {
  public:
   WireWriter(uint8_t* data, std::size_t capacity) : data_(data), capacity_(capacity) {}
-  void u8(uint8_t v) { put(v, 1); }
-  void u16(uint16_t v) { put(v, 2); }
-  void u32(uint32_t v) { put(v, 4); }
-  void u64(uint64_t v) { put(v, 8); }
-  void i32(int32_t v) { put(static_cast<uint32_t>(v), 4); }
+  void u8(uint8_t v) { put(v); }
+  void u16(uint16_t v) { put(v); }
+  void u32(uint32_t v) { put(v); }
+  void u64(uint64_t v) { put(v); }
+  void i32(int32_t v) { put(static_cast<uint32_t>(v)); }
   void f32(float v) {
     uint32_t bits = 0;
     std::memcpy(&bits, &v, sizeof bits);
-    put(bits, 4);
+    put(bits);
   }
   [[nodiscard]] std::size_t size() const { return size_; }
   [[nodiscard]] bool ok() const { return ok_; }
 
  private:
-  void put(uint64_t v, std::size_t bytes) {
-    if (!ok_ || capacity_ - size_ < bytes) {
+  template <class U>
+  void put(U v) {
+    if (!ok_ || capacity_ - size_ < sizeof(U)) {
       ok_ = false;
       return;
     }
-    for (std::size_t i = 0; i < bytes; ++i) data_[size_++] = static_cast<uint8_t>(v >> (8U * i));
+    if constexpr (detail::kLittleEndian) {
+      std::memcpy(data_ + size_, &v, sizeof v);
+      size_ += sizeof v;
+    } else {
+      for (std::size_t i = 0; i < sizeof(U); ++i) data_[size_++] = static_cast<uint8_t>(v >> (8U * i));
+    }
   }
   uint8_t* data_;
   std::size_t capacity_;
@@ -47,13 +64,13 @@ class WireWriter {
 class WireReader {
  public:
   WireReader(const uint8_t* data, std::size_t size) : data_(data), size_(size) {}
-  uint8_t u8() { return static_cast<uint8_t>(get(1)); }
-  uint16_t u16() { return static_cast<uint16_t>(get(2)); }
-  uint32_t u32() { return static_cast<uint32_t>(get(4)); }
-  uint64_t u64() { return get(8); }
-  int32_t i32() { return static_cast<int32_t>(static_cast<uint32_t>(get(4))); }
+  uint8_t u8() { return get<uint8_t>(); }
+  uint16_t u16() { return get<uint16_t>(); }
+  uint32_t u32() { return get<uint32_t>(); }
+  uint64_t u64() { return get<uint64_t>(); }
+  int32_t i32() { return static_cast<int32_t>(get<uint32_t>()); }
   float f32() {
-    const auto bits = static_cast<uint32_t>(get(4));
+    const auto bits = get<uint32_t>();
     float v = 0.0F;
     std::memcpy(&v, &bits, sizeof v);
     return v;
@@ -63,13 +80,19 @@ class WireReader {
   [[nodiscard]] bool ok() const { return ok_; }
 
  private:
-  uint64_t get(std::size_t bytes) {
-    if (!ok_ || size_ - pos_ < bytes) {
+  template <class U>
+  U get() {
+    if (!ok_ || size_ - pos_ < sizeof(U)) {
       ok_ = false;
       return 0;
     }
-    uint64_t v = 0;
-    for (std::size_t i = 0; i < bytes; ++i) v |= static_cast<uint64_t>(data_[pos_++]) << (8U * i);
+    U v = 0;
+    if constexpr (detail::kLittleEndian) {
+      std::memcpy(&v, data_ + pos_, sizeof v);
+      pos_ += sizeof v;
+    } else {
+      for (std::size_t i = 0; i < sizeof(U); ++i) v = static_cast<U>(v | static_cast<U>(data_[pos_++]) << (8U * i));
+    }
     return v;
   }
   const uint8_t* data_;
