@@ -177,7 +177,8 @@ class Estimator {
       if (known != nullptr) {
         filter_.predict_state(config_.model, u);
         remember(u(0));
-        r = filter_.update_known_posterior(innovation(z, u), measurement_matrix(), config_.model.r, mask, *known, gate);
+        r = filter_.update_known_posterior(innovation(z, u, mask), measurement_matrix(), config_.model.r, mask, *known,
+                                           gate);
         if (r.status == UpdateStatus::kGated) {
           filter_.predict_covariance(config_.model);  // the prior: no update this tick
         } else {
@@ -186,8 +187,8 @@ class Estimator {
       } else {
         filter_.predict(config_.model, u);
         remember(u(0));
-        r = filter_.update_innovation(innovation(z, u), measurement_matrix(), config_.model.r, config_.model.rows, mask,
-                                      gate);
+        r = filter_.update_innovation(innovation(z, u, mask), measurement_matrix(), config_.model.r, config_.model.rows,
+                                      mask, gate);
       }
       // The rows this tick really used: a gated sample updates nothing.
       const uint32_t applied = r.status == UpdateStatus::kUpdated ? mask : 0U;
@@ -198,7 +199,13 @@ class Estimator {
       out.nis = r.nis;
       out.nis_dof = r.dof;
       if (r.status == UpdateStatus::kGated) out.status |= estimate_status::kGatedOutlier;
-      if (r.status == UpdateStatus::kNotPositive || !filter_.healthy(config_.limits.max_variance)) {
+      // A covariance taken from the schedule was healthy at each of its confirmations (an
+      // unhealthy tick restarts the schedule before it is used again): only the state is checked.
+      const bool scheduled_covariance =
+          known != nullptr && (r.status == UpdateStatus::kUpdated || r.status == UpdateStatus::kNoMeasurement);
+      const bool healthy =
+          scheduled_covariance ? filter_.state().allFinite() : filter_.healthy(config_.limits.max_variance);
+      if (r.status == UpdateStatus::kNotPositive || !healthy) {
         // Bounded reset: restart from this sample's measurements (or wait for the next one).
         out.status |= estimate_status::kDiverged;
         ++resets_;
@@ -214,11 +221,20 @@ class Estimator {
 
   static bool plausible(Scalar v, Scalar limit) { return std::isfinite(v) && std::fabs(v) <= limit; }
 
-  /// ν = z - C x - D u, or with delayed rows: each predicted from the state of d ticks ago,
-  /// mapped to now.
+  /// ν = z - C x - D u on the rows in `mask` (the others 0: no update reads them), or with
+  /// delayed rows: each predicted from the state of d ticks ago, mapped to now.
   [[nodiscard]] typename Filter::Measurement innovation(const typename Filter::Measurement& z,
-                                                        const typename Filter::Input& u) const {
-    if (!delayed_) return z - config_.model.c * filter_.state() - config_.model.d * u;
+                                                        const typename Filter::Input& u, uint32_t mask) const {
+    if (!delayed_) {
+      // Row by row, each as the dense product computes it (the same rounding): the board's tick
+      // mostly uses 4 of the 7 rows.
+      typename Filter::Measurement nu = Filter::Measurement::Zero();
+      for (uint32_t rest = mask; rest != 0U; rest &= rest - 1U) {
+        const int j = __builtin_ctz(rest);
+        nu(j) = z(j) - config_.model.c.row(j).dot(filter_.state().transpose()) - config_.model.d.row(j).dot(u);
+      }
+      return nu;
+    }
     typename Filter::Measurement predicted = config_.delayed_c * filter_.state();
     for (int j = 0; j < kRowCount; ++j) {
       for (int i = 0; i <= config_.row_delay_ticks[j]; ++i) predicted(j) += config_.history_gain(j, i) * input_ago(i);
