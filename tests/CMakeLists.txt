@@ -289,9 +289,10 @@ lucid_bench_tiny(estimation-ic2d
 # The writer of docs/PERFORMANCE.md on a made-up run (scripts/bench all runs it on a real one).
 add_test(NAME bench.performance_report
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/performance_report_test.sh" "${PROJECT_SOURCE_DIR}" "${LUCID_PYTHON}")
-# Real time, and QEMU with the board's heartbeat: alone, as the tests of the same paths.
+# Real time, and QEMU with the board's heartbeat: alone, as the tests of the same paths (firmware
+# also profiled: the block log must name functions, or scripts/fw_profile.py fails).
 lucid_bench_tiny(loop SERIAL ARGS --duration 1 --port 17642)
-lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644)
+lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644 --profile)
 lucid_bench_tiny(soak SERIAL ARGS --duration 8 --warmup 3 --port 17647)
 # One trial of a process fault, a forged sample, garbage and a flood: each must fail safe (exit 1 if not).
 lucid_bench_tiny(faults SERIAL ARGS --trials 1 --faults kill_controller,clock_forward,garbage,flood_sensor --port 17648)
