@@ -4,8 +4,13 @@
 
 QEMU's `-d in_asm,exec,nochain` logs every translated block's instructions (in_asm) and, with
 chaining off, every execution of a block (exec: "Trace ... [..../PC/....]"). Executions times
-the block's length, summed over the blocks of each function (arm-none-eabi-nm), is the
-instructions each function ran: an exact count under -icount, not a sample.
+the block's length, summed over the blocks of each function (arm-none-eabi-nm), is about the
+instructions each function ran: every execution is counted, not sampled, but not exactly. Under
+-icount QEMU stops a block at a device access it did not expect and re-runs the rest in new
+blocks: the block that started is still counted whole, so code that polls or writes device
+registers (the UART's TXE poll, the interrupts) is overcounted; and a block translated again at
+the same address with another length is counted with the last one. For the codec and the
+filter, which touch no device, the counts are the instructions they ran.
 
 Usage: fw_profile.py LOG ELF [--ticks N] [--top K]
   LOG    the QEMU log (a file or a FIFO that QEMU writes while this reads)

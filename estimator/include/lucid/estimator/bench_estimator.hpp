@@ -190,21 +190,21 @@ class Estimator {
         r = filter_.update_innovation(innovation(z, u, mask), measurement_matrix(), config_.model.r, config_.model.rows,
                                       mask, gate);
       }
+      // The schedule learns only a covariance that passed the full check, so one taken from it
+      // is healthy (the same matrix): such a tick checks only the state.
+      const bool scheduled_covariance =
+          known != nullptr && (r.status == UpdateStatus::kUpdated || r.status == UpdateStatus::kNoMeasurement);
+      const bool healthy =
+          scheduled_covariance ? filter_.state().allFinite() : filter_.healthy(config_.limits.max_variance);
       // The rows this tick really used: a gated sample updates nothing.
       const uint32_t applied = r.status == UpdateStatus::kUpdated ? mask : 0U;
-      if (config_.reuse_covariance && known == nullptr && r.status != UpdateStatus::kNotPositive) {
+      if (config_.reuse_covariance && known == nullptr && r.status != UpdateStatus::kNotPositive && healthy) {
         schedule_.learn(applied == mask ? key : schedule_.key(applied), filter_.covariance());
       }
       schedule_.advance(applied);
       out.nis = r.nis;
       out.nis_dof = r.dof;
       if (r.status == UpdateStatus::kGated) out.status |= estimate_status::kGatedOutlier;
-      // A covariance taken from the schedule was healthy at each of its confirmations (an
-      // unhealthy tick restarts the schedule before it is used again): only the state is checked.
-      const bool scheduled_covariance =
-          known != nullptr && (r.status == UpdateStatus::kUpdated || r.status == UpdateStatus::kNoMeasurement);
-      const bool healthy =
-          scheduled_covariance ? filter_.state().allFinite() : filter_.healthy(config_.limits.max_variance);
       if (r.status == UpdateStatus::kNotPositive || !healthy) {
         // Bounded reset: restart from this sample's measurements (or wait for the next one).
         out.status |= estimate_status::kDiverged;

@@ -8,8 +8,8 @@
 // caught. (On the wire a damaged COBS code byte moves bytes about, so there the guarantee is the
 // CRC's 2^-32 plus the length and framing checks; tests/hw_bridge/link checks both.) The
 // STM32F4's CRC unit computes only the IEEE polynomial, so both sides compute it in software,
-// four bytes at a time with four 1 KiB tables (slicing-by-4, Kounavis and Berry 2005): about 3
-// Cortex-M4 instructions per byte against 8 for the byte-wise table (the board checks a CRC
+// four bytes at a time with four 1 KiB tables (slicing-by-4, Kounavis and Berry 2005): about 3.6
+// Cortex-M4 instructions per byte against 7 for the byte-wise table (the board checks a CRC
 // over every frame it receives and sends, ~150 bytes per 5 kHz tick). Portable (a little-endian
 // machine loads the word in one unaligned access, another assembles it from bytes): no heap, no
 // exceptions, constexpr tables.
