@@ -282,6 +282,43 @@ Comparison<Scalar> compare(double seconds) {
   return out;
 }
 
+// The schedule learns only covariances that passed the filter's health check, so one taken from
+// it needs no check again: with a variance limit every covariance exceeds, every tick resets the
+// filter and no position is ever stored.
+TEST(BenchEstimator, TheCovarianceScheduleNeverLearnsACovarianceThatFailedTheHealthCheck) {
+  SystemConfig c;
+  plant_sim::Simulation sim(plant_sim::simulation_params(c));
+  bench::Config<double> cfg = bench_config(c);
+  cfg.reuse_covariance = true;
+  const double max_variance = cfg.limits.max_variance;
+  cfg.limits.max_variance = 1e-30;
+  bench::Estimator<double> e(cfg);
+  int diverged = 0;
+  for (int k = 0; k < 500; ++k) {
+    const plant_sim::Measured m = sim.measure();
+    const bench::Sample<double> s{m.x_r, m.xd_r, m.xdd_r, m.f_r, m.x_h, m.xd_h, m.xdd_h, m.f_i, m.valid, m.fresh};
+    bench::Output<double> out{};
+    e.step(s, out);
+    if ((out.status & estimate_status::kDiverged) != 0U) ++diverged;
+    sim.advance(0.0);
+  }
+  EXPECT_EQ(diverged, 499);  // every tick after the first (which initialises)
+  EXPECT_EQ(e.schedule().size(), 0);
+  // The same run with a limit it meets learns positions: the check above can fail.
+  cfg.limits.max_variance = max_variance;
+  bench::Estimator<double> healthy(cfg);
+  plant_sim::Simulation sim2(plant_sim::simulation_params(c));
+  for (int k = 0; k < 500; ++k) {
+    const plant_sim::Measured m = sim2.measure();
+    const bench::Sample<double> s{m.x_r, m.xd_r, m.xdd_r, m.f_r, m.x_h, m.xd_h, m.xdd_h, m.f_i, m.valid, m.fresh};
+    bench::Output<double> out{};
+    healthy.step(s, out);
+    sim2.advance(0.0);
+  }
+  EXPECT_EQ(healthy.resets(), 0);
+  EXPECT_GT(healthy.schedule().size(), 0);
+}
+
 TEST(BenchEstimator, TheCovarianceScheduleGivesTheComputedEstimateInDouble) {
   const auto r = compare<double>(5.0);
   std::printf(

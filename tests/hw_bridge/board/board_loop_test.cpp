@@ -477,6 +477,32 @@ TEST(BoardLoop, SeqWrapsAt32BitsAndAFullOutboxStillAnswers) {
   EXPECT_EQ(host.last_ack().reason, static_cast<uint8_t>(link::AckReason::kOk));
 }
 
+/// TELEMETRY goes out on the ticks k with k % decimation == 0 (its seq is k), whatever
+/// decimation is in force and however often it changes: unconfigured, then CONFIGs of 3, 7, 1
+/// and 3 again, each taking effect at a tick that is not a multiple of the new decimation.
+TEST(BoardLoop, TelemetryIsSentOnTheTicksThatAreMultiplesOfTheDecimationInForce) {
+  Loop board(kId);
+  FakeHost host(board);
+  std::vector<uint32_t> expected;
+  int64_t k = 0;
+  const auto run = [&](uint32_t decimation, int ticks) {
+    for (int i = 0; i < ticks; ++i, ++k) {
+      if (k % decimation == 0) expected.push_back(static_cast<uint32_t>(k));
+      (void)tick(board, host);
+      host.drain();  // a full outbox would drop frames
+    }
+  };
+  run(Loop::kUnconfiguredDecimation, 123);
+  for (const int decimation : {3, 7, 1, 3}) {
+    SystemConfig c = bench_config();
+    c.board.telemetry_decimation = decimation;
+    configure(board, host, c);
+    run(static_cast<uint32_t>(decimation), 50 + decimation);  // 53, 57, 51, 53 ticks
+  }
+  EXPECT_EQ(board.status(0).tx_dropped, 0U);
+  EXPECT_EQ(host.heard.telemetry_seq, expected);
+}
+
 TEST(BoardLoop, TheClosedLoopOnTheBoardRemovesMostOfTheInteractionForce) {
   // The simulator's truth, passive and under the board's control: the same code as the
   // firmware, in float, at 5 kHz, no load cell.
