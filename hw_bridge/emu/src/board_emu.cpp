@@ -13,6 +13,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <stdexcept>
@@ -26,6 +27,14 @@ namespace {
 
 /// A TickSchedule wake-up this late re-anchors the schedule (a stall of the emulator), us.
 constexpr int64_t kStallUs = 1000;
+
+volatile std::sig_atomic_t g_pull_cable = 0;
+volatile std::sig_atomic_t g_reset_board = 0;
+
+void on_fault_signal(int signal) {
+  if (signal == SIGUSR1) g_pull_cable = 1;
+  if (signal == SIGUSR2) g_reset_board = 1;
+}
 
 void sleep_until_us(int64_t deadline_us) {
   // monotonic_us() is CLOCK_MONOTONIC in us: sleep on the same clock, absolute.
@@ -44,8 +53,7 @@ BoardEmu::BoardEmu(const SystemConfig& config, Bus& bus, const Channels& channel
       channels_(channels),
       options_(options),
       sim_(plant_sim::simulation_params(config)),
-      board_(board::Identity{options.firmware_build, static_cast<uint32_t>(new_random_id()) | 1U,
-                             static_cast<float>(config.loop.rate_hz)}),
+      board_(std::in_place, identity()),
       schedule_(config.loop.rate_hz, monotonic_us(), kStallUs) {
   if (options_.link_path.empty()) throw std::runtime_error("lucid-board-emu needs a link path (--link)");
   plug();
@@ -102,9 +110,9 @@ void BoardEmu::exchange(int64_t now_us) {
   for (int i = 0; i < 16; ++i) {
     const ssize_t n = ::read(master_, buffer, sizeof buffer);
     if (n <= 0) break;
-    board_.receive(buffer, static_cast<std::size_t>(n), static_cast<uint32_t>(now_us - start_us_));
+    board_->receive(buffer, static_cast<std::size_t>(n), static_cast<uint32_t>(now_us - start_us_));
   }
-  board::Outbox& out = board_.outbox();
+  board::Outbox& out = board_->outbox();
   while (out.size() > 0) {
     const ssize_t n = ::write(master_, out.data(), out.size());
     if (n <= 0) {
@@ -117,42 +125,74 @@ void BoardEmu::exchange(int64_t now_us) {
 
 void BoardEmu::idle_tick(int64_t now_us) {
   exchange(now_us);
-  (void)board_.tick(sensor_block(sim_.measure()), static_cast<uint32_t>(now_us - start_us_));
+  (void)board_->tick(sensor_block(sim_.measure()), static_cast<uint32_t>(now_us - start_us_));
   exchange(now_us);
+}
+
+board::Identity BoardEmu::identity() const {
+  // A stream id drawn at each boot, nonzero: a new one tells the host the board restarted.
+  return board::Identity{options_.firmware_build, static_cast<uint32_t>(new_random_id()) | 1U,
+                         static_cast<float>(config_.loop.rate_hz)};
+}
+
+void BoardEmu::reset_board() {
+  ticks_before_reset_ += board_->ticks();
+  board_.emplace(identity());
+  ++resets_;
+  spdlog::info("board reset at t = {:.3f} s (board tick {})", sim_.time_s(), ticks_before_reset_);
+}
+
+void BoardEmu::apply_faults(double t_s) {
+  if (options_.unplug_at_s >= 0.0) {
+    const bool out = t_s >= options_.unplug_at_s && t_s < options_.unplug_at_s + options_.unplug_for_s;
+    if (out && plugged()) unplug();
+    if (!out && !plugged() && plug_back_at_s_ < 0.0) plug();
+  }
+  if (pull_for_s_ >= 0.0) {
+    unplug();
+    plug_back_at_s_ = t_s + pull_for_s_;
+    pull_for_s_ = -1.0;
+  } else if (plug_back_at_s_ >= 0.0 && t_s >= plug_back_at_s_) {
+    plug();
+    plug_back_at_s_ = -1.0;
+  }
+  const bool reset_due = options_.reset_at_s >= 0.0 && resets_ == 0 && t_s >= options_.reset_at_s;
+  if (reset_pending_ || reset_due) {
+    reset_pending_ = false;
+    reset_board();
+  }
 }
 
 void BoardEmu::tick(int64_t now_us) {
   const double t_s = sim_.time_s();
-  if (options_.unplug_at_s >= 0.0) {
-    const bool out = t_s >= options_.unplug_at_s && t_s < options_.unplug_at_s + options_.unplug_for_s;
-    if (out && plugged()) unplug();
-    if (!out && !plugged()) plug();
-  }
+  apply_faults(t_s);
   exchange(now_us);
   const auto started = std::chrono::steady_clock::now();
   const plant_sim::Measured m = sim_.measure();
   const plant_sim::TickTruth truth = sim_.truth();
-  const float f = board_.tick(sensor_block(m), static_cast<uint32_t>(now_us - start_us_));
+  const float f = board_->tick(sensor_block(m), static_cast<uint32_t>(now_us - start_us_));
   const auto took = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - started);
-  board_.loop_time(static_cast<uint32_t>(took.count()));
+  board_->loop_time(static_cast<uint32_t>(took.count()));
   sim_.advance(static_cast<double>(f));
   exchange(now_us);
 
-  if (board_.configured()) {
+  if (board_->configured()) {
     ++ticks_configured_;
   } else if (ticks_configured_ > 0) {
     ++ticks_unconfigured_after_config_;
   }
-  last_mode_ = static_cast<int>(board_.mode());
+  last_mode_ = static_cast<int>(board_->mode());
   if (truth.t_s >= config_.plant_sim.metrics_start_s) {
     f_i_.add(truth.out.f_i);
     f_h_.add(truth.f_h);
-    if (board_.configured()) estimate_error_.add(static_cast<double>(board_.last_estimate_n()) - truth.out.f_i);
+    if (board_->configured()) estimate_error_.add(static_cast<double>(board_->last_estimate_n()) - truth.out.f_i);
   }
   sim_truth_t tr{};
   tr.utime = bus_.wall_us();
   tr.sample_utime = tr.utime;
-  tr.seq = board_.ticks() - 1;  // the board's tick: SENSOR's seq (the board ticked while it waited for a host)
+  // The board's tick: SENSOR's seq (the board ticked while it waited for a host); after a board
+  // reset the bench's count goes on, while the new board's SENSOR stream starts again at 0.
+  tr.seq = board_ticks() - 1;
   plant_sim::fill_truth(truth, tr);
   tr.commands_late = 0;  // the board's command acts at its own sample
   bus_.publish(channels_.sim_truth(), tr);
@@ -167,21 +207,21 @@ void BoardEmu::run(const std::function<bool()>& stop) {
   // The board runs from power-on; the experiment (simulated time) starts once a host has
   // configured it, or after plant_sim.startup_timeout_s without one (then unconfigured: zero force).
   const int64_t wait_until = start_us_ + seconds_to_us(config_.plant_sim.startup_timeout_s);
-  while (!stop() && !board_.configured() && monotonic_us() < wait_until) {
-    const int64_t k = board_.ticks();
+  while (!stop() && !board_->configured() && monotonic_us() < wait_until) {
+    const int64_t k = board_ticks();
     sleep_until_us(schedule_.deadline_us(k));
     const int64_t now = monotonic_us();
     schedule_.started(k, now);
     idle_tick(now);
   }
-  if (!board_.configured() && !stop()) {
+  if (!board_->configured() && !stop()) {
     spdlog::warn("no host configured the board within {} s: running unconfigured (zero force)",
                  config_.plant_sim.startup_timeout_s);
   }
-  const int64_t first = board_.ticks();
+  const int64_t first = board_ticks();
   spdlog::info("experiment starts at board tick {}", first);
   while (!stop() && (total < 0 || sim_.seq() < total)) {
-    const int64_t k = board_.ticks();
+    const int64_t k = board_ticks();
     sleep_until_us(schedule_.deadline_us(k));
     const int64_t now = monotonic_us();
     schedule_.started(k, now);
@@ -197,7 +237,7 @@ void BoardEmu::run(const std::function<bool()>& stop) {
 }
 
 std::string BoardEmu::summary_json() const {
-  const link::StatusPayload s = board_.status(0);
+  const link::StatusPayload s = board_->status(0);
   nlohmann::ordered_json j;  // NaN and infinity are written as null
   j["clock"] = "realtime";
   j["board"] = "emu";
@@ -229,9 +269,30 @@ std::string BoardEmu::summary_json() const {
   j["board_max_loop_us"] = s.max_loop_us;
   j["board_crc_errors"] = s.crc_errors;
   j["unplugs"] = unplugs_;
+  j["board_resets"] = resets_;
   j["pty_write_blocked"] = write_blocked_;
   j["decode_errors"] = bus_.decode_errors();
   return j.dump(2) + "\n";
+}
+
+void install_fault_signals() {
+  struct sigaction action {};
+  action.sa_handler = on_fault_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESTART;
+  sigaction(SIGUSR1, &action, nullptr);
+  sigaction(SIGUSR2, &action, nullptr);
+}
+
+void take_fault_signals(BoardEmu& emu, double pull_for_s) {
+  if (g_pull_cable != 0) {
+    g_pull_cable = 0;
+    emu.pull_cable_for(pull_for_s);
+  }
+  if (g_reset_board != 0) {
+    g_reset_board = 0;
+    emu.reset_board_next_tick();
+  }
 }
 
 }  // namespace lucid::hw_bridge

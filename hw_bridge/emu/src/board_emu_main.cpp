@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 // lucid-board-emu: the interface board's loop around the simulated bench, behind a pty
 // (lucid::hw_bridge::BoardEmu). lucid-hw-bridge --device LINK talks to it as to a real board.
+// Faults on request, for scripts/bench faults: SIGUSR1 pulls the cable for --pull-for seconds,
+// SIGUSR2 resets the board (its loop starts again unconfigured, the bench goes on).
 
 #include <spdlog/spdlog.h>
 #include <sys/prctl.h>
@@ -19,11 +21,15 @@ int main(int argc, char** argv) {
     lucid::SystemConfig config;
     lucid::hw_bridge::EmuOptions o;
     std::string summary_path;
+    double pull_for_s = 0.2;
     lucid::add_common_options(app, common);
     app.add_option("--link", o.link_path, "make this symlink to the pty (the bridge's --device)")->required();
     app.add_option("--build-id", o.firmware_build, "firmware build id the board reports");
     app.add_option("--unplug-at", o.unplug_at_s, "pull the cable at this simulated time [s]");
     app.add_option("--unplug-for", o.unplug_for_s, "... for this long [s]")->check(CLI::Range(0.0, 60.0));
+    app.add_option("--reset-at", o.reset_at_s, "reset the board at this simulated time [s]");
+    app.add_option("--pull-for", pull_for_s, "a cable pull on SIGUSR1 lasts this long [s]")
+        ->check(CLI::Range(0.0, 60.0));
     app.add_option("--summary", summary_path, "write the run's ground-truth metrics as JSON to this file");
     lucid::CliConfig cli_config(app, config, lucid::all_sections());
     lucid::parse_command_line(app, argc, argv);
@@ -31,12 +37,16 @@ int main(int argc, char** argv) {
     lucid::validate(config);
     lucid::setup_logging("board-emu", common.log_level);
     lucid::install_stop_signals();
+    lucid::hw_bridge::install_fault_signals();
     prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);  // 1 us timer slack: 5 kHz needs tight wake-ups
 
     lucid::LcmBus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};
     lucid::hw_bridge::BoardEmu emu(config, bus, channels, o);
-    emu.run(lucid::stop_requested);
+    emu.run([&] {
+      lucid::hw_bridge::take_fault_signals(emu, pull_for_s);
+      return lucid::stop_requested();
+    });
     const std::string summary = emu.summary_json();
     spdlog::info("summary:\n{}", summary);
     if (!summary_path.empty()) lucid::write_text_file(summary_path, summary);

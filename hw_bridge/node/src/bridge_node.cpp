@@ -360,9 +360,9 @@ void BridgeNode::poll_once(int64_t timeout_us) {
   }
 }
 
-void BridgeNode::run(const std::function<bool()>& stop) {
+void BridgeNode::run(const std::function<bool()>& stop, int64_t wait_us) {
   while (!stop()) {
-    poll_once(10000);
+    poll_once(wait_us);
     bus_.report_errors(bus_.now_us());
   }
   publish_bridge_status(bus_.now_us());
@@ -378,8 +378,11 @@ void BridgeNode::read_device(int64_t now) {
     if (r.bytes == 0) return;
     rx_bytes_ += static_cast<int64_t>(r.bytes);
     capture(capture_rx_.get(), rx_.data(), r.bytes);
-    for (std::size_t i = 0; i < r.bytes; ++i) {
-      if (decoder_.push(rx_[i]) == link::DecodeStatus::kFrame) on_frame(now);
+    for (std::size_t at = 0; at < r.bytes;) {  // up to each frame's end at a time
+      std::size_t taken = 0;
+      const link::DecodeStatus status = decoder_.push(rx_.data() + at, r.bytes - at, taken);
+      at += taken;
+      if (status == link::DecodeStatus::kFrame) on_frame(now);
       if (!port_.is_open()) return;
     }
   }
@@ -562,15 +565,23 @@ void BridgeNode::on_status(const link::StatusPayload& s, int64_t now) {
   if (state_ == LinkState::kRefused) {
     // Refused because the board was armed or faulted: once it is DISABLED with no fault, again.
     const bool idle = s.mode == static_cast<uint8_t>(controller::Mode::kDisabled) && s.faults == 0U;
-    if (!idle && s.config_fingerprint != fingerprint_) return;
+    if (!idle && !ours(s.config_fingerprint)) return;
     refusal_ = Refusal::kNone;
     config_attempts_ = 0;
     set_state(LinkState::kConnecting, "the board is idle: sending the CONFIG again");
   }
-  if (s.config_fingerprint == fingerprint_) {
+  if (ours(s.config_fingerprint)) {
     if (state_ != LinkState::kReady) {
       set_state(LinkState::kReady, fmt::format("board build {:08x}, stream {:08x}, CONFIG {:08x} in force",
-                                               s.firmware_build, s.stream_id, fingerprint_));
+                                               s.firmware_build, s.stream_id, s.config_fingerprint));
+    }
+    if (payload_.autostart != 0U) {
+      // The autostart was the launch's: a board that restarts later must not arm by itself.
+      payload_.autostart = 0;
+      autostart_fingerprint_ = fingerprint_;
+      fingerprint_ = link::config_fingerprint(payload_, model_);
+      spdlog::info("autostart CONFIG {:08x} in force; a restarted board gets CONFIG {:08x}, without autostart",
+                   autostart_fingerprint_, fingerprint_);
     }
     return;
   }

@@ -12,6 +12,7 @@
 #include <termios.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdlib>
 #include <filesystem>
@@ -311,6 +312,47 @@ TEST(BridgeNode, SendsTheAgnosticModelsCalibrationAndSaysWhichKeyTheBoardRefused
   EXPECT_NE(bridge.state_text().find("MODEL"), std::string::npos) << bridge.state_text();
   EXPECT_NE(bridge.state_text().find("calibration.coulomb_velocity_m_per_s"), std::string::npos) << bridge.state_text();
   emu.stop();
+}
+
+// controller.autostart arms the board once, at the launch: a board that resets mid-run (a
+// watchdog reset, a brown-out) comes back unconfigured at zero force, the bridge configures it
+// again, and it stays DISABLED until a request.
+TEST(BridgeNode, ABoardThatResetsMidRunIsConfiguredAgainButOnlyARequestArmsIt) {
+  Scratch dir;
+  EmuOptions eo;
+  eo.link_path = dir.path + "/board";
+  eo.reset_at_s = 0.5;
+  SystemConfig c = emu_config(1.5);
+  c.controller.autostart = true;
+  EmuThread emu(c, eo);
+  LcmBus bus("memq://");
+  const Channels ch{"B9_"};
+  Heard heard;
+  listen(bus, heard, ch);
+  BridgeOptions bo;
+  bo.device = eo.link_path;
+  BridgeNode bridge(c, bus, ch, bo);
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
+  const int64_t first_stream = bridge.bridge_status().board_stream_id;
+  const auto mode_seen = [&](int8_t mode) {
+    return std::any_of(heard.controller.begin(), heard.controller.end(),
+                       [mode](const controller_status_t& s) { return s.mode == mode; });
+  };
+  ASSERT_TRUE(poll_until(bridge, 2.0, [&] { return mode_seen(actuator_cmd_t::MODE_FULL); }))
+      << "the autostart did not arm the board";
+  // The reset: a new stream, configured again (READY), and from then on DISABLED only.
+  ASSERT_TRUE(poll_until(bridge, 3.0, [&] {
+    return bridge.bridge_status().board_stream_id != first_stream && bridge.state() == LinkState::kReady;
+  })) << bridge.state_text();
+  heard.controller.clear();
+  (void)poll_until(bridge, 0.4, [] { return false; });
+  ASSERT_FALSE(heard.controller.empty());
+  EXPECT_FALSE(mode_seen(actuator_cmd_t::MODE_FULL)) << "the restarted board armed without a request";
+  EXPECT_TRUE(mode_seen(actuator_cmd_t::MODE_DISABLED));
+  emu.stop();
+  EXPECT_EQ(emu.emu().board_resets(), 1);
+  EXPECT_TRUE(emu.emu().board().configured());
+  EXPECT_EQ(emu.emu().board().mode(), controller::Mode::kDisabled);
 }
 
 TEST(BridgeNode, SaysWhenTheBoardSpeaksAnotherProtocolVersion) {

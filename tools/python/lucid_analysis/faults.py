@@ -27,6 +27,10 @@ without a request). The faults:
                     the board's path instead (scripts/sim --board emu: lucid-board-emu, the
                     board's loop around the simulated bench behind a pty, and lucid-hw-bridge),
                     with the hardware's 20 ms heartbeat timeout
+  unplug_board      the same path, the cable pulled for 0.2 s (SIGUSR1 to lucid-board-emu: the
+                    pty closed and gone, then back; the bridge reconnects)
+  reset_board       the same path, the board reset (SIGUSR2: its loop starts again, unconfigured,
+                    while the bench goes on; the bridge configures it again)
 
 Each fault has an expectation: "zero" (the drive must reach exactly 0 N and stay there until a
 request; the share of those reaching it within 5 ms is the issue's goal), "tolerated" (refused
@@ -104,6 +108,10 @@ DRIVE_LAG_TICKS = 1
 WATCHDOG_TICKS = 10 + DRIVE_LAG_TICKS
 ESTIMATE_LOSS_TICKS = 51 + 100  # on the controller's command (bound_on="commanded")
 HEARTBEAT_LOSS_TICKS = 100 + 100 + DRIVE_LAG_TICKS
+# A board reset: lucid-board-emu sees the signal's flag once a tick, before it sleeps to the next,
+# and resets the board at the start of the tick after that: 1 or 2 ticks after the signal, and a
+# board without a CONFIG commands 0 from its first tick.
+RESET_TICKS = 2
 FAULTS = [
     Fault("kill_controller", "zero", WATCHDOG_TICKS, "the drive's command watchdog (actuator.command_timeout_s)"),
     Fault("stop_controller", "zero", WATCHDOG_TICKS,
@@ -129,6 +137,11 @@ FAULTS = [
           "no heartbeat for 20 ms: the board's FAULT_HOST_LOST, 100-tick ramp", rig="board"),
     Fault("stop_bridge", "zero", HEARTBEAT_LOSS_TICKS,
           "as kill_bridge; the fault is latched when the bridge comes back", rig="board"),
+    Fault("unplug_board", "zero", HEARTBEAT_LOSS_TICKS,
+          "as kill_bridge; the bridge reconnects, the fault stays latched", rig="board"),
+    Fault("reset_board", "zero", RESET_TICKS,
+          "a board without a CONFIG commands 0 at once; configured again, it stays DISABLED "
+          "(the autostart was the launch's)", rig="board"),
 ]
 BY_NAME = {f.name: f for f in FAULTS}
 
@@ -361,6 +374,12 @@ def inject(fault, rig, bus, trial, rng, stall_s):
             time.sleep(stall_s)
             trial.resume_us = now_us()
             os.kill(pid, signal.SIGCONT)
+        return
+    if fault.name in ("unplug_board", "reset_board"):
+        pid = rig.procs["board"].pid
+        trial.inject_us = now_us()
+        os.kill(pid, signal.SIGUSR1 if fault.name == "unplug_board" else signal.SIGUSR2)
+        trial.inject_spread_us = now_us() - trial.inject_us
         return
     pub = bus.pub
     if fault.name == "flood_sensor":

@@ -15,6 +15,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "lucid/analysis/run_stats.hpp"
@@ -47,6 +48,7 @@ struct EmuOptions {
   uint32_t firmware_build = 0x1E0C0001U;  ///< what STATUS reports
   double unplug_at_s = -1.0;              ///< simulated time of a cable pull (< 0: never)
   double unplug_for_s = 0.0;              ///< ... and how long it lasts
+  double reset_at_s = -1.0;               ///< simulated time of a board reset (< 0: never)
 };
 
 class BoardEmu {
@@ -59,6 +61,12 @@ class BoardEmu {
 
   void plug();
   void unplug();
+  /// Pulls the cable at the next tick for `seconds` (then puts it back), like unplug_at_s.
+  void pull_cable_for(double seconds) { pull_for_s_ = seconds; }
+  /// Resets the board at the next tick, as a watchdog reset or a brown-out would: a new board
+  /// loop (a new stream id, no CONFIG: zero force at once) while the bench goes on and the pty
+  /// stays open (a USB serial adapter outlives the MCU's reset).
+  void reset_board_next_tick() { reset_pending_ = true; }
   [[nodiscard]] bool plugged() const { return master_ >= 0; }
   [[nodiscard]] const std::string& pty_name() const { return pty_name_; }
 
@@ -70,24 +78,36 @@ class BoardEmu {
   void idle_tick(int64_t now_us);
 
   [[nodiscard]] std::string summary_json() const;
-  [[nodiscard]] const board::BoardLoop<float>& board() const { return board_; }
+  [[nodiscard]] const board::BoardLoop<float>& board() const { return *board_; }
   [[nodiscard]] int64_t ticks() const { return sim_.seq(); }
+  [[nodiscard]] int64_t board_resets() const { return resets_; }
 
  private:
   void exchange(int64_t now_us);
+  /// Cable pulls and resets due at this tick (simulated time `t_s`).
+  void apply_faults(double t_s);
+  void reset_board();
+  [[nodiscard]] board::Identity identity() const;
+  /// Board ticks since start, across resets (the board's own count restarts at a reset).
+  [[nodiscard]] int64_t board_ticks() const { return ticks_before_reset_ + board_->ticks(); }
 
   SystemConfig config_;
   Bus& bus_;
   Channels channels_;
   EmuOptions options_;
   plant_sim::Simulation sim_;
-  board::BoardLoop<float> board_;
+  std::optional<board::BoardLoop<float>> board_;  ///< always holds one; emplaced anew at a reset
   TickSchedule schedule_;
   int64_t start_us_ = 0;
   int master_ = -1;
   int slave_ = -1;
   std::string pty_name_;
   int64_t unplugs_ = 0;
+  double pull_for_s_ = -1.0;      ///< a pull_cable_for() not yet applied (< 0: none)
+  double plug_back_at_s_ = -1.0;  ///< simulated time to put a pulled cable back (< 0: none)
+  bool reset_pending_ = false;
+  int64_t resets_ = 0;
+  int64_t ticks_before_reset_ = 0;  ///< board ticks of the boards before the last reset
   int64_t write_blocked_ = 0;
   int last_mode_ = -1;
   int64_t ticks_configured_ = 0;
@@ -96,5 +116,11 @@ class BoardEmu {
   analysis::RunStats f_h_;
   analysis::RunStats estimate_error_;
 };
+
+/// Faults on request, for scripts/bench faults: SIGUSR1 pulls the cable, SIGUSR2 resets the
+/// board. The handlers only set flags (the process's: one emulator per process takes them).
+void install_fault_signals();
+/// Hands the signals that came since the last call to `emu` (a pull lasts `pull_for_s`).
+void take_fault_signals(BoardEmu& emu, double pull_for_s);
 
 }  // namespace lucid::hw_bridge

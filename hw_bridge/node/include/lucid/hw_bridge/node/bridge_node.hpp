@@ -89,7 +89,11 @@ class BridgeNode {
   /// One pass: (re)opens the device when due, waits up to `timeout_us` for the device or the
   /// bus, handles what arrived, sends heartbeats, publishes the status when due.
   void poll_once(int64_t timeout_us);
-  void run(const std::function<bool()>& stop);
+  /// run()'s wait per pass (a pass ends earlier when the device or the bus has data, or the next
+  /// heartbeat is due).
+  static constexpr int64_t kMaxWaitUs = 10000;
+  /// poll_once() until `stop()`, each waiting at most `wait_us` (0: busy polling, --busy-poll).
+  void run(const std::function<bool()>& stop, int64_t wait_us = kMaxWaitUs);
 
   [[nodiscard]] LinkState state() const { return state_; }
   [[nodiscard]] const std::string& state_text() const { return state_text_; }
@@ -137,6 +141,10 @@ class BridgeNode {
   void publish_bridge_status(int64_t now);
   void send_config(int64_t now);
   [[nodiscard]] bool board_loop() const { return payload_.loop_mode == 0; }
+  /// A CONFIG fingerprint this bridge sent: the one it sends now, or its first (autostart) one.
+  [[nodiscard]] bool ours(uint32_t fingerprint) const {
+    return fingerprint == fingerprint_ || (autostart_fingerprint_ != 0U && fingerprint == autostart_fingerprint_);
+  }
 
   SystemConfig config_;
   Bus& bus_;
@@ -147,6 +155,10 @@ class BridgeNode {
   link::ModelPayload model_;  ///< sent before the CONFIG when it runs the agnostic estimator
   uint32_t model_seq_ = 0;
   uint32_t fingerprint_;
+  /// The fingerprint of the first CONFIG, which carried controller.autostart (0: none did).
+  /// Once a board has held it, later CONFIGs (a board that restarted) carry no autostart, so
+  /// that only a request arms again; a board still holding the first one holds this bridge's.
+  uint32_t autostart_fingerprint_ = 0;
   int64_t source_id_;
   int64_t start_wall_us_;
 
