@@ -118,7 +118,7 @@ add_dependencies(system_test lucid lucid-plant-sim lucid-estimator lucid-control
 add_test(NAME cli.errors
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/system/cli_errors_test.sh"
           $<TARGET_FILE:lucid-plant-sim> $<TARGET_FILE:lucid-estimator> $<TARGET_FILE:lucid-controller>
-          $<TARGET_FILE:lucid>)
+          $<TARGET_FILE:lucid> $<TARGET_FILE:lucid-hw-bridge>)
 
 # A run recorded with lcm-logger decodes with the generated Python types and the Java jar.
 add_test(NAME system.log_decodes
@@ -295,4 +295,4 @@ lucid_bench_tiny(loop SERIAL ARGS --duration 1 --port 17642)
 lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644 --profile)
 lucid_bench_tiny(soak SERIAL ARGS --duration 8 --warmup 3 --port 17647)
 # One trial of a process fault, a forged sample, garbage and a flood: each must fail safe (exit 1 if not).
-lucid_bench_tiny(faults SERIAL ARGS --trials 1 --faults kill_controller,clock_forward,garbage,flood_sensor --port 17648)
+lucid_bench_tiny(faults SERIAL ARGS --trials 1 --faults kill_controller,clock_forward,garbage,flood_sensor,reset_board --port 17648)

@@ -9,6 +9,7 @@
 #include "lucid/common/bus.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/common/realtime.hpp"
 #include "lucid/common/request_auth.hpp"
 #include "lucid/config/config.hpp"
 #include "lucid/hw_bridge/node/bridge_node.hpp"
@@ -21,7 +22,9 @@ int main(int argc, char** argv) {
     lucid::hw_bridge::BridgeOptions o;
     std::string summary_path;
     std::string key_file;
+    lucid::RealtimeOptions realtime;
     lucid::add_common_options(app, common);
+    lucid::add_realtime_options(app, realtime);
     lucid::add_key_file_option(app, key_file);
     app.add_option("--device", o.device, "serial device or pty, e.g. /dev/serial/by-id/usb-...")->required();
     app.add_option("--baud", o.baud, "serial rate (ignored by a pty)")->check(CLI::Range(9600, 4000000));
@@ -44,11 +47,10 @@ int main(int argc, char** argv) {
     lucid::install_stop_signals();
     o.key = lucid::load_key(key_file);
     lucid::log_auth_startup(o.key, config.controller.require_auth, lucid::key_source(key_file));
-
+    spdlog::info("scheduling: {}", lucid::apply_realtime(realtime));  // before the bus: its LCM thread inherits it
     lucid::LcmBus bus(common.lcm_url);
-    const lucid::Channels channels{common.channel_prefix};
-    lucid::hw_bridge::BridgeNode node(config, bus, channels, o);
-    node.run(lucid::stop_requested);
+    lucid::hw_bridge::BridgeNode node(config, bus, lucid::Channels{common.channel_prefix}, o);
+    node.run(lucid::stop_requested, realtime.busy_poll ? 0 : lucid::hw_bridge::BridgeNode::kMaxWaitUs);
     const std::string summary = node.summary_json();
     spdlog::info("summary:\n{}", summary);
     if (!summary_path.empty()) lucid::write_text_file(summary_path, summary);

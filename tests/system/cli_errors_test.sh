@@ -49,6 +49,14 @@ for exe in "$@"; do
     bad_configs "lucid estimate" "$exe" estimate "$tmp/in.csv" -o "$tmp/est.csv" --calibration
     continue
   fi
+  if [ "$name" = lucid-hw-bridge ]; then  # its scheduling options (lucid::apply_realtime)
+    expect "$name --help lists the scheduling options" 0 "--fifo-priority" "$exe" --help
+    expect "$name --busy-poll with --fifo-priority" 2 "--busy-poll with --fifo-priority 5: a SCHED_FIFO loop" \
+      "$exe" --device "$tmp/no-board" --busy-poll --fifo-priority 5
+    expect "$name --fifo-priority out of range" 2 "--fifo-priority: Value 100 not in range 1 to 99" \
+      "$exe" --device "$tmp/no-board" --fifo-priority 100
+    continue
+  fi
   expect "$name --help shows usage" 0 "^Usage: " "$exe" --help
   expect "$name --help lists the config keys" 0 "--coupling.stiffness_n_per_m" "$exe" --help
   expect "$name unknown option" 2 "--no-such-option" "$exe" --no-such-option
