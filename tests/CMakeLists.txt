@@ -294,5 +294,6 @@ add_test(NAME bench.performance_report
 lucid_bench_tiny(loop SERIAL ARGS --duration 1 --port 17642)
 lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644 --profile)
 lucid_bench_tiny(soak SERIAL ARGS --duration 8 --warmup 3 --port 17647)
-# One trial of a process fault, a forged sample, garbage and a flood: each must fail safe (exit 1 if not).
+# One trial of a process fault, a forged sample, garbage, a flood and a board reset: each must fail safe
+# (exit 1 if not).
 lucid_bench_tiny(faults SERIAL ARGS --trials 1 --faults kill_controller,clock_forward,garbage,flood_sensor,reset_board --port 17648)

@@ -9,6 +9,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <cerrno>
 #include <climits>
 #include <csignal>
@@ -21,13 +22,15 @@
 
 namespace lucid {
 namespace {
-volatile std::sig_atomic_t g_stop = 0;
+// Set by the handler on whichever thread takes the signal, read by the loop's: a lock-free atomic.
+std::atomic<int> g_stop{0};
+static_assert(std::atomic<int>::is_always_lock_free, "the stop signal's handler needs a lock-free atomic");
 
 /// Thrown by parse_command_line once CLI11 has printed help or an error.
 struct ExitRequest {
   int code;
 };
-extern "C" void on_stop_signal(int /*signal*/) { g_stop = 1; }
+extern "C" void on_stop_signal(int /*signal*/) { g_stop.store(1); }
 }  // namespace
 
 void add_common_options(CLI::App& app, CommonOptions& options) {
@@ -56,8 +59,8 @@ void install_stop_signals() {
   sigaction(SIGTERM, &action, nullptr);
 }
 
-bool stop_requested() { return g_stop != 0; }
-void request_stop() { g_stop = 1; }
+bool stop_requested() { return g_stop.load() != 0; }
+void request_stop() { g_stop.store(1); }
 
 void parse_command_line(CLI::App& app, int argc, char** argv) {
   try {

@@ -28,12 +28,16 @@ namespace {
 /// A TickSchedule wake-up this late re-anchors the schedule (a stall of the emulator), us.
 constexpr int64_t kStallUs = 1000;
 
-volatile std::sig_atomic_t g_pull_cable = 0;
-volatile std::sig_atomic_t g_reset_board = 0;
+// Set by the handlers (any thread may take the signal), taken by the emulator's tick.
+std::atomic<bool> g_fault_signals{false};  ///< install_fault_signals() was called
+std::atomic<int> g_pull_cable{0};
+std::atomic<int> g_reset_board{0};
+double g_pull_for_s = 0.0;  ///< written before the handlers are installed
+static_assert(std::atomic<int>::is_always_lock_free, "the signal handlers need lock-free atomics");
 
 void on_fault_signal(int signal) {
-  if (signal == SIGUSR1) g_pull_cable = 1;
-  if (signal == SIGUSR2) g_reset_board = 1;
+  if (signal == SIGUSR1) g_pull_cable.store(1);
+  if (signal == SIGUSR2) g_reset_board.store(1);
 }
 
 void sleep_until_us(int64_t deadline_us) {
@@ -53,7 +57,7 @@ BoardEmu::BoardEmu(const SystemConfig& config, Bus& bus, const Channels& channel
       channels_(channels),
       options_(options),
       sim_(plant_sim::simulation_params(config)),
-      board_(std::in_place, identity()),
+      board_(std::in_place, identity()),  // identity() reads config_ and options_, initialised before
       schedule_(config.loop.rate_hz, monotonic_us(), kStallUs) {
   if (options_.link_path.empty()) throw std::runtime_error("lucid-board-emu needs a link path (--link)");
   plug();
@@ -143,6 +147,10 @@ void BoardEmu::reset_board() {
 }
 
 void BoardEmu::apply_faults(double t_s) {
+  if (g_fault_signals) {  // lucid-board-emu: SIGUSR1, SIGUSR2 since the last tick
+    if (g_pull_cable.exchange(0) != 0) pull_cable_for(g_pull_for_s);
+    if (g_reset_board.exchange(0) != 0) reset_board_next_tick();
+  }
   if (options_.unplug_at_s >= 0.0) {
     const bool out = t_s >= options_.unplug_at_s && t_s < options_.unplug_at_s + options_.unplug_for_s;
     if (out && plugged()) unplug();
@@ -156,7 +164,8 @@ void BoardEmu::apply_faults(double t_s) {
     plug();
     plug_back_at_s_ = -1.0;
   }
-  const bool reset_due = options_.reset_at_s >= 0.0 && resets_ == 0 && t_s >= options_.reset_at_s;
+  const bool reset_due = options_.reset_at_s >= 0.0 && !reset_at_done_ && t_s >= options_.reset_at_s;
+  if (reset_due) reset_at_done_ = true;
   if (reset_pending_ || reset_due) {
     reset_pending_ = false;
     reset_board();
@@ -275,24 +284,15 @@ std::string BoardEmu::summary_json() const {
   return j.dump(2) + "\n";
 }
 
-void install_fault_signals() {
+void install_fault_signals(double pull_for_s) {
+  g_pull_for_s = pull_for_s;
+  g_fault_signals = true;
   struct sigaction action {};
   action.sa_handler = on_fault_signal;
   sigemptyset(&action.sa_mask);
   action.sa_flags = SA_RESTART;
   sigaction(SIGUSR1, &action, nullptr);
   sigaction(SIGUSR2, &action, nullptr);
-}
-
-void take_fault_signals(BoardEmu& emu, double pull_for_s) {
-  if (g_pull_cable != 0) {
-    g_pull_cable = 0;
-    emu.pull_cable_for(pull_for_s);
-  }
-  if (g_reset_board != 0) {
-    g_reset_board = 0;
-    emu.reset_board_next_tick();
-  }
 }
 
 }  // namespace lucid::hw_bridge

@@ -37,16 +37,13 @@ int main(int argc, char** argv) {
     lucid::validate(config);
     lucid::setup_logging("board-emu", common.log_level);
     lucid::install_stop_signals();
-    lucid::hw_bridge::install_fault_signals();
+    lucid::hw_bridge::install_fault_signals(pull_for_s);
     prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);  // 1 us timer slack: 5 kHz needs tight wake-ups
 
     lucid::LcmBus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};
     lucid::hw_bridge::BoardEmu emu(config, bus, channels, o);
-    emu.run([&] {
-      lucid::hw_bridge::take_fault_signals(emu, pull_for_s);
-      return lucid::stop_requested();
-    });
+    emu.run(lucid::stop_requested);
     const std::string summary = emu.summary_json();
     spdlog::info("summary:\n{}", summary);
     if (!summary_path.empty()) lucid::write_text_file(summary_path, summary);

@@ -98,6 +98,7 @@ BridgeNode::BridgeNode(const SystemConfig& config, Bus& bus, const Channels& cha
       model_(payload_.estimator_model == static_cast<uint8_t>(link::EstimatorModel::kAgnostic) ? model_payload(config)
                                                                                                : link::ModelPayload{}),
       fingerprint_(link::config_fingerprint(payload_, model_)),
+      autostart_fingerprint_(payload_.autostart != 0U ? fingerprint_ : 0U),
       source_id_(new_random_id()),
       start_wall_us_(bus.wall_us()),
       rx_(4096),
@@ -214,7 +215,15 @@ void BridgeNode::set_state(LinkState s, const std::string& text) {
 
 void BridgeNode::refuse(Refusal why, const std::string& text) {
   refusal_ = why;
+  if (why == Refusal::kBoardState) drop_autostart("the board was armed or faulted");
   set_state(LinkState::kRefused, text);
+}
+
+void BridgeNode::drop_autostart(const char* why) {
+  if (payload_.autostart == 0U) return;
+  payload_.autostart = 0;
+  fingerprint_ = link::config_fingerprint(payload_, model_);
+  spdlog::info("{}: CONFIGs from now on carry no autostart (CONFIG {:08x}): arming takes a request", why, fingerprint_);
 }
 
 void BridgeNode::expire_pending(int64_t now) {
@@ -419,6 +428,7 @@ void BridgeNode::on_telemetry(const link::TelemetryPayload& t, uint32_t seq_bits
   if (t.stream_id != board_stream_) {
     if (board_stream_ != 0U) {
       spdlog::warn("the board restarted (stream {:08x} -> {:08x}): handshake again", board_stream_, t.stream_id);
+      drop_autostart("the board restarted");
       // A restarted board holds no CONFIG: handshake again (a wrong firmware build stays refused).
       if (state_ == LinkState::kReady || (state_ == LinkState::kRefused && refusal_ != Refusal::kBuild)) {
         refusal_ = Refusal::kNone;
@@ -561,6 +571,11 @@ void BridgeNode::on_status(const link::StatusPayload& s, int64_t now) {
                                   "run the bridge with --pil");
     return;
   }
+  // The autostart is for a board this bridge finds without a CONFIG: one holding another (an
+  // earlier bridge's, after a reset) or this one's in force gets no autostart from now on.
+  if (s.config_fingerprint != 0U && s.config_fingerprint != autostart_fingerprint_) {
+    drop_autostart("the board holds another CONFIG");
+  }
   if (state_ == LinkState::kRefused && refusal_ != Refusal::kBoardState) return;
   if (state_ == LinkState::kRefused) {
     // Refused because the board was armed or faulted: once it is DISABLED with no fault, again.
@@ -575,14 +590,7 @@ void BridgeNode::on_status(const link::StatusPayload& s, int64_t now) {
       set_state(LinkState::kReady, fmt::format("board build {:08x}, stream {:08x}, CONFIG {:08x} in force",
                                                s.firmware_build, s.stream_id, s.config_fingerprint));
     }
-    if (payload_.autostart != 0U) {
-      // The autostart was the launch's: a board that restarts later must not arm by itself.
-      payload_.autostart = 0;
-      autostart_fingerprint_ = fingerprint_;
-      fingerprint_ = link::config_fingerprint(payload_, model_);
-      spdlog::info("autostart CONFIG {:08x} in force; a restarted board gets CONFIG {:08x}, without autostart",
-                   autostart_fingerprint_, fingerprint_);
-    }
+    drop_autostart("the CONFIG is in force");  // the launch's autostart: a board that restarts later must not arm
     return;
   }
   if (state_ == LinkState::kReady) {

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <utility>
 #include <vector>
 
 #include "lucid/estimator/any_estimator.hpp"
@@ -478,8 +479,9 @@ TEST(BoardLoop, SeqWrapsAt32BitsAndAFullOutboxStillAnswers) {
 }
 
 /// TELEMETRY goes out on the ticks k with k % decimation == 0 (its seq is k), whatever
-/// decimation is in force and however often it changes: unconfigured, then CONFIGs of 3, 7, 1
-/// and 3 again, each taking effect at a tick that is not a multiple of the new decimation.
+/// decimation is in force and however often it changes: unconfigured for 124 ticks, then CONFIGs
+/// of 3, 7, 1 and 3 again, each 3 and 7 taking effect at a tick that is not a multiple of it
+/// (124, 177, 286).
 TEST(BoardLoop, TelemetryIsSentOnTheTicksThatAreMultiplesOfTheDecimationInForce) {
   Loop board(kId);
   FakeHost host(board);
@@ -492,12 +494,13 @@ TEST(BoardLoop, TelemetryIsSentOnTheTicksThatAreMultiplesOfTheDecimationInForce)
       host.drain();  // a full outbox would drop frames
     }
   };
-  run(Loop::kUnconfiguredDecimation, 123);
-  for (const int decimation : {3, 7, 1, 3}) {
+  run(Loop::kUnconfiguredDecimation, 124);
+  for (const auto& [decimation, ticks] : {std::pair{3, 53}, std::pair{7, 57}, std::pair{1, 52}, std::pair{3, 53}}) {
+    ASSERT_TRUE(decimation == 1 || k % decimation != 0) << "tick " << k;
     SystemConfig c = bench_config();
     c.board.telemetry_decimation = decimation;
     configure(board, host, c);
-    run(static_cast<uint32_t>(decimation), 50 + decimation);  // 53, 57, 51, 53 ticks
+    run(static_cast<uint32_t>(decimation), ticks);
   }
   EXPECT_EQ(board.status(0).tx_dropped, 0U);
   EXPECT_EQ(host.heard.telemetry_seq, expected);

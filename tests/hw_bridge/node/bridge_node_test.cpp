@@ -355,6 +355,45 @@ TEST(BridgeNode, ABoardThatResetsMidRunIsConfiguredAgainButOnlyARequestArmsIt) {
   EXPECT_EQ(emu.emu().board().mode(), controller::Mode::kDisabled);
 }
 
+// ... and a bridge started again after such a reset (its CONFIG with autostart again) finds the
+// board holding the CONFIG without it: READY, and still DISABLED until a request.
+TEST(BridgeNode, ABridgeRestartedAfterABoardResetDoesNotArmTheBoardEither) {
+  Scratch dir;
+  EmuOptions eo;
+  eo.link_path = dir.path + "/board";
+  eo.reset_at_s = 0.3;
+  SystemConfig c = emu_config(2.0);
+  c.controller.autostart = true;
+  EmuThread emu(c, eo);
+  LcmBus bus("memq://");
+  const Channels ch{"B10_"};
+  Heard heard;
+  listen(bus, heard, ch);
+  BridgeOptions bo;
+  bo.device = eo.link_path;
+  const auto mode_seen = [&](int8_t mode) {
+    return std::any_of(heard.controller.begin(), heard.controller.end(),
+                       [mode](const controller_status_t& s) { return s.mode == mode; });
+  };
+  {
+    BridgeNode first(c, bus, ch, bo);
+    ASSERT_TRUE(poll_until(first, 5.0, [&] { return first.state() == LinkState::kReady; })) << first.state_text();
+    const int64_t stream = first.bridge_status().board_stream_id;
+    ASSERT_TRUE(poll_until(first, 3.0, [&] {
+      return first.bridge_status().board_stream_id != stream && first.state() == LinkState::kReady;
+    })) << first.state_text();
+  }
+  heard.controller.clear();
+  BridgeNode second(c, bus, ch, bo);
+  ASSERT_TRUE(poll_until(second, 5.0, [&] { return second.state() == LinkState::kReady; })) << second.state_text();
+  (void)poll_until(second, 0.4, [] { return false; });
+  ASSERT_FALSE(heard.controller.empty());
+  EXPECT_FALSE(mode_seen(actuator_cmd_t::MODE_FULL)) << "a restarted bridge armed the board without a request";
+  emu.stop();
+  EXPECT_EQ(emu.emu().board_resets(), 1);
+  EXPECT_EQ(emu.emu().board().mode(), controller::Mode::kDisabled);
+}
+
 TEST(BridgeNode, SaysWhenTheBoardSpeaksAnotherProtocolVersion) {
   // A "board" on a pty whose frames carry version 2 with a valid CRC.
   int master = -1, slave = -1;

@@ -108,9 +108,11 @@ DRIVE_LAG_TICKS = 1
 WATCHDOG_TICKS = 10 + DRIVE_LAG_TICKS
 ESTIMATE_LOSS_TICKS = 51 + 100  # on the controller's command (bound_on="commanded")
 HEARTBEAT_LOSS_TICKS = 100 + 100 + DRIVE_LAG_TICKS
-# A board reset: lucid-board-emu sees the signal's flag once a tick, before it sleeps to the next,
-# and resets the board at the start of the tick after that: 1 or 2 ticks after the signal, and a
-# board without a CONFIG commands 0 from its first tick.
+# A board reset: lucid-board-emu takes the signal's flag at the start of its next tick and
+# resets the board there; a board without a CONFIG commands 0 from its first tick. Counted from
+# the first tick after the newest SIM_TRUTH before the signal, that is tick 0, or 1 when the
+# signal came after that tick had taken its flags; +1 for the signal's delivery, which this VM
+# can hold for a tick after kill() returned (1 of 3 trials in one run).
 RESET_TICKS = 2
 FAULTS = [
     Fault("kill_controller", "zero", WATCHDOG_TICKS, "the drive's command watchdog (actuator.command_timeout_s)"),

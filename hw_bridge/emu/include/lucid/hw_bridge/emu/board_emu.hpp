@@ -106,6 +106,7 @@ class BoardEmu {
   double pull_for_s_ = -1.0;      ///< a pull_cable_for() not yet applied (< 0: none)
   double plug_back_at_s_ = -1.0;  ///< simulated time to put a pulled cable back (< 0: none)
   bool reset_pending_ = false;
+  bool reset_at_done_ = false;  ///< the reset of options_.reset_at_s happened
   int64_t resets_ = 0;
   int64_t ticks_before_reset_ = 0;  ///< board ticks of the boards before the last reset
   int64_t write_blocked_ = 0;
@@ -117,10 +118,9 @@ class BoardEmu {
   analysis::RunStats estimate_error_;
 };
 
-/// Faults on request, for scripts/bench faults: SIGUSR1 pulls the cable, SIGUSR2 resets the
-/// board. The handlers only set flags (the process's: one emulator per process takes them).
-void install_fault_signals();
-/// Hands the signals that came since the last call to `emu` (a pull lasts `pull_for_s`).
-void take_fault_signals(BoardEmu& emu, double pull_for_s);
+/// Faults on request, for scripts/bench faults: SIGUSR1 pulls the cable for `pull_for_s`,
+/// SIGUSR2 resets the board, each at the emulator's next tick. The handlers only set flags,
+/// which are the process's: every emulator in the process takes them (lucid-board-emu has one).
+void install_fault_signals(double pull_for_s);
 
 }  // namespace lucid::hw_bridge

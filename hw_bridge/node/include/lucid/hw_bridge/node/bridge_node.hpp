@@ -141,7 +141,9 @@ class BridgeNode {
   void publish_bridge_status(int64_t now);
   void send_config(int64_t now);
   [[nodiscard]] bool board_loop() const { return payload_.loop_mode == 0; }
-  /// A CONFIG fingerprint this bridge sent: the one it sends now, or its first (autostart) one.
+  /// Sends CONFIGs without autostart from now on (see autostart_fingerprint_), saying `why`.
+  void drop_autostart(const char* why);
+  /// A CONFIG fingerprint of this bridge's: the one it sends now, or the autostart one.
   [[nodiscard]] bool ours(uint32_t fingerprint) const {
     return fingerprint == fingerprint_ || (autostart_fingerprint_ != 0U && fingerprint == autostart_fingerprint_);
   }
@@ -155,9 +157,11 @@ class BridgeNode {
   link::ModelPayload model_;  ///< sent before the CONFIG when it runs the agnostic estimator
   uint32_t model_seq_ = 0;
   uint32_t fingerprint_;
-  /// The fingerprint of the first CONFIG, which carried controller.autostart (0: none did).
-  /// Once a board has held it, later CONFIGs (a board that restarted) carry no autostart, so
-  /// that only a request arms again; a board still holding the first one holds this bridge's.
+  /// The fingerprint of the CONFIG with controller.autostart (0: not configured). That CONFIG
+  /// goes only to a board this bridge process finds without one, until it is in force; from
+  /// the first sign of anything else (a board holding another CONFIG, a board that restarted,
+  /// a board armed or faulted) every CONFIG carries no autostart (drop_autostart()), so that
+  /// only a request arms the board. A board still holding the autostart one holds this bridge's.
   uint32_t autostart_fingerprint_ = 0;
   int64_t source_id_;
   int64_t start_wall_us_;
