@@ -24,7 +24,7 @@ endfunction()
 # The portable cores: nothing but the core target (no host runtime, no LCM).
 lucid_gtest(core_test
   SOURCES core/seq_tracker_test.cpp core/stream_guard_test.cpp core/command_gate_test.cpp core/rate_limiter_test.cpp
-          core/lockstep_test.cpp
+          core/lockstep_test.cpp core/sample_lateness_test.cpp
   LIBS lucid::core)
 
 # The board link's codec: portable, so nothing but its own target.

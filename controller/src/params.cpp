@@ -34,7 +34,8 @@ const ParamTable<ControllerParams>& controller_table() {
        number("fault_ramp_s", &ControllerParams::fault_ramp_s, 0.02, {1e-4, 1}, "s",
               "on a fault the command ramps linearly to zero within this"),
        number("max_sample_age_s", &ControllerParams::max_sample_age_s, 0.001, {0, 10}, "s",
-              "a sensor sample older than this on arrival is a fault (0 = not checked: lockstep)"),
+              "a sensor sample later than this on arrival is a fault (against the stream's best in the last second, on "
+              "this host's monotonic clock: no clock sync needed; 0 = not checked: lockstep)"),
        integer("max_seq_gap", &ControllerParams::max_seq_gap, 5, 0, 1000000,
                "more sensor samples missing in a row than this is a fault"),
        integer("max_estimate_age_ticks", &ControllerParams::max_estimate_age_ticks, 2, 0, kMaxEstimateAgeTicks,

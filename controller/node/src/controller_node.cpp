@@ -297,7 +297,10 @@ void ControllerNode::on_sample(const sensor_sample_t& s) {
   // A resynchronised stream (silent, then elsewhere) counts as a gap beyond any limit: engaged,
   // it faults and stays latched; nothing restarts.
   const int64_t seq_gap = seq_gap_for(v, stream_.tracker().lost() - lost_before, config_.controller.max_seq_gap);
-  pairing_.on_new_sample(s, arrival_us, bus_.wall_us(), seq_gap);
+  // Lateness on this host's monotonic clock against the stream's own timeline: no wall clock,
+  // so neither another host's clock nor a step of either moves it (docs/SAFETY.md).
+  if (v == V::kFirst || v == V::kTakeover || v == V::kResync) lateness_.restart();
+  pairing_.on_new_sample(s, arrival_us, lateness_.on_sample(s.sample_utime, arrival_us), seq_gap);
   answer_due();
 }
 
@@ -383,9 +386,8 @@ void ControllerNode::answer(const EstimatePairing::StoredSample& stored, int64_t
   const estimate_t* e = pairing_.estimate_for(s, mismatch);
   if (mismatch) ++rejected_estimates_;  // not the estimate of this sample
   const int64_t age_ticks = e != nullptr ? s.seq - e->seq : -1;
-  TickInput<double> in =
-      tick_input(s, e, age_ticks, config_.controller.max_estimate_age_ticks, use_estimate_signals_,
-                 static_cast<double>(stored.arrival_wall_us - s.sample_utime) * 1e-6, stored.seq_gap);
+  TickInput<double> in = tick_input(s, e, age_ticks, config_.controller.max_estimate_age_ticks, use_estimate_signals_,
+                                    static_cast<double>(stored.lateness_us) * 1e-6, stored.seq_gap);
   if (in.estimate == EstimateHealth::kStale && pairing_.implausible_seq() == s.seq) {
     in.estimate = EstimateHealth::kImplausible;
   }

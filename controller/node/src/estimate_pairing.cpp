@@ -59,7 +59,7 @@ bool EstimatePairing::pop_due(Due& out) {
   return true;
 }
 
-void EstimatePairing::on_new_sample(const sensor_sample_t& s, int64_t arrival_us, int64_t arrival_wall_us,
+void EstimatePairing::on_new_sample(const sensor_sample_t& s, int64_t arrival_us, int64_t lateness_us,
                                     int64_t seq_gap) {
   if (pending_) {  // the previous sample is still waiting: answer it now, its estimate is late
     pending_ = false;
@@ -68,7 +68,7 @@ void EstimatePairing::on_new_sample(const sensor_sample_t& s, int64_t arrival_us
   }
   StoredSample& stored = samples_[slot(s.seq)];
   stored.sample = s;
-  stored.arrival_wall_us = arrival_wall_us;
+  stored.lateness_us = lateness_us;
   stored.seq_gap = seq_gap;
   const bool estimate_came_first =
       have_estimate_ && estimates_ring_[slot(s.seq)].seq == s.seq && estimates_.last() >= s.seq;

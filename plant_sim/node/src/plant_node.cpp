@@ -23,6 +23,7 @@ PlantNode::PlantNode(const SystemConfig& config, Bus& bus, const Channels& chann
       sim_(simulation_params(config)),
       truth_f_i_(kTruthRing, std::nan("")),
       stream_id_(new_random_id()),
+      timeline_offset_us_(bus.wall_us() - bus.now_us()),
       gate_(stream_id_, std::max<int64_t>(1, std::llround(config.actuator.command_timeout_s * config.loop.rate_hz)),
             std::llround(config.loop.stream_timeout_s * config.loop.rate_hz), config.actuator.force_limit_n),
       schedule_(config.loop.rate_hz, bus.now_us(), kStallUs) {
@@ -199,9 +200,10 @@ void PlantNode::publish_tick() {
   const auto m = sim_.measure();
   const auto t = sim_.truth();
   const int64_t now = bus_.wall_us();
+  const int64_t taken = bus_.now_us() + timeline_offset_us_;
   sensor_sample_t& s = last_sample_;
   s.utime = now;
-  s.sample_utime = now;
+  s.sample_utime = taken;
   s.seq = t.seq;
   s.stream_id = stream_id_;
   s.drive = (drive_timeout_ ? sensor_sample_t::DRIVE_TIMEOUT : 0) |
@@ -211,7 +213,7 @@ void PlantNode::publish_tick() {
   fill_sample(m, s);
   sim_truth_t& tr = last_truth_;
   tr.utime = now;
-  tr.sample_utime = now;
+  tr.sample_utime = taken;
   tr.seq = t.seq;
   fill_truth(t, tr);
   tr.commands_late = metrics_.commands_late + metrics_.lockstep_timeouts;

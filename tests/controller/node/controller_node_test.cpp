@@ -151,5 +151,40 @@ TEST(ControllerNode, ASecondStreamIsAConflictAndTheNextCommandIsZero) {
   EXPECT_NE(json.find("\"fault_ticks\": 20,"), std::string::npos) << json;
 }
 
+TEST(ControllerNode, ALateSampleFaultsWithoutClockSyncAndAWallClockStepChangesNothing) {
+  // The strict hardware check (1 ms) on: the producer's timeline (sample(): 1 000 us + seq
+  // periods) is 54 years from this host's wall clock, and the wall clock steps by an hour each
+  // way mid-run. Only a sample that really arrives late may fault.
+  SystemConfig c = config();
+  c.controller.max_sample_age_s = 0.001;
+  FakeBus bus;
+  Channels ch{"C_"};
+  RequestIntake intake(c, std::make_unique<FakeBus>(), ch.controller_request());
+  ControllerNode node(c, bus, ch, intake);
+  const auto status = [&] {
+    node.publish_status();
+    return bus.published<controller_status_t>(ch.controller_status()).back();
+  };
+  const auto feed = [&](int64_t from, int64_t to, int64_t held_seq, int64_t held_us) {
+    for (int64_t k = from; k < to; ++k) {
+      bus.advance_us(200 + (k == held_seq ? held_us : 0));  // a real-time producer, one sample a period
+      bus.inject(ch.sensor(), sample(k));
+      bus.inject(ch.estimate(), estimate(k));
+      node.spin_once();
+    }
+  };
+  feed(0, 2500, -1, 0);  // 0.5 s: armed and running
+  EXPECT_EQ(static_cast<int>(status().mode), actuator_cmd_t::MODE_FULL);
+  bus.step_wall_us(3'600'000'000);
+  feed(2500, 5000, -1, 0);
+  bus.step_wall_us(-7'200'000'000);
+  feed(5000, 7500, -1, 0);
+  EXPECT_EQ(static_cast<int>(status().mode), actuator_cmd_t::MODE_FULL);
+  EXPECT_EQ(status().faults, 0);
+  feed(7500, 7510, 7505, 3000);  // 7505 arrives 3 ms late (and the rest with it)
+  EXPECT_EQ(static_cast<int>(status().mode), actuator_cmd_t::MODE_FAULT);
+  EXPECT_NE(status().faults & controller_status_t::FAULT_SAMPLE_STALE, 0);
+}
+
 }  // namespace
 }  // namespace lucid::controller

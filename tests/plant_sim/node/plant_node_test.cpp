@@ -103,5 +103,31 @@ TEST(PlantNode, RealtimeTicksFollowTheBusClockAndCommandsActOneTickLate) {
   EXPECT_LT(loop.bus.now_us() - start, 1000 * 200 + 100000 + 1000);
 }
 
+TEST(PlantNode, SampleTimesFollowTheMonotonicClockWhenTheWallClockSteps) {
+  SystemConfig c = lockstep_config("full", 0.2);
+  c.plant_sim.clock = "realtime";
+  Loop loop(c);
+  const int64_t step_at = loop.bus.now_us() + 100000;
+  bool stepped = false;
+  ASSERT_EQ(loop.plant.run([&] {
+    if (!stepped && loop.bus.now_us() >= step_at) {
+      loop.bus.step_wall_us(-3'600'000'000);  // an NTP step, an hour back, mid-run
+      stepped = true;
+    }
+    return false;
+  }),
+            0);
+  ASSERT_TRUE(stepped);
+  const auto samples = loop.bus.published<sensor_sample_t>(loop.channels.sensor());
+  ASSERT_EQ(samples.size(), 1000U);
+  int steps_seen = 0;
+  for (std::size_t k = 1; k < samples.size(); ++k) {
+    // One period apart on the timeline, whatever the wall clock did; utime is the wall clock.
+    ASSERT_EQ(samples[k].sample_utime - samples[k - 1].sample_utime, 200) << "sample " << k;
+    steps_seen += samples[k].utime - samples[k - 1].utime < 0 ? 1 : 0;
+  }
+  EXPECT_EQ(steps_seen, 1);  // the step is there, in the publication times
+}
+
 }  // namespace
 }  // namespace lucid::plant_sim

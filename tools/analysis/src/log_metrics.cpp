@@ -121,7 +121,7 @@ RunLog read_run_log(const std::string& path, const std::string& prefix, const st
   }
   d.problems = r.problems();
   d.period_us = period_from_record(r, path, d.problems);
-  // Time of a sample: its seq on the loop clock (sample_utime is the producer's wall clock).
+  // Time of a sample: its seq on the loop clock (sample_utime is the producer's timeline, not the loop's).
   const double period_s = (d.period_us > 0 ? d.period_us : kDefaultPeriodUs) * 1e-6;
   for (auto& [seq, t] : d.sample_time_s) t = static_cast<double>(seq - first_seq) * period_s;
   d.damage = r.damage();

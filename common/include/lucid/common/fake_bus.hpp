@@ -62,6 +62,12 @@ class FakeBus final : public Bus {
     now_us_ += std::max<int64_t>(0, us);
   }
 
+  /// Steps the wall clock alone (an NTP step): the monotonic clock goes on.
+  void step_wall_us(int64_t us) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    wall_offset_us_ += us;
+  }
+
   int handle_for(int64_t timeout_us) override {
     int handled = 0;
     for (; handled < kMaxBatch; ++handled) {
@@ -82,7 +88,10 @@ class FakeBus final : public Bus {
     const std::lock_guard<std::mutex> lock(mutex_);
     return now_us_;
   }
-  [[nodiscard]] int64_t wall_us() const override { return now_us() + wall_offset_us_; }
+  [[nodiscard]] int64_t wall_us() const override {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    return now_us_ + wall_offset_us_;
+  }
   [[nodiscard]] const std::string& url() const override { return url_; }
 
  protected:

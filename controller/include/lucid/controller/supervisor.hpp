@@ -79,7 +79,7 @@ enum class Reason : uint8_t {
   kRequest,              ///< an accepted request
   kAutostart,            ///< config autostart, inputs healthy
   kNanInput,             ///< a non-finite input: zero force at once
-  kSampleStale,          ///< the sensor sample was older than max_sample_age_s
+  kSampleStale,          ///< the sensor sample arrived later than max_sample_age_s
   kSeqGap,               ///< more sensor samples were missing than max_seq_gap
   kEstimateStale,        ///< no estimate within the allowed age
   kEstimateDiverged,     ///< the estimator reported divergence
@@ -141,7 +141,7 @@ enum class Refusal : uint8_t {
     case Reason::kNanInput:
       return "non-finite or absurd input: zero force";
     case Reason::kSampleStale:
-      return "sensor sample older than the limit";
+      return "sensor sample arrived later than the limit";
     case Reason::kSeqGap:
       return "sensor samples missing beyond the limit";
     case Reason::kEstimateStale:
@@ -214,7 +214,7 @@ struct SupervisorConfig {
   Scalar dt_s{};              ///< loop period, s
   Scalar mode_ramp_s{};       ///< a term fades in or out over this, s (> 0)
   Scalar fault_ramp_s{};      ///< a fault ramps the command to zero within this, s (> 0)
-  Scalar max_sample_age_s{};  ///< older samples fault; <= 0: not checked (lockstep)
+  Scalar max_sample_age_s{};  ///< later samples fault; <= 0: not checked (lockstep)
   int64_t max_seq_gap = 0;    ///< more missing samples than this fault
   OnEstimateLoss on_estimate_loss = OnEstimateLoss::kDegrade;
   bool estimate_signals = true;      ///< accelerations/velocities come from the estimate
@@ -227,7 +227,7 @@ struct TickInput {
   Inputs<Scalar> estimate_inputs{};    ///< law inputs per signal source; f_des/fd_des are ignored
   Inputs<Scalar> sensor_inputs{};      ///< raw sensor signals (for the degraded mode); f_i unused
   bool sensor_signals_fitted = false;  ///< the sample carries xdd_h, xdd_r, xd_h, xd_r
-  Scalar sample_age_s{};               ///< receive time - sample time, s
+  Scalar sample_age_s{};               ///< how late the sample arrived (lucid::SampleLateness), s
   int64_t seq_gap = 0;                 ///< samples missing just before this one
   EstimateHealth estimate = EstimateHealth::kStale;
   bool sample_plausible = true;  ///< false: an absurd (finite) sensor value, handled like a NaN

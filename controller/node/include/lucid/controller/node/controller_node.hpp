@@ -25,6 +25,7 @@
 #include "lucid/controller/node/estimate_pairing.hpp"
 #include "lucid/controller/node/request_intake.hpp"
 #include "lucid/controller/supervisor.hpp"
+#include "lucid/core/sample_lateness.hpp"
 #include "lucid/core/stream_guard.hpp"
 
 namespace lucid::controller {
@@ -84,6 +85,7 @@ class ControllerNode {
   int64_t sample_timeout_us_;
   int64_t status_period_us_;
   StreamGuard stream_;
+  SampleLateness lateness_;  ///< of the followed stream's samples (controller.max_sample_age_s)
   int64_t source_id_;
   Plausibility plausibility_;
   EstimatePairing pairing_;

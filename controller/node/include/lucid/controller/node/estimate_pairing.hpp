@@ -36,8 +36,8 @@ class EstimatePairing {
 
   struct StoredSample {
     sensor_sample_t sample{};
-    int64_t arrival_wall_us = 0;
-    int64_t seq_gap = 0;  ///< seqs missing before this one (beyond any limit after a resync)
+    int64_t lateness_us = 0;  ///< how late it arrived (lucid::SampleLateness), us
+    int64_t seq_gap = 0;      ///< seqs missing before this one (beyond any limit after a resync)
   };
   /// A sample to answer now: a copy, so a later sample in its ring slot cannot change it.
   struct Due {
@@ -66,7 +66,7 @@ class EstimatePairing {
   [[nodiscard]] Repeat on_repeated_sample(const sensor_sample_t& s) const;
   /// A new sample of the followed stream arrived at `arrival_us` (monotonic). Makes the
   /// waiting one (its estimate late) and possibly this one due.
-  void on_new_sample(const sensor_sample_t& s, int64_t arrival_us, int64_t arrival_wall_us, int64_t seq_gap);
+  void on_new_sample(const sensor_sample_t& s, int64_t arrival_us, int64_t lateness_us, int64_t seq_gap);
   /// An estimate arrived. `stream_id`/`newest_seq`: the followed sample stream (0 when none) and
   /// its newest seq.
   EstimateVerdict on_estimate(const estimate_t& e, int64_t stream_id, int64_t newest_seq, int64_t arrival_us);

@@ -77,6 +77,9 @@ class PlantNode {
   Simulation sim_;
   std::vector<double> truth_f_i_;
   int64_t stream_id_;
+  /// sample_utime's timeline: the monotonic clock, put on the wall clock's epoch once, at start,
+  /// so that a step of the wall clock (NTP) does not move it (sensor_sample_t.sample_utime).
+  int64_t timeline_offset_us_;
   CommandGate gate_;
   TickSchedule schedule_;
   bool drive_timeout_ = false;

@@ -1,0 +1,90 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+// How late a sample of the followed stream arrived (docs/SAFETY.md, "The sample stream"), with
+// no clock shared between producer and consumer and no wall clock on the consumer:
+//
+//   d = arrival (the consumer's monotonic clock) - sample_utime (the producer's timeline)
+//
+// is the transport delay plus an unknown offset between the two clocks. The offset is what a
+// wall-clock age cannot cope with: two hosts' clocks are never equal, an NTP step moves one by
+// seconds, and a board's crystal drifts from the host's by tens of ppm (a fixed offset taken at
+// the start is a millisecond off within a minute). Here the floor of d over a sliding window of
+// the consumer's own time stands in for the offset plus the smallest delay, and
+//
+//   lateness = d - floor >= 0
+//
+// is how much later than the stream's best recent sample this one came: a stalled consumer
+// working through its backlog, a sample held in a queue. A constant transport delay is not
+// seen (it cannot be, without synchronised clocks); the drive sees the whole round trip on its
+// own clock (its command watchdog and gate count ticks of its own samples).
+//
+// The window is kBlocks blocks of `block_us` of arrival time (default 10 x 0.1 s): drift between
+// the clocks shows as at most drift x window (100 ppm: 0.1 ms), a step of the consumer's wall
+// clock not at all (the monotonic clock does not step), a step of the producer's timeline is
+// forgotten after one window, and so is a forged sample's timestamp. A sustained rise of the
+// delay is late for one window, then the new normal. Allocation-free, no I/O, no clock of its
+// own (time is passed in): usable on the hot path and on the MCU.
+
+#include <cstdint>
+#include <limits>
+
+namespace lucid {
+
+class SampleLateness {
+ public:
+  static constexpr int kBlocks = 10;
+  static constexpr int64_t kDefaultBlockUs = 100000;
+
+  explicit SampleLateness(int64_t block_us = kDefaultBlockUs) : block_us_(block_us > 0 ? block_us : 1) {}
+
+  /// Forgets the stream (a new one takes over, or the followed one resynchronised).
+  void restart() { have_ = false; }
+
+  /// The lateness in us (>= 0) of a sample stamped `sample_utime_us` on the producer's timeline
+  /// that arrived at `arrival_us` on the consumer's monotonic clock. The first sample of a
+  /// stream is on time by definition.
+  [[nodiscard]] int64_t on_sample(int64_t sample_utime_us, int64_t arrival_us) {
+    const int64_t d = saturating_sub(arrival_us, sample_utime_us);  // a forged timestamp may be anything
+    int64_t block = arrival_us > 0 ? arrival_us / block_us_ : 0;
+    if (!have_) {  // the first sample of the stream
+      for (int64_t& m : floor_) m = d;
+      block_ = block;
+      have_ = true;
+      return 0;
+    }
+    if (block < block_)
+      block = block_;  // the monotonic clock does not go back; a caller's mistake must not index out of the ring
+    if (block >= block_ + kBlocks) {
+      // Silent for a whole window (the consumer stalled, or the stream paused): the floor it
+      // had stays for one more window, so that a backlog read after a stall is still late.
+      const int64_t kept = window_floor();
+      for (int64_t& m : floor_) m = kept;
+      block_ = block;
+    }
+    for (; block_ < block; ++block_) floor_[slot(block_ + 1)] = d;  // blocks that ended: their slots start again
+    int64_t& current = floor_[slot(block_)];
+    if (d < current) current = d;
+    const int64_t floor = window_floor();
+    return saturating_sub(d, floor);
+  }
+
+ private:
+  [[nodiscard]] static int64_t saturating_sub(int64_t a, int64_t b) {
+    int64_t out = 0;
+    if (!__builtin_sub_overflow(a, b, &out)) return out;
+    return b < 0 ? std::numeric_limits<int64_t>::max() : std::numeric_limits<int64_t>::min();
+  }
+  [[nodiscard]] int64_t window_floor() const {
+    int64_t floor = floor_[0];
+    for (const int64_t m : floor_) floor = m < floor ? m : floor;
+    return floor;
+  }
+  [[nodiscard]] static int slot(int64_t block) { return static_cast<int>(block % kBlocks); }
+
+  int64_t block_us_;
+  bool have_ = false;
+  int64_t block_ = 0;            ///< the block of the newest arrival
+  int64_t floor_[kBlocks] = {};  ///< per block of arrival time in the window: the smallest d
+};
+
+}  // namespace lucid
