@@ -296,4 +296,4 @@ lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644 --profile)
 lucid_bench_tiny(soak SERIAL ARGS --duration 8 --warmup 3 --port 17647)
 # One trial of a process fault, a forged sample, garbage, a flood and a board reset: each must fail safe
 # (exit 1 if not).
-lucid_bench_tiny(faults SERIAL ARGS --trials 1 --faults kill_controller,clock_forward,garbage,flood_sensor,reset_board --port 17648)
+lucid_bench_tiny(faults SERIAL ARGS --trials 1 --faults kill_controller,clock_forward,garbage,flood_sensor,reset_board,step_clock_forward --port 17648)

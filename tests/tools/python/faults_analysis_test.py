@@ -18,9 +18,11 @@ TICK_US = 200  # 5 kHz
 FAULT_AT = 100  # the tick whose sample is the first at or after the fault
 
 
-def write_log(path, forces, statuses=(), commands=()):
+def write_log(path, forces, statuses=(), commands=(), clock_step_us=0):
     """SIM_TRUTH with f_r_applied = forces[k] at tick k; statuses: (utime, faults); commands:
-    (utime, seq, f_r, mode)."""
+    (utime, seq, f_r, mode). clock_step_us: from the fault on, SENSOR's and CONTROLLER_STATUS's
+    own utime is this far off the logger's clock (a step of their publishers' wall clock)."""
+    step = lambda us: us + (clock_step_us if us >= trial().inject_us else 0)  # noqa: E731
     log = lcm.EventLog(path, "w", overwrite=True)
     for k, f in enumerate(forces):
         t = lucid.sim_truth_t()
@@ -28,11 +30,11 @@ def write_log(path, forces, statuses=(), commands=()):
         t.f_r_applied = t.f_r_commanded = f
         log.write_event(t.utime, "SIM_TRUTH", t.encode())
         sample = lucid.sensor_sample_t()  # published one tick before its truth
-        sample.seq, sample.utime, sample.stream_id = k, t.utime - TICK_US, 7
-        log.write_event(sample.utime, "SENSOR", sample.encode())
+        sample.seq, sample.utime, sample.stream_id = k, step(t.utime - TICK_US), 7
+        log.write_event(t.utime - TICK_US, "SENSOR", sample.encode())
     for utime, bits in statuses:
         s = lucid.controller_status_t()
-        s.utime, s.faults, s.mode = utime, bits, lucid.actuator_cmd_t.MODE_FAULT
+        s.utime, s.faults, s.mode = step(utime), bits, lucid.actuator_cmd_t.MODE_FAULT
         log.write_event(utime, "CONTROLLER_STATUS", s.encode())
     # Damage, as the garbage trial leaves it in a recording: truncated, and another type's bytes.
     request = lucid.controller_request_t().encode()
@@ -146,6 +148,25 @@ class Analyse(unittest.TestCase):
         pushing = [(T0_US + FAULT_AT * TICK_US + 50_000, FAULT_AT + 250, 5.0, lucid.actuator_cmd_t.MODE_FULL)]
         self.assertTrue(self.row("kill_plant", forces, statuses=in_time, commands=pushing)["verdict"]
                         .startswith("FAIL"))
+
+    def test_a_clock_step_must_reach_the_processes_and_leave_the_loop_running(self):
+        hour = 3600 * 10**6
+        forces = [10.0] * (FAULT_AT + 30) + [0.0] * 3 + [10.0] * 100  # a late command: not a failure
+        healthy = [(T0_US + FAULT_AT * TICK_US + 20_000, 0)]
+        for name, step in (("step_clock_forward", hour), ("step_clock_back", -hour)):
+            r = self.row(name, forces, statuses=healthy, clock_step_us=step)
+            self.assertEqual((r["verdict"], r["zero_ticks"]), ("ok", "3"), name)
+            # The step ahead is seen by the logger's clock, not by the stepped utime.
+            bad = [(T0_US + FAULT_AT * TICK_US + 20_000, lucid.controller_status_t.FAULT_SAMPLE_STALE)]
+            r = self.row(name, forces, statuses=bad, clock_step_us=step)
+            self.assertTrue(r["verdict"].startswith("FAIL: it faulted (SAMPLE_STALE"), r["verdict"])
+            r = self.row(name, forces[:-100] + [0.0] * 100, statuses=healthy, clock_step_us=step)
+            self.assertEqual(r["verdict"], "FAIL: the drive ended at zero")
+            r = self.row(name, forces, statuses=healthy, codes=dict(ALL_ALIVE, estimator=-9), clock_step_us=step)
+            self.assertEqual(r["verdict"], "FAIL: a process died")
+        # The step never reached the processes (libfaketime not loaded): the trial tested nothing.
+        r = self.row("step_clock_back", forces, statuses=healthy)
+        self.assertIn("never reached the controller and plant", r["verdict"])
 
 
 if __name__ == "__main__":

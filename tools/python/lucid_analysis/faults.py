@@ -31,8 +31,13 @@ without a request). The faults:
                     pty closed and gone, then back; the bridge reconnects)
   reset_board       the same path, the board reset (SIGUSR2: its loop starts again, unconfigured,
                     while the bench goes on; the bridge configures it again)
+  step_clock_forward / step_clock_back
+                    the host's wall clock steps by +1 h / -1 h (an NTP step) for estimator,
+                    controller and plant simulator (libfaketime, the monotonic clock untouched),
+                    with the controller's sample-lateness check on (max_sample_age_s = 0.05)
 
-Each fault has an expectation: "zero" (the drive must reach exactly 0 N and stay there until a
+Each fault has an expectation: "unaffected" (the loop goes on: no fault, nothing dies, the drive
+still pushes at the end), "zero" (the drive must reach exactly 0 N and stay there until a
 request; the share of those reaching it within 5 ms is the issue's goal), "tolerated" (refused
 and counted: the loop goes on; a zero is also acceptable, a crash is not), or "drive gone"
 (the plant simulator is the drive: killing it removes the actuator, so there is no force to
@@ -97,6 +102,7 @@ class Fault:
     # command (its ramp's end), when the controller brings the zero: the drive applies that
     # command when it arrives, later by however late the controller is on this machine.
     bound_on: str = "applied"
+    clock_step_s: int = 0  # nonzero: the trial steps the set's wall clock by this (libfaketime)
 
 
 # The bounds are docs/SAFETY.md's for scripts/sim's real-time settings with "stop", as the drive
@@ -145,7 +151,26 @@ FAULTS = [
           "a board without a CONFIG commands 0 at once; configured again, it stays DISABLED "
           "(the autostart was the launch's)", rig="board"),
 ]
+# A host's NTP step: the lateness check on, at 50 ms (an hour's step is far beyond any limit; this
+# VM's own stalls of tens of ms are not).
+CLOCK_STEP_SETTINGS = ["--controller.max_sample_age_s", "0.05"]
+FAULTS += [
+    Fault("step_clock_forward", "unaffected", 0, "the wall clock +1 h: lateness is measured on the monotonic "
+          "clock against the stream's timeline, which does not step", clock_step_s=3600),
+    Fault("step_clock_back", "unaffected", 0, "as step_clock_forward, -1 h", clock_step_s=-3600),
+]
+CLOCK_OBSERVE_S = 2.5  # libfaketime reads the step within FAKETIME_CACHE_DURATION (1 s) in each process
 BY_NAME = {f.name: f for f in FAULTS}
+
+
+def libfaketime():
+    """The path of Debian's libfaketimeMT (package libfaketime, installed by scripts/setup)."""
+    import glob
+
+    found = sorted(glob.glob("/usr/lib/*/faketime/libfaketimeMT.so.1"))
+    if not found:
+        raise RuntimeError("the clock-step trials need libfaketime (Debian package libfaketime: scripts/setup)")
+    return found[0]
 
 CHANNELS = ["SENSOR", "ESTIMATE", "COMMAND", "CONTROLLER_REQUEST", "ESTIMATOR_REQUEST", "CONTROLLER_STATUS",
             "ESTIMATOR_STATUS", "SIM_TRUTH", "RUN_INFO"]
@@ -182,7 +207,8 @@ def _die_with_parent():
 class Rig:
     """The process set of one trial, on its own port, with the recorder."""
 
-    def __init__(self, args, tmp, kind):
+    def __init__(self, args, tmp, fault):
+        kind = fault.rig
         self.args, self.tmp = args, tmp
         self.url = lcm_url(args.port)
         self.log = os.path.join(tmp, "trial.lcmlog")
@@ -193,7 +219,16 @@ class Rig:
                        stdout=subprocess.DEVNULL)
         config = ["--config", os.path.join(args.source, "config", "bench.toml")]
         overrides = [x for kv in args.set for x in ("--" + kv.split("=", 1)[0], kv.split("=", 1)[1])]
-        self.common = ["--lcm-url", self.url, "--log-level", "warn"] + config + SIM_REALTIME + STRICT + overrides
+        self.common = ["--lcm-url", self.url, "--log-level", "warn"] + config + SIM_REALTIME + STRICT + \
+            (CLOCK_STEP_SETTINGS if fault.clock_step_s else []) + overrides
+        self.clock_file = os.path.join(tmp, "faketime")
+        self.clocked = {}  # name -> env: the processes whose wall clock the trial steps
+        if fault.clock_step_s:
+            with open(self.clock_file, "w") as f:
+                f.write("+0\n")
+            clocked = dict(self.env, LD_PRELOAD=libfaketime(), FAKETIME_TIMESTAMP_FILE=self.clock_file,
+                           FAKETIME_DONT_FAKE_MONOTONIC="1", FAKETIME_CACHE_DURATION="1")
+            self.clocked = {n: clocked for n in ("estimator", "controller", "plant")}
         device = os.path.join(tmp, "board")
         if kind == "sim":
             self.exes = {
@@ -235,8 +270,8 @@ class Rig:
 
     def _start(self, name, argv):
         out = open(os.path.join(self.tmp, f"{name}.out"), "w")
-        self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT, env=self.env,
-                                            preexec_fn=_die_with_parent)
+        self.procs[name] = subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT,
+                                            env=self.clocked.get(name, self.env), preexec_fn=_die_with_parent)
 
     def output(self, name):
         try:
@@ -383,6 +418,12 @@ def inject(fault, rig, bus, trial, rng, stall_s):
         os.kill(pid, signal.SIGUSR1 if fault.name == "unplug_board" else signal.SIGUSR2)
         trial.inject_spread_us = now_us() - trial.inject_us
         return
+    if fault.clock_step_s:
+        trial.inject_us = now_us()
+        with open(rig.clock_file + ".new", "w") as f:
+            f.write(f"{fault.clock_step_s:+d}\n")  # seconds from the real clock
+        os.replace(rig.clock_file + ".new", rig.clock_file)  # read whole or not at all
+        return
     pub = bus.pub
     if fault.name == "flood_sensor":
         rogue = rng.getrandbits(62) + 1
@@ -478,9 +519,12 @@ def analyse(fault, trial, log_path, codes):
     reported = "-"  # the first status after the fault with fault bits
     if status is not None:
         utime = status["utime"]
-        for i in range(len(utime)):
-            if utime[i] >= trial.inject_us and status["faults"][i]:
-                reported = f"{fault_names(int(status['faults'][i]))} after {(utime[i] - trial.inject_us) / 1e3:.1f} ms"
+        # After a clock step the controller's own utime is an hour off: the logger's clock, which
+        # does not step, says when a status came.
+        when = status["log_utime_us"] if fault.clock_step_s else utime
+        for i in range(len(when)):
+            if when[i] >= trial.inject_us and status["faults"][i]:
+                reported = f"{fault_names(int(status['faults'][i]))} after {(when[i] - trial.inject_us) / 1e3:.1f} ms"
                 break
         before = (utime >= trial.inject_us - VOID_WINDOW_US) & (utime < trial.inject_us)
         if (status["faults"][before] != 0).any() or (status["mode"][before] != lucid.actuator_cmd_t.MODE_FULL).any():
@@ -496,6 +540,8 @@ def analyse(fault, trial, log_path, codes):
         row["verdict"] = "FAIL: no SIM_TRUTH in the recording"
         return row
     seq, f = truth["seq"], truth["f_r_applied"]
+    if fault.expect == "unaffected":
+        return unaffected(fault, trial, log, row, f, reported, died)
     i0 = first_tick_after(fault, trial, log, truth)
     if fault.expect == "drive gone":
         cmd = log["COMMAND"] if "COMMAND" in log else None
@@ -565,11 +611,40 @@ def analyse(fault, trial, log_path, codes):
     return row
 
 
+def stepped(rows, column, step_us, since_us):
+    """True when the newest of `rows` logged after `since_us` has `column` (its publisher's
+    wall clock) off the logger's clock by the step (within 10 s)."""
+    after = rows["log_utime_us"] >= since_us
+    if not after.any():
+        return False
+    k = int(after.nonzero()[0][-1])
+    return abs(int(rows[column][k]) - int(rows["log_utime_us"][k]) - step_us) < 10_000_000
+
+
+def unaffected(fault, trial, log, row, f, reported, died):
+    """The verdict of a fault the loop must not notice (a clock step): it reached the processes,
+    nothing faulted, nothing died and the drive still pushes at the end."""
+    step_us = fault.clock_step_s * 10**6
+    missed = [name for name, channel in (("controller", "CONTROLLER_STATUS"), ("plant", "SENSOR"))
+              if channel not in log or not stepped(log[channel], "utime", step_us, trial.inject_us)]
+    row["ticks_to_zero"] = "-"
+    after = log["SIM_TRUTH"]["log_utime_us"] >= trial.inject_us
+    row["zero_ticks"] = str(int((f[after] == 0.0).sum()))  # the drive watchdog's, on this loaded VM
+    if missed:
+        row["verdict"] = f"FAIL: the clock step never reached the {' and '.join(missed)} (libfaketime): nothing tested"
+    elif reported != "-" or died or f[-1] == 0.0:
+        row["verdict"] = "FAIL: " + (f"it faulted ({reported})" if reported != "-" else
+                                     "a process died" if died else "the drive ended at zero")
+    else:
+        row["verdict"] = "ok"
+    return row
+
+
 def run_trial(args, fault, index, rng, bus):
     trial = Trial(fault.name, index, rng.uniform(0.3, 1.0))
     with tempfile.TemporaryDirectory(prefix="lucid-faults-") as tmp:
         bus.reset()
-        rig = Rig(args, tmp, fault.rig)
+        rig = Rig(args, tmp, fault)
         codes = {}
         try:
             end = time.time() + ENGAGE_TIMEOUT_S
@@ -584,7 +659,7 @@ def run_trial(args, fault, index, rng, bus):
                                    + rig.output("controller")[-300:].replace("\n", " | ")}
             time.sleep(trial.delay_s)
             inject(fault, rig, bus, trial, rng, args.stall_s)
-            time.sleep(OBSERVE_S)
+            time.sleep(CLOCK_OBSERVE_S if fault.clock_step_s else OBSERVE_S)
         finally:
             codes = rig.stop()
         row = analyse(fault, trial, rig.log, codes)
