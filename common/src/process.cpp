@@ -50,13 +50,18 @@ void setup_logging(const std::string& name, const std::string& level) {
   spdlog::cfg::load_env_levels();
 }
 
-void install_stop_signals() {
+void install_signal_handler(int signo, void (*handler)(int), bool restart) {
   struct sigaction action {};
-  action.sa_handler = on_stop_signal;
+  action.sa_handler = handler;
   sigemptyset(&action.sa_mask);
-  action.sa_flags = 0;  // no SA_RESTART: blocking waits return with EINTR
-  sigaction(SIGINT, &action, nullptr);
-  sigaction(SIGTERM, &action, nullptr);
+  action.sa_flags = restart ? SA_RESTART : 0;
+  sigaction(signo, &action, nullptr);
+}
+
+void install_stop_signals() {
+  // No SA_RESTART: blocking waits return with EINTR and see the flag.
+  install_signal_handler(SIGINT, on_stop_signal, false);
+  install_signal_handler(SIGTERM, on_stop_signal, false);
 }
 
 bool stop_requested() { return g_stop.load() != 0; }

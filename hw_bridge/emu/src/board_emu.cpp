@@ -18,6 +18,7 @@
 #include <cstring>
 #include <stdexcept>
 
+#include "lucid/common/process.hpp"
 #include "lucid/plant_sim/sample_message.hpp"
 #include "lucid/plant_sim/sim_setup.hpp"
 
@@ -287,12 +288,8 @@ std::string BoardEmu::summary_json() const {
 void install_fault_signals(double pull_for_s) {
   g_pull_for_s = pull_for_s;
   g_fault_signals = true;
-  struct sigaction action {};
-  action.sa_handler = on_fault_signal;
-  sigemptyset(&action.sa_mask);
-  action.sa_flags = SA_RESTART;
-  sigaction(SIGUSR1, &action, nullptr);
-  sigaction(SIGUSR2, &action, nullptr);
+  install_signal_handler(SIGUSR1, on_fault_signal, true);  // a pty read or write it lands in resumes
+  install_signal_handler(SIGUSR2, on_fault_signal, true);
 }
 
 }  // namespace lucid::hw_bridge

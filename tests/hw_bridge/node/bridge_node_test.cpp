@@ -314,84 +314,92 @@ TEST(BridgeNode, SendsTheAgnosticModelsCalibrationAndSaysWhichKeyTheBoardRefused
   emu.stop();
 }
 
+/// Whether any CONTROLLER_STATUS heard so far had `mode`.
+bool mode_seen(const Heard& heard, int8_t mode) {
+  return std::any_of(heard.controller.begin(), heard.controller.end(),
+                     [mode](const controller_status_t& s) { return s.mode == mode; });
+}
+
+/// An emulated board that resets itself `reset_at_s` into its run (its loop starts again,
+/// unconfigured), launched with `controller.autostart` as the simulation scripts do, and what
+/// the bridge publishes about it on `prefix`'s channels.
+struct ResettingBoard {
+  ResettingBoard(double reset_at_s, double duration_s, const std::string& prefix)
+      : options(reset_options(dir, reset_at_s)),
+        config(autostart_config(duration_s)),
+        emu(config, options),
+        ch{prefix} {
+    listen(bus, heard, ch);
+    bridge_options.device = options.link_path;
+  }
+  static EmuOptions reset_options(const Scratch& dir, double reset_at_s) {
+    EmuOptions o;
+    o.link_path = dir.path + "/board";
+    o.reset_at_s = reset_at_s;
+    return o;
+  }
+  static SystemConfig autostart_config(double duration_s) {
+    SystemConfig c = emu_config(duration_s);
+    c.controller.autostart = true;
+    return c;
+  }
+  Scratch dir;
+  EmuOptions options;
+  SystemConfig config;
+  EmuThread emu;
+  LcmBus bus{"memq://"};
+  Channels ch;
+  Heard heard;
+  BridgeOptions bridge_options;
+};
+
 // controller.autostart arms the board once, at the launch: a board that resets mid-run (a
 // watchdog reset, a brown-out) comes back unconfigured at zero force, the bridge configures it
 // again, and it stays DISABLED until a request.
 TEST(BridgeNode, ABoardThatResetsMidRunIsConfiguredAgainButOnlyARequestArmsIt) {
-  Scratch dir;
-  EmuOptions eo;
-  eo.link_path = dir.path + "/board";
-  eo.reset_at_s = 0.5;
-  SystemConfig c = emu_config(1.5);
-  c.controller.autostart = true;
-  EmuThread emu(c, eo);
-  LcmBus bus("memq://");
-  const Channels ch{"B9_"};
-  Heard heard;
-  listen(bus, heard, ch);
-  BridgeOptions bo;
-  bo.device = eo.link_path;
-  BridgeNode bridge(c, bus, ch, bo);
+  ResettingBoard rig(0.5, 1.5, "B9_");
+  BridgeNode bridge(rig.config, rig.bus, rig.ch, rig.bridge_options);
   ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
   const int64_t first_stream = bridge.bridge_status().board_stream_id;
-  const auto mode_seen = [&](int8_t mode) {
-    return std::any_of(heard.controller.begin(), heard.controller.end(),
-                       [mode](const controller_status_t& s) { return s.mode == mode; });
-  };
-  ASSERT_TRUE(poll_until(bridge, 2.0, [&] { return mode_seen(actuator_cmd_t::MODE_FULL); }))
+  ASSERT_TRUE(poll_until(bridge, 2.0, [&] { return mode_seen(rig.heard, actuator_cmd_t::MODE_FULL); }))
       << "the autostart did not arm the board";
   // The reset: a new stream, configured again (READY), and from then on DISABLED only.
   ASSERT_TRUE(poll_until(bridge, 3.0, [&] {
     return bridge.bridge_status().board_stream_id != first_stream && bridge.state() == LinkState::kReady;
   })) << bridge.state_text();
-  heard.controller.clear();
+  rig.heard.controller.clear();
   (void)poll_until(bridge, 0.4, [] { return false; });
-  ASSERT_FALSE(heard.controller.empty());
-  EXPECT_FALSE(mode_seen(actuator_cmd_t::MODE_FULL)) << "the restarted board armed without a request";
-  EXPECT_TRUE(mode_seen(actuator_cmd_t::MODE_DISABLED));
-  emu.stop();
-  EXPECT_EQ(emu.emu().board_resets(), 1);
-  EXPECT_TRUE(emu.emu().board().configured());
-  EXPECT_EQ(emu.emu().board().mode(), controller::Mode::kDisabled);
+  ASSERT_FALSE(rig.heard.controller.empty());
+  EXPECT_FALSE(mode_seen(rig.heard, actuator_cmd_t::MODE_FULL)) << "the restarted board armed without a request";
+  EXPECT_TRUE(mode_seen(rig.heard, actuator_cmd_t::MODE_DISABLED));
+  rig.emu.stop();
+  EXPECT_EQ(rig.emu.emu().board_resets(), 1);
+  EXPECT_TRUE(rig.emu.emu().board().configured());
+  EXPECT_EQ(rig.emu.emu().board().mode(), controller::Mode::kDisabled);
 }
 
 // ... and a bridge started again after such a reset (its CONFIG with autostart again) finds the
 // board holding the CONFIG without it: READY, and still DISABLED until a request.
 TEST(BridgeNode, ABridgeRestartedAfterABoardResetDoesNotArmTheBoardEither) {
-  Scratch dir;
-  EmuOptions eo;
-  eo.link_path = dir.path + "/board";
-  eo.reset_at_s = 0.3;
-  SystemConfig c = emu_config(2.0);
-  c.controller.autostart = true;
-  EmuThread emu(c, eo);
-  LcmBus bus("memq://");
-  const Channels ch{"B10_"};
-  Heard heard;
-  listen(bus, heard, ch);
-  BridgeOptions bo;
-  bo.device = eo.link_path;
-  const auto mode_seen = [&](int8_t mode) {
-    return std::any_of(heard.controller.begin(), heard.controller.end(),
-                       [mode](const controller_status_t& s) { return s.mode == mode; });
-  };
+  ResettingBoard rig(0.3, 2.0, "B10_");
   {
-    BridgeNode first(c, bus, ch, bo);
+    BridgeNode first(rig.config, rig.bus, rig.ch, rig.bridge_options);
     ASSERT_TRUE(poll_until(first, 5.0, [&] { return first.state() == LinkState::kReady; })) << first.state_text();
     const int64_t stream = first.bridge_status().board_stream_id;
     ASSERT_TRUE(poll_until(first, 3.0, [&] {
       return first.bridge_status().board_stream_id != stream && first.state() == LinkState::kReady;
     })) << first.state_text();
   }
-  heard.controller.clear();
-  BridgeNode second(c, bus, ch, bo);
+  rig.heard.controller.clear();
+  BridgeNode second(rig.config, rig.bus, rig.ch, rig.bridge_options);
   ASSERT_TRUE(poll_until(second, 5.0, [&] { return second.state() == LinkState::kReady; })) << second.state_text();
   (void)poll_until(second, 0.4, [] { return false; });
-  ASSERT_FALSE(heard.controller.empty());
-  EXPECT_FALSE(mode_seen(actuator_cmd_t::MODE_FULL)) << "a restarted bridge armed the board without a request";
-  emu.stop();
-  EXPECT_EQ(emu.emu().board_resets(), 1);
-  EXPECT_EQ(emu.emu().board().mode(), controller::Mode::kDisabled);
+  ASSERT_FALSE(rig.heard.controller.empty());
+  EXPECT_FALSE(mode_seen(rig.heard, actuator_cmd_t::MODE_FULL))
+      << "a restarted bridge armed the board without a request";
+  rig.emu.stop();
+  EXPECT_EQ(rig.emu.emu().board_resets(), 1);
+  EXPECT_EQ(rig.emu.emu().board().mode(), controller::Mode::kDisabled);
 }
 
 TEST(BridgeNode, SaysWhenTheBoardSpeaksAnotherProtocolVersion) {

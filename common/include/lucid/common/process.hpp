@@ -27,6 +27,9 @@ void setup_logging(const std::string& name, const std::string& level);
 
 /// Installs SIGINT/SIGTERM handlers that set a flag (and nothing else).
 void install_stop_signals();
+/// Installs `handler` for `signo` (sigaction, nothing blocked while it runs); `restart`: a
+/// blocking call it interrupts resumes (SA_RESTART) instead of returning EINTR.
+void install_signal_handler(int signo, void (*handler)(int), bool restart);
 [[nodiscard]] bool stop_requested();
 /// For tests and for processes that decide to stop by themselves.
 void request_stop();
