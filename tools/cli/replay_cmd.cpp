@@ -68,13 +68,7 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config, 
   std::printf("lucid replay: %s\n", replay_summary(st, run.seconds).c_str());
   if (writer)
     std::printf("lucid replay: wrote %s (%lld events)\n", out_path.c_str(), static_cast<long long>(writer->events()));
-  if (pub) {
-    std::printf("lucid replay: republished %lld events at %gx\n", static_cast<long long>(pub->published()), speed);
-    for (const auto& [channel, n] : pub->withheld()) {
-      std::printf("lucid replay: withheld %lld events on %s (a command type; --allow-commands publishes them)\n",
-                  static_cast<long long>(n), channel.c_str());
-    }
-  }
+  if (pub) std::printf("%s", pub->summary("lucid replay").c_str());
   const int damage_rc = check_damage("lucid replay", a.input, run.damage, a.allow_damaged);
   if (st.samples == 0) {
     std::fprintf(stderr, "lucid replay: %s has no %sSENSOR samples\n", a.input.c_str(), a.channel_prefix.c_str());

@@ -4,9 +4,11 @@
 // the replay's configuration and output come from.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
+#include <limits>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/run_info_t.hpp>
 #include <lucid/sensor_sample_t.hpp>
@@ -126,6 +128,52 @@ TEST(Republisher, ForwardsEventsButNeverACommandUnlessAllowed) {
   FakeBus bus;
   EXPECT_THROW(Republisher(bus, 0.0, false), ConfigError);
   EXPECT_THROW(Republisher(bus, std::nan(""), false), ConfigError);
+}
+
+/// Publishes a sample at each log time in `ts_us` through `pub`; returns the wall seconds it took.
+double replay_seconds(Republisher& pub, const std::vector<int64_t>& ts_us) {
+  const auto sample = encoded(sensor_sample_t{});
+  const auto start = std::chrono::steady_clock::now();
+  for (const int64_t ts : ts_us) pub.publish(ts, "SENSOR", sample.data(), sample.size());
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+TEST(Republisher, AJumpOfTheLogsClockIsNeitherWaitedForNorBurstThrough) {
+  constexpr int64_t kHourUs = 3'600'000'000;
+  {
+    // The recorder's clock stepped an hour ahead mid-log: at 100x that was a 36 s wait.
+    FakeBus bus;
+    Republisher pub(bus, 100.0, false);
+    EXPECT_LT(replay_seconds(pub, {0, 1000, kHourUs + 1000, kHourUs + 2000}), 2.0);
+    EXPECT_EQ(pub.clock_jumps(), 1);
+    EXPECT_EQ(pub.skipped_us(), kHourUs);
+    EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 4U);  // nothing lost
+    EXPECT_NE(pub.summary("r").find("r: 1 jumps of the log's clock (a gap over 10 s, or back) replayed as no gap: "
+                                    "3600 s not waited for"),
+              std::string::npos)
+        << pub.summary("r");
+  }
+  {
+    // ... an hour back: the events after it keep their own pace (50 ms apart), not a burst.
+    FakeBus bus;
+    Republisher pub(bus, 1.0, false);
+    const double took = replay_seconds(pub, {10'000'000, 10'050'000, 10'050'000 - kHourUs, 10'100'000 - kHourUs});
+    EXPECT_GE(took, 0.095);
+    EXPECT_LT(took, 2.0);
+    EXPECT_EQ(pub.clock_jumps(), 1);
+    EXPECT_EQ(pub.skipped_us(), 0);
+  }
+  {
+    // Damaged timestamps: no overflow, no hang, every event still sent.
+    FakeBus bus;
+    Republisher pub(bus, 1.0, false);
+    const int64_t lowest = std::numeric_limits<int64_t>::min(), highest = std::numeric_limits<int64_t>::max();
+    EXPECT_LT(replay_seconds(pub, {lowest, highest, highest, lowest + 1, 0, highest}), 2.0);
+    // Two gaps overflow int64 (counted, not summed); the last two are int64's largest each.
+    EXPECT_EQ(pub.clock_jumps(), 4);
+    EXPECT_EQ(pub.skipped_us(), highest);  // saturated, not wrapped
+    EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 6U);
+  }
 }
 
 TEST(LogReplay, TheOutputGoesBesideTheInputAndIsNeverTheInput) {

@@ -2,6 +2,8 @@
 #include "lucid/tools/republisher.hpp"
 
 #include <cmath>
+#include <cstdio>
+#include <limits>
 #include <thread>
 
 #include "lucid/config/config.hpp"
@@ -22,16 +24,49 @@ void Republisher::publish(int64_t ts, const std::string& channel, const uint8_t*
     ++withheld_[channel];
     return;
   }
-  if (first_ts_ < 0) {
-    first_ts_ = ts;
+  if (!have_last_) {
     start_ = std::chrono::steady_clock::now();
+    have_last_ = true;
+  } else {
+    int64_t gap = 0;  // both are a file's int64: a damaged one may be anything
+    const bool overflow = __builtin_sub_overflow(ts, last_ts_, &gap);
+    if (overflow || gap < 0 || gap > kMaxGapUs) {
+      ++clock_jumps_;
+      if (!overflow && gap > 0 && __builtin_add_overflow(skipped_us_, gap, &skipped_us_)) {
+        skipped_us_ = std::numeric_limits<int64_t>::max();
+      }
+    } else {
+      paced_us_ += gap;
+    }
   }
-  const auto due =
-      start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                   std::chrono::duration<double, std::micro>(static_cast<double>(ts - first_ts_) / speed_));
+  last_ts_ = ts;
+  const auto due = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double, std::micro>(static_cast<double>(paced_us_) / speed_));
   if (due > std::chrono::steady_clock::now()) std::this_thread::sleep_until(due);
   if (!bus_.forward(channel, data, size)) ++errors_;
   ++published_;
+}
+
+std::string Republisher::summary(const std::string& who) const {
+  char line[512];
+  std::snprintf(line, sizeof line, "%s: republished %lld events at %gx\n", who.c_str(),
+                static_cast<long long>(published_), speed_);
+  std::string out = line;
+  if (clock_jumps_ > 0) {
+    std::snprintf(line, sizeof line,
+                  "%s: %lld jumps of the log's clock (a gap over %g s, or back) replayed as no gap: %g s not waited "
+                  "for\n",
+                  who.c_str(), static_cast<long long>(clock_jumps_), static_cast<double>(kMaxGapUs) * 1e-6,
+                  static_cast<double>(skipped_us_) * 1e-6);
+    out += line;
+  }
+  for (const auto& [channel, n] : withheld_) {
+    std::snprintf(line, sizeof line,
+                  "%s: withheld %lld events on %s (a command type; --allow-commands publishes them)\n", who.c_str(),
+                  static_cast<long long>(n), channel.c_str());
+    out += line;
+  }
+  return out;
 }
 
 }  // namespace lucid::tools
