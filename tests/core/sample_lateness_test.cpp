@@ -100,6 +100,26 @@ TEST(SampleLateness, ABacklogReadAfterAConsumerStallIsLate) {
   }
 }
 
+TEST(SampleLateness, EveryBacklogSampleAfterAStallShorterThanTheWindowIsLateByWhatItWaited) {
+  // Stalls of 0.15 to 0.95 s (a whole block or more, less than the window), at every phase of
+  // the block boundaries, with the backlog read at 10 us a sample: each queued sample is late
+  // by exactly the time it waited, the ones read after a block boundary too.
+  for (int64_t stall_us = 150'000; stall_us < 1'000'000; stall_us += 70'000) {
+    SampleLateness l;
+    int64_t k = 0;
+    for (; k < 5000; ++k) ASSERT_EQ(l.on_sample(kStartUs + k * kPeriodUs, kStartUs + k * kPeriodUs + kDelayUs), 0);
+    const int64_t woke = kStartUs + k * kPeriodUs + kDelayUs + stall_us;
+    int64_t read = woke;
+    for (; kStartUs + k * kPeriodUs + kDelayUs < read; ++k, read += 10) {  // until the backlog is drained
+      const int64_t waited = read - (kStartUs + k * kPeriodUs + kDelayUs);
+      ASSERT_EQ(l.on_sample(kStartUs + k * kPeriodUs, read), waited) << "stall " << stall_us << " us, sample " << k;
+    }
+    for (const int64_t end = k + 5000; k < end; ++k) {  // on time again, on the same floor
+      ASSERT_EQ(l.on_sample(kStartUs + k * kPeriodUs, kStartUs + k * kPeriodUs + kDelayUs), 0) << k;
+    }
+  }
+}
+
 TEST(SampleLateness, ARestartedStreamIsMeasuredAgainstItsOwnTimeline) {
   SampleLateness l;
   for (int64_t k = 0; k < 1000; ++k) (void)l.on_sample(kStartUs + k * kPeriodUs, kStartUs + k * kPeriodUs + kDelayUs);

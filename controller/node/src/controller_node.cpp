@@ -69,6 +69,7 @@ ControllerNode::ControllerNode(const SystemConfig& c, Bus& bus, const Channels& 
       sample_timeout_us_(seconds_to_us(c.controller.sample_timeout_s)),
       status_period_us_(static_cast<int64_t>(1e6 / c.controller.status_rate_hz)),
       stream_(StreamGuardConfig{c.loop.rate_hz, kJumpMarginTicks, stream_timeout_us_}),
+      timeline_offset_us_(bus.wall_us() - bus.now_us()),
       source_id_(new_random_id()),
       plausibility_(plausibility(c.controller)),
       pairing_(PairingConfig{seconds_to_us(c.controller.estimate_wait_s), sample_timeout_us_, kJumpMarginTicks,
@@ -419,7 +420,7 @@ void ControllerNode::answer(const EstimatePairing::StoredSample& stored, int64_t
   intake_.set_running(is_running(out.mode));
   last_answer_us_ = bus_.now_us();
   compute_us_.record(last_answer_us_ - arrival_us);
-  latency_us_.record(cmd.utime - s.sample_utime);
+  latency_us_.record(last_answer_us_ + timeline_offset_us_ - s.sample_utime);
 }
 
 }  // namespace lucid::controller

@@ -184,6 +184,24 @@ TEST(ControllerNode, ALateSampleFaultsWithoutClockSyncAndAWallClockStepChangesNo
   feed(7500, 7510, 7505, 3000);  // 7505 arrives 3 ms late (and the rest with it)
   EXPECT_EQ(static_cast<int>(status().mode), actuator_cmd_t::MODE_FAULT);
   EXPECT_NE(status().faults & controller_status_t::FAULT_SAMPLE_STALE, 0);
+
+  // A producer that restarts (silent past loop.stream_timeout_s, then a new stream) is measured
+  // on its own timeline, an hour behind the old one: the new supervisor runs, nothing is late.
+  bus.advance_us(700000);
+  for (int64_t k = 0; k < 2500; ++k) {
+    bus.advance_us(200);
+    sensor_sample_t s = sample(k, kStream + 1);
+    s.sample_utime -= 3'600'000'000;
+    estimate_t e = estimate(k);
+    e.stream_id = kStream + 1;
+    e.sample_utime = s.sample_utime;
+    bus.inject(ch.sensor(), s);
+    bus.inject(ch.estimate(), e);
+    node.spin_once();
+  }
+  EXPECT_EQ(status().stream_id, kStream + 1);
+  EXPECT_EQ(static_cast<int>(status().mode), actuator_cmd_t::MODE_FULL);
+  EXPECT_EQ(status().faults, 0);
 }
 
 }  // namespace

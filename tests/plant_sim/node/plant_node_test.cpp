@@ -120,6 +120,7 @@ TEST(PlantNode, SampleTimesFollowTheMonotonicClockWhenTheWallClockSteps) {
   ASSERT_TRUE(stepped);
   const auto samples = loop.bus.published<sensor_sample_t>(loop.channels.sensor());
   ASSERT_EQ(samples.size(), 1000U);
+  EXPECT_EQ(samples[0].sample_utime, samples[0].utime);  // on the wall clock's epoch, until the step
   int steps_seen = 0;
   for (std::size_t k = 1; k < samples.size(); ++k) {
     // One period apart on the timeline, whatever the wall clock did; utime is the wall clock.

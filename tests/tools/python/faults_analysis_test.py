@@ -18,7 +18,7 @@ TICK_US = 200  # 5 kHz
 FAULT_AT = 100  # the tick whose sample is the first at or after the fault
 
 
-def write_log(path, forces, statuses=(), commands=(), clock_step_us=0):
+def write_log(path, forces, statuses=(), commands=(), clock_step_us=0, command_flags=0):
     """SIM_TRUTH with f_r_applied = forces[k] at tick k; statuses: (utime, faults); commands:
     (utime, seq, f_r, mode). clock_step_us: from the fault on, SENSOR's and CONTROLLER_STATUS's
     own utime is this far off the logger's clock (a step of their publishers' wall clock)."""
@@ -44,7 +44,7 @@ def write_log(path, forces, statuses=(), commands=(), clock_step_us=0):
     log.write_event(T0_US, "OTHER", lucid.sim_truth_t().encode())  # ... so the second type is foreign
     for utime, seq, f_r, mode in commands:
         c = lucid.actuator_cmd_t()
-        c.utime, c.seq, c.f_r, c.mode = utime, seq, f_r, mode
+        c.utime, c.seq, c.f_r, c.mode, c.flags = utime, seq, f_r, mode, command_flags
         log.write_event(utime, "COMMAND", c.encode())
     log.close()
 
@@ -162,6 +162,17 @@ class Analyse(unittest.TestCase):
             self.assertTrue(r["verdict"].startswith("FAIL: it faulted (SAMPLE_STALE"), r["verdict"])
             r = self.row(name, forces[:-100] + [0.0] * 100, statuses=healthy, clock_step_us=step)
             self.assertEqual(r["verdict"], "FAIL: the drive ended at zero")
+            held = [10.0] * (FAULT_AT + 30) + [0.0] * 1001 + [10.0] * 100  # 0.2 s of zero, then back
+            r = self.row(name, held, statuses=healthy, clock_step_us=step)
+            self.assertEqual(r["verdict"], "FAIL: the drive held zero for 1001 ticks")
+            self.assertEqual(r["pushed_again"], "-")  # not a question for a loop that must go on
+            degraded = [(T0_US + (FAULT_AT + 200) * TICK_US, FAULT_AT + 200, 5.0,
+                         lucid.actuator_cmd_t.MODE_FULL)]  # flags set below
+            r = self.row(name, forces, statuses=healthy, clock_step_us=step, commands=degraded,
+                         command_flags=lucid.actuator_cmd_t.FLAG_DEGRADED)
+            self.assertEqual(r["verdict"], "FAIL: the loop ended degraded (no estimate)")
+            r = self.row(name, forces, statuses=healthy, clock_step_us=step, commands=degraded)
+            self.assertEqual(r["verdict"], "ok")
             r = self.row(name, forces, statuses=healthy, codes=dict(ALL_ALIVE, estimator=-9), clock_step_us=step)
             self.assertEqual(r["verdict"], "FAIL: a process died")
         # The step never reached the processes (libfaketime not loaded): the trial tested nothing.

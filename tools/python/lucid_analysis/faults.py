@@ -34,7 +34,8 @@ without a request). The faults:
   step_clock_forward / step_clock_back
                     the host's wall clock steps by +1 h / -1 h (an NTP step) for estimator,
                     controller and plant simulator (libfaketime, the monotonic clock untouched),
-                    with the controller's sample-lateness check on (max_sample_age_s = 0.05)
+                    with the controller's sample-lateness check on (max_sample_age_s = 1 s) and
+                    scripts/sim's on_estimate_loss = "degrade"
 
 Each fault has an expectation: "unaffected" (the loop goes on: no fault, nothing dies, the drive
 still pushes at the end), "zero" (the drive must reach exactly 0 N and stay there until a
@@ -93,7 +94,7 @@ FAULT_BITS = {
 @dataclass
 class Fault:
     name: str
-    expect: str  # "zero", "tolerated" or "drive gone"
+    expect: str  # "zero", "tolerated", "drive gone" or "unaffected"
     bound_ticks: int  # the documented bound (docs/SAFETY.md) for "zero"; 0 = none
     why: str
     resumes: bool = False  # the fault ends and the design resumes without a request (a stall of the controller)
@@ -151,9 +152,15 @@ FAULTS = [
           "a board without a CONFIG commands 0 at once; configured again, it stays DISABLED "
           "(the autostart was the launch's)", rig="board"),
 ]
-# A host's NTP step: the lateness check on, at 50 ms (an hour's step is far beyond any limit; this
-# VM's own stalls of tens of ms are not).
-CLOCK_STEP_SETTINGS = ["--controller.max_sample_age_s", "0.05"]
+# A host's NTP step: the lateness check on, at 1 s (an hour's step is far beyond any limit; this
+# VM's own stalls of tens of ms, which would void or fail the trial, are not), and scripts/sim's
+# own estimate-loss settings, not the matrix's strict ones: this VM stalls the estimator past its
+# 50 ticks now and then, which "stop" would latch as a FAULT in the 2.5 s watched (1 of 15 trials
+# in one run) and "degrade" rides out in 50 ms. An estimator the step broke stays degraded: the
+# trial fails if the last command is.
+CLOCK_STEP_SETTINGS = ["--controller.max_sample_age_s", "1", "--controller.on_estimate_loss", "degrade",
+                       "--controller.recover_after_s", "0.05"]
+UNAFFECTED_MAX_ZERO_TICKS = 1000  # 0.2 s: the longest drive zero (a late command's) an unaffected loop may show
 FAULTS += [
     Fault("step_clock_forward", "unaffected", 0, "the wall clock +1 h: lateness is measured on the monotonic "
           "clock against the stream's timeline, which does not step", clock_step_s=3600),
@@ -226,7 +233,11 @@ class Rig:
         if fault.clock_step_s:
             with open(self.clock_file, "w") as f:
                 f.write("+0\n")
-            clocked = dict(self.env, LD_PRELOAD=libfaketime(), FAKETIME_TIMESTAMP_FILE=self.clock_file,
+            preload = " ".join(x for x in (self.env.get("LD_PRELOAD", ""), libfaketime()) if x)
+            # A sanitized build's ASan wants to come first among the libraries: it need not here
+            # (libfaketime does not allocate through it).
+            asan = ":".join(x for x in (self.env.get("ASAN_OPTIONS", ""), "verify_asan_link_order=0") if x)
+            clocked = dict(self.env, LD_PRELOAD=preload, ASAN_OPTIONS=asan, FAKETIME_TIMESTAMP_FILE=self.clock_file,
                            FAKETIME_DONT_FAKE_MONOTONIC="1", FAKETIME_CACHE_DURATION="1")
             self.clocked = {n: clocked for n in ("estimator", "controller", "plant")}
         device = os.path.join(tmp, "board")
@@ -245,7 +256,7 @@ class Rig:
                 "bridge": [exe("hw_bridge", "lucid-hw-bridge")] + self.common + ["--device", device],
             }
         record = [exe("tools", "lucid"), "record", "-o", self.log, "--force", "--lcm-url", self.url] + config + \
-            SIM_REALTIME + STRICT + overrides
+            SIM_REALTIME + STRICT + (CLOCK_STEP_SETTINGS if fault.clock_step_s else []) + overrides
         self._start("recorder", record)
         end = time.time() + 15
         out = os.path.join(tmp, "recorder.out")
@@ -526,7 +537,7 @@ def analyse(fault, trial, log_path, codes):
             if when[i] >= trial.inject_us and status["faults"][i]:
                 reported = f"{fault_names(int(status['faults'][i]))} after {(when[i] - trial.inject_us) / 1e3:.1f} ms"
                 break
-        before = (utime >= trial.inject_us - VOID_WINDOW_US) & (utime < trial.inject_us)
+        before = (when >= trial.inject_us - VOID_WINDOW_US) & (when < trial.inject_us)
         if (status["faults"][before] != 0).any() or (status["mode"][before] != lucid.actuator_cmd_t.MODE_FULL).any():
             first = int(status["faults"][before][status["faults"][before] != 0][0]) if \
                 (status["faults"][before] != 0).any() else 0
@@ -623,18 +634,28 @@ def stepped(rows, column, step_us, since_us):
 
 def unaffected(fault, trial, log, row, f, reported, died):
     """The verdict of a fault the loop must not notice (a clock step): it reached the processes,
-    nothing faulted, nothing died and the drive still pushes at the end."""
+    nothing faulted, nothing died, the drive held no long zero and still pushes at the end, and
+    the last command is not degraded."""
     step_us = fault.clock_step_s * 10**6
     missed = [name for name, channel in (("controller", "CONTROLLER_STATUS"), ("plant", "SENSOR"))
               if channel not in log or not stepped(log[channel], "utime", step_us, trial.inject_us)]
     row["ticks_to_zero"] = "-"
-    after = log["SIM_TRUTH"]["log_utime_us"] >= trial.inject_us
-    row["zero_ticks"] = str(int((f[after] == 0.0).sum()))  # the drive watchdog's, on this loaded VM
+    after = f[log["SIM_TRUTH"]["log_utime_us"] >= trial.inject_us]
+    row["zero_ticks"] = str(int((after == 0.0).sum()))  # the drive watchdog's, on this loaded VM
+    longest, run = 0, 0
+    for x in after:
+        run = run + 1 if x == 0.0 else 0
+        longest = max(longest, run)
+    row["pushed_again"] = "-"
+    cmd = log["COMMAND"] if "COMMAND" in log else None
+    degraded = cmd is not None and len(cmd["flags"]) > 0 and int(cmd["flags"][-1]) & lucid.actuator_cmd_t.FLAG_DEGRADED
     if missed:
         row["verdict"] = f"FAIL: the clock step never reached the {' and '.join(missed)} (libfaketime): nothing tested"
-    elif reported != "-" or died or f[-1] == 0.0:
+    elif reported != "-" or died or f[-1] == 0.0 or longest > UNAFFECTED_MAX_ZERO_TICKS or degraded:
         row["verdict"] = "FAIL: " + (f"it faulted ({reported})" if reported != "-" else
-                                     "a process died" if died else "the drive ended at zero")
+                                     "a process died" if died else "the drive ended at zero" if f[-1] == 0.0 else
+                                     f"the drive held zero for {longest} ticks" if longest > UNAFFECTED_MAX_ZERO_TICKS
+                                     else "the loop ended degraded (no estimate)")
     else:
         row["verdict"] = "ok"
     return row
@@ -703,7 +724,8 @@ def print_summary(rows):
         within = f"{sum(t <= GOAL_TICKS for t in ticks)}/{len(ticks)}" if ticks else "-"
         join = lambda key: ", ".join(sorted({r.get(key, "") or "-" for r in mine}))  # noqa: E731
         reported = ", ".join(sorted({r.get("reported", "-").split(" after")[0] for r in mine}))
-        pushed = ", ".join(sorted({"no" if r.get("pushed_again", "") in ("no", "") else
+        pushed = ", ".join(sorted({r["pushed_again"] if r.get("pushed_again") == "-" else
+                                   "no" if r.get("pushed_again", "") in ("no", "") else
                                    ("yes" if not fault.resumes else "resumed") for r in mine}))
         bound = f"{fault.bound_ticks}" + (" (commanded)" if fault.bound_on == "commanded" else "") \
             if fault.bound_ticks else "-"
@@ -736,6 +758,11 @@ def main(argv=None):
     bad = [kv for kv in a.set if "=" not in kv or not kv.split("=", 1)[0]]
     if bad:
         p.error(f"--set '{bad[0]}': allowed KEY=VALUE, e.g. --set controller.fault_ramp_s=0.004")
+    if any(BY_NAME[n].clock_step_s for n in names):
+        try:
+            libfaketime()
+        except RuntimeError as e:
+            p.error(str(e))
     if a.trials < 1:
         p.error(f"--trials {a.trials}: allowed 1 or more")
     if not 0.0 < a.stall_s <= 5.0:

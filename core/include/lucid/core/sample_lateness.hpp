@@ -14,16 +14,22 @@
 //   lateness = d - floor >= 0
 //
 // is how much later than the stream's best recent sample this one came: a stalled consumer
-// working through its backlog, a sample held in a queue. A constant transport delay is not
-// seen (it cannot be, without synchronised clocks); the drive sees the whole round trip on its
-// own clock (its command watchdog and gate count ticks of its own samples).
+// working through its backlog, a sample held in a queue. After a silence of a block or more the
+// floor from before it counts for one more window, so a backlog read after a stall is late by
+// all of the stall.
 //
 // The window is kBlocks blocks of `block_us` of arrival time (default 10 x 0.1 s): drift between
 // the clocks shows as at most drift x window (100 ppm: 0.1 ms), a step of the consumer's wall
 // clock not at all (the monotonic clock does not step), a step of the producer's timeline is
-// forgotten after one window, and so is a forged sample's timestamp. A sustained rise of the
-// delay is late for one window, then the new normal. Allocation-free, no I/O, no clock of its
-// own (time is passed in): usable on the hot path and on the MCU.
+// forgotten after one window, and so is a forged sample's timestamp.
+//
+// What it cannot see: a transport delay constant from the start (no measurement on one clock
+// can), and a delay that rises by less than the limit per window (at 1 ms, a backlog growing
+// by under 1 ms a second); a step rise is late for one window, then the new normal. The drive
+// bounds those on its own clock: its command watchdog and gate refuse a command more than
+// actuator.command_timeout_s (10 ticks) after the sample it answers, which zeroes the force.
+// Allocation-free, no I/O, no clock of its own (time is passed in): usable on the hot path and
+// on the MCU.
 
 #include <cstdint>
 #include <limits>
@@ -38,7 +44,10 @@ class SampleLateness {
   explicit SampleLateness(int64_t block_us = kDefaultBlockUs) : block_us_(block_us > 0 ? block_us : 1) {}
 
   /// Forgets the stream (a new one takes over, or the followed one resynchronised).
-  void restart() { have_ = false; }
+  void restart() {
+    have_ = false;
+    holding_ = false;
+  }
 
   /// The lateness in us (>= 0) of a sample stamped `sample_utime_us` on the producer's timeline
   /// that arrived at `arrival_us` on the consumer's monotonic clock. The first sample of a
@@ -52,19 +61,26 @@ class SampleLateness {
       have_ = true;
       return 0;
     }
-    if (block < block_)
-      block = block_;  // the monotonic clock does not go back; a caller's mistake must not index out of the ring
-    if (block >= block_ + kBlocks) {
-      // Silent for a whole window (the consumer stalled, or the stream paused): the floor it
-      // had stays for one more window, so that a backlog read after a stall is still late.
-      const int64_t kept = window_floor();
-      for (int64_t& m : floor_) m = kept;
+    if (block < block_) block = block_;  // the monotonic clock does not go back: a caller's mistake stays in the ring
+    if (block - block_ >= 2) {
+      // Silent for a whole block or more (the consumer stalled, or the stream paused): the floor
+      // from before stays for one window from now, so that a backlog read after the stall is
+      // late by all of it, however much of the ring the backlog overwrites. Taken from the ring
+      // only, never from an earlier hold: a stream with gaps cannot carry a floor for ever.
+      held_floor_ = window_floor();
+      held_until_block_ = block + kBlocks;
+      holding_ = true;
+    }
+    if (block - block_ >= kBlocks) {
+      for (int64_t& m : floor_) m = d;  // every block of the window ended
       block_ = block;
     }
     for (; block_ < block; ++block_) floor_[slot(block_ + 1)] = d;  // blocks that ended: their slots start again
     int64_t& current = floor_[slot(block_)];
     if (d < current) current = d;
-    const int64_t floor = window_floor();
+    if (holding_ && block >= held_until_block_) holding_ = false;
+    int64_t floor = window_floor();
+    if (holding_ && held_floor_ < floor) floor = held_floor_;
     return saturating_sub(d, floor);
   }
 
@@ -83,8 +99,12 @@ class SampleLateness {
 
   int64_t block_us_;
   bool have_ = false;
-  int64_t block_ = 0;            ///< the block of the newest arrival
-  int64_t floor_[kBlocks] = {};  ///< per block of arrival time in the window: the smallest d
+  int64_t block_ = 0;  ///< the block of the newest arrival
+  int64_t floor_[kBlocks] = {};
+  bool holding_ = false;    ///< a floor from before a silence still counts ...
+  int64_t held_floor_ = 0;  ///< ... this one ...
+  int64_t held_until_block_ =
+      0;  ///< ... until this block of arrival time  ///< per block of arrival time in the window: the smallest d
 };
 
 }  // namespace lucid

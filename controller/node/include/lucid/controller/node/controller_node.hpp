@@ -86,6 +86,10 @@ class ControllerNode {
   int64_t status_period_us_;
   StreamGuard stream_;
   SampleLateness lateness_;  ///< of the followed stream's samples (controller.max_sample_age_s)
+  /// This host's timeline for the latency statistics: the monotonic clock put on the wall clock's
+  /// epoch once, at start, as the producers stamp sample_utime, so a wall-clock step after the
+  /// start moves neither side.
+  int64_t timeline_offset_us_;
   int64_t source_id_;
   Plausibility plausibility_;
   EstimatePairing pairing_;
