@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -140,8 +141,19 @@ board::Identity BoardEmu::identity() const {
                          static_cast<float>(config_.loop.rate_hz)};
 }
 
+void BoardEmu::BoardCounters::add(const link::StatusPayload& s) {
+  faults |= s.faults;
+  heartbeat_misses += s.heartbeat_misses;
+  tx_dropped += s.tx_dropped;
+  stale_frames += s.stale_frames;
+  crc_errors += s.crc_errors;
+  watchdog_zero_ticks += s.watchdog_zero_ticks;
+  max_loop_us = std::max<int64_t>(max_loop_us, s.max_loop_us);
+}
+
 void BoardEmu::reset_board() {
   ticks_before_reset_ += board_->ticks();
+  before_reset_.add(board_->status(0));
   board_.emplace(identity());
   ++resets_;
   spdlog::info("board reset at t = {:.3f} s (board tick {})", sim_.time_s(), ticks_before_reset_);
@@ -247,7 +259,9 @@ void BoardEmu::run(const std::function<bool()>& stop) {
 }
 
 std::string BoardEmu::summary_json() const {
-  const link::StatusPayload s = board_->status(0);
+  // Every board of the run: the ones before the last reset, and this one.
+  BoardCounters s = before_reset_;
+  s.add(board_->status(0));
   nlohmann::ordered_json j;  // NaN and infinity are written as null
   j["clock"] = "realtime";
   j["board"] = "emu";

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <filesystem>
 #include <lucid/actuator_cmd_t.hpp>
@@ -400,6 +401,25 @@ TEST(BridgeNode, ABridgeRestartedAfterABoardResetDoesNotArmTheBoardEither) {
   rig.emu.stop();
   EXPECT_EQ(rig.emu.emu().board_resets(), 1);
   EXPECT_EQ(rig.emu.emu().board().mode(), controller::Mode::kDisabled);
+}
+
+// The emulator's summary covers every board of the run: a heartbeat miss of the board before the
+// reset is still counted after it (it covered only the last board).
+TEST(BridgeNode, TheEmulatorsSummaryCountsTheBoardsBeforeAReset) {
+  ResettingBoard rig(0.6, 1.5, "B11_");
+  BridgeNode bridge(rig.config, rig.bus, rig.ch, rig.bridge_options);
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
+  const int64_t first_stream = bridge.bridge_status().board_stream_id;
+  ASSERT_TRUE(poll_until(bridge, 2.0, [&] { return mode_seen(rig.heard, actuator_cmd_t::MODE_FULL); }));
+  std::this_thread::sleep_for(std::chrono::milliseconds(80));  // no heartbeat for 4 timeouts: a miss
+  ASSERT_TRUE(poll_until(bridge, 3.0, [&] { return bridge.bridge_status().board_stream_id != first_stream; }))
+      << "the board did not reset";
+  rig.emu.stop();
+  const std::string summary = rig.emu.emu().summary_json();
+  const auto misses = summary.find("\"board_heartbeat_misses\": ");
+  ASSERT_NE(misses, std::string::npos) << summary;
+  EXPECT_GE(std::stoll(summary.substr(misses + 26)), 1) << summary;
+  EXPECT_NE(summary.find("\"board_resets\": 1"), std::string::npos) << summary;
 }
 
 TEST(BridgeNode, SaysWhenTheBoardSpeaksAnotherProtocolVersion) {

@@ -109,6 +109,14 @@ class BoardEmu {
   bool reset_at_done_ = false;  ///< the reset of options_.reset_at_s happened
   int64_t resets_ = 0;
   int64_t ticks_before_reset_ = 0;  ///< board ticks of the boards before the last reset
+  /// The counters of the boards before the last reset: the summary covers the whole run.
+  struct BoardCounters {
+    int64_t faults = 0;  ///< fault bits, ORed
+    int64_t heartbeat_misses = 0, tx_dropped = 0, stale_frames = 0, crc_errors = 0, watchdog_zero_ticks = 0;
+    int64_t max_loop_us = 0;  ///< the largest
+    void add(const link::StatusPayload& s);
+  };
+  BoardCounters before_reset_;
   int64_t write_blocked_ = 0;
   int last_mode_ = -1;
   int64_t ticks_configured_ = 0;
