@@ -120,6 +120,23 @@ TEST(SampleLateness, EveryBacklogSampleAfterAStallShorterThanTheWindowIsLateByWh
   }
 }
 
+TEST(SampleLateness, StallUponStallIsLateByAllOfItNotByTheLastOneOnly) {
+  // A consumer that sleeps 0.5 s, reads 5 queued samples and sleeps again, never catching up:
+  // the backlog grows by 0.5 s a round, and so must the lateness (it stopped at one window).
+  SampleLateness l;
+  int64_t k = 0;
+  for (; k < 5000; ++k) ASSERT_EQ(l.on_sample(kStartUs + k * kPeriodUs, kStartUs + k * kPeriodUs + kDelayUs), 0);
+  int64_t wake = kStartUs + k * kPeriodUs + kDelayUs;
+  for (int round = 1; round <= 6; ++round) {
+    wake += 500'000;
+    for (int i = 0; i < 5; ++i, ++k) {
+      const int64_t read = wake + 10 * i;
+      ASSERT_EQ(l.on_sample(kStartUs + k * kPeriodUs, read), read - (kStartUs + k * kPeriodUs + kDelayUs))
+          << "round " << round << ", sample " << i;
+    }
+  }
+}
+
 TEST(SampleLateness, ARestartedStreamIsMeasuredAgainstItsOwnTimeline) {
   SampleLateness l;
   for (int64_t k = 0; k < 1000; ++k) (void)l.on_sample(kStartUs + k * kPeriodUs, kStartUs + k * kPeriodUs + kDelayUs);

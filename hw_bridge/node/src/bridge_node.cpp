@@ -897,6 +897,8 @@ std::string BridgeNode::summary_json() const {
   j["requests_refused"] = b.requests_refused;
   j["commands_forwarded"] = b.commands_forwarded;
   j["tx_dropped"] = tx_dropped_;
+  // board_*: the board's own STATUS counters, since its last boot (a reset board starts them
+  // again; lucid-board-emu's summary adds up every board of its run).
   j["board_overruns"] = b.board_overruns;
   j["board_max_loop_us"] = b.board_max_loop_us;
   // The firmware's own tick cost (STATUS; 0 where the board does not measure it, as the emulator).

@@ -406,7 +406,9 @@ TEST(BridgeNode, ABridgeRestartedAfterABoardResetDoesNotArmTheBoardEither) {
 // The emulator's summary covers every board of the run: a heartbeat miss of the board before the
 // reset is still counted after it (it covered only the last board).
 TEST(BridgeNode, TheEmulatorsSummaryCountsTheBoardsBeforeAReset) {
-  ResettingBoard rig(0.6, 1.5, "B11_");
+  // The reset comes late enough (1.2 s) that READY, the autostart and the pause all come first
+  // on a loaded machine.
+  ResettingBoard rig(1.2, 2.5, "B11_");
   BridgeNode bridge(rig.config, rig.bus, rig.ch, rig.bridge_options);
   ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
   const int64_t first_stream = bridge.bridge_status().board_stream_id;
@@ -418,7 +420,10 @@ TEST(BridgeNode, TheEmulatorsSummaryCountsTheBoardsBeforeAReset) {
   const std::string summary = rig.emu.emu().summary_json();
   const auto misses = summary.find("\"board_heartbeat_misses\": ");
   ASSERT_NE(misses, std::string::npos) << summary;
-  EXPECT_GE(std::stoll(summary.substr(misses + 26)), 1) << summary;
+  // More than the board after the reset missed by itself: the miss before it is in the sum.
+  EXPECT_GT(std::stoll(summary.substr(misses + 26)),
+            static_cast<long long>(rig.emu.emu().board().status(0).heartbeat_misses))
+      << summary;
   EXPECT_NE(summary.find("\"board_resets\": 1"), std::string::npos) << summary;
 }
 

@@ -173,6 +173,12 @@ class Analyse(unittest.TestCase):
             self.assertEqual(r["verdict"], "FAIL: the loop ended degraded (no estimate)")
             r = self.row(name, forces, statuses=healthy, clock_step_us=step, commands=degraded)
             self.assertEqual(r["verdict"], "ok")
+            # Degraded only after the matrix began stopping the set: the estimator went first.
+            write_log(self.path, forces, statuses=healthy, clock_step_us=step, commands=degraded,
+                      command_flags=lucid.actuator_cmd_t.FLAG_DEGRADED)
+            t = trial()
+            t.stop_us = T0_US + (FAULT_AT + 100) * TICK_US
+            self.assertEqual(faults.analyse(faults.BY_NAME[name], t, self.path, ALL_ALIVE)["verdict"], "ok")
             r = self.row(name, forces, statuses=healthy, codes=dict(ALL_ALIVE, estimator=-9), clock_step_us=step)
             self.assertEqual(r["verdict"], "FAIL: a process died")
         # The step never reached the processes (libfaketime not loaded): the trial tested nothing.

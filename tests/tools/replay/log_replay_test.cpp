@@ -148,7 +148,7 @@ TEST(Republisher, AJumpOfTheLogsClockIsNeitherWaitedForNorBurstThrough) {
     EXPECT_EQ(pub.clock_jumps(), 1);
     EXPECT_EQ(pub.skipped_us(), kHourUs);
     EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 4U);  // nothing lost
-    EXPECT_NE(pub.summary("r").find("r: 1 jumps of the log's clock (a gap over 10 s, or back) replayed as no gap: "
+    EXPECT_NE(pub.summary("r").find("r: 1 jump(s) of the log's clock (a gap over 10 s, or back) replayed as no gap: "
                                     "3600 s not waited for"),
               std::string::npos)
         << pub.summary("r");

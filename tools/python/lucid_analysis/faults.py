@@ -37,8 +37,9 @@ without a request). The faults:
                     with the controller's sample-lateness check on (max_sample_age_s = 1 s) and
                     scripts/sim's on_estimate_loss = "degrade"
 
-Each fault has an expectation: "unaffected" (the loop goes on: no fault, nothing dies, the drive
-still pushes at the end), "zero" (the drive must reach exactly 0 N and stay there until a
+Each fault has an expectation: "unaffected" (the loop goes on: the fault reached the processes,
+nothing faults or dies, no drive zero lasts over 0.2 s, the drive still pushes at the end and
+the last command before the stop is not degraded), "zero" (the drive must reach exactly 0 N and stay there until a
 request; the share of those reaching it within 5 ms is the issue's goal), "tolerated" (refused
 and counted: the loop goes on; a zero is also acceptable, a crash is not), or "drive gone"
 (the plant simulator is the drive: killing it removes the actuator, so there is no force to
@@ -196,6 +197,7 @@ class Trial:
     rogue_rate_hz: float = 0.0
     forged_nothing: bool = False
     inject_spread_us: int = 0  # between the timestamp and the signal's delivery (kill returned)
+    stop_us: int = 0  # when the matrix began stopping the set (0: not known)
 
 
 def lcm_url(port):
@@ -647,8 +649,11 @@ def unaffected(fault, trial, log, row, f, reported, died):
         run = run + 1 if x == 0.0 else 0
         longest = max(longest, run)
     row["pushed_again"] = "-"
+    # The last command before the matrix stopped the set: while it stops, the estimator may go
+    # before the plant and the controller, whose last answers are then rightly degraded.
     cmd = log["COMMAND"] if "COMMAND" in log else None
-    degraded = cmd is not None and len(cmd["flags"]) > 0 and int(cmd["flags"][-1]) & lucid.actuator_cmd_t.FLAG_DEGRADED
+    flags = [] if cmd is None else cmd["flags"][cmd["log_utime_us"] < trial.stop_us] if trial.stop_us else cmd["flags"]
+    degraded = len(flags) > 0 and int(flags[-1]) & lucid.actuator_cmd_t.FLAG_DEGRADED
     if missed:
         row["verdict"] = f"FAIL: the clock step never reached the {' and '.join(missed)} (libfaketime): nothing tested"
     elif reported != "-" or died or f[-1] == 0.0 or longest > UNAFFECTED_MAX_ZERO_TICKS or degraded:
@@ -682,6 +687,7 @@ def run_trial(args, fault, index, rng, bus):
             inject(fault, rig, bus, trial, rng, args.stall_s)
             time.sleep(CLOCK_OBSERVE_S if fault.clock_step_s else OBSERVE_S)
         finally:
+            trial.stop_us = now_us()
             codes = rig.stop()
         row = analyse(fault, trial, rig.log, codes)
         if trial.inject_spread_us > INJECT_SPREAD_MAX_US:

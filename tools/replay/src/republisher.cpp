@@ -54,8 +54,8 @@ std::string Republisher::summary(const std::string& who) const {
   std::string out = line;
   if (clock_jumps_ > 0) {
     std::snprintf(line, sizeof line,
-                  "%s: %lld jumps of the log's clock (a gap over %g s, or back) replayed as no gap: %g s not waited "
-                  "for\n",
+                  "%s: %lld jump(s) of the log's clock (a gap over %g s, or back) replayed as no gap: %g s not "
+                  "waited for\n",
                   who.c_str(), static_cast<long long>(clock_jumps_), static_cast<double>(kMaxGapUs) * 1e-6,
                   static_cast<double>(skipped_us_) * 1e-6);
     out += line;

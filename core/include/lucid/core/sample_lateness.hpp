@@ -14,9 +14,10 @@
 //   lateness = d - floor >= 0
 //
 // is how much later than the stream's best recent sample this one came: a stalled consumer
-// working through its backlog, a sample held in a queue. After a silence of a block or more the
-// floor from before it counts for one more window, so a backlog read after a stall is late by
-// all of the stall.
+// working through its backlog, a sample held in a queue. When a whole block of arrival time
+// passed with no sample (always so for a silence of 0.2 s or more), the floor from before counts
+// for one more window, and the lower of it and any floor still held, so a backlog read after a
+// stall, or after stall upon stall, is late by all it waited.
 //
 // The window is kBlocks blocks of `block_us` of arrival time (default 10 x 0.1 s): drift between
 // the clocks shows as at most drift x window (100 ppm: 0.1 ms), a step of the consumer's wall
@@ -63,12 +64,15 @@ class SampleLateness {
     }
     if (block < block_) block = block_;  // the monotonic clock does not go back: a caller's mistake stays in the ring
     if (block - block_ >= 2) {
-      // Silent for a whole block or more (the consumer stalled, or the stream paused): the floor
+      // A whole block without a sample (the consumer stalled, or the stream paused): the floor
       // from before stays for one window from now, so that a backlog read after the stall is
-      // late by all of it, however much of the ring the backlog overwrites. Taken from the ring
-      // only, never from an earlier hold: a stream with gaps cannot carry a floor for ever.
-      held_floor_ = window_floor();
-      held_until_block_ = block + kBlocks;
+      // late by all of it, however much of the ring the backlog overwrites; a floor still held
+      // from an earlier stall stays too, if lower (stall upon stall). A stream silent that often
+      // carries its floor along, and drift with it: the controller faults such a stream anyway
+      // (controller.sample_timeout_s, 0.1 s).
+      const int64_t ring = window_floor();
+      held_floor_ = holding_ && held_floor_ < ring ? held_floor_ : ring;
+      held_until_block_ = block > std::numeric_limits<int64_t>::max() - kBlocks ? block : block + kBlocks;
       holding_ = true;
     }
     if (block - block_ >= kBlocks) {
@@ -99,12 +103,11 @@ class SampleLateness {
 
   int64_t block_us_;
   bool have_ = false;
-  int64_t block_ = 0;  ///< the block of the newest arrival
-  int64_t floor_[kBlocks] = {};
-  bool holding_ = false;    ///< a floor from before a silence still counts ...
-  int64_t held_floor_ = 0;  ///< ... this one ...
-  int64_t held_until_block_ =
-      0;  ///< ... until this block of arrival time  ///< per block of arrival time in the window: the smallest d
+  int64_t block_ = 0;             ///< the block of the newest arrival
+  int64_t floor_[kBlocks] = {};   ///< per block of arrival time in the window: the smallest d
+  bool holding_ = false;          ///< a floor from before a silence still counts:
+  int64_t held_floor_ = 0;        ///< this one,
+  int64_t held_until_block_ = 0;  ///< until this block of arrival time
 };
 
 }  // namespace lucid

@@ -87,8 +87,9 @@ class ControllerNode {
   StreamGuard stream_;
   SampleLateness lateness_;  ///< of the followed stream's samples (controller.max_sample_age_s)
   /// This host's timeline for the latency statistics: the monotonic clock put on the wall clock's
-  /// epoch once, at start, as the producers stamp sample_utime, so a wall-clock step after the
-  /// start moves neither side.
+  /// epoch once, at start, as the plant simulator stamps sample_utime, so a wall-clock step after
+  /// both started moves neither side. The bridge's timeline is the board's clock, put on the wall
+  /// clock's epoch at each link session: its latencies drift with the board's crystal.
   int64_t timeline_offset_us_;
   int64_t source_id_;
   Plausibility plausibility_;
