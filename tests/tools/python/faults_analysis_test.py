@@ -160,8 +160,16 @@ class Analyse(unittest.TestCase):
             bad = [(T0_US + FAULT_AT * TICK_US + 20_000, lucid.controller_status_t.FAULT_SAMPLE_STALE)]
             r = self.row(name, forces, statuses=bad, clock_step_us=step)
             self.assertTrue(r["verdict"].startswith("FAIL: it faulted (SAMPLE_STALE"), r["verdict"])
-            r = self.row(name, forces[:-100] + [0.0] * 100, statuses=healthy, clock_step_us=step)
-            self.assertEqual(r["verdict"], "FAIL: the drive ended at zero")
+            # A late command's zero on the last tick is not a failure; a drive that stopped pushing
+            # (zero from 0.2 s before the end on) is.
+            self.assertEqual(self.row(name, forces[:-1] + [0.0], statuses=healthy, clock_step_us=step)["verdict"], "ok")
+            r = self.row(name, forces[:FAULT_AT + 30] + [0.0] * 1001, statuses=healthy, clock_step_us=step)
+            self.assertEqual(r["verdict"], "FAIL: the drive held zero for 1001 ticks")
+            # Zero only after the matrix began stopping the set (the controller went first): ok.
+            write_log(self.path, forces[:FAULT_AT + 30] + [0.0] * 1001, statuses=healthy, clock_step_us=step)
+            t = trial()
+            t.stop_us = T0_US + (FAULT_AT + 40) * TICK_US
+            self.assertEqual(faults.analyse(faults.BY_NAME[name], t, self.path, ALL_ALIVE)["verdict"], "ok")
             held = [10.0] * (FAULT_AT + 30) + [0.0] * 1001 + [10.0] * 100  # 0.2 s of zero, then back
             r = self.row(name, held, statuses=healthy, clock_step_us=step)
             self.assertEqual(r["verdict"], "FAIL: the drive held zero for 1001 ticks")

@@ -38,8 +38,8 @@ without a request). The faults:
                     scripts/sim's on_estimate_loss = "degrade"
 
 Each fault has an expectation: "unaffected" (the loop goes on: the fault reached the processes,
-nothing faults or dies, no drive zero lasts over 0.2 s, the drive still pushes at the end and
-the last command before the stop is not degraded), "zero" (the drive must reach exactly 0 N and stay there until a
+nothing faults or dies, no drive zero lasts over 0.2 s up to the stop, and the last command
+before the stop is not degraded), "zero" (the drive must reach exactly 0 N and stay there until a
 request; the share of those reaching it within 5 ms is the issue's goal), "tolerated" (refused
 and counted: the loop goes on; a zero is also acceptable, a crash is not), or "drive gone"
 (the plant simulator is the drive: killing it removes the actuator, so there is no force to
@@ -636,13 +636,18 @@ def stepped(rows, column, step_us, since_us):
 
 def unaffected(fault, trial, log, row, f, reported, died):
     """The verdict of a fault the loop must not notice (a clock step): it reached the processes,
-    nothing faulted, nothing died, the drive held no long zero and still pushes at the end, and
-    the last command is not degraded."""
+    nothing faulted, nothing died, the drive held no zero longer than UNAFFECTED_MAX_ZERO_TICKS
+    from the fault until the matrix stopped the set (one that lasts to the stop included: a drive
+    that stopped pushing), and the last command before the stop is not degraded. Not "the last
+    tick pushes": a late command's watchdog zero (2 % of the ticks on this VM) or the set's own
+    shutdown (the controller may exit before the plant) can land there."""
     step_us = fault.clock_step_s * 10**6
     missed = [name for name, channel in (("controller", "CONTROLLER_STATUS"), ("plant", "SENSOR"))
               if channel not in log or not stepped(log[channel], "utime", step_us, trial.inject_us)]
     row["ticks_to_zero"] = "-"
-    after = f[log["SIM_TRUTH"]["log_utime_us"] >= trial.inject_us]
+    logged = log["SIM_TRUTH"]["log_utime_us"]
+    window = (logged >= trial.inject_us) & ((logged < trial.stop_us) if trial.stop_us else (logged >= 0))
+    after = f[window]
     row["zero_ticks"] = str(int((after == 0.0).sum()))  # the drive watchdog's, on this loaded VM
     longest, run = 0, 0
     for x in after:
@@ -656,9 +661,9 @@ def unaffected(fault, trial, log, row, f, reported, died):
     degraded = len(flags) > 0 and int(flags[-1]) & lucid.actuator_cmd_t.FLAG_DEGRADED
     if missed:
         row["verdict"] = f"FAIL: the clock step never reached the {' and '.join(missed)} (libfaketime): nothing tested"
-    elif reported != "-" or died or f[-1] == 0.0 or longest > UNAFFECTED_MAX_ZERO_TICKS or degraded:
+    elif reported != "-" or died or longest > UNAFFECTED_MAX_ZERO_TICKS or degraded:
         row["verdict"] = "FAIL: " + (f"it faulted ({reported})" if reported != "-" else
-                                     "a process died" if died else "the drive ended at zero" if f[-1] == 0.0 else
+                                     "a process died" if died else
                                      f"the drive held zero for {longest} ticks" if longest > UNAFFECTED_MAX_ZERO_TICKS
                                      else "the loop ended degraded (no estimate)")
     else:
