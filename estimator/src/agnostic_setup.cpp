@@ -42,15 +42,18 @@ agnostic::Config<double> agnostic_config(const SystemConfig& c, double dt_s) {
   s.nis_gate_probability = c.estimator.nis_gate_probability;
   s.output_lead_s = cal.output_lead_s;
   s.session_offset_std_n = cal.session_offset_std_n;
+  s.session_offset_dof = cal.session_offset_dof;
   s.tare = {cal.rest_s > 0.0,
             cal.rest_force_n,
             cal.tare_offset_std_n,
             c.estimator.tare_velocity_tolerance_m_per_s,
             c.estimator.tare_acceleration_tolerance_m_per_s2,
             c.estimator.tare_max_correction_n,
-            c.estimator.tare_ramp_s};
-  s.offset = {cal.offset_tracking, cal.interaction_mean_n, cal.interaction_noise_n2_s, cal.offset_max_n,
-              cal.offset_forget_s};
+            c.estimator.tare_ramp_s,
+            cal.tare_offset_dof};
+  s.force_variance_scale = cal.force_variance_scale;
+  s.offset = {cal.offset_tracking,         cal.interaction_mean_n, cal.interaction_noise_n2_s,
+              cal.interaction_noise_n2_s2, cal.offset_max_n,       cal.offset_forget_s};
   return agnostic::make_config<double>(s);
 }
 

@@ -167,6 +167,11 @@ const ParamTable<CalibrationParams>& calibration_table() {
               "`lucid calibrate` measures it leaving one file out (default: the shared recordings' figure)"),
        number("tare_offset_std_n", &CalibrationParams::tare_offset_std_n, 3.5, {0, 1e4}, "N",
               "the same after a tare (lucid estimate --tare, lucid request tare)"),
+       number("session_offset_dof", &CalibrationParams::session_offset_dof, 4.0, {0, 1e6}, "",
+              "sessions session_offset_std_n was measured over: offset tracking's prior is a Student t of this "
+              "dof (a std from few sessions is itself uncertain; 0: a Gaussian prior)"),
+       number("tare_offset_dof", &CalibrationParams::tare_offset_dof, 4.0, {0, 1e6}, "",
+              "sessions tare_offset_std_n was measured over (the prior after a tare; 0: a Gaussian prior)"),
        number("rest_force_n", &CalibrationParams::rest_force_n, 0.0, {-1e4, 1e4}, "N",
               "f_i the calibration's load cell read while robot and human were at rest (the tare's reference)"),
        number("rest_s", &CalibrationParams::rest_s, 0.0, {0, 1e6}, "s",
@@ -177,8 +182,13 @@ const ParamTable<CalibrationParams>& calibration_table() {
        number("interaction_mean_n", &CalibrationParams::interaction_mean_n, 0.0, {-1e4, 1e4}, "N",
               "mean of the load cell's f_i over the calibration files (offset tracking's reference)"),
        number("interaction_noise_n2_s", &CalibrationParams::interaction_noise_n2_s, 100.0, {1e-6, 1e9}, "N^2*s",
-              "variance of a one-second mean of f_i, 2 T_int var(f_i) with T_int its integral time scale: "
-              "what a second of estimate tells the offset tracker"),
+              "the variance of a W-second mean of f_i is interaction_noise_n2_s / W + interaction_noise_n2_s2 / W^2: "
+              "what W seconds of estimate tell the offset tracker (`lucid calibrate` fits both to batch means)"),
+       number("interaction_noise_n2_s2", &CalibrationParams::interaction_noise_n2_s2, 0.0, {0, 1e9}, "N^2*s^2",
+              "the 1/W^2 term: a force whose integral stays bounded (a wearer moving back and forth)"),
+       number("force_variance_scale", &CalibrationParams::force_variance_scale, 1.0, {1e-3, 1e3}, "",
+              "var_f_i is the filter's own variance times this, plus the offset's (`lucid calibrate` measures how "
+              "much the filter's variance understates its error on the calibration files)"),
        number("offset_forget_s", &CalibrationParams::offset_forget_s, 120.0, {1, 600}, "s",
               "the offset tracker forgets older seconds with this time constant (follows a drift; bounds how "
               "much of a long push it absorbs)"),

@@ -147,8 +147,10 @@ agn::Config<fw_real> make_agnostic_config() {
   s.nis_gate_probability = 1e-4;
   s.output_lead_s = 4e-4;
   s.session_offset_std_n = 5.5;
-  s.tare = {false, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-  s.offset = {true, 0.3, 40.0, 30.0, 120.0};  // offset tracking on, as lucid calibrate writes it
+  s.session_offset_dof = 4.0;  // the t prior, as the default calibration has it
+  s.force_variance_scale = 2.5;
+  s.tare = {false, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  s.offset = {true, 0.3, 5.0, 150.0, 30.0, 120.0};  // offset tracking on, as lucid calibrate writes it
   return agn::cast_config<fw_real>(agn::make_config<double>(s));
 }
 

@@ -93,7 +93,10 @@ constexpr const char* kModelKeys[] = {"calibration.effective_mass_kg",
                                       "calibration.interaction_mean_n",
                                       "calibration.interaction_noise_n2_s",
                                       "calibration.offset_max_n",
-                                      "calibration.offset_forget_s"};
+                                      "calibration.offset_forget_s",
+                                      "calibration.session_offset_dof",
+                                      "calibration.interaction_noise_n2_s2",
+                                      "calibration.force_variance_scale"};
 constexpr int32_t kModelFieldCount = sizeof kModelKeys / sizeof kModelKeys[0];
 
 /// What the link protocol cannot carry: refused with the key, its value and what is allowed.
@@ -163,6 +166,9 @@ link::ModelPayload model_payload(const SystemConfig& c) {
   m.interaction_noise_n2_s = f(cal.interaction_noise_n2_s);
   m.offset_max_n = f(cal.offset_max_n);
   m.offset_forget_s = f(cal.offset_forget_s);
+  m.session_offset_dof = f(cal.session_offset_dof);
+  m.interaction_noise_n2_s2 = f(cal.interaction_noise_n2_s2);
+  m.force_variance_scale = f(cal.force_variance_scale);
   return m;
 }
 

@@ -79,6 +79,8 @@ struct TareBench {
     c.calibration.rest_force_n = 3.0;
     c.calibration.session_offset_std_n = 5.5;
     c.calibration.tare_offset_std_n = 1.5;
+    c.calibration.session_offset_dof = 0.0;  // Gaussian priors: the closed forms below
+    c.calibration.tare_offset_dof = 0.0;
     return c;
   }
   explicit TareBench(const SystemConfig& c = config()) : est(agnostic_config(c, 1.0 / c.loop.rate_hz)) {}
@@ -197,6 +199,7 @@ struct OffsetSession {
     c.sensors.robot_force_offset_n = robot_force_offset_n;
     c.plant_sim.seed = seed;
     c.calibration.session_offset_std_n = 5.5;
+    c.calibration.session_offset_dof = 0.0;  // a Gaussian prior (AStudentPrior... below has the t)
     c.calibration.offset_tracking = tracking;
     c.calibration.interaction_noise_n2_s = 60.0;
     c.calibration.offset_forget_s = 30.0;
@@ -218,6 +221,9 @@ struct OffsetSession {
   static std::vector<Tick> run(bool tracking, double mean_n, int steps) {
     SystemConfig c = config(tracking, 6.0, 2);
     c.calibration.interaction_mean_n = mean_n;
+    return run(c, steps);
+  }
+  static std::vector<Tick> run(const SystemConfig& c, int steps) {
     plant_sim::Simulation sim(plant_sim::simulation_params(c));
     agnostic::Estimator<double> est(agnostic_config(c, 1.0 / c.loop.rate_hz));
     std::vector<Tick> out;
@@ -292,6 +298,31 @@ TEST(AgnosticOffset, ALongPushIsAbsorbedOnlyAsFarAsTheForgettingAllows) {
   EXPECT_GT(out.f_i, 10.0 * w0 / (30.0 + w0) - 0.02);  // the bound over any duration
 }
 
+TEST(AgnosticOffset, WithTheStudentPriorAndBoundedEvidenceAHeldPushReadsLessButNeverMoreOrReversed) {
+  // The defaults `lucid calibrate` writes on the shared recordings (t prior of 4 dof, evidence
+  // 44 / W + 78.7 / W^2): the tracker takes most of a held 10 N push within seconds, but the
+  // output stays between the calibration's mean (0 here) and the untracked estimate, and the
+  // cap bounds what is taken.
+  SystemConfig c = tracking_rest_config();
+  c.calibration.session_offset_std_n = 4.3;
+  c.calibration.session_offset_dof = 4.0;
+  c.calibration.interaction_noise_n2_s = 44.0;
+  c.calibration.interaction_noise_n2_s2 = 78.7;
+  c.calibration.offset_forget_s = 120.0;
+  c.calibration.offset_max_n = 6.0;
+  SystemConfig off = c;
+  off.calibration.offset_tracking = false;
+  TareBench tracked(c), plain(off);
+  for (int k = 0; k < 5000 * 60; ++k) {
+    const auto a = tracked.step(), b = plain.step();
+    if (k < 2500) continue;  // the filter's own start
+    ASSERT_GE(a.f_i, -1e-9) << k;
+    ASSERT_LE(a.f_i, b.f_i + 1e-9) << k;
+    ASSERT_GE(a.f_i, b.f_i - 6.0 - 1e-9) << k << ": at most offset_max_n is taken";
+  }
+  EXPECT_NEAR(tracked.est.tracked_offset_n(), 6.0, 1e-12) << "a held 10 N push reaches the cap within a minute";
+}
+
 TEST(AgnosticOffset, TheTrackedOffsetNeverExceedsItsCap) {
   // A stuck or forged 100 N reading is not a sensor drift: at most offset_max_n is taken off.
   SystemConfig c = tracking_rest_config();
@@ -326,6 +357,102 @@ TEST(AgnosticOffset, ATareRestartsTheTrackerFromTheTaresPriorWithoutAStep) {
   EXPECT_NEAR(b.est.tracked_offset_n(), b.est.offset().mean_n * w / (w + w0), 1e-9);
   EXPECT_GT(b.est.tracked_offset_n(), 0.3);
   EXPECT_NEAR(out.f_i, 3.0 - b.est.tracked_offset_n(), 0.05);
+}
+
+TEST(AgnosticOffset, BoundedEvidenceAStudentPriorAndTheVarianceScaleFollowTheirEquations) {
+  // Independent reference, from agnostic_model.hpp's equations: W and the mean of r with
+  // forgetting; the evidence precision p = W^2 / (noise W + noise2); with prior variance
+  // std^2 / tau the offset m = mean pv p / (1 + pv p), its variance v = pv / (1 + pv p); then
+  // tau = (dof + 1) / (dof + (m^2 + v) / std^2), and the output takes m and v with the new tau.
+  // var_f_i = scale * the filter's own + v.
+  constexpr int kSteps = 5000 * 20;
+  const double mean = 0.7, dt = 1.0 / 5000.0, tau_s = 30.0, noise = 5.0, noise2 = 150.0, std0 = 1.5, dof = 3.0;
+  const double scale = 2.5;
+  const auto configure = [&](SystemConfig& c) {
+    c.calibration.session_offset_std_n = std0;
+    c.calibration.session_offset_dof = dof;
+    c.calibration.interaction_noise_n2_s = noise;
+    c.calibration.interaction_noise_n2_s2 = noise2;
+    c.calibration.force_variance_scale = scale;
+  };
+  const auto run = [&](bool tracking) {
+    SystemConfig c = OffsetSession::config(tracking, 6.0, 2);
+    configure(c);
+    c.calibration.interaction_mean_n = mean;
+    return OffsetSession::run(c, kSteps);
+  };
+  const auto off = run(false), on = run(true);
+  const double loss = -std::expm1(-dt / tau_s);
+  double w = 0.0, r_mean = 0.0, tau = 1.0, worst = 0.0, worst_var = 0.0, last_m = 0.0;
+  for (int k = 0; k < kSteps; ++k) {
+    const auto i = static_cast<std::size_t>(k);
+    w += dt - loss * w;
+    r_mean += dt / w * ((off[i].f_i - mean) - r_mean);
+    const double p = w * w / (noise * w + noise2);
+    const auto posterior = [&](double& m, double& v) {
+      const double pv = std0 * std0 / tau;
+      m = r_mean * pv * p / (1.0 + pv * p);
+      v = pv / (1.0 + pv * p);
+    };
+    double m = 0.0, v = 0.0;
+    posterior(m, v);  // with the last tau: the step that updates it
+    tau = (dof + 1.0) / (dof + (m * m + v) / (std0 * std0));
+    posterior(m, v);  // the output uses the new one
+    worst = std::max(worst, std::fabs((off[i].f_i - m) - on[i].f_i));
+    // off: scale * P + std0^2 (no tracking: the prior's variance); on: scale * P + v.
+    worst_var = std::max(worst_var, std::fabs((off[i].var_f_i - std0 * std0 + v) - on[i].var_f_i));
+    last_m = m;
+  }
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(worst_var, 1e-6);
+  EXPECT_GT(std::fabs(last_m), 1.0) << "the test's 6 N offset is being tracked";
+  // The scale multiplies the filter's own variance only: against scale 1, (var - std0^2) scales by 2.5.
+  SystemConfig c1 = OffsetSession::config(false, 6.0, 2), c2 = c1;
+  configure(c2);
+  c1.calibration.session_offset_std_n = c2.calibration.session_offset_std_n;
+  c1.calibration.force_variance_scale = 1.0;
+  agnostic::Estimator<double> e1(agnostic_config(c1, dt)), e2(agnostic_config(c2, dt));
+  plant_sim::Simulation sim(plant_sim::simulation_params(c1));
+  for (int k = 0; k < 2000; ++k) {
+    const auto m = sim.measure();
+    agnostic::Output<double> o1{}, o2{};
+    e1.step({m.x_r, m.xd_r, m.xdd_r, m.f_r, m.x_h, m.xd_h, m.xdd_h}, o1);
+    e2.step({m.x_r, m.xd_r, m.xdd_r, m.f_r, m.x_h, m.xd_h, m.xdd_h}, o2);
+    ASSERT_EQ(o1.f_i, o2.f_i);
+    ASSERT_NEAR(o2.var_f_i - std0 * std0, scale * (o1.var_f_i - std0 * std0), 1e-9 * o2.var_f_i);
+    sim.advance(0.0);
+  }
+}
+
+TEST(AgnosticOffset, AStudentPriorLetsAnOffsetFarOutsideItsSessionsThroughNearTheExactPosterior) {
+  // At rest with a steady 10 N and mean_n = 0: r is about 10 N, far outside a 1.5 N prior (as a
+  // session unlike the few the std came from). A Gaussian prior holds the offset to
+  // 10 W / (W + noise / std^2); the t prior of 3 dof learns most of it, and its one variational
+  // step per sample ends near the exact posterior mean of the t prior times the evidence
+  // N(mean; x, noise / W), integrated here by quadrature (the approximation's error in this
+  // unimodal case is a few per cent; 5 % is held).
+  SystemConfig c = tracking_rest_config();
+  c.calibration.session_offset_std_n = 1.5;
+  c.calibration.offset_forget_s = 600.0;
+  SystemConfig t = c;
+  t.calibration.session_offset_dof = 3.0;
+  TareBench gauss(c), student(t);
+  (void)gauss.steps(5000 * 40);
+  (void)student.steps(5000 * 40);
+  const double w = student.est.offset().weight_s, r = student.est.offset().mean_n, noise = 60.0, s = 1.5;
+  ASSERT_NEAR(gauss.est.offset().mean_n, r, 1e-12) << "the evidence does not depend on the prior";
+  EXPECT_NEAR(gauss.est.tracked_offset_n(), r * w / (w + noise / (s * s)), 1e-9);
+  double num = 0.0, den = 0.0;
+  const double h = 1e-3;
+  for (double x = -60.0; x <= 60.0; x += h) {
+    const double prior = std::pow(1.0 + x * x / (3.0 * s * s), -2.0);
+    const double density = prior * std::exp(-0.5 * (x - r) * (x - r) * w / noise);
+    num += x * density;
+    den += density;
+  }
+  const double exact = num / den;
+  EXPECT_GT(exact, gauss.est.tracked_offset_n() + 2.0) << "the case is one where the prior matters";
+  EXPECT_NEAR(student.est.tracked_offset_n(), exact, 0.05 * exact);
 }
 
 TEST(AgnosticOffset, OffTheEstimateIsTheUntrackedOneExactly) {

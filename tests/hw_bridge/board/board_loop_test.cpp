@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "lucid/estimator/agnostic_setup.hpp"
 #include "lucid/estimator/any_estimator.hpp"
 #include "lucid/hw_bridge/config_payload.hpp"
 #include "lucid/hw_bridge/emu/board_emu.hpp"
@@ -587,6 +588,38 @@ SystemConfig agnostic_config() {
   c.estimator.model = "agnostic";
   c.controller.signal_source = "sensor";  // the agnostic model estimates no human motion
   return c;
+}
+
+TEST(BoardLoop, TheBoardsAgnosticConfigurationIsTheHostsFieldByField) {
+  // Distinct, non-default values in every offset-tracking and variance field, so that a field
+  // dropped or two swapped anywhere between params, MODEL and board_setup shows.
+  SystemConfig c = agnostic_config();
+  auto& cal = c.calibration;
+  cal.session_offset_std_n = 2.5;
+  cal.session_offset_dof = 3.0;
+  cal.force_variance_scale = 2.25;
+  cal.offset_tracking = true;
+  cal.interaction_mean_n = 0.375;
+  cal.interaction_noise_n2_s = 33.0;
+  cal.interaction_noise_n2_s2 = 77.0;
+  cal.offset_max_n = 12.0;
+  cal.offset_forget_s = 90.0;
+  const double dt = 1.0 / c.loop.rate_hz;
+  const auto host = estimator::agnostic_config(c, dt);
+  const auto board = agnostic_estimator_config<double>(hw_bridge::config_payload(c), hw_bridge::model_payload(c));
+  const auto near = [](double a, double b) { return std::fabs(a - b) <= 1e-6 * std::max(1.0, std::fabs(b)); };
+  EXPECT_TRUE(near(board.session_offset_std_n, host.session_offset_std_n));
+  EXPECT_TRUE(near(board.session_offset_dof, host.session_offset_dof));
+  EXPECT_TRUE(near(board.force_variance_scale, host.force_variance_scale));
+  EXPECT_EQ(board.offset.enabled, host.offset.enabled);
+  EXPECT_TRUE(near(board.offset.mean_n, host.offset.mean_n));
+  EXPECT_TRUE(near(board.offset.noise_n2_s, host.offset.noise_n2_s));
+  EXPECT_TRUE(near(board.offset.noise_n2_s2, host.offset.noise_n2_s2));
+  EXPECT_TRUE(near(board.offset.max_n, host.offset.max_n));
+  EXPECT_TRUE(near(board.offset.loss, host.offset.loss));
+  EXPECT_TRUE(near(board.offset.dt_s, host.offset.dt_s));
+  EXPECT_EQ(host.session_offset_dof, 3.0);
+  EXPECT_EQ(host.offset.noise_n2_s2, 77.0);
 }
 
 TEST(BoardLoop, TheAgnosticModelNeedsItsModelAndTheFingerprintCoversBoth) {

@@ -119,5 +119,92 @@ TEST(CalibrationFits, AConstantOrTooShortSignalHasNoTimeScale) {
   EXPECT_LE(integral_time_scale_s(ramp, 1e-3, 0.05), 0.05 + 1e-12);
 }
 
+// Batch means (fit_block_variance) against series whose mean over T has a known variance:
+// white noise of std s sampled every dt gives s^2 dt / T; the difference quotient of a bounded
+// white x, (x_{k+1} - x_k) / dt, has a mean over T of (x_end - x_start) / T, variance
+// 2 var(x) / T^2. 200 s of each: 20 blocks of 10 s, so each pooled variance is within about
+// sqrt(2 / 20) = 32 % at the longest block and 7 % at the shortest; the fit over five lengths
+// is held to 25 %.
+struct BlockSeries {
+  static constexpr double kDt = 1e-3;
+  static constexpr Eigen::Index kRows = 200000;
+  static Eigen::VectorXd make(double white_std, double bounded_std, uint64_t seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> unit(0.0, 1.0);
+    Eigen::VectorXd f(kRows);
+    double x = bounded_std * unit(rng);
+    for (Eigen::Index k = 0; k < kRows; ++k) {
+      const double next = bounded_std * unit(rng);
+      f(k) = white_std * unit(rng) + (next - x) / kDt;
+      x = next;
+    }
+    return f;
+  }
+  static BlockVariance fit(const Eigen::VectorXd& f) {
+    return fit_block_variance({f}, {kDt}, 0.0, {0.5, 1.0, 2.0, 5.0, 10.0}, 8);
+  }
+};
+
+TEST(CalibrationFits, BatchMeansOfWhiteNoiseGiveTheWhiteTermAlone) {
+  const double s = 2.0;
+  const BlockVariance v = BlockSeries::fit(BlockSeries::make(s, 0.0, 21));
+  ASSERT_TRUE(v.fitted);
+  ASSERT_EQ(v.rows.size(), 5U);
+  EXPECT_EQ(v.rows.back().blocks, 20U);
+  const double white = s * s * BlockSeries::kDt;
+  EXPECT_NEAR(v.white_n2_s, white, 0.25 * white);
+  EXPECT_LT(v.bounded_n2_s2 / 0.5, 0.25 * v.white_n2_s) << "the 1/T^2 term stays small even at 0.5 s";
+}
+
+TEST(CalibrationFits, BatchMeansOfABoundedIntegralGiveTheOneOverTSquaredTerm) {
+  const double sx = 0.5;
+  const BlockVariance v = BlockSeries::fit(BlockSeries::make(0.0, sx, 22));
+  ASSERT_TRUE(v.fitted);
+  const double bounded = 2.0 * sx * sx;
+  EXPECT_NEAR(v.bounded_n2_s2, bounded, 0.25 * bounded) << [&] {
+    std::string t;
+    for (const auto& r : v.rows) t += std::to_string(r.block_s) + ":" + std::to_string(r.variance) + " ";
+    return t + " white " + std::to_string(v.white_n2_s);
+  }();
+  EXPECT_LT(v.white_n2_s / 2.0, 0.25 * v.bounded_n2_s2 / 4.0) << "the white term stays small even at 2 s";
+  // ... but not below half the 1/T^2 term's variance at the longest block (10 s) times 10 s:
+  // beyond the data a long mean must not look exact.
+  EXPECT_GE(v.white_n2_s, 0.5 * v.bounded_n2_s2 / 10.0 - 1e-15);
+  EXPECT_GT(v.white_n2_s, 0.0);
+}
+
+TEST(CalibrationFits, BatchMeansOfBothGiveBothTerms) {
+  // s^2 dt = 1 N^2 s and 2 var(x) = 5 N^2 s^2: the terms cross at T = 5 s, inside the lengths.
+  const double s = std::sqrt(1.0 / BlockSeries::kDt), sx = std::sqrt(2.5);
+  const BlockVariance v = BlockSeries::fit(BlockSeries::make(s, sx, 23));
+  ASSERT_TRUE(v.fitted);
+  EXPECT_NEAR(v.white_n2_s, 1.0, 0.25);
+  EXPECT_NEAR(v.bounded_n2_s2, 5.0, 1.25);
+  for (const auto& r : v.rows) EXPECT_NEAR(v.model(r.block_s), r.variance, 0.35 * r.variance) << r.block_s << " s";
+}
+
+TEST(CalibrationFits, BatchMeansNeedTwoBlockLengthsWithEnoughBlocks) {
+  const Eigen::VectorXd f = BlockSeries::make(1.0, 0.0, 24).head(12000);  // 12 s: 2 s has 6 blocks, 1 s has 12
+  const BlockVariance two = fit_block_variance({f}, {BlockSeries::kDt}, 0.0, {0.5, 1.0, 2.0}, 8);
+  EXPECT_TRUE(two.fitted);
+  EXPECT_EQ(two.rows.size(), 2U);
+  const BlockVariance one = fit_block_variance({f}, {BlockSeries::kDt}, 0.0, {1.0, 2.0}, 8);
+  EXPECT_FALSE(one.fitted);
+  EXPECT_EQ(one.white_n2_s, 0.0);
+  EXPECT_EQ(one.bounded_n2_s2, 0.0);
+  // Two series pool their blocks: 2 s then has 12.
+  const BlockVariance pooled = fit_block_variance({f, f}, {BlockSeries::kDt, BlockSeries::kDt}, 0.0, {1.0, 2.0}, 8);
+  EXPECT_TRUE(pooled.fitted);
+  EXPECT_FALSE(fit_block_variance({f}, {0.0}, 0.0, {0.5, 1.0}, 8).fitted) << "no sampling period, no blocks";
+  // A missing value costs the blocks that hold it, not the whole length.
+  Eigen::VectorXd gap = f;
+  gap(100) = std::nan("");
+  const BlockVariance holed = fit_block_variance({gap}, {BlockSeries::kDt}, 0.0, {0.5, 1.0, 2.0}, 8);
+  ASSERT_TRUE(holed.fitted);
+  ASSERT_EQ(holed.rows.size(), 2U);
+  EXPECT_EQ(holed.rows[0].blocks, two.rows[0].blocks - 1);
+  EXPECT_TRUE(std::isfinite(holed.white_n2_s));
+}
+
 }  // namespace
 }  // namespace lucid::analysis

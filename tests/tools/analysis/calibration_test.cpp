@@ -135,6 +135,31 @@ TEST(Calibration, TheCalibratedEstimatorTracksTheForceWithoutTheLoadCell) {
     ss += f_i[k] * f_i[k];
   }
   EXPECT_LT(std::sqrt(sse / ss), 0.05);  // within 5 % of the force's RMS
+  // The variance scale (measure_variance_scale): the filter's error over its own variance on the
+  // training rows (the first half here; its first 10 % skipped), the file's mean error taken off.
+  ASSERT_TRUE(cal.variance_scale_measured);
+  SystemConfig own = c;
+  own.calibration.offset_tracking = false;
+  own.calibration.session_offset_std_n = 0.0;
+  own.calibration.force_variance_scale = 1.0;
+  const AgnosticRun plain = run_agnostic(t, own, "a.csv");
+  double sum = 0.0, sq = 0.0, var = 0.0;
+  std::size_t n = 0;
+  for (std::size_t k = t.rows() / 2 / 10; k < t.rows() / 2; ++k, ++n) {
+    const double e = plain.f_i_est[k] - f_i[k];
+    sum += e;
+    sq += e * e;
+    var += plain.var_f_i[k];
+  }
+  const double scale = std::clamp((sq - sum * sum / static_cast<double>(n)) / var, 1e-3, 1e3);
+  EXPECT_NEAR(cal.params.force_variance_scale, scale, 1e-9 * scale);
+  own.calibration.force_variance_scale = scale;
+  const AgnosticRun scaled = run_agnostic(t, own, "a.csv");
+  for (std::size_t k = 0; k < t.rows(); k += 97) {
+    if (std::isfinite(plain.var_f_i[k])) {
+      EXPECT_NEAR(scaled.var_f_i[k], scale * plain.var_f_i[k], 1e-9) << k;
+    }
+  }
 }
 
 TEST(Calibration, RefusesRecordingsItCannotFit) {
@@ -293,11 +318,16 @@ TEST(Calibration, TheSessionOffsetsAreMeasuredLeavingOneFileOut) {
   }
   EXPECT_NEAR(cal.params.session_offset_std_n, std::sqrt(sq / 3.0), 1e-9);
   EXPECT_NEAR(cal.params.tare_offset_std_n, std::sqrt(tare_sq / 3.0), 1e-9);
+  // Each std comes from three sessions: the tracker's prior is a t of 3 dof.
+  EXPECT_EQ(cal.params.session_offset_dof, 3.0);
+  EXPECT_EQ(cal.params.tare_offset_dof, 3.0);
+  EXPECT_NE(session_report(cal).text.find("over 3 sessions"), std::string::npos) << session_report(cal).text;
   EXPECT_NEAR(cal.params.rest_force_n, 2.5, 1e-9);
   // One file cannot show the offsets between sessions: the defaults stand.
   const Calibration one = calibrate_agnostic({tables[0]}, {"a"}, o);
   EXPECT_FALSE(one.sessions.measured);
   EXPECT_EQ(one.params.session_offset_std_n, CalibrationParams{}.session_offset_std_n);
+  EXPECT_EQ(one.params.session_offset_dof, CalibrationParams{}.session_offset_dof);
   EXPECT_NEAR(one.params.rest_force_n, 2.0, 1e-9);
 }
 
@@ -385,7 +415,8 @@ TEST(Calibration, RefusesUnknownOrRepeatedRegressionTerms) {
 TEST(Calibration, OffsetTrackingGetsTheMeanVarianceAndTimeScaleOfTheLoadCell) {
   const tools::CsvTable a = recording(Truth{}, 6000), b = recording(Truth{}, 4000);
   CalibrationOptions o = options(false);
-  o.train_fraction = 1.0;  // every row: the reference below sums them all
+  o.train_fraction = 1.0;                 // every row: the reference below sums them all
+  o.interaction_block_lengths_s.clear();  // no batch means: the white-noise approximation (below)
   const Calibration cal = calibrate_agnostic({a, b}, {"a.csv", "b.csv"}, o);
   // Independent reference: the pooled mean and variance of f_int computed here.
   double sum = 0.0, sq = 0.0;

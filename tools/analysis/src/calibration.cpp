@@ -99,6 +99,7 @@ void measure_session_offsets(const Eigen::MatrixXd& a, const Eigen::VectorXd& y,
   }
   out.offset_std_n = std::sqrt(sq / static_cast<double>(files));
   out.tare_offset_std_n = tared > 0 ? std::sqrt(tare_sq / static_cast<double>(tared)) : std::nan("");
+  out.tared = tared;
 }
 
 /// The regression pseudo-measurement (agnostic_model.hpp): f_i on the measured signals, fitted
@@ -270,6 +271,42 @@ void fit_output_lead(const std::vector<CsvTable>& tables, const std::vector<std:
     }
   }
   out.params.output_lead_s = best_lead;
+}
+
+/// How much the filter's own variance of f_i understates its error on the training rows (their
+/// first 10 % skipped), each file's mean error taken off (the offset between sessions has its
+/// own term): the filter treats the regression's residual as white, and it is not. The filter
+/// runs with the lead chosen, without offset tracking and without the session offset's variance.
+void measure_variance_scale(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
+                            const CalibrationOptions& o, SystemConfig& trial, Calibration& out) {
+  trial.calibration.output_lead_s = out.params.output_lead_s;
+  trial.calibration.offset_tracking = false;
+  trial.calibration.session_offset_std_n = 0.0;
+  trial.calibration.force_variance_scale = 1.0;
+  double error_sq = 0.0, variance = 0.0;
+  for (std::size_t fi = 0; fi < tables.size(); ++fi) {
+    const auto& t = tables[fi];
+    const AgnosticRun r = run_agnostic(t, trial, paths[fi]);
+    const auto& fint = t.data[t.require(col::kFi, paths[fi])];
+    const std::size_t n = training_rows(t, o.train_fraction);
+    double sum = 0.0, sum_sq = 0.0, var = 0.0;
+    std::size_t count = 0;
+    for (std::size_t k = n / 10; k < n; ++k) {
+      const double e = r.f_i_est[k] - fint[k];
+      if (!std::isfinite(e) || !std::isfinite(r.var_f_i[k])) continue;
+      sum += e;
+      sum_sq += e * e;
+      var += r.var_f_i[k];
+      ++count;
+    }
+    if (count < 2) continue;
+    error_sq += sum_sq - sum * sum / static_cast<double>(count);
+    variance += var;
+  }
+  out.variance_scale_measured = variance > 0.0;
+  if (out.variance_scale_measured) {
+    out.params.force_variance_scale = std::clamp(error_sq / variance, 1e-3, 1e3);  // the parameter's range
+  }
 }
 
 }  // namespace
@@ -467,6 +504,8 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
   cal.interaction_mean_n = f_i.mean();
   out.interaction_std_n = std::sqrt((f_i.array() - cal.interaction_mean_n).square().mean());
   double scale_sum = 0.0;
+  std::vector<Eigen::VectorXd> series;
+  std::vector<double> periods;
   {
     Eigen::Index first = 0;
     for (std::size_t fi = 0; fi < tables.size(); ++fi) {
@@ -474,14 +513,28 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
       const auto& time = tables[fi].data[tables[fi].require(col::kTime, paths[fi])];
       const double dt = m > 1 ? (time[static_cast<std::size_t>(m - 1)] - time[0]) / static_cast<double>(m - 1) : 0.0;
       scale_sum += static_cast<double>(m) * integral_time_scale_s(f_i.segment(first, m), dt, o.max_correlation_lag_s);
+      series.emplace_back(f_i.segment(first, m));
+      periods.push_back(dt);
       first += m;
     }
   }
   out.interaction_time_scale_s = scale_sum / static_cast<double>(rows_total);
-  const double noise = 2.0 * out.interaction_time_scale_s * out.interaction_std_n * out.interaction_std_n;
-  out.offset_trackable = noise > 1e-6;
+  // What W seconds of estimate say about the offset: the variance of a W-second mean of f_i,
+  // from batch means (BlockVariance). Without two block lengths to fit, the white-noise
+  // approximation 2 T_int var(f_i) / W (which, summing the autocorrelation only to its first
+  // zero, overstates the variance of long means of a force that swings back and forth).
+  out.interaction_blocks =
+      fit_block_variance(series, periods, cal.interaction_mean_n, o.interaction_block_lengths_s, o.min_blocks);
+  double noise = 2.0 * out.interaction_time_scale_s * out.interaction_std_n * out.interaction_std_n;
+  double noise2 = 0.0;
+  if (out.interaction_blocks.fitted) {
+    noise = std::max(out.interaction_blocks.white_n2_s, 1e-6);  // the range's floor: a negligible white term
+    noise2 = out.interaction_blocks.bounded_n2_s2;
+  }
+  out.offset_trackable = out.interaction_blocks.fitted ? noise + noise2 > 1e-6 : noise > 1e-6;
   if (out.offset_trackable) {
     cal.interaction_noise_n2_s = noise;
+    cal.interaction_noise_n2_s2 = noise2;
   } else {
     cal.offset_tracking = false;  // a constant f_i: nothing to tell an offset from
   }
@@ -498,10 +551,15 @@ Calibration calibrate_agnostic(const std::vector<CsvTable>& tables, const std::v
   }
   if (out.sessions.measured) {
     cal.session_offset_std_n = out.sessions.offset_std_n;
-    if (std::isfinite(out.sessions.tare_offset_std_n)) cal.tare_offset_std_n = out.sessions.tare_offset_std_n;
+    cal.session_offset_dof = static_cast<double>(out.sessions.files.size());
+    if (std::isfinite(out.sessions.tare_offset_std_n)) {
+      cal.tare_offset_std_n = out.sessions.tare_offset_std_n;
+      cal.tare_offset_dof = static_cast<double>(out.sessions.tared);
+    }
   }
   out.params = cal;
   fit_output_lead(tables, paths, o, c, out);
+  measure_variance_scale(tables, paths, o, c, out);
   return out;
 }
 
@@ -542,21 +600,64 @@ SessionReport session_report(const Calibration& cal) {
     }
     append(t, "\n");
   }
-  append(t, "    session offset std %.2f N, after a tare %.2f N (%s)\n", p.session_offset_std_n, p.tare_offset_std_n,
+  append(t,
+         "    session offset std %.2f N over %g sessions, after a tare %.2f N over %g (%s): the tracker's prior is a\n"
+         "    Student t of that many dof (a std from few sessions is uncertain itself)\n",
+         p.session_offset_std_n, p.session_offset_dof, p.tare_offset_std_n, p.tare_offset_dof,
          ss.measured ? "leave one file out" : "defaults: one file cannot show them");
   if (p.rest_s <= 0.0)
     append(t, "    no file starts at rest: `lucid estimate --tare` will be refused with this calibration\n");
   append(t, "  f_i over the files: mean %.3f N, std %.3f N, integral time scale %.3f s\n", p.interaction_mean_n,
          cal.interaction_std_n, cal.interaction_time_scale_s);
+  const auto& blocks = cal.interaction_blocks;
+  if (!blocks.rows.empty()) {
+    append(t, "    variance of a W-second mean of f_i (batch means):");
+    for (const auto& b : blocks.rows) {
+      append(t, " %gs %.2f (%zu blocks, fit %.2f)", b.block_s, b.variance, b.blocks, blocks.model(b.block_s));
+    }
+    append(t, " N^2\n");
+  }
   if (p.offset_tracking) {
     append(t,
-           "    offset tracking on: a session's long-run estimate is pulled towards %.3f N (a second of it worth "
-           "%.1f N^2*s; the %.2f N offset std is its prior, forgetting after %.0f s)\n",
-           p.interaction_mean_n, p.interaction_noise_n2_s, p.session_offset_std_n, p.offset_forget_s);
+           "    offset tracking on: a session's long-run estimate is pulled towards %.3f N; W seconds of it have the\n"
+           "    variance %.2f / W + %.1f / W^2 N^2 (%s); the %.2f N offset std is the prior, forgetting after %.0f s\n",
+           p.interaction_mean_n, p.interaction_noise_n2_s, p.interaction_noise_n2_s2,
+           blocks.fitted ? "fitted to the batch means" : "too few blocks: 2 T_int var(f_i) / W", p.session_offset_std_n,
+           p.offset_forget_s);
+    // The price: a steady push is taken for an offset as well. The share, from the tracker's
+    // own step (offset_tracking_step) with this calibration's prior, evidence and forgetting.
+    SystemConfig sc;
+    sc.estimator.model = "agnostic";
+    sc.calibration = p;
+    const double dt = 1e-3;
+    const auto ac = estimator::agnostic_config(sc, dt);
+    for (const double push : {10.0, 30.0}) {
+      append(t, "    a steady %.0f N push is taken for an offset by", push);
+      estimator::agnostic::OffsetState<double> state;
+      int step = 0;
+      for (const double at : {1.0, 5.0, 20.0}) {
+        for (; step * dt < at - 0.5 * dt; ++step) {
+          estimator::agnostic::offset_tracking_step(ac.offset, ac.session_offset_std_n, ac.session_offset_dof, push,
+                                                    state);
+        }
+        const double taken = std::min(
+            estimator::agnostic::offset_posterior_mean(ac.offset, state, ac.session_offset_std_n), p.offset_max_n);
+        append(t, " %.0f %% after %g s%s", 100.0 * taken / push, at, at < 20.0 ? "," : "");
+      }
+      append(t, "\n");
+    }
+    append(t,
+           "    (the estimate then reads less than the push, towards the mean: the robot yields less, never more)\n");
   } else if (!cal.offset_trackable) {
     r.warning = "f_i does not vary in the files: offset tracking is off";
   } else {
     append(t, "    offset tracking off (--no-offset-tracking)\n");
+  }
+  if (cal.variance_scale_measured) {
+    append(t,
+           "  var_f_i: the filter's own variance times %.2f (its error over the training rows, each file's mean "
+           "taken off, against its variance), plus the offset's\n",
+           p.force_variance_scale);
   }
   return r;
 }

@@ -4,6 +4,7 @@
 #include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "lucid/estimator/portable_math.hpp"
 
@@ -67,6 +68,80 @@ double integral_time_scale_s(const Eigen::VectorXd& x, double dt_s, double max_l
     sum += rho;
   }
   return sum * dt_s;
+}
+
+BlockVariance fit_block_variance(const std::vector<Eigen::VectorXd>& series, const std::vector<double>& dt_s,
+                                 double mean, const std::vector<double>& block_s, std::size_t min_blocks) {
+  BlockVariance out;
+  for (const double t : block_s) {
+    BlockVariance::Row row;
+    row.block_s = t;
+    double sum_sq = 0.0;
+    for (std::size_t i = 0; i < series.size() && i < dt_s.size(); ++i) {
+      if (!(dt_s[i] > 0.0)) continue;
+      const auto len = static_cast<Eigen::Index>(std::lround(t / dt_s[i]));
+      if (len < 1) continue;
+      for (Eigen::Index first = 0; first + len <= series[i].size(); first += len) {
+        const double d = series[i].segment(first, len).mean() - mean;
+        if (!std::isfinite(d)) continue;  // a block with a missing value says nothing
+        sum_sq += d * d;
+        ++row.blocks;
+      }
+    }
+    if (row.blocks < std::max<std::size_t>(min_blocks, 1)) continue;
+    row.variance = sum_sq / static_cast<double>(row.blocks);
+    if (row.variance > 0.0) out.rows.push_back(row);
+  }
+  if (out.rows.size() < 2) return out;
+  // A batch-means variance from k blocks scatters by about sqrt(2 / k) of its expectation, so
+  // the fit is weighted least squares, sum k ((a / T + b / T^2 - V) / model)^2 over a, b >= 0,
+  // iterated from model = V (the data) to the fitted model (a Gaussian likelihood's weights).
+  // Each pass: the unconstrained solution, or the better one-term fit when it has a negative term.
+  const auto n = static_cast<Eigen::Index>(out.rows.size());
+  Eigen::Vector2d best = Eigen::Vector2d::Zero();
+  Eigen::VectorXd scale(n);
+  for (Eigen::Index k = 0; k < n; ++k) scale(k) = out.rows[static_cast<std::size_t>(k)].variance;
+  for (int pass = 0; pass < 4; ++pass) {
+    Eigen::MatrixXd a(n, 2);
+    Eigen::VectorXd y(n);
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const auto& r = out.rows[static_cast<std::size_t>(k)];
+      const double w = std::sqrt(static_cast<double>(r.blocks)) / scale(k);
+      a(k, 0) = w / r.block_s;
+      a(k, 1) = w / (r.block_s * r.block_s);
+      y(k) = w * r.variance;
+    }
+    best = a.colPivHouseholderQr().solve(y);
+    if (!(best(0) >= 0.0 && best(1) >= 0.0)) {
+      double best_sse = std::numeric_limits<double>::infinity();
+      for (Eigen::Index j = 0; j < 2; ++j) {
+        const double c = std::max(a.col(j).dot(y) / a.col(j).squaredNorm(), 0.0);  // one term alone
+        const double sse = (a.col(j) * c - y).squaredNorm();
+        if (sse < best_sse) {
+          best_sse = sse;
+          best = Eigen::Vector2d::Zero();
+          best(j) = c;
+        }
+      }
+    }
+    bool positive = true;
+    for (Eigen::Index k = 0; k < n; ++k) {
+      const double t = out.rows[static_cast<std::size_t>(k)].block_s;
+      const double m = best(0) / t + best(1) / (t * t);
+      positive = positive && m > 0.0;
+      if (m > 0.0) scale(k) = m;
+    }
+    if (!positive) break;
+  }
+  // Beyond the longest block there are no data: the white term carries at least half the
+  // model's variance there, so the evidence grows no faster than about a white force's after it
+  // (a 1/T^2 term alone would make a long mean look exact).
+  const double longest = out.rows.back().block_s;
+  const double floor = 0.5 * (best(0) / longest + best(1) / (longest * longest)) * longest;
+  out.white_n2_s = std::max(best(0), floor);
+  out.bounded_n2_s2 = best(1);
+  out.fitted = true;
+  return out;
 }
 
 }  // namespace lucid::analysis

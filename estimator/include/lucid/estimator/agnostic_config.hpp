@@ -23,6 +23,7 @@ struct TareSettings {
   Scalar acceleration_tolerance_m_per_s2;
   Scalar max_correction_n;
   Scalar ramp_s;
+  Scalar offset_dof;  ///< sessions offset_std_n was measured over (0: a Gaussian prior)
 };
 
 /// What offset tracking needs (OffsetTracking, with its forgetting as a time constant).
@@ -31,6 +32,7 @@ struct OffsetSettings {
   bool enabled;
   Scalar mean_n;
   Scalar noise_n2_s;
+  Scalar noise_n2_s2;
   Scalar max_n;
   Scalar forget_s;  ///< > 0
 };
@@ -46,6 +48,8 @@ struct Settings {
   double nis_gate_probability;  ///< tail probability of the gate (0: no gating)
   Scalar output_lead_s;
   Scalar session_offset_std_n;
+  Scalar session_offset_dof;  ///< sessions session_offset_std_n was measured over (0: a Gaussian prior)
+  Scalar force_variance_scale;
   TareSettings<Scalar> tare;
   OffsetSettings<Scalar> offset;
 };
@@ -68,6 +72,8 @@ template <typename Scalar>
   }
   cfg.output_lead_steps = static_cast<int>(std::lround(s.output_lead_s * s.loop_rate_hz));
   cfg.session_offset_std_n = s.session_offset_std_n;
+  cfg.session_offset_dof = s.session_offset_dof;
+  cfg.force_variance_scale = s.force_variance_scale;
   const auto ramp = static_cast<int64_t>(std::llround(s.tare.ramp_s * s.loop_rate_hz));
   cfg.tare = {s.tare.reference_known,
               s.tare.rest_force_n,
@@ -75,10 +81,12 @@ template <typename Scalar>
               s.tare.velocity_tolerance_m_per_s,
               s.tare.acceleration_tolerance_m_per_s2,
               s.tare.max_correction_n,
-              ramp < 1 ? int64_t{1} : ramp};
+              ramp < 1 ? int64_t{1} : ramp,
+              s.tare.offset_dof};
   cfg.offset = {s.offset.enabled,
                 s.offset.mean_n,
                 s.offset.noise_n2_s,
+                s.offset.noise_n2_s2,
                 s.offset.max_n,
                 static_cast<Scalar>(-std::expm1(-static_cast<double>(dt_s) / static_cast<double>(s.offset.forget_s))),
                 dt_s};
@@ -109,6 +117,8 @@ template <typename To, typename From>
   for (int i = 0; i <= kRowCount; ++i) out.nis_gate_by_dof[i] = to(c.nis_gate_by_dof[i]);
   out.output_lead_steps = c.output_lead_steps;
   out.session_offset_std_n = to(c.session_offset_std_n);
+  out.session_offset_dof = to(c.session_offset_dof);
+  out.force_variance_scale = to(c.force_variance_scale);
   const auto& t = c.tare;
   out.tare = {t.reference_known,
               to(t.rest_force_n),
@@ -116,8 +126,9 @@ template <typename To, typename From>
               to(t.velocity_tolerance_m_per_s),
               to(t.acceleration_tolerance_m_per_s2),
               to(t.max_correction_n),
-              t.ramp_samples};
-  out.offset = {c.offset.enabled,   to(c.offset.mean_n), to(c.offset.noise_n2_s),
+              t.ramp_samples,
+              to(t.offset_dof)};
+  out.offset = {c.offset.enabled,   to(c.offset.mean_n), to(c.offset.noise_n2_s), to(c.offset.noise_n2_s2),
                 to(c.offset.max_n), to(c.offset.loss),   to(c.offset.dt_s)};
   return out;
 }

@@ -181,6 +181,7 @@ struct TareConfig {
   Scalar acceleration_tolerance_m_per_s2;  ///< ... and |xdd_r|, |xdd_h| below this
   Scalar max_correction_n;                 ///< a larger correction is refused (kImplausible)
   int64_t ramp_samples;                    ///< a new correction fades in over this many samples (no step)
+  Scalar offset_dof;                       ///< sessions offset_std_n was measured over (OffsetTracking; 0: Gaussian)
 };
 
 enum class TareStatus : int {
@@ -198,21 +199,78 @@ enum class TareStatus : int {
 /// interaction force averages to about what it averaged to in the calibration (the wearer does
 /// not lean on the robot for minutes; a transparent robot drives f_i towards zero). The
 /// tracker is the Bayesian mean of r = estimate - mean_n over the session: the prior is the
-/// offset's std (session_offset_std_n, or the tare's after a tare), and a second of r is worth
-/// one measurement of variance noise_n2_s (2 T_int var(f_i): the calibration's own f_i, T_int
-/// its integral time scale). Older seconds are forgotten with a time constant (forget_s), so a
-/// drift is followed and a long push is absorbed at most to W/(W + W0) (docs/design.md).
+/// offset's std (session_offset_std_n, or the tare's after a tare), and the mean of r over W
+/// seconds is a measurement of variance noise_n2_s / W + noise_n2_s2 / W^2, the variance of a
+/// W-second mean of the calibration's own f_i (`lucid calibrate` fits both terms to batch means:
+/// the first is what a white force would give, the second what a force whose integral stays
+/// bounded gives, as a wearer's moving back and forth does). Older seconds are forgotten with a
+/// time constant (forget_s), so a drift is followed and a long push is absorbed only in part
+/// (docs/design.md).
 /// Output only: the filter's state is not changed. Forgetting is applied as
 /// W += dt - loss W (loss = 1 - exp(-dt/forget_s), computed in double: accurate in float too).
+///
+/// The prior's std comes from a few sessions (`lucid calibrate` leaves one file out of a handful),
+/// so it is uncertain itself: with its dof (the number of sessions, > 0) the prior is a Student t
+/// of that dof and scale, the predictive of a new session's offset given those sessions. As a
+/// scale mixture of Gaussians N(0, std^2 / tau) it is tracked by one variational step per sample,
+/// tau = (dof + 1) / (dof + (m^2 + v) / std^2) with m, v the offset's posterior mean and variance:
+/// tau is 1 at the start (the band is std, as with a Gaussian prior), grows above 1 while the
+/// evidence agrees with the prior, and falls towards 0 when it accumulates against it, so an
+/// offset far outside the sessions seen is learnt from the session itself instead of being held
+/// to the prior's few-session std. dof = 0: the Gaussian prior N(0, std^2) (tau stays 1).
 template <typename Scalar>
 struct OffsetTracking {
   bool enabled;
-  Scalar mean_n;      ///< mean of f_i over the calibration, N
-  Scalar noise_n2_s;  ///< variance of a one-second mean of f_i, N^2 s (> 0)
-  Scalar max_n;       ///< the offset taken off is clamped to +-max_n: more is not a sensor's drift, N
-  Scalar loss;        ///< 1 - exp(-dt / forget_s): the share of the weight forgotten per sample
-  Scalar dt_s;        ///< the sample period the weight counts in, s
+  Scalar mean_n;       ///< mean of f_i over the calibration, N
+  Scalar noise_n2_s;   ///< the 1/W term of the variance of a W-second mean of f_i, N^2 s (>= 0)
+  Scalar noise_n2_s2;  ///< its 1/W^2 term, N^2 s^2 (>= 0; noise_n2_s + noise_n2_s2 > 0)
+  Scalar max_n;        ///< the offset taken off is clamped to +-max_n: more is not a sensor's drift, N
+  Scalar loss;         ///< 1 - exp(-dt / forget_s): the share of the weight forgotten per sample
+  Scalar dt_s;         ///< the sample period the weight counts in, s
 };
+
+/// What the offset tracker holds (OffsetTracking); survives a restart of the filter.
+template <typename Scalar>
+struct OffsetState {
+  Scalar weight_s = Scalar(0);     ///< W: seconds of estimate behind the mean (after forgetting)
+  Scalar mean_n = Scalar(0);       ///< their weighted mean of r = estimate - OffsetTracking::mean_n, N
+  Scalar prior_scale = Scalar(1);  ///< tau: the prior's variance is std^2 / tau (1 for a Gaussian prior)
+};
+
+/// The precision of the mean of r over W seconds, 1 / (noise / W + noise2 / W^2), N^-2 (0 at W = 0).
+template <typename Scalar>
+[[nodiscard]] Scalar offset_evidence_precision(const OffsetTracking<Scalar>& t, const OffsetState<Scalar>& o) {
+  const Scalar w = o.weight_s;
+  const Scalar denominator = t.noise_n2_s * w + t.noise_n2_s2;
+  return denominator > Scalar(0) ? w * w / denominator : Scalar(0);
+}
+
+/// The tracked offset's posterior mean (uncapped), N: the prior N(0, std^2 / tau) times the
+/// evidence N(mean; offset, 1 / p), p = offset_evidence_precision.
+template <typename Scalar>
+[[nodiscard]] Scalar offset_posterior_mean(const OffsetTracking<Scalar>& t, const OffsetState<Scalar>& o, Scalar std) {
+  const Scalar gain = std * std / o.prior_scale * offset_evidence_precision(t, o);
+  return o.mean_n * gain / (Scalar(1) + gain);
+}
+
+/// ... and its variance, N^2.
+template <typename Scalar>
+[[nodiscard]] Scalar offset_posterior_var(const OffsetTracking<Scalar>& t, const OffsetState<Scalar>& o, Scalar std) {
+  const Scalar prior_var = std * std / o.prior_scale;
+  return prior_var / (Scalar(1) + prior_var * offset_evidence_precision(t, o));
+}
+
+/// One sample of r (finite) into the tracker: forgetting, the weighted mean, and for a t prior
+/// (dof > 0) its variational step on tau. Pure; the estimator's step and `lucid calibrate`'s
+/// report (how much of a steady push is taken for an offset) both use it.
+template <typename Scalar>
+void offset_tracking_step(const OffsetTracking<Scalar>& t, Scalar std, Scalar dof, Scalar r, OffsetState<Scalar>& o) {
+  o.weight_s += t.dt_s - t.loss * o.weight_s;
+  o.mean_n += t.dt_s / o.weight_s * (r - o.mean_n);
+  if (!(dof > Scalar(0)) || !(std > Scalar(0))) return;  // a Gaussian prior: tau stays 1
+  const Scalar m = offset_posterior_mean(t, o, std);
+  o.prior_scale = (dof + Scalar(1)) / (dof + (m * m + offset_posterior_var(t, o, std)) / (std * std));
+}
 
 template <typename Scalar>
 struct Config {
@@ -226,6 +284,11 @@ struct Config {
   /// The offset between sessions is not observable from the robot's signals: its variance is
   /// added to var_f_i (N) until a tare replaces it by tare.offset_std_n.
   Scalar session_offset_std_n;
+  Scalar session_offset_dof;  ///< sessions session_offset_std_n was measured over (OffsetTracking; 0: Gaussian)
+  /// var_f_i is the filter's own variance of f_i times this (`lucid calibrate` measures how much
+  /// the filter's variance understates its error over the calibration files; 1: as the filter has
+  /// it), plus the offset's.
+  Scalar force_variance_scale;
   TareConfig<Scalar> tare;
   OffsetTracking<Scalar> offset;
 };
@@ -357,19 +420,14 @@ class Estimator {
   [[nodiscard]] const TareState& tare() const { return tare_; }
   void restore_tare(const TareState& t) { tare_ = t; }
 
-  /// What the offset tracker holds (OffsetTracking); survives a restart of the filter.
-  struct OffsetState {
-    Scalar weight_s = Scalar(0);  ///< W: seconds of estimate behind the mean (after forgetting)
-    Scalar mean_n = Scalar(0);    ///< their weighted mean of r = estimate - OffsetTracking::mean_n, N
-  };
+  using OffsetState = agnostic::OffsetState<Scalar>;
   [[nodiscard]] const OffsetState& offset() const { return offset_; }
   void restore_offset(const OffsetState& o) { offset_ = o; }
   /// The offset subtracted from the estimate now (0 without tracking), N.
   [[nodiscard]] Scalar tracked_offset_n() const {
     const Scalar std = offset_prior_std();
     if (!c_.offset.enabled || !(std > Scalar(0))) return Scalar(0);
-    const Scalar w = offset_.weight_s * std * std;  // W / W0 with W0 = noise / std^2
-    const Scalar offset = offset_.mean_n * w / (c_.offset.noise_n2_s + w);
+    const Scalar offset = offset_posterior_mean(c_.offset, offset_, std);
     const Scalar cap = c_.offset.max_n;
     return offset > cap ? cap : (offset < -cap ? -cap : offset);
   }
@@ -412,13 +470,12 @@ class Estimator {
   [[nodiscard]] Scalar offset_prior_std() const {
     return tare_.applied ? c_.tare.offset_std_n : c_.session_offset_std_n;
   }
+  [[nodiscard]] Scalar offset_prior_dof() const { return tare_.applied ? c_.tare.offset_dof : c_.session_offset_dof; }
 
   void track_offset() {
     const Scalar r = filter_.state()(kFi) + output_correction() - c_.offset.mean_n;
     if (!std::isfinite(r)) return;
-    const Scalar dt = c_.offset.dt_s;
-    offset_.weight_s += dt - c_.offset.loss * offset_.weight_s;
-    offset_.mean_n += dt / offset_.weight_s * (r - offset_.mean_n);
+    offset_tracking_step(c_.offset, offset_prior_std(), offset_prior_dof(), r, offset_);
   }
 
   /// The correction on the output now: the new one fades in linearly over ramp_samples.
@@ -443,10 +500,8 @@ class Estimator {
         ramping && c_.session_offset_std_n > c_.tare.offset_std_n ? c_.session_offset_std_n : c_.tare.offset_std_n;
     const Scalar offset_std = tare_.applied ? tared_std : c_.session_offset_std_n;
     Scalar offset_var = offset_std * offset_std;
-    if (c_.offset.enabled) {  // the posterior of the tracked offset: 1 / (1 / std^2 + W / noise)
-      offset_var = offset_var * c_.offset.noise_n2_s / (c_.offset.noise_n2_s + offset_.weight_s * offset_var);
-    }
-    out.var_state(kFi) += offset_var;
+    if (c_.offset.enabled) offset_var = offset_posterior_var(c_.offset, offset_, offset_std);
+    out.var_state(kFi) = c_.force_variance_scale * out.var_state(kFi) + offset_var;
     out.f_i = out.state(kFi);
     out.fd_i = out.state(kFdI);
     out.var_f_i = out.var_state(kFi);

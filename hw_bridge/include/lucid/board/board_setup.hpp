@@ -73,9 +73,11 @@ template <typename Scalar>
   s.nis_gate_probability = d(c.nis_gate_probability);
   s.output_lead_s = d(m.output_lead_s);
   s.session_offset_std_n = d(m.session_offset_std_n);
-  s.tare = {false, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
-  s.offset = {m.offset_tracking != 0U, d(m.interaction_mean_n), d(m.interaction_noise_n2_s), d(m.offset_max_n),
-              d(m.offset_forget_s)};
+  s.session_offset_dof = d(m.session_offset_dof);
+  s.force_variance_scale = d(m.force_variance_scale);
+  s.tare = {false, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0};  // no tare on the board
+  s.offset = {m.offset_tracking != 0U,      d(m.interaction_mean_n), d(m.interaction_noise_n2_s),
+              d(m.interaction_noise_n2_s2), d(m.offset_max_n),       d(m.offset_forget_s)};
   return agn::cast_config<Scalar>(agn::make_config<double>(s));
 }
 

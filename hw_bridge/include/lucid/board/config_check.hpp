@@ -118,6 +118,9 @@ inline constexpr FieldRange kModelRanges[] = {
     {1e-6, 1e9, false},  // interaction_noise_n2_s
     {0, 1e3, false},     // offset_max_n
     {1, 600, false},     // offset_forget_s
+    {0, 1e6, false},     // session_offset_dof
+    {0, 1e9, false},     // interaction_noise_n2_s2
+    {1e-3, 1e3, false},  // force_variance_scale
 };
 inline constexpr std::size_t kModelFields = sizeof kModelRanges / sizeof kModelRanges[0];
 

@@ -26,7 +26,9 @@
 
 namespace lucid::link {
 
-constexpr uint8_t kProtocolVersion = 3;  ///< 2: MODEL and CONFIG.estimator_model; 3: MODEL's offset tracking
+/// 2: MODEL and CONFIG.estimator_model; 3: MODEL's offset tracking; 4: MODEL's session_offset_dof,
+/// interaction_noise_n2_s2, force_variance_scale
+constexpr uint8_t kProtocolVersion = 4;
 constexpr std::size_t kHeaderSize = 8;
 constexpr std::size_t kCrcSize = 4;
 constexpr std::size_t kMaxPayload = 160;
@@ -282,6 +284,7 @@ struct ModelPayload {
   float output_lead_s = 0, session_offset_std_n = 0;
   uint8_t offset_tracking = 0;
   float interaction_mean_n = 0, interaction_noise_n2_s = 0, offset_max_n = 0, offset_forget_s = 0;
+  float session_offset_dof = 0, interaction_noise_n2_s2 = 0, force_variance_scale = 0;
   template <class Self, class V>
   static constexpr void visit(Self& s, V& v) {
     v(s.effective_mass_kg), v(s.viscous_n_s_per_m), v(s.coulomb_n), v(s.coulomb_velocity_m_per_s);
@@ -295,7 +298,7 @@ struct ModelPayload {
     v(s.regression_position_min_m), v(s.regression_position_max_m);
     v(s.output_lead_s), v(s.session_offset_std_n);
     v(s.offset_tracking), v(s.interaction_mean_n), v(s.interaction_noise_n2_s), v(s.offset_max_n);
-    v(s.offset_forget_s);
+    v(s.offset_forget_s), v(s.session_offset_dof), v(s.interaction_noise_n2_s2), v(s.force_variance_scale);
   }
 };
 
@@ -368,7 +371,7 @@ static_assert(wire_size<AckPayload>() == 10);
 static_assert(wire_size<HeartbeatPayload>() == 12);
 static_assert(wire_size<RequestPayload>() == 34);
 static_assert(wire_size<ConfigPayload>() == 148);
-static_assert(wire_size<ModelPayload>() == 148);
+static_assert(wire_size<ModelPayload>() == 160);
 static_assert(wire_size<HostCommandPayload>() == 12);
 static_assert(wire_size<PilSensorPayload>() == 40);
 static_assert(wire_size<TelemetryPayload>() <= kMaxPayload && wire_size<ConfigPayload>() <= kMaxPayload &&

@@ -83,18 +83,22 @@ struct CalibrationParams {
   double regression_position_scale_m{};
   double regression_position_min_m{};  ///< x_r is clamped to the training range
   double regression_position_max_m{};
-  double regression_std_n{};        ///< residual of the regression fit, N
-  double session_offset_std_n{};    ///< std of the force offset between sessions, N (added to var_f_i)
-  double tare_offset_std_n{};       ///< ... after a tare, N
-  double rest_force_n{};            ///< load cell at rest in the calibration files: the tare's reference, N
-  double rest_s{};                  ///< seconds of rest behind rest_force_n (0: none)
-  bool offset_tracking{};           ///< track the session offset against interaction_mean_n (agnostic_model.hpp)
-  double interaction_mean_n{};      ///< mean of the load cell's f_i over the calibration, N
-  double interaction_noise_n2_s{};  ///< 2 T_int var(f_i): variance of a one-second mean of f_i, N^2 s
-  double offset_forget_s{};         ///< the tracker forgets older seconds with this time constant, s
-  double offset_max_n{};            ///< the tracked offset is clamped to +-this, N
-  double fit_residual_rms_n{};      ///< report: RMS residual of the dynamics fit, N
-  int64_t fit_samples{};            ///< report: samples used by the fit
+  double regression_std_n{};         ///< residual of the regression fit, N
+  double session_offset_std_n{};     ///< std of the force offset between sessions, N (added to var_f_i)
+  double tare_offset_std_n{};        ///< ... after a tare, N
+  double session_offset_dof{};       ///< sessions session_offset_std_n was measured over (0: a Gaussian prior)
+  double tare_offset_dof{};          ///< sessions tare_offset_std_n was measured over (0: a Gaussian prior)
+  double rest_force_n{};             ///< load cell at rest in the calibration files: the tare's reference, N
+  double rest_s{};                   ///< seconds of rest behind rest_force_n (0: none)
+  bool offset_tracking{};            ///< track the session offset against interaction_mean_n (agnostic_model.hpp)
+  double interaction_mean_n{};       ///< mean of the load cell's f_i over the calibration, N
+  double interaction_noise_n2_s{};   ///< var of a W-second mean of f_i = this / W + ..., N^2 s
+  double interaction_noise_n2_s2{};  ///< ... + this / W^2, N^2 s^2
+  double force_variance_scale{};     ///< var_f_i = this * the filter's own variance + the offset's
+  double offset_forget_s{};          ///< the tracker forgets older seconds with this time constant, s
+  double offset_max_n{};             ///< the tracked offset is clamped to +-this, N
+  double fit_residual_rms_n{};       ///< report: RMS residual of the dynamics fit, N
+  int64_t fit_samples{};             ///< report: samples used by the fit
 
   CalibrationParams();  ///< the defaults of calibration_table()
 };

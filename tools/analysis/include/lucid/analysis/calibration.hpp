@@ -50,6 +50,10 @@ struct CalibrationOptions {
   bool regression = true;                  ///< also fit the regression pseudo-measurement
   bool offset_tracking = true;             ///< turn the session-offset tracker on (its statistics are measured anyway)
   double max_correlation_lag_s = 10.0;     ///< the integral time scale of f_i is summed up to this lag
+  /// The block lengths whose batch means give the variance of a W-second mean of f_i (offset
+  /// tracking's evidence; fit_block_variance), each used with at least min_blocks blocks.
+  std::vector<double> interaction_block_lengths_s{0.5, 1.0, 2.0, 5.0, 10.0};
+  std::size_t min_blocks = 8;
   /// Its terms by name (regression_term_names()); empty: the default, the terms that carry over
   /// to another session (f_r, xdd_r, xd_r, coulomb, one; xd_h, xdd_h when every file has the human side).
   std::vector<std::string> regression_terms;
@@ -103,6 +107,7 @@ struct SessionOffsets {
   std::vector<FileSession> files;
   double offset_std_n = 0.0;       ///< RMS of offset_n
   double tare_offset_std_n = 0.0;  ///< RMS of tare_offset_n (files with a rest)
+  std::size_t tared = 0;           ///< files with a rest (the sessions tare_offset_std_n comes from)
 };
 
 struct Calibration {
@@ -117,6 +122,8 @@ struct Calibration {
   double interaction_std_n = 0.0;         ///< std of f_i over the training rows (about interaction_mean_n), N
   double interaction_time_scale_s = 0.0;  ///< T_int of f_i: each file's, weighted by its rows, s
   bool offset_trackable = false;          ///< f_i varies enough to tell an offset from (tracking possible)
+  BlockVariance interaction_blocks;       ///< the variance of a W-second mean of f_i (offset tracking's evidence)
+  bool variance_scale_measured = false;   ///< params.force_variance_scale was measured (measure_variance_scale)
 };
 
 /// What `lucid calibrate` prints about the sessions: each file's rest and offset, the offset
