@@ -52,7 +52,7 @@ int replay_log(const ReplayArgs& a, CliConfig& cli, const SystemConfig& config, 
   const double speed = a.realtime ? 1.0 : a.speed;
   if (speed > 0) {
     bus = std::make_unique<LcmBus>(lcm_url_with_buffers(a.lcm_url.empty() ? common.lcm_url : a.lcm_url));
-    pub = std::make_unique<Republisher>(*bus, speed, a.allow_commands);
+    pub = std::make_unique<Republisher>(*bus, speed, a.allow_commands, stop_requested);
   }
   const run_info_t info =
       make_run_info("lucid replay", a.command_line, pub ? common.lcm_url : "", a.channel_prefix, cli);

@@ -128,6 +128,34 @@ TEST(Republisher, ForwardsEventsButNeverACommandUnlessAllowed) {
   FakeBus bus;
   EXPECT_THROW(Republisher(bus, 0.0, false), ConfigError);
   EXPECT_THROW(Republisher(bus, std::nan(""), false), ConfigError);
+  // An absurd speed is refused with what is allowed, not turned into an overflowing wait.
+  for (const double absurd : {1e-300, 1e-4, 1e12, std::numeric_limits<double>::infinity(), -1.0}) {
+    try {
+      Republisher pub(bus, absurd, false);
+      ADD_FAILURE() << absurd << " was taken";
+    } catch (const ConfigError& e) {
+      EXPECT_NE(std::string(e.what()).find("--speed"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("from 0.001 to 1e+09"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_NO_THROW(Republisher(bus, Republisher::kMinSpeed, false));
+}
+
+TEST(Republisher, AStopDuringALongWaitEndsItAtOnceAndSendsNothingMore) {
+  // At the slowest speed a 1 s gap is a 1000 s wait: a stop asked 100 ms in ends it within a
+  // poll (50 ms), and the event it waited for is not sent.
+  FakeBus bus;
+  const auto start = std::chrono::steady_clock::now();
+  const auto stop = [start] { return std::chrono::steady_clock::now() - start > std::chrono::milliseconds(100); };
+  Republisher pub(bus, Republisher::kMinSpeed, false, stop);
+  const auto sample = encoded(sensor_sample_t{});
+  EXPECT_TRUE(pub.publish(0, "SENSOR", sample.data(), sample.size()));
+  EXPECT_FALSE(pub.publish(1'000'000, "SENSOR", sample.data(), sample.size()));
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_GE(took, 0.1);
+  EXPECT_LT(took, 1.0);
+  EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 1U);
+  EXPECT_EQ(pub.published(), 1);
 }
 
 /// Publishes a sample at each log time in `ts_us` through `pub`; returns the wall seconds it took.

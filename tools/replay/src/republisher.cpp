@@ -1,28 +1,32 @@
 // SPDX-License-Identifier: MIT
 #include "lucid/tools/republisher.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <thread>
+#include <utility>
 
 #include "lucid/config/config.hpp"
 #include "lucid/tools/lcm_schema.hpp"
 
 namespace lucid::tools {
 
-Republisher::Republisher(Bus& bus, double speed, bool allow_commands)
-    : bus_(bus), speed_(speed), allow_commands_(allow_commands) {
-  if (!(speed > 0.0) || !std::isfinite(speed)) {
-    throw ConfigError("replay: speed " + std::to_string(speed) + " (allowed: a finite multiple of real time > 0)");
+Republisher::Republisher(Bus& bus, double speed, bool allow_commands, std::function<bool()> stop)
+    : bus_(bus), speed_(speed), allow_commands_(allow_commands), stop_(std::move(stop)) {
+  if (!(speed >= kMinSpeed && speed <= kMaxSpeed)) {  // also NaN
+    char allowed[96];
+    std::snprintf(allowed, sizeof allowed, "a multiple of real time from %g to %g", kMinSpeed, kMaxSpeed);
+    throw ConfigError("replay: --speed " + std::to_string(speed) + " (allowed: " + allowed + ")");
   }
 }
 
-void Republisher::publish(int64_t ts, const std::string& channel, const uint8_t* data, std::size_t size) {
+bool Republisher::publish(int64_t ts, const std::string& channel, const uint8_t* data, std::size_t size) {
   const LcmStruct* type = LcmTypeRegistry::embedded().by_fingerprint(message_fingerprint(data, size));
   if (type != nullptr && is_command_type(*type) && !allow_commands_) {
     ++withheld_[channel];
-    return;
+    return true;
   }
   if (!have_last_) {
     start_ = std::chrono::steady_clock::now();
@@ -40,11 +44,17 @@ void Republisher::publish(int64_t ts, const std::string& channel, const uint8_t*
     }
   }
   last_ts_ = ts;
+  // At most 1e15 us (31 years) after the start: the cast to the clock's nanoseconds cannot overflow.
+  const double wait_us = std::min(static_cast<double>(paced_us_) / speed_, 1e15);
   const auto due = start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                std::chrono::duration<double, std::micro>(static_cast<double>(paced_us_) / speed_));
-  if (due > std::chrono::steady_clock::now()) std::this_thread::sleep_until(due);
+                                std::chrono::duration<double, std::micro>(wait_us));
+  for (auto now = std::chrono::steady_clock::now(); due > now; now = std::chrono::steady_clock::now()) {
+    if (stop_ && stop_()) return false;
+    std::this_thread::sleep_until(std::min(due, now + std::chrono::milliseconds(kStopPollMs)));
+  }
   if (!bus_.forward(channel, data, size)) ++errors_;
   ++published_;
+  return true;
 }
 
 std::string Republisher::summary(const std::string& who) const {

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <string>
 
@@ -16,8 +17,14 @@ namespace lucid::tools {
 
 class Republisher {
  public:
-  /// `speed` > 0: the multiple of real time (1 = as recorded). Throws ConfigError otherwise.
-  Republisher(Bus& bus, double speed, bool allow_commands);
+  /// `speed`: the multiple of real time (1 = as recorded), kMinSpeed to kMaxSpeed; throws
+  /// ConfigError otherwise. `stop` (may be empty) is asked while waiting for an event's time, at
+  /// least every kStopPollMs: when it says stop, the event is not sent (Ctrl-C during a long
+  /// gap of a slow replay ends it at once, not after the gap).
+  Republisher(Bus& bus, double speed, bool allow_commands, std::function<bool()> stop = {});
+  static constexpr double kMinSpeed = 1e-3;
+  static constexpr double kMaxSpeed = 1e9;
+  static constexpr int kStopPollMs = 50;
   /// A gap between two events' log times longer than this, or a log time that goes back, is a
   /// jump of the recorder's clock (an NTP step) or damage, not a pause to wait out: it is paced
   /// as no gap at all and counted. 10 s: longer than any pause of a running set.
@@ -25,7 +32,8 @@ class Republisher {
 
   /// Sends one event when due: the log-time gaps since the first event sent, each taken as
   /// zero when it is a clock jump (kMaxGapUs), divided by the speed.
-  void publish(int64_t timestamp_us, const std::string& channel, const uint8_t* data, std::size_t size);
+  /// Returns false when `stop` said stop while waiting (the event was not sent).
+  bool publish(int64_t timestamp_us, const std::string& channel, const uint8_t* data, std::size_t size);
   /// Events not sent because they are of a command type, per channel.
   [[nodiscard]] const std::map<std::string, int64_t>& withheld() const { return withheld_; }
   [[nodiscard]] int64_t published() const { return published_; }
@@ -40,6 +48,7 @@ class Republisher {
   Bus& bus_;
   double speed_;
   bool allow_commands_;
+  std::function<bool()> stop_;
   bool have_last_ = false;
   int64_t last_ts_ = 0;   ///< the log time of the last event sent
   int64_t paced_us_ = 0;  ///< log time since the first event, without the clock jumps
