@@ -156,6 +156,11 @@ TEST(Republisher, AStopDuringALongWaitEndsItAtOnceAndSendsNothingMore) {
   EXPECT_LT(took, 1.0);
   EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 1U);
   EXPECT_EQ(pub.published(), 1);
+  // One log event can become several (a replayed estimate and its status): the ones already
+  // due after the stop are not sent either.
+  EXPECT_FALSE(pub.publish(0, "SENSOR", sample.data(), sample.size()));
+  EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 1U);
+  EXPECT_EQ(pub.published(), 1);
 }
 
 /// Publishes a sample at each log time in `ts_us` through `pub`; returns the wall seconds it took.

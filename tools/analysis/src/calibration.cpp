@@ -241,7 +241,7 @@ RegressionFit fit_regression(const std::vector<CsvTable>& tables, const std::vec
 /// The robot-side signals may lag the load cell (filters, transport): the lead that predicts
 /// the estimate best, on the training rows only (their first 10 % skipped: convergence).
 void fit_output_lead(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
-                     const CalibrationOptions& o, SystemConfig& trial, Calibration& out) {
+                     const CalibrationOptions& o, SystemConfig trial, Calibration& out) {
   trial.controller.signal_source = "sensor";
   double best_sse = std::numeric_limits<double>::infinity();
   double best_lead = 0.0;
@@ -278,7 +278,7 @@ void fit_output_lead(const std::vector<CsvTable>& tables, const std::vector<std:
 /// own term): the filter treats the regression's residual as white, and it is not. The filter
 /// runs with the lead chosen, without offset tracking and without the session offset's variance.
 void measure_variance_scale(const std::vector<CsvTable>& tables, const std::vector<std::string>& paths,
-                            const CalibrationOptions& o, SystemConfig& trial, Calibration& out) {
+                            const CalibrationOptions& o, SystemConfig trial, Calibration& out) {
   trial.calibration.output_lead_s = out.params.output_lead_s;
   trial.calibration.offset_tracking = false;
   trial.calibration.session_offset_std_n = 0.0;
@@ -640,8 +640,7 @@ SessionReport session_report(const Calibration& cal) {
           estimator::agnostic::offset_tracking_step(ac.offset, ac.session_offset_std_n, ac.session_offset_dof, push,
                                                     state);
         }
-        const double taken = std::min(
-            estimator::agnostic::offset_posterior_mean(ac.offset, state, ac.session_offset_std_n), p.offset_max_n);
+        const double taken = estimator::agnostic::offset_taken(ac.offset, state, ac.session_offset_std_n);
         append(t, " %.0f %% after %g s%s", 100.0 * taken / push, at, at < 20.0 ? "," : "");
       }
       append(t, "\n");

@@ -23,6 +23,7 @@ Republisher::Republisher(Bus& bus, double speed, bool allow_commands, std::funct
 }
 
 bool Republisher::publish(int64_t ts, const std::string& channel, const uint8_t* data, std::size_t size) {
+  if (stop_ && stop_()) return false;  // once stopped, nothing more goes out, due or not
   const LcmStruct* type = LcmTypeRegistry::embedded().by_fingerprint(message_fingerprint(data, size));
   if (type != nullptr && is_command_type(*type) && !allow_commands_) {
     ++withheld_[channel];

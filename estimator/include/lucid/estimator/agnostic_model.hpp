@@ -235,6 +235,7 @@ struct OffsetState {
   Scalar weight_s = Scalar(0);     ///< W: seconds of estimate behind the mean (after forgetting)
   Scalar mean_n = Scalar(0);       ///< their weighted mean of r = estimate - OffsetTracking::mean_n, N
   Scalar prior_scale = Scalar(1);  ///< tau: the prior's variance is std^2 / tau (1 for a Gaussian prior)
+  Scalar precision = Scalar(0);    ///< offset_evidence_precision of weight_s, N^-2: kept so a step divides once
 };
 
 /// The precision of the mean of r over W seconds, 1 / (noise / W + noise2 / W^2), N^-2 (0 at W = 0).
@@ -246,18 +247,25 @@ template <typename Scalar>
 }
 
 /// The tracked offset's posterior mean (uncapped), N: the prior N(0, std^2 / tau) times the
-/// evidence N(mean; offset, 1 / p), p = offset_evidence_precision.
+/// evidence N(mean; offset, 1 / p), p = o.precision (offset_evidence_precision).
 template <typename Scalar>
-[[nodiscard]] Scalar offset_posterior_mean(const OffsetTracking<Scalar>& t, const OffsetState<Scalar>& o, Scalar std) {
-  const Scalar gain = std * std / o.prior_scale * offset_evidence_precision(t, o);
+[[nodiscard]] Scalar offset_posterior_mean(const OffsetState<Scalar>& o, Scalar std) {
+  const Scalar gain = std * std / o.prior_scale * o.precision;
   return o.mean_n * gain / (Scalar(1) + gain);
 }
 
-/// ... and its variance, N^2.
+/// The offset taken off the estimate: the posterior mean clamped to +-t.max_n, N.
 template <typename Scalar>
-[[nodiscard]] Scalar offset_posterior_var(const OffsetTracking<Scalar>& t, const OffsetState<Scalar>& o, Scalar std) {
+[[nodiscard]] Scalar offset_taken(const OffsetTracking<Scalar>& t, const OffsetState<Scalar>& o, Scalar std) {
+  const Scalar offset = offset_posterior_mean(o, std);
+  return offset > t.max_n ? t.max_n : (offset < -t.max_n ? -t.max_n : offset);
+}
+
+/// The posterior's variance, N^2.
+template <typename Scalar>
+[[nodiscard]] Scalar offset_posterior_var(const OffsetState<Scalar>& o, Scalar std) {
   const Scalar prior_var = std * std / o.prior_scale;
-  return prior_var / (Scalar(1) + prior_var * offset_evidence_precision(t, o));
+  return prior_var / (Scalar(1) + prior_var * o.precision);
 }
 
 /// One sample of r (finite) into the tracker: forgetting, the weighted mean, and for a t prior
@@ -267,9 +275,10 @@ template <typename Scalar>
 void offset_tracking_step(const OffsetTracking<Scalar>& t, Scalar std, Scalar dof, Scalar r, OffsetState<Scalar>& o) {
   o.weight_s += t.dt_s - t.loss * o.weight_s;
   o.mean_n += t.dt_s / o.weight_s * (r - o.mean_n);
+  o.precision = offset_evidence_precision(t, o);
   if (!(dof > Scalar(0)) || !(std > Scalar(0))) return;  // a Gaussian prior: tau stays 1
-  const Scalar m = offset_posterior_mean(t, o, std);
-  o.prior_scale = (dof + Scalar(1)) / (dof + (m * m + offset_posterior_var(t, o, std)) / (std * std));
+  const Scalar m = offset_posterior_mean(o, std);
+  o.prior_scale = (dof + Scalar(1)) / (dof + (m * m + offset_posterior_var(o, std)) / (std * std));
 }
 
 template <typename Scalar>
@@ -427,9 +436,7 @@ class Estimator {
   [[nodiscard]] Scalar tracked_offset_n() const {
     const Scalar std = offset_prior_std();
     if (!c_.offset.enabled || !(std > Scalar(0))) return Scalar(0);
-    const Scalar offset = offset_posterior_mean(c_.offset, offset_, std);
-    const Scalar cap = c_.offset.max_n;
-    return offset > cap ? cap : (offset < -cap ? -cap : offset);
+    return offset_taken(c_.offset, offset_, std);
   }
 
  private:
@@ -500,7 +507,7 @@ class Estimator {
         ramping && c_.session_offset_std_n > c_.tare.offset_std_n ? c_.session_offset_std_n : c_.tare.offset_std_n;
     const Scalar offset_std = tare_.applied ? tared_std : c_.session_offset_std_n;
     Scalar offset_var = offset_std * offset_std;
-    if (c_.offset.enabled) offset_var = offset_posterior_var(c_.offset, offset_, offset_std);
+    if (c_.offset.enabled) offset_var = offset_posterior_var(offset_, offset_std);
     out.var_state(kFi) = c_.force_variance_scale * out.var_state(kFi) + offset_var;
     out.f_i = out.state(kFi);
     out.fd_i = out.state(kFdI);

@@ -32,7 +32,7 @@ class Republisher {
 
   /// Sends one event when due: the log-time gaps since the first event sent, each taken as
   /// zero when it is a clock jump (kMaxGapUs), divided by the speed.
-  /// Returns false when `stop` said stop while waiting (the event was not sent).
+  /// Returns false when `stop` says stop, before or while waiting (the event was not sent).
   bool publish(int64_t timestamp_us, const std::string& channel, const uint8_t* data, std::size_t size);
   /// Events not sent because they are of a command type, per channel.
   [[nodiscard]] const std::map<std::string, int64_t>& withheld() const { return withheld_; }
