@@ -15,7 +15,8 @@ add_library(lucid_plant_sim_setup STATIC src/sim_setup.cpp)
 add_library(lucid::plant_sim_setup ALIAS lucid_plant_sim_setup)
 # Host-only headers (the sensor model with its RNG, the simulation, config and LCM wiring).
 target_include_directories(lucid_plant_sim_setup PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/host/include")
-target_link_libraries(lucid_plant_sim_setup PUBLIC lucid::plant_sim lucid::config PRIVATE lucid::build_flags)
+# lucid::estimator for its expm (the exact tick of a linear plant, exact_tick.hpp).
+target_link_libraries(lucid_plant_sim_setup PUBLIC lucid::plant_sim lucid::estimator lucid::config PRIVATE lucid::build_flags)
 
 # The process as a node on the bus seam (host only: LCM types).
 add_library(lucid_plant_sim_node STATIC node/src/plant_node.cpp)

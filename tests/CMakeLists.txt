@@ -60,7 +60,7 @@ if(NOT LUCID_SANITIZE)
 endif()
 
 lucid_gtest(plant_sim_test
-  SOURCES plant_sim/two_mass_plant_test.cpp plant_sim/sensor_model_test.cpp
+  SOURCES plant_sim/two_mass_plant_test.cpp plant_sim/sensor_model_test.cpp plant_sim/exact_tick_test.cpp
   LIBS lucid::plant_sim_setup)
 
 lucid_gtest(controller_test

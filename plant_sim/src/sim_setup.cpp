@@ -42,6 +42,7 @@ SimulationParams simulation_params(const SystemConfig& c) {
   p.loop_rate_hz = c.loop.rate_hz;
   p.substeps = static_cast<int>(c.plant_sim.substeps);
   p.initial_force_n = c.plant_sim.initial_force_n;
+  p.exact_when_linear = c.plant_sim.integrator == "auto";
   return p;
 }
 

@@ -69,6 +69,32 @@ TEST(SensorModel, NoiseHasTheConfiguredStd) {
   EXPECT_NEAR(std::sqrt(s2 / n), 0.5, 0.02);
 }
 
+TEST(SensorModel, TheImusNoiseHasItsStdOnEveryNewSampleAndIndependentAxes) {
+  // The IMUs draw their noise only when they sample: each new sample has the std, the two
+  // axes are independent, and the velocity noise drawn every tick is not reused for them.
+  SensorParams p;
+  p.acceleration_noise_m_per_s2 = 0.05;
+  SensorModel m(p);
+  double rr = 0.0, hh = 0.0, rh = 0.0, rv = 0.0, vv = 0.0;
+  int fresh = 0;
+  for (int k = 0; k < 250000; ++k) {
+    const Measured s = m.measure(signals(0.0));
+    if ((s.fresh & sensor_bit::kXddR) == 0U) continue;
+    const double er = s.xdd_r - 1.0, eh = s.xdd_h - 2.0, ev = s.xd_r - 0.1;
+    rr += er * er;
+    hh += eh * eh;
+    rh += er * eh;
+    rv += er * ev;
+    vv += ev * ev;
+    ++fresh;
+  }
+  ASSERT_EQ(fresh, 20000);  // 400 Hz under 5 kHz
+  EXPECT_NEAR(std::sqrt(rr / fresh), 0.05, 0.002);
+  EXPECT_NEAR(std::sqrt(hh / fresh), 0.05, 0.002);
+  EXPECT_LT(std::fabs(rh / std::sqrt(rr * hh)), 0.03);
+  EXPECT_LT(std::fabs(rv / std::sqrt(rr * vv)), 0.03);
+}
+
 TEST(SensorModel, DelayShiftsByWholeTicks) {
   SensorParams p;
   p.delay_s = 3.0 / p.loop_rate_hz;

@@ -9,16 +9,12 @@
 #include <cmath>
 #include <vector>
 
+#include "undamped_plant.hpp"
+
 namespace lucid::plant_sim {
 namespace {
 
-PlantParams undamped() {
-  PlantParams p;
-  p.damping_n_s_per_m = 0.0;
-  p.robot_friction_n_s_per_m = 0.0;
-  p.force_limit_n = 1e9;
-  return p;
-}
+using testing::undamped;
 
 const auto kNoForce = [](double) { return 0.0; };
 
@@ -119,17 +115,22 @@ TEST(SumOfSines, AWalkGivesTheDirectValuesAtEveryHalfSubStep) {
   const double step = 0.5 * 2e-4 / 4;  // half a sub-step at 5 kHz, 4 sub-steps
   const SumOfSines::Rotation r = f.rotation(step);
   double worst = 0.0;
-  for (const double t0 : {0.0, 0.37, 12.5, 599.9998}) {  // also late in a 10-minute run
-    SumOfSines::Walk walk(f, r, t0);
-    for (int j = 0; j <= 8; ++j) worst = std::max(worst, std::fabs(walk.next() - f(t0 + j * step)));
+  for (const double t0 : {0.0, 0.37, 12.5, 599.8}) {  // also late in a 10-minute run
+    SumOfSines::Phase phase = f.phase_at(t0);
+    // 8000 rotations: the 1000 ticks Simulation walks before it starts again from phase_at().
+    for (int j = 0; j <= 8000; ++j) {
+      worst = std::max(worst, std::fabs(f.value(phase) - f(t0 + j * step)));
+      f.rotate(phase, r);
+    }
   }
   // The direct sum rounds its own arguments: at t = 600 s, omega t = 1.1e4 rad has an ulp of
-  // 1.8e-12 rad, and 47 N of amplitudes turn a few of those into ~1e-11 N.
+  // 1.8e-12 rad, and 47 N of amplitudes turn a few of those into ~1e-11 N; the 8000 rotations
+  // add a few ulp each.
   EXPECT_LT(worst, 1e-10);
   EXPECT_GT(worst, 0.0) << "the walk is not computed as the direct sum: this checks nothing";
 }
 
-TEST(TwoMassPlant, TickWalkingEqualsTickWithTheFunction) {
+TEST(TwoMassPlant, TickSampledEqualsTickWithTheFunction) {
   const double amplitudes[] = {30.0, 12.0}, frequencies[] = {0.5, 3.1}, phases[] = {0.0, 1.0};
   const SumOfSines f(0.0, amplitudes, frequencies, phases, 2);
   PlantParams p;
@@ -137,16 +138,17 @@ TEST(TwoMassPlant, TickWalkingEqualsTickWithTheFunction) {
   const TwoMassPlant plant(p);
   const double dt = 2e-4;
   const int substeps = 4;
-  const SumOfSines::Rotation r = f.rotation(0.5 * dt / substeps);
-  PlantState direct, walked;
+  PlantState direct, sampled;
+  double f_h[2 * substeps + 1];
   for (int k = 0; k < 5000; ++k) {
     direct = plant.tick(direct, k * dt, dt, substeps, 40.0 * std::sin(k * 1e-3), f);
-    SumOfSines::Walk walk(f, r, k * dt);
-    walked = plant.tick_walking(walked, dt, substeps, 40.0 * std::sin(k * 1e-3), [&walk] { return walk.next(); });
+    for (int j = 0; j <= 2 * substeps; ++j) f_h[j] = f(k * dt + j * 0.5 * dt / substeps);
+    sampled = plant.tick_sampled(sampled, dt, substeps, 40.0 * std::sin(k * 1e-3), f_h);
   }
-  EXPECT_NEAR(walked.x_r, direct.x_r, 1e-12 * (1.0 + std::fabs(direct.x_r)));
-  EXPECT_NEAR(walked.xd_h, direct.xd_h, 1e-11 * (1.0 + std::fabs(direct.xd_h)));
-  EXPECT_NEAR(walked.f_a, direct.f_a, 1e-9 * (1.0 + std::fabs(direct.f_a)));
+  // The same arithmetic on the same values, but for the rounding of the sample times.
+  EXPECT_NEAR(sampled.x_r, direct.x_r, 1e-12 * (1.0 + std::fabs(direct.x_r)));
+  EXPECT_NEAR(sampled.xd_h, direct.xd_h, 1e-11 * (1.0 + std::fabs(direct.xd_h)));
+  EXPECT_NEAR(sampled.f_a, direct.f_a, 1e-9 * (1.0 + std::fabs(direct.f_a)));
   EXPECT_GT(std::fabs(direct.x_r), 1e-4) << "the plant did not move: this compares nothing";
 }
 

@@ -1,7 +1,8 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 // The two-mass bench of thesis §2.1 with spring and damper, a second-order actuator with
-// saturation, integrated with fixed-step RK4. Pure and allocation-free; header-only.
+// saturation, integrated with fixed-step RK4 (a linear one is stepped by its exact map on the
+// host: plant_sim/host/.../exact_tick.hpp). Pure and allocation-free; header-only.
 //
 //   f_i       = g(x_r - x_h) + c (xd_r - xd_h)     (g = K u, or a nonlinear strap: estimator/spring.hpp)
 //   m_r xdd_r = f_a - f_i - b_r xd_r - F_c tanh(xd_r / v_c)   (smooth Coulomb friction; F_c = 0: none)
@@ -120,20 +121,14 @@ class TwoMassPlant {
     return x;
   }
 
-  /// tick() with f_h from `next_half_step()`, which returns f_h at t, t + h/2, t + h, ... in turn
-  /// (2 substeps + 1 calls): a human force that is cheaper to walk than to evaluate, as
-  /// SumOfSines::Walk.
-  template <typename NextHalfStep>
-  [[nodiscard]] PlantState tick_walking(const PlantState& s, double dt, int substeps, double f_cmd,
-                                        NextHalfStep&& next_half_step) const {
+  /// tick() with f_h given at t, t + h/2, t + h, ..., t + dt (2 substeps + 1 values in
+  /// `f_h`): a human force that is cheaper to walk than to evaluate (SumOfSines::rotate).
+  [[nodiscard]] PlantState tick_sampled(const PlantState& s, double dt, int substeps, double f_cmd,
+                                        const double* f_h) const {
     PlantState x = s;
     const double h = dt / substeps;
-    double fh0 = next_half_step();
-    for (int i = 0; i < substeps; ++i) {
-      const double fh1 = next_half_step();
-      const double fh2 = next_half_step();
-      x = rk4_step(x, h, f_cmd, fh0, fh1, fh2);
-      fh0 = fh2;
+    for (std::ptrdiff_t i = 0; i < substeps; ++i) {
+      x = rk4_step(x, h, f_cmd, f_h[2 * i], f_h[2 * i + 1], f_h[2 * i + 2]);
     }
     return x;
   }
@@ -177,7 +172,12 @@ class SumOfSines {
     return f;
   }
 
-  /// Each term's rotation by one step of `step_s` seconds (Walk), computed once.
+  [[nodiscard]] double offset_n() const { return offset_n_; }
+  [[nodiscard]] std::size_t count() const { return count_; }
+  [[nodiscard]] double amplitude_n(std::size_t i) const { return amplitude_[i]; }
+  [[nodiscard]] double omega_rad_per_s(std::size_t i) const { return omega_[i]; }
+
+  /// Each term's rotation by one step of `step_s` seconds (rotate), computed once.
   struct Rotation {
     std::array<double, kMaxTerms> cos_step{};
     std::array<double, kMaxTerms> sin_step{};
@@ -191,36 +191,37 @@ class SumOfSines {
     return r;
   }
 
-  /// f_h at t0, t0 + step, t0 + 2 step, ... (next() returns one and moves on): one sine and
-  /// cosine per term at t0, then a rotation per value (4 multiplications per term) instead of a
-  /// sine. Within n ulp of each amplitude of operator() after n steps, so a walk is meant to be
-  /// short (one tick's RK4 sub-steps) and started again from t0.
-  class Walk {
-   public:
-    Walk(const SumOfSines& f, const Rotation& r, double t0) : f_(f), r_(r) {
-      for (std::size_t i = 0; i < f.count_; ++i) {
-        const double angle = f.omega_[i] * t0 + f.phase_[i];
-        sin_[i] = std::sin(angle);
-        cos_[i] = std::cos(angle);
-      }
-    }
-    [[nodiscard]] double next() {
-      double v = f_.offset_n_;
-      for (std::size_t i = 0; i < f_.count_; ++i) {
-        v += f_.amplitude_[i] * sin_[i];
-        const double s = sin_[i] * r_.cos_step[i] + cos_[i] * r_.sin_step[i];
-        cos_[i] = cos_[i] * r_.cos_step[i] - sin_[i] * r_.sin_step[i];
-        sin_[i] = s;
-      }
-      return v;
-    }
-
-   private:
-    const SumOfSines& f_;
-    const Rotation& r_;
-    std::array<double, kMaxTerms> sin_{};
-    std::array<double, kMaxTerms> cos_{};
+  /// Where each term's sine stands: f_h at t0, t0 + step, ... by a rotation per value (4
+  /// multiplications per term, rotate()) instead of a sine. Each rotation rounds, so after n of
+  /// them the value is within ~n ulp of each amplitude of operator(): a walk is started again
+  /// from an exact phase_at() now and then (Simulation: every kReanchorTicks).
+  struct Phase {
+    std::array<double, kMaxTerms> sin{};
+    std::array<double, kMaxTerms> cos{};
   };
+  [[nodiscard]] Phase phase_at(double t) const {
+    Phase p;
+    for (std::size_t i = 0; i < count_; ++i) {
+      const double angle = omega_[i] * t + phase_[i];
+      p.sin[i] = std::sin(angle);
+      p.cos[i] = std::cos(angle);
+    }
+    return p;
+  }
+  /// f_h at the phase.
+  [[nodiscard]] double value(const Phase& p) const {
+    double v = offset_n_;
+    for (std::size_t i = 0; i < count_; ++i) v += amplitude_[i] * p.sin[i];
+    return v;
+  }
+  /// Moves the phase on by the rotation's step.
+  void rotate(Phase& p, const Rotation& r) const {
+    for (std::size_t i = 0; i < count_; ++i) {
+      const double s = p.sin[i] * r.cos_step[i] + p.cos[i] * r.sin_step[i];
+      p.cos[i] = p.cos[i] * r.cos_step[i] - p.sin[i] * r.sin_step[i];
+      p.sin[i] = s;
+    }
+  }
 
  private:
   double offset_n_ = 0.0;

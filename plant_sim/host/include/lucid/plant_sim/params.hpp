@@ -46,7 +46,8 @@ struct HumanForceParams {
 
 struct PlantSimParams {
   int64_t seed{};               ///< RNG seed of the sensor noise
-  int64_t substeps{};           ///< RK4 sub-steps per tick
+  int64_t substeps{};           ///< sub-steps per tick (RK4 steps, or f_h's pieces in the exact map)
+  std::string integrator{};     ///< "auto" (exact map for a linear plant, else RK4) or "rk4"
   double initial_force_n{};     ///< spring preload at t = 0, N
   double duration_s{};          ///< experiment length, s (0 = until stopped)
   double metrics_start_s{};     ///< force metrics skip the start (controller ramp-in), s

@@ -66,12 +66,11 @@ class SensorModel {
   [[nodiscard]] std::size_t delay_ticks() const { return delay_ticks_; }
 
   /// Samples the sensors at one tick and returns what the loop sees (delayed by delay_ticks).
-  /// Random numbers are drawn in a fixed order every tick, so runs with one seed are identical.
+  /// Random numbers are drawn in a fixed order (the IMUs' only when they sample: the draws were
+  /// most of the plant's cost), so runs with one seed are identical.
   [[nodiscard]] Measured measure(const TrueSignals& t) {
     const double vn_r = normal_(rng_) * p_.velocity_noise_m_per_s;
     const double vn_h = normal_(rng_) * p_.velocity_noise_m_per_s;
-    const double an_r = normal_(rng_) * p_.acceleration_noise_m_per_s2;
-    const double an_h = normal_(rng_) * p_.acceleration_noise_m_per_s2;
     const double fn = normal_(rng_) * p_.force_noise_n;
 
     Measured m{};
@@ -89,8 +88,8 @@ class SensorModel {
     if (first_ || imu_phase_ >= 1.0) {
       if (!first_) imu_phase_ -= 1.0;
       first_ = false;
-      imu_r_ = t.xdd_r + an_r;
-      imu_h_ = t.xdd_h + an_h;
+      imu_r_ = t.xdd_r + normal_(rng_) * p_.acceleration_noise_m_per_s2;
+      imu_h_ = t.xdd_h + normal_(rng_) * p_.acceleration_noise_m_per_s2;
       m.fresh |= sensor_bit::kXddR | sensor_bit::kXddH;
     }
     m.xdd_r = imu_r_;
