@@ -54,6 +54,8 @@ HEADLINES = [
      "loop_over_parts", "real time x >= 500", lambda d: num(d, "real_time_factor") >= 500),
     ("sim-speed", "real-time factor", "real_time_factor", "", None, None, ">= 500",
      lambda d: num(d, "real_time_factor") >= 500),
+    ("sim-speed", "real-time factor, --reuse-covariance", "schedule_real_time_factor", "", None, None, ">= 500",
+     lambda d: num(d, "schedule_real_time_factor") >= 500),
     ("loop", "separate: sample -> command p99 [us]", "latency_us_p99", "LCM round trip p99 [us]", "rtt_us_p99",
      "latency_over_rtt_p99", "<= 2x (two hops)", lambda d: num(d, "latency_over_rtt_p99") <= 2),
     ("loop", "separate: deadline misses [%]", "deadline_miss_pct", "", None, None, "", None),

@@ -74,16 +74,20 @@ TEST(ExactTick, TheUndampedTwoMassModeKeepsItsEnergyAndItsAnalyticFrequency) {
   for (int k = 0; k < 500000; ++k) s = tick.step(s, 0.0, none.data());  // 100 s
   // Only rounding is left: a few ulp of |eigenvalue| per tick, 5e5 ticks.
   EXPECT_NEAR(plant.energy(s) / e0, 1.0, 1e-9);
-  // Phi's eigenvalues on the unit circle at the relative mode's angle per tick.
+  // The relative mode's pair of Phi's eigenvalues: on the unit circle, at its angle per tick.
+  // (The rest are 1: the rigid-body mode, a Jordan block the solver resolves only to ~1e-10,
+  // and the ideal actuator's two held states.)
   const Eigen::EigenSolver<ExactTick::Matrix> eig(tick.transition());
   const double omega = std::sqrt(p.stiffness_n_per_m * (1 / p.robot_mass_kg + 1 / p.human_mass_kg));
-  double best = 1.0;
+  int oscillating = 0;
   for (int i = 0; i < ExactTick::kStates; ++i) {
     const std::complex<double> l = eig.eigenvalues()(i);
-    if (std::abs(l.imag()) > 0.0) best = std::min(best, std::abs(std::abs(std::arg(l)) - omega * kDt));
+    if (std::abs(std::arg(l)) < 1e-6) continue;
+    ++oscillating;
     EXPECT_NEAR(std::abs(l), 1.0, 1e-12);
+    EXPECT_NEAR(std::abs(std::arg(l)), omega * kDt, 1e-12 * omega * kDt);
   }
-  EXPECT_LT(best, 1e-12 * omega * kDt + 1e-15);
+  EXPECT_EQ(oscillating, 2);
 }
 
 /// The exact tick and RK4 at 256 sub-steps a tick (truncation ~(omega h)^5, below 1e-15) over
@@ -122,7 +126,7 @@ TEST(ExactTick, EqualsAFineRk4WithAFastActuatorAndOnePiecePerTick) {
   expect_exact_equals_fine_rk4(p, 1);
 }
 
-TEST(Simulation, TheExactMapAndRk4GiveTheSameRunAndTheSameNoise) {
+TEST(Simulation, TheExactMapAndRk4GiveTheSameRunSaturationIncludedAndTheSameNoise) {
   SimulationParams p;
   const double amplitudes[] = {30.0, 12.0, 5.0}, frequencies[] = {0.5, 1.3, 2.9}, phases[] = {1.57, -1.57, 1.57};
   p.human_force = SumOfSines(0.0, amplitudes, frequencies, phases, 3);
@@ -134,12 +138,17 @@ TEST(Simulation, TheExactMapAndRk4GiveTheSameRunAndTheSameNoise) {
   double worst = 0.0, scale = 0.0;
   for (int k = 0; k < 25000; ++k) {  // 5 s: past several re-anchorings of the human force's walk
     const Measured a = exact.measure(), b = rk4.measure();
-    EXPECT_EQ(a.valid, b.valid);
     const TickTruth ta = exact.truth(), tb = rk4.truth();
     ASSERT_NEAR(ta.f_h, p.human_force(ta.t_s), 1e-10) << "tick " << k;
+    ASSERT_NEAR(a.xd_r - ta.state.xd_r, b.xd_r - tb.state.xd_r, 1e-12) << "tick " << k;  // one noise
+    ASSERT_NEAR(a.xdd_h - ta.out.xdd_h, b.xdd_h - tb.out.xdd_h, 1e-4) << "tick " << k;   // IMU: std 0.05
     worst = std::max(worst, std::fabs(ta.out.f_i - tb.out.f_i));
     scale = std::max(scale, std::fabs(tb.out.f_i));
-    const double f_cmd = 0.8 * tb.out.f_i;  // a feedback, so an error would grow
+    // A feedback, so an error would grow, and 0.1 s of a 600 N push the actuator saturates.
+    const double f_cmd = 0.8 * tb.out.f_i + (k >= 10000 && k < 10500 ? 600.0 : 0.0);
+    if (k == 10100) {
+      EXPECT_EQ(ta.f_cmd, p.plant.force_limit_n);
+    }
     exact.advance(f_cmd);
     rk4.advance(f_cmd);
   }

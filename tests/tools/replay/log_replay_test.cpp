@@ -156,11 +156,18 @@ TEST(Republisher, AStopDuringALongWaitEndsItAtOnceAndSendsNothingMore) {
   EXPECT_LT(took, 1.0);
   EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 1U);
   EXPECT_EQ(pub.published(), 1);
-  // One log event can become several (a replayed estimate and its status): the ones already
-  // due after the stop are not sent either.
+}
+
+TEST(Republisher, OnceStoppedItSendsNothingEvenWhatIsAlreadyDue) {
+  // One log event can become several (a replayed estimate and its status): after a stop none
+  // goes out, though each is due at once (the first event, at any speed).
+  FakeBus bus;
+  Republisher pub(bus, Republisher::kMaxSpeed, false, [] { return true; });
+  const auto sample = encoded(sensor_sample_t{});
   EXPECT_FALSE(pub.publish(0, "SENSOR", sample.data(), sample.size()));
-  EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 1U);
-  EXPECT_EQ(pub.published(), 1);
+  EXPECT_FALSE(pub.publish(0, "SENSOR", sample.data(), sample.size()));
+  EXPECT_EQ(bus.published<sensor_sample_t>("SENSOR").size(), 0U);
+  EXPECT_EQ(pub.published(), 0);
 }
 
 /// Publishes a sample at each log time in `ts_us` through `pub`; returns the wall seconds it took.

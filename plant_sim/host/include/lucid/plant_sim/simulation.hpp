@@ -54,6 +54,8 @@ class Simulation {
       exact_.emplace(p.plant, dt_s_, p.substeps);
       const SumOfSines& f = p_.human_force;
       constant_forcing_ = exact_->constant_response() * f.offset_n();
+      sin_forcing_.fill(ExactTick::Vector::Zero());
+      cos_forcing_.fill(ExactTick::Vector::Zero());
       for (std::size_t i = 0; i < f.count(); ++i) {
         const ExactTick::SineResponse r = exact_->sine_response(f.omega_rad_per_s(i));
         sin_forcing_[i] = r.sin_weight * f.amplitude_n(i);
@@ -65,8 +67,10 @@ class Simulation {
     state_.x_h = 0.0;
   }
 
-  /// The human force's walk starts again from an exact phase this often (SumOfSines::Phase):
-  /// 1000 ticks of 2 substeps rotations keep it within ~1e-12 of each amplitude.
+  /// The human force's walk starts again from an exact phase this often (SumOfSines::Phase).
+  /// A rotation rounds by a few ulp: 1000 ticks of one rotation (the exact map) keep it within
+  /// ~1e-13 of each amplitude, of 2 substeps rotations (RK4) ~1e-12 at 4 substeps and ~2e-10
+  /// at the most, 1000 substeps.
   static constexpr int64_t kReanchorTicks = 1000;
 
   /// The strap deflection that carries `force` (bisection: every spring shape is monotonic).
