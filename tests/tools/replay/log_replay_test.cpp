@@ -41,7 +41,7 @@ std::vector<uint8_t> encoded(const Msg& m) {
 /// 200 simulated samples (seq 1..200) with their truth; seq 50 repeated, seq 100 missing, one
 /// undecodable SENSOR event and a foreign channel.
 std::string simulated_log(const SystemConfig& c) {
-  const std::string path = temp("run.lcmlog");
+  std::string path = temp("run.lcmlog");
   lcm::LogFile log(path, "w");
   EXPECT_TRUE(log.good());
   plant_sim::Simulation sim(plant_sim::simulation_params(c));

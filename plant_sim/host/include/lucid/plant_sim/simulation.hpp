@@ -48,7 +48,6 @@ class Simulation {
         half_step_(p_.human_force.rotation(0.5 * dt_s_ / p.substeps)),
         tick_step_(p_.human_force.rotation(dt_s_)),
         phase_(p_.human_force.phase_at(0.0)),
-        f_h_(static_cast<std::size_t>(2 * p.substeps + 1), 0.0),
         f_h_now_(p_.human_force(0.0)) {
     if (p.exact_when_linear && ExactTick::applies(p.plant)) {
       exact_.emplace(p.plant, dt_s_, p.substeps);
@@ -61,6 +60,8 @@ class Simulation {
         sin_forcing_[i] = r.sin_weight * f.amplitude_n(i);
         cos_forcing_[i] = r.cos_weight * f.amplitude_n(i);
       }
+    } else {
+      f_h_.assign(2 * static_cast<std::size_t>(p.substeps) + 1, 0.0);
     }
     // Preload: the strap starts stretched by initial_force / K, both masses at rest.
     state_.x_r = deflection_for(p.initial_force_n);
@@ -128,7 +129,10 @@ class Simulation {
       state_ = plant_.tick_sampled(state_, dt_s_, p_.substeps, f_cmd, f_h_.data());
     }
     ++seq_;
-    if (seq_ % kReanchorTicks == 0) phase_ = f.phase_at(time_s());
+    if (--reanchor_in_ == 0) {
+      phase_ = f.phase_at(time_s());
+      reanchor_in_ = kReanchorTicks;
+    }
     f_h_now_ = f.value(phase_);
   }
 
@@ -137,12 +141,13 @@ class Simulation {
   TwoMassPlant plant_;
   SensorModel sensors_;
   double dt_s_;
-  SumOfSines::Rotation half_step_;  ///< the human force's sines turned by half a sub-step (RK4)
-  SumOfSines::Rotation tick_step_;  ///< ... and by a tick (the exact map)
-  SumOfSines::Phase phase_;         ///< the walk's phase, at time_s() between ticks
-  std::vector<double> f_h_;         ///< f_h over the tick being advanced, every half sub-step
-  double f_h_now_;                  ///< f_h at time_s() (truth() and the metrics use it)
-  std::optional<ExactTick> exact_;  ///< the linear plant's map, or none: RK4
+  SumOfSines::Rotation half_step_;        ///< the human force's sines turned by half a sub-step (RK4)
+  SumOfSines::Rotation tick_step_;        ///< ... and by a tick (the exact map)
+  SumOfSines::Phase phase_;               ///< the walk's phase, at time_s() between ticks
+  int64_t reanchor_in_ = kReanchorTicks;  ///< ticks until the walk's phase is started again
+  std::vector<double> f_h_;               ///< RK4: f_h over the tick being advanced, every half sub-step
+  double f_h_now_;                        ///< f_h at time_s() (truth() and the metrics use it)
+  std::optional<ExactTick> exact_;        ///< the linear plant's map, or none: RK4
   ExactTick::Vector constant_forcing_ = ExactTick::Vector::Zero();      ///< f_h's offset over a tick
   std::array<ExactTick::Vector, SumOfSines::kMaxTerms> sin_forcing_{};  ///< each term's, times sin(theta)
   std::array<ExactTick::Vector, SumOfSines::kMaxTerms> cos_forcing_{};  ///< ... and times cos(theta)
