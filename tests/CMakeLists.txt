@@ -89,7 +89,7 @@ lucid_gtest(tools_test
           tools/lcm_schema_test.cpp tools/export_test.cpp tools/sweep_test.cpp tools/replay_test.cpp
           tools/golden_test.cpp tools/io_errors_test.cpp tools/damaged_log_test.cpp tools/parallel_test.cpp
           tools/log_replayer_test.cpp tools/export_writers_test.cpp tools/sweep_specs_test.cpp
-          tools/replay/log_replay_test.cpp
+          tools/replay/log_replay_test.cpp tools/logger_sync_test.cpp
           testing/process.cpp
   LIBS lucid::replay lucid::logio lucid::studies lucid::plant_sim_setup lucid::estimator_setup lucid::lcmtypes
        PkgConfig::MATIO

@@ -26,7 +26,8 @@ add_custom_target(lucid_git_revision
   COMMENT "Source revision"
   VERBATIM)
 add_library(lucid_logio STATIC logio/src/csv.cpp logio/src/lcm_log.cpp logio/src/lcm_schema.cpp
-                               logio/src/decoded_log.cpp logio/src/run_info.cpp logio/src/export_writers.cpp
+                               logio/src/decoded_log.cpp logio/src/run_info.cpp logio/src/logger_sync.cpp
+                               logio/src/export_writers.cpp
                                "${tools_gen}/lcm_sources.cpp" "${tools_gen}/git_revision.cpp")
 add_dependencies(lucid_logio lucid_git_revision)
 add_library(lucid::logio ALIAS lucid_logio)

@@ -30,7 +30,7 @@ static_assert(std::atomic<int>::is_always_lock_free, "the stop signal's handler 
 struct ExitRequest {
   int code;
 };
-extern "C" void on_stop_signal(int /*signal*/) { g_stop.store(1); }
+extern "C" void on_stop_signal(int /*signal*/) { g_stop.fetch_add(1); }
 }  // namespace
 
 void add_common_options(CLI::App& app, CommonOptions& options) {
@@ -65,7 +65,8 @@ void install_stop_signals() {
 }
 
 bool stop_requested() { return g_stop.load() != 0; }
-void request_stop() { g_stop.store(1); }
+int stop_signals() { return g_stop.load(); }
+void request_stop() { g_stop.fetch_add(1); }
 
 void parse_command_line(CLI::App& app, int argc, char** argv) {
   try {

@@ -35,7 +35,10 @@ PY
 "$src/.venv/bin/python" - "$tmp/run/summary.json" "$tmp/run/metrics.json" <<'PY' || fail=1
 import json, sys
 s, m = json.load(open(sys.argv[1])), json.load(open(sys.argv[2]))
-assert abs(m["transparency_ratio"] - s["transparency_ratio"]) < 1e-6 * s["transparency_ratio"], (m["transparency_ratio"], s["transparency_ratio"])
+# A log that lost events disagrees; its seq counts say how: samples < 5000 with none lost
+# inside is a cut start or end, lost > 0 a gap (the logger's socket overflowed).
+seqs = {k: v for k, v in m.items() if k.startswith("seq_SENSOR")}
+assert abs(m["transparency_ratio"] - s["transparency_ratio"]) < 1e-6 * s["transparency_ratio"], (m["transparency_ratio"], s["transparency_ratio"], seqs)
 assert abs(m["estimate_rmse_n"] - s["controlled"]["estimate_rmse_n"]) < 1e-6, (m["estimate_rmse_n"], s["controlled"]["estimate_rmse_n"])
 print(f"lucid metrics agrees: ratio {m['transparency_ratio']:.6f}")
 PY

@@ -3,19 +3,28 @@
 // record`; the log starts with its run record; `lucid replay --controller` with the recorded
 // configuration reproduces every recorded estimate and command exactly; `lucid metrics` agrees
 // with the plant simulator's own summary; republishing never sends command types unless
-// --allow-commands is given.
+// --allow-commands is given; a stop right after a burst still logs all of it.
 #include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <lcm/lcm-cpp.hpp>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/estimate_t.hpp>
+#include <lucid/run_info_t.hpp>
+#include <lucid/sensor_sample_t.hpp>
 #include <map>
 #include <mutex>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "lucid/common/bus.hpp"
 #include "lucid/tools/decoded_log.hpp"
@@ -81,12 +90,13 @@ class RecordReplay : public ::testing::Test {
     dir_ = ::testing::TempDir() + "/record_replay_" + name;
     std::filesystem::create_directories(dir_);
     log_ = dir_ + "/run.lcmlog";
-    ChildProcess sim("/bin/bash",
-                     {LUCID_SOURCE_DIR "/scripts/sim", "--lockstep", "--duration", "1", "--seed", "3", "--port",
-                      std::to_string(ports.at(name)), "--quiet", "--log", log_, "--summary", dir_ + "/plant.json",
-                      // not the default: only a replay that takes the recorded configuration matches
-                      "--set", "estimator.human_force_rate_std_n_per_s=80"},
-                     dir_ + "/sim.out");
+    ChildProcess sim(
+        "/bin/bash",
+        {std::string(LUCID_SOURCE_DIR) + "/scripts/sim", "--lockstep", "--duration", "1", "--seed", "3", "--port",
+         std::to_string(ports.at(name)), "--quiet", "--log", log_, "--summary", dir_ + "/plant.json",
+         // not the default: only a replay that takes the recorded configuration matches
+         "--set", "estimator.human_force_rate_std_n_per_s=80"},
+        dir_ + "/sim.out");
     ASSERT_EQ(sim.wait(120.0), 0) << sim.output();
   }
   std::string dir_, log_;
@@ -254,6 +264,112 @@ TEST(Record, RefusesToOverwriteALog) {
                  ::testing::TempDir() + "/record_exists.out");
   EXPECT_EQ(p.wait(30.0), 2);
   EXPECT_NE(p.output().find("exists (give --force to overwrite"), std::string::npos) << p.output();
+}
+
+// A loaded machine lets lcm-logger fall behind; a stop must not cut off what it still holds.
+// The queue shim's test seam delays each message 300 us in the logger, so a 2000-message burst
+// is about 0.6 s behind when the stop comes: every message must still be in the log, followed
+// by the closing run record (the last event: nothing else publishes on this port).
+TEST(Record, AStopRightAfterABurstStillLogsEveryMessageThenTheClosingRecord) {
+  const std::string dir = ::testing::TempDir() + "/record_drain";
+  std::filesystem::create_directories(dir);
+  const std::string log = dir + "/burst.lcmlog", url = testing::lcm_url_for_port(17486);
+  ASSERT_EQ(setenv("LUCID_LCM_HANDLER_DELAY_US", "300", 1), 0);
+  ChildProcess rec(LUCID_EXE, {"record", "-o", log, "--force", "--lcm-url", url}, dir + "/record.out");
+  ASSERT_EQ(unsetenv("LUCID_LCM_HANDLER_DELAY_US"), 0);
+  for (int i = 0; i < 300 && rec.output().find("lucid record: recording") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_NE(rec.output().find("lucid record: recording"), std::string::npos) << rec.output();
+  // Paced (100 messages per 5 ms, 20 k msgs/s as lucid's loop) so that no socket overflows on a
+  // loaded machine: the backlog builds in the logger's queue, behind the delayed handler.
+  constexpr int kBurst = 2000, kChunk = 100;
+  {
+    LcmBus bus(url);
+    for (int seq = 0; seq < kBurst; ++seq) {
+      sensor_sample_t s{};
+      s.seq = seq;
+      bus.publish("SENSOR", s);
+      if ((seq + 1) % kChunk == 0) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    }
+  }
+  ASSERT_EQ(rec.stop(90.0), 0) << rec.output();
+  EXPECT_EQ(rec.output().find("may lack"), std::string::npos) << rec.output();
+  tools::LogReader r(log);
+  tools::LogEvent ev;
+  std::vector<int> seen(kBurst, 0);
+  std::string last_channel, last_tool;
+  while (r.next(ev)) {
+    last_channel = ev.channel;
+    sensor_sample_t s{};
+    if (ev.channel == "SENSOR" && s.decode(ev.bytes, 0, static_cast<int>(ev.size)) == static_cast<int>(ev.size) &&
+        s.seq >= 0 && s.seq < kBurst) {
+      ++seen[static_cast<std::size_t>(s.seq)];
+    }
+    run_info_t info{};
+    if (ev.channel == "RUN_INFO" && info.decode(ev.bytes, 0, static_cast<int>(ev.size)) > 0) last_tool = info.tool;
+  }
+  EXPECT_EQ(std::count(seen.begin(), seen.end(), 1), kBurst)
+      << "seq 0 seen " << seen.front() << "x, seq " << kBurst - 1 << " seen " << seen.back() << "x";
+  EXPECT_EQ(last_channel, "RUN_INFO");
+  EXPECT_NE(last_tool.find("(closing record)"), std::string::npos) << last_tool;
+}
+
+/// The pid of the lcm-logger writing `log` (a child of lucid record), or -1.
+pid_t logger_writing(const std::string& log) {
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename().string();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    std::string cmdline = testing::read_file(entry.path().string() + "/cmdline");
+    std::replace(cmdline.begin(), cmdline.end(), '\0', ' ');
+    if (cmdline.rfind("lcm-logger ", 0) == 0 && cmdline.find(log) != std::string::npos) return std::stoi(name);
+  }
+  return -1;
+}
+
+/// True when this process may size a socket's receive buffer beyond net.core.rmem_max.
+bool may_force_receive_buffers() {
+  const int fd = socket(AF_INET, SOCK_DGRAM, 0);
+  int bytes = 1 << 24;
+  const bool ok = fd >= 0 && setsockopt(fd, SOL_SOCKET, SO_RCVBUFFORCE, &bytes, sizeof bytes) == 0;
+  if (fd >= 0) close(fd);
+  return ok;
+}
+
+/// lcm-logger stopped for 1 s (a loaded machine) while 8000 messages (over 4 MiB of kernel
+/// buffer) arrive: the queue shim's 16 MiB receive buffer holds them all. The logger, a child
+/// of lucid record, inherits SO_RCVBUFFORCE's permission from this test; without it the shim
+/// cannot force the size and the check does not apply.
+TEST(Record, ALoggerStalledForASecondLosesNothingOfABurst) {
+  if (!may_force_receive_buffers()) GTEST_SKIP() << "SO_RCVBUFFORCE is not permitted here (no CAP_NET_ADMIN)";
+  const std::string dir = ::testing::TempDir() + "/record_stall";
+  std::filesystem::create_directories(dir);
+  const std::string log = dir + "/stall.lcmlog", url = testing::lcm_url_for_port(17487);
+  ChildProcess rec(LUCID_EXE, {"record", "-o", log, "--force", "--lcm-url", url}, dir + "/record.out");
+  for (int i = 0; i < 300 && rec.output().find("lucid record: recording") == std::string::npos; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_NE(rec.output().find("lucid record: recording"), std::string::npos) << rec.output();
+  const pid_t logger = logger_writing(log);
+  ASSERT_GT(logger, 0) << "no lcm-logger writing " << log;
+  constexpr int kBurst = 8000;
+  ASSERT_EQ(kill(logger, SIGSTOP), 0);
+  {
+    LcmBus bus(url);
+    for (int seq = 0; seq < kBurst; ++seq) {
+      sensor_sample_t s{};
+      s.seq = seq;
+      bus.publish("SENSOR", s);
+    }
+  }
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  ASSERT_EQ(kill(logger, SIGCONT), 0);
+  ASSERT_EQ(rec.stop(60.0), 0) << rec.output();
+  tools::LogReader r(log);
+  tools::LogEvent ev;
+  int sensor = 0;
+  while (r.next(ev)) sensor += ev.channel == "SENSOR";
+  EXPECT_EQ(sensor, kBurst) << rec.output();
 }
 
 }  // namespace

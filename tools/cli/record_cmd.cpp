@@ -5,10 +5,10 @@
 // with a large receive buffer: lcm-logger 1.3.1 drops beyond 30 queued messages otherwise).
 // It republishes the run record on RUN_INFO until lcm-logger's copy appears in the file, so
 // "recording" is printed only once the logger really listens; then runs until SIGINT/SIGTERM
-// or --duration, and stops lcm-logger.
-#include <signal.h>
+// or --duration, and drains lcm-logger (logger_sync.hpp: a closing copy of the run record,
+// awaited in the file) before it stops it. A log that ends with its closing record was
+// recorded to the end.
 #include <sys/wait.h>
-#include <unistd.h>
 #include <CLI/CLI.hpp>
 
 #include <chrono>
@@ -25,6 +25,7 @@
 #include "lucid/config/config.hpp"
 #include "lucid/tools/lcm_log.hpp"
 #include "lucid/tools/lcm_schema.hpp"
+#include "lucid/tools/logger_sync.hpp"
 #include "lucid/tools/run_info.hpp"
 
 namespace lucid::tools {
@@ -57,68 +58,45 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
   }
 
   const std::string url = lcm_url_with_buffers(common.lcm_url);
-  const std::string shim = executable_dir() + "/liblucid_lcm_queue_shim.so";
-  const std::string url_arg = "--lcm-url=" + url;
-  const std::string channel_arg = "--channel=" + a.channels;
   install_stop_signals();
-  const pid_t pid = fork();
-  if (pid < 0) throw ConfigError("record: cannot start lcm-logger (fork failed)");
-  if (pid == 0) {
-    if (std::filesystem::exists(shim)) setenv("LD_PRELOAD", shim.c_str(), 1);
-    // Its short -l option is broken in 1.3.1: --lcm-url= only.
-    execlp("lcm-logger", "lcm-logger", "--quiet", "--append", url_arg.c_str(), channel_arg.c_str(), path.c_str(),
-           static_cast<char*>(nullptr));
-    std::fprintf(stderr, "lucid record: cannot run lcm-logger (install liblcm-bin: scripts/setup)\n");
-    _exit(127);
-  }
-  const auto logger_alive = [pid](int& status) { return waitpid(pid, &status, WNOHANG) == 0; };
+  const pid_t pid = start_logger(executable_dir() + "/liblucid_lcm_queue_shim.so", url, a.channels, path);
   int status = 0;
-  // Republish the record until the logger's copy is in the file (it flushes every 100 ms).
+  const auto logger_alive = [pid, &status] { return waitpid(pid, &status, WNOHANG) == 0; };
   LcmBus bus(url);
-  const auto started = std::chrono::steady_clock::now();
-  bool listening = false;
-  while (!listening && !stop_requested()) {
-    if (!logger_alive(status)) {
+  const std::string why_not = await_logger(bus, channel, info, path, logger_alive, stop_requested);
+  if (!why_not.empty()) {
+    if (!logger_alive()) {
       throw ConfigError("record: lcm-logger exited with status " + std::to_string(WEXITSTATUS(status)) +
                         " before recording (LCM URL '" + url + "')");
     }
-    bus.publish(channel, info);
-    for (int i = 0; i < 25 && !listening; ++i) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(20));
-      listening = run_info_events(path) >= 2;
-    }
-    if (std::chrono::steady_clock::now() - started > std::chrono::seconds(10)) {
-      kill(pid, SIGINT);
-      waitpid(pid, &status, 0);
-      throw ConfigError("record: lcm-logger did not log the run record within 10 s on '" + url +
-                        "' (no multicast route? see docs)");
-    }
+    stop_logger(pid, status);
+    throw ConfigError("record: lcm-logger " + why_not + " on '" + url + "' (no multicast route? see docs)");
   }
   std::printf("lucid record: recording %s to %s (revision %s)\n", url.c_str(), path.c_str(), info.git_revision.c_str());
   std::fflush(stdout);
-  const auto deadline = started + std::chrono::duration<double>(a.duration_s);
-  while (!stop_requested() && logger_alive(status)) {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(a.duration_s);
+  while (!stop_requested() && logger_alive()) {
     if (a.duration_s > 0 && std::chrono::steady_clock::now() >= deadline) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    std::this_thread::sleep_for(kPollInterval);
   }
-  if (logger_alive(status)) {
-    kill(pid, SIGINT);
-    for (int i = 0; i < 250 && logger_alive(status); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    if (logger_alive(status)) {
-      std::fprintf(stderr, "lucid record: lcm-logger did not stop on SIGINT within 5 s: killing it\n");
-      kill(pid, SIGKILL);
-      waitpid(pid, &status, 0);
-    }
-  } else if (!stop_requested() && !(a.duration_s > 0)) {
-    std::fprintf(stderr, "lucid record: lcm-logger exited by itself (status %d)\n", WEXITSTATUS(status));
+  if (!logger_alive()) {  // its own process group: not stopped by a terminal's Ctrl-C
+    std::fprintf(stderr, "lucid record: lcm-logger exited by itself (status %d): %s may lack the end of the run\n",
+                 WEXITSTATUS(status), path.c_str());
     return 1;
   }
-  LogReader r(path);
-  r.copy_data(false);  // counting: no copy of every message (a 10 min log is 2.4 GB)
-  LogEvent ev;
-  int64_t events = 0;
-  while (r.next(ev)) ++events;
-  std::printf("lucid record: %lld events in %s\n", static_cast<long long>(events), path.c_str());
+  run_info_t closing = info;
+  closing.tool += " (closing record)";
+  const int signals = stop_signals();
+  const std::string why =
+      drain_logger(bus, channel, closing, path, logger_alive, [signals] { return stop_signals() > signals; });
+  if (!why.empty()) {
+    std::fprintf(stderr,
+                 "lucid record: lcm-logger did not write the closing run record (%s): %s may lack the "
+                 "last messages of the run\n",
+                 why.c_str(), path.c_str());
+  }
+  stop_logger(pid, status);
+  std::printf("lucid record: %lld events in %s\n", static_cast<long long>(count_events(path)), path.c_str());
   return 0;
 }
 
@@ -126,7 +104,9 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
 
 Subcommand add_record_command(CLI::App& parent, const std::string& command_line) {
   auto* app = parent.add_subcommand(
-      "record", "record every LCM channel with lcm-logger; the run's configuration is the log's first event");
+      "record",
+      "record every LCM channel with lcm-logger; the run's configuration is the log's first event, and a closing "
+      "copy follows everything published before the stop");
   auto args = std::make_shared<RecordArgs>();
   args->command_line = command_line;
   auto common = std::make_shared<CommonOptions>();

@@ -75,6 +75,9 @@ FLOOD_HZ, FLOOD_S = 50_000.0, 0.2  # the rogue SENSOR stream
 INJECT_SPREAD_MAX_US = 100  # the fault's tick must be known to half a tick
 MAX_VOID_RUNS = 3  # a void trial (the set faulted before the fault came) is run again, this often at most
 STOP_TIMEOUT_S = 10.0
+# lucid record drains lcm-logger before it stops it: up to 60 s (its limit) plus 5 s for the
+# logger's own stop; a margin on top.
+RECORDER_STOP_TIMEOUT_S = 70.0
 
 # scripts/sim's real-time settings, then the matrix's two strict ones (see the module doc).
 SIM_REALTIME = ["--controller.autostart", "true", "--controller.max_sample_age_s", "0",
@@ -293,7 +296,8 @@ class Rig:
             return ""
 
     def stop(self):
-        """SIGINT to each process (the recorder last), then SIGKILL after STOP_TIMEOUT_S.
+        """SIGINT to each process (the recorder last), then SIGKILL after STOP_TIMEOUT_S
+        (RECORDER_STOP_TIMEOUT_S for the recorder).
         Returns {name: exit code}; -9 for one that had to be killed."""
         codes = {}
         for group in (("plant", "board", "bridge", "controller", "estimator"), ("recorder",)):
@@ -309,7 +313,7 @@ class Rig:
             for name in group:
                 p = self.procs[name]
                 try:
-                    codes[name] = p.wait(STOP_TIMEOUT_S)
+                    codes[name] = p.wait(RECORDER_STOP_TIMEOUT_S if name == "recorder" else STOP_TIMEOUT_S)
                 except subprocess.TimeoutExpired:
                     p.kill()
                     codes[name] = p.wait()

@@ -25,12 +25,14 @@ void add_common_options(CLI::App& app, CommonOptions& options);
 /// Sets spdlog's default logger for process `name` (level from --log-level, then SPDLOG_LEVEL).
 void setup_logging(const std::string& name, const std::string& level);
 
-/// Installs SIGINT/SIGTERM handlers that set a flag (and nothing else).
+/// Installs SIGINT/SIGTERM handlers that count the signal in a flag (and do nothing else).
 void install_stop_signals();
 /// Installs `handler` for `signo` (sigaction, nothing blocked while it runs); `restart`: a
 /// blocking call it interrupts resumes (SA_RESTART) instead of returning EINTR.
 void install_signal_handler(int signo, void (*handler)(int), bool restart);
 [[nodiscard]] bool stop_requested();
+/// Stop signals (and request_stop() calls) so far: a second one can cut a graceful stop short.
+[[nodiscard]] int stop_signals();
 /// For tests and for processes that decide to stop by themselves.
 void request_stop();
 
