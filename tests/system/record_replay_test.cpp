@@ -354,6 +354,10 @@ TEST(Record, ALoggerStalledForASecondLosesNothingOfABurst) {
   ASSERT_GT(logger, 0) << "no lcm-logger writing " << log;
   constexpr int kBurst = 8000;
   ASSERT_EQ(kill(logger, SIGSTOP), 0);
+  struct Resume {  // a failed assertion must not leave a stopped logger behind
+    pid_t pid;
+    ~Resume() { kill(pid, SIGCONT); }
+  } resume{logger};
   {
     LcmBus bus(url);
     for (int seq = 0; seq < kBurst; ++seq) {

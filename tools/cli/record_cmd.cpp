@@ -66,8 +66,8 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
   const std::string why_not = await_logger(bus, channel, info, path, logger_alive, stop_requested);
   if (!why_not.empty()) {
     if (!logger_alive()) {
-      throw ConfigError("record: lcm-logger exited with status " + std::to_string(WEXITSTATUS(status)) +
-                        " before recording (LCM URL '" + url + "')");
+      throw ConfigError("record: lcm-logger exited (" + describe_exit(status) + ") before recording (LCM URL '" + url +
+                        "')");
     }
     stop_logger(pid, status);
     throw ConfigError("record: lcm-logger " + why_not + " on '" + url + "' (no multicast route? see docs)");
@@ -80,8 +80,8 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
     std::this_thread::sleep_for(kPollInterval);
   }
   if (!logger_alive()) {  // its own process group: not stopped by a terminal's Ctrl-C
-    std::fprintf(stderr, "lucid record: lcm-logger exited by itself (status %d): %s may lack the end of the run\n",
-                 WEXITSTATUS(status), path.c_str());
+    std::fprintf(stderr, "lucid record: lcm-logger exited by itself (%s): %s may lack the end of the run\n",
+                 describe_exit(status).c_str(), path.c_str());
     return 1;
   }
   run_info_t closing = info;
@@ -95,9 +95,10 @@ int run_record(const RecordArgs& a, const CommonOptions& common, const CliConfig
                  "last messages of the run\n",
                  why.c_str(), path.c_str());
   }
+  const bool died = !logger_alive();  // during the drain, not by our SIGINT
   stop_logger(pid, status);
   std::printf("lucid record: %lld events in %s\n", static_cast<long long>(count_events(path)), path.c_str());
-  return 0;
+  return died ? 1 : 0;
 }
 
 }  // namespace

@@ -24,14 +24,18 @@ pid_t start_logger(const std::string& shim, const std::string& url, const std::s
                    const std::string& path) {
   const std::string url_arg = "--lcm-url=" + url;
   const std::string channel_arg = "--channel=" + channels;
+  const bool preload = std::filesystem::exists(shim);
   const pid_t parent = getpid();
   const pid_t pid = fork();
   if (pid < 0) throw ConfigError("record: cannot start lcm-logger (fork failed)");
   if (pid == 0) {
+    // The recorder's stop handlers would swallow the death signal until exec: default first.
+    signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
     setpgid(0, 0);
     prctl(PR_SET_PDEATHSIG, SIGTERM);
     if (getppid() != parent) _exit(1);  // the recorder died before the line above
-    if (std::filesystem::exists(shim)) setenv("LD_PRELOAD", shim.c_str(), 1);
+    if (preload) setenv("LD_PRELOAD", shim.c_str(), 1);
     // Its short -l option is broken in 1.3.1: --lcm-url= only.
     execlp("lcm-logger", "lcm-logger", "--quiet", "--append", url_arg.c_str(), channel_arg.c_str(), path.c_str(),
            static_cast<char*>(nullptr));
@@ -39,6 +43,11 @@ pid_t start_logger(const std::string& shim, const std::string& url, const std::s
     _exit(127);
   }
   return pid;
+}
+
+std::string describe_exit(int status) {
+  if (WIFSIGNALED(status)) return "killed by signal " + std::to_string(WTERMSIG(status));
+  return "status " + std::to_string(WEXITSTATUS(status));
 }
 
 void stop_logger(pid_t pid, int& status) {

@@ -27,6 +27,8 @@ namespace lucid::tools {
 /// should the recorder die. Throws lucid::ConfigError when it cannot be started.
 [[nodiscard]] pid_t start_logger(const std::string& shim, const std::string& url, const std::string& channels,
                                  const std::string& path);
+/// "status 2" or "killed by signal 9", from a wait status.
+[[nodiscard]] std::string describe_exit(int status);
 /// SIGINT to a running logger, SIGKILL (with a message) if it has not stopped within
 /// kLoggerStopLimit; `status` gets its wait status.
 void stop_logger(pid_t pid, int& status);
