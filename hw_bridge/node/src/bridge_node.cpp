@@ -248,6 +248,7 @@ void BridgeNode::open_device(int64_t now) {
   heard_since_open_ = false;
   last_rx_us_ = now;
   decoder_ = link::FrameDecoder{/*join_mid_stream=*/true};
+  rx_at_ = rx_len_ = 0;
   tx_.clear();
   session_ = static_cast<uint32_t>(new_random_id()) | 1U;  // a fresh link session, nonzero
   have_board_status_ = false;
@@ -271,6 +272,7 @@ void BridgeNode::lose_link(int64_t now, const std::string& why) {
   counted_.version_errors += d.version_errors;
   counted_.overflows += d.overflows;
   decoder_ = link::FrameDecoder{/*join_mid_stream=*/true};
+  rx_at_ = rx_len_ = 0;
   port_.close();
   lost_us_ = now;
   next_open_us_ = now + seconds_to_us(backoff_s_);
@@ -326,6 +328,7 @@ void BridgeNode::poll_once(int64_t timeout_us) {
   }
   int64_t wait_us = std::max<int64_t>(0, timeout_us);
   if (port_.is_open()) wait_us = std::min(wait_us, std::max<int64_t>(0, next_heartbeat_us_ - now));
+  if (rx_at_ < rx_len_) wait_us = 0;  // bytes read and not decoded yet: no waiting
   if (lcm_fd >= 0 || device >= 0) {
     (void)::poll(fds, static_cast<nfds_t>(n), static_cast<int>((wait_us + 999) / 1000));
     bus_.handle_for(0);
@@ -333,7 +336,10 @@ void BridgeNode::poll_once(int64_t timeout_us) {
     bus_.handle_for(wait_us);  // a fake bus: its clock moves
   }
   now = bus_.now_us();
-  if (port_.is_open()) read_device(now);
+  if (port_.is_open()) {
+    read_device(now);
+    now = bus_.now_us();  // reading took up to kReadBudgetUs: the heartbeat may be due
+  }
   if (port_.is_open()) {
     flush_tx();
     const link::DecodeCounters& dc = decoder_.counters();
@@ -378,21 +384,33 @@ void BridgeNode::run(const std::function<bool()>& stop, int64_t wait_us) {
 }
 
 void BridgeNode::read_device(int64_t now) {
+  // A bridge behind the board's stream (a starved host) finds the device readable after every
+  // read: decoding ends at the budget or the heartbeat, whichever is first, not when the backlog
+  // is gone (which a board streaming faster than the bridge decodes never is). What was read and
+  // not decoded waits in rx_ for the next pass.
+  const int64_t until = std::min(now + kReadBudgetUs, next_heartbeat_us_);
   for (int chunk = 0; chunk < 64 && port_.is_open(); ++chunk) {
-    const SerialPort::Result r = port_.read(rx_.data(), rx_.size());
-    if (r.io == SerialPort::Io::kGone) {
-      lose_link(now, "device gone (unplugged, or the emulator stopped)");
-      return;
+    if (rx_at_ == rx_len_) {
+      const SerialPort::Result r = port_.read(rx_.data(), rx_.size());
+      if (r.io == SerialPort::Io::kGone) {
+        lose_link(now, "device gone (unplugged, or the emulator stopped)");
+        return;
+      }
+      if (r.bytes == 0) return;
+      rx_at_ = 0;
+      rx_len_ = r.bytes;
+      rx_bytes_ += static_cast<int64_t>(r.bytes);
+      capture(capture_rx_.get(), rx_.data(), r.bytes);
     }
-    if (r.bytes == 0) return;
-    rx_bytes_ += static_cast<int64_t>(r.bytes);
-    capture(capture_rx_.get(), rx_.data(), r.bytes);
-    for (std::size_t at = 0; at < r.bytes;) {  // up to each frame's end at a time
+    while (rx_at_ < rx_len_) {  // up to each frame's end at a time
       std::size_t taken = 0;
-      const link::DecodeStatus status = decoder_.push(rx_.data() + at, r.bytes - at, taken);
-      at += taken;
-      if (status == link::DecodeStatus::kFrame) on_frame(now);
+      const link::DecodeStatus status = decoder_.push(rx_.data() + rx_at_, rx_len_ - rx_at_, taken);
+      rx_at_ += taken;
+      if (status != link::DecodeStatus::kFrame) continue;
+      on_frame(now);
       if (!port_.is_open()) return;
+      now = bus_.now_us();
+      if (now >= until) return;
     }
   }
 }

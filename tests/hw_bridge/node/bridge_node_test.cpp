@@ -16,6 +16,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <lucid/actuator_cmd_t.hpp>
 #include <lucid/controller_status_t.hpp>
@@ -256,6 +257,85 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
   EXPECT_EQ(emu.emu().board().mode(), controller::Mode::kFault);
   EXPECT_EQ(emu.emu().board().applied_n(), 0.0F);
   EXPECT_NE(emu.emu().board().faults() & controller::fault::kHostLost, 0U);
+}
+
+/// The bridge of a starved host: once slow, every SENSOR it publishes costs `publish_cost_us` of
+/// CPU, so it decodes the board's 5 kHz stream slower than it comes (the rest passes to `inner`).
+/// It takes no subscriptions: the test sends the bridge nothing.
+/// The calling thread's CPU time, us: what a pass of the bridge costs, whatever the scheduler
+/// did to it meanwhile.
+int64_t thread_cpu_us() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+
+class SlowBus final : public Bus {
+ public:
+  SlowBus(LcmBus& inner, std::string slow_channel, int64_t publish_cost_us)
+      : inner_(inner), slow_channel_(std::move(slow_channel)), publish_cost_us_(publish_cost_us) {}
+  bool slow = false;
+  int handle_for(int64_t timeout_us) override { return inner_.handle_for(timeout_us); }
+  [[nodiscard]] int64_t now_us() const override { return inner_.now_us(); }
+  [[nodiscard]] int64_t wall_us() const override { return inner_.wall_us(); }
+  [[nodiscard]] const std::string& url() const override { return inner_.url(); }
+  [[nodiscard]] int fileno() const override { return inner_.fileno(); }
+
+ protected:
+  void subscribe_raw(const std::string& /*channel*/, RawHandler /*handler*/) override {}
+  int publish_raw(const std::string& channel, const uint8_t* data, std::size_t size) override {
+    if (slow && channel == slow_channel_) {
+      const int64_t until = thread_cpu_us() + publish_cost_us_;
+      while (thread_cpu_us() < until) {
+      }
+    }
+    return inner_.forward(channel, data, size) ? 0 : -1;
+  }
+
+ private:
+  LcmBus& inner_;
+  std::string slow_channel_;
+  int64_t publish_cost_us_;
+};
+
+TEST(BridgeNode, ABridgeThatFallsBehindTheBoardsStreamStillSendsItsHeartbeats) {
+  // 400 us per SENSOR against a tick of 200 us: the device is readable after every read, for
+  // good. A bridge that read until it was not (or 64 reads of 4 kB, ~1 s here) sent no
+  // heartbeat meanwhile, and the board, hearing nothing for its timeout, faulted: the CI run of
+  // scripts/demo --board emu on a loaded machine. Behind or not, a pass of the bridge costs
+  // about its 2 ms budget (checked in CPU time, which a busy test host does not inflate), and
+  // the heartbeats go out. The board's timeout is 0.2 s, not the default 20 ms, so that a test
+  // host busy with another test does not fault the board by holding this thread.
+  Scratch dir;
+  EmuOptions eo;
+  eo.link_path = dir.path + "/board";
+  SystemConfig c = emu_config(30.0);
+  c.board.heartbeat_timeout_s = 0.2;
+  EmuThread emu(c, eo);
+  LcmBus inner("memq://");
+  const Channels ch{"B8_"};
+  SlowBus bus(inner, ch.sensor(), 400);
+  BridgeOptions bo;
+  bo.device = eo.link_path;
+  BridgeNode bridge(c, bus, ch, bo);
+  ASSERT_TRUE(poll_until(bridge, 5.0, [&] { return bridge.state() == LinkState::kReady; })) << bridge.state_text();
+  bus.slow = true;
+  int64_t longest_pass_us = 0;
+  for (const int64_t until = monotonic_us() + 2000000; monotonic_us() < until;) {
+    const int64_t before = thread_cpu_us();
+    bridge.poll_once(2000);
+    longest_pass_us = std::max(longest_pass_us, thread_cpu_us() - before);
+  }
+  const bridge_status_t b = bridge.bridge_status();
+  emu.stop();
+  // 2 ms of decoding, the frame that crosses it (0.4 ms) and the rest of the pass.
+  EXPECT_LT(longest_pass_us, 5000);
+  // The premise: this bridge did fall behind (the board's transmit ring overflowed).
+  EXPECT_GT(b.seq_gaps, 1000) << "a bridge that kept up does not test this";
+  EXPECT_EQ(b.reconnects, 0);
+  const std::string summary = emu.emu().summary_json();
+  EXPECT_NE(summary.find("\"board_heartbeat_misses\": 0"), std::string::npos) << summary;
+  EXPECT_EQ(emu.emu().board().faults() & controller::fault::kHostLost, 0U);
 }
 
 TEST(BridgeNode, RefusesABoardWithAnotherBuildOrThatRefusesTheConfig) {

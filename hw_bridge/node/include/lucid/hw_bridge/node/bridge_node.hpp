@@ -117,6 +117,10 @@ class BridgeNode {
 
   /// A pending request gets its ACK within this, or an answer saying it got none.
   static constexpr int64_t kRequestAnswerUs = 1000000;
+  /// One read_device() reads for at most this long (and never past a due heartbeat), so that a
+  /// bridge behind the board's stream still sends its heartbeats and handles the bus (a disarm
+  /// request, the controller's commands) between reads, us.
+  static constexpr int64_t kReadBudgetUs = 2000;
 
   void open_device(int64_t now);
   void lose_link(int64_t now, const std::string& why);
@@ -170,6 +174,7 @@ class BridgeNode {
   link::FrameDecoder decoder_{/*join_mid_stream=*/true};
   link::DecodeCounters counted_{};  ///< the decoders' counters of earlier connections
   std::vector<uint8_t> rx_;
+  std::size_t rx_at_ = 0, rx_len_ = 0;  ///< rx_[rx_at_, rx_len_): read, not decoded yet (the budget ran out)
   std::vector<uint8_t> tx_;
   std::size_t tx_limit_ = 1U << 16U;
   int64_t tx_dropped_ = 0;
