@@ -85,8 +85,10 @@ std::string apply_realtime(const RealtimeOptions& options) {
     if (sched_setscheduler(0, SCHED_FIFO, &p) == 0) {
       add("SCHED_FIFO " + std::to_string(options.fifo_priority));
     } else {
-      spdlog::warn("--fifo-priority {}: SCHED_FIFO refused ({}): running on the normal scheduler",
-                   options.fifo_priority, std::strerror(errno));
+      spdlog::warn(
+          "--fifo-priority {}: SCHED_FIFO refused ({}; it needs CAP_SYS_NICE or an rtprio limit of at least {}, "
+          "see ulimit -r, and in a container a cgroup with a real-time budget): running on the normal scheduler",
+          options.fifo_priority, std::strerror(errno), options.fifo_priority);
       add("SCHED_FIFO refused");
     }
   }

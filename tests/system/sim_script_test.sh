@@ -72,5 +72,32 @@ out=$("$src/scripts/sim" --port "$p4" --no-logger --node-option --busy-poll 2>&1
 [ $rc -eq 2 ] && grep -q -- "--node-option needs --composed" <<< "$out" || { echo "FAIL --node-option alone: exit $rc: $out"; fail=1; }
 out=$("$src/scripts/sim" --port "$p4" --no-logger --composed --board emu 2>&1); rc=$?
 [ $rc -eq 2 ] && grep -q -- "--composed runs the simulated set's estimator and controller" <<< "$out" || { echo "FAIL --composed --board: exit $rc: $out"; fail=1; }
+for bad in 100 -1 high; do
+  out=$("$src/scripts/sim" --port "$p4" --no-logger --board emu --fifo-priority "$bad" 2>&1); rc=$?
+  [ $rc -eq 2 ] && grep -qF -- "--fifo-priority must be 0..99, got '$bad'" <<< "$out" || { echo "FAIL --fifo-priority $bad: exit $rc: $out"; fail=1; }
+done
 [ $fail = "$before" ] && echo "ok   conflicting options refused"
+
+# 6. Over the board link the bridge and the emulated board ask for SCHED_FIFO at --fifo-priority
+# (a machine that refuses it warns, and the run goes on); 0 leaves them on the normal scheduler.
+before=$fail
+"$src/scripts/sim" --board emu --duration 0.3 --port "$p4" --no-logger --fifo-priority 7 > "$tmp/6.out" 2> "$tmp/6.err"
+rc=$?
+[ $rc -eq 0 ] || { echo "FAIL board run with --fifo-priority 7: exit $rc"; cat "$tmp/6.err"; fail=1; }
+for who in board-emu hw-bridge; do
+  grep -E "\[$who\] \[(info|warning)\] scheduling: SCHED_FIFO (7\b|refused)" "$tmp/6.err" > /dev/null ||
+    { echo "FAIL $who did not ask for SCHED_FIFO 7"; grep -F "[$who]" "$tmp/6.err" | head -5; fail=1; }
+done
+"$src/scripts/sim" --board emu --duration 0.3 --port "$p4" --no-logger --fifo-priority 0 > "$tmp/7.out" 2> "$tmp/7.err"
+rc=$?
+[ $rc -eq 0 ] || { echo "FAIL board run with --fifo-priority 0: exit $rc"; cat "$tmp/7.err"; fail=1; }
+for who in board-emu hw-bridge; do
+  grep -qF "[$who] [info] scheduling: normal scheduling" "$tmp/7.err" ||
+    { echo "FAIL $who not on the normal scheduler with --fifo-priority 0"; fail=1; }
+done
+grep -F "SCHED_FIFO" "$tmp/7.err" && { echo "FAIL --fifo-priority 0 still asked for SCHED_FIFO"; fail=1; }
+out=$("$src/scripts/sim" --port "$p4" --no-logger --fifo-priority 10 2>&1); rc=$?
+[ $rc -eq 2 ] && grep -qF -- "--fifo-priority is for the board link's real-time processes" <<< "$out" ||
+  { echo "FAIL --fifo-priority without --board: exit $rc: $out"; fail=1; }
+[ $fail = "$before" ] && echo "ok   board link processes under SCHED_FIFO"
 exit $fail

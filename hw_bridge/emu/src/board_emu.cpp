@@ -42,7 +42,12 @@ void on_fault_signal(int signal) {
   if (signal == SIGUSR2) g_reset_board.store(1);
 }
 
+/// A tick already late still sleeps this long, us: an emulator slower than its 5 kHz (a debug or
+/// sanitizer build, a slow machine) at SCHED_FIFO must not take its core from everything else.
+constexpr int64_t kMinSleepUs = 20;
+
 void sleep_until_us(int64_t deadline_us) {
+  deadline_us = std::max(deadline_us, monotonic_us() + kMinSleepUs);
   // monotonic_us() is CLOCK_MONOTONIC in us: sleep on the same clock, absolute.
   timespec ts{};
   ts.tv_sec = static_cast<time_t>(deadline_us / 1000000);

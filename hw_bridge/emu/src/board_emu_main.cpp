@@ -9,8 +9,10 @@
 #include <CLI/CLI.hpp>
 
 #include "lucid/common/bus.hpp"
+#include "lucid/common/config_error.hpp"
 #include "lucid/common/file_io.hpp"
 #include "lucid/common/process.hpp"
+#include "lucid/common/realtime.hpp"
 #include "lucid/config/config.hpp"
 #include "lucid/hw_bridge/emu/board_emu.hpp"
 
@@ -22,7 +24,9 @@ int main(int argc, char** argv) {
     lucid::hw_bridge::EmuOptions o;
     std::string summary_path;
     double pull_for_s = 0.2;
+    lucid::RealtimeOptions realtime;  // the bench's board has a CPU of its own; this one shares the host's
     lucid::add_common_options(app, common);
+    lucid::add_realtime_options(app, realtime);
     app.add_option("--link", o.link_path, "make this symlink to the pty (the bridge's --device)")->required();
     app.add_option("--build-id", o.firmware_build, "firmware build id the board reports");
     app.add_option("--unplug-at", o.unplug_at_s, "pull the cable at this simulated time [s]");
@@ -35,10 +39,13 @@ int main(int argc, char** argv) {
     lucid::parse_command_line(app, argc, argv);
     cli_config.resolve();
     lucid::validate(config);
+    if (realtime.busy_poll)
+      throw lucid::ConfigError("--busy-poll: lucid-board-emu sleeps to its 5 kHz schedule, it polls no bus");
     lucid::setup_logging("board-emu", common.log_level);
     lucid::install_stop_signals();
     lucid::hw_bridge::install_fault_signals(pull_for_s);
     prctl(PR_SET_TIMERSLACK, 1UL, 0UL, 0UL, 0UL);  // 1 us timer slack: 5 kHz needs tight wake-ups
+    spdlog::info("scheduling: {}", lucid::apply_realtime(realtime));
 
     lucid::LcmBus bus(common.lcm_url);
     const lucid::Channels channels{common.channel_prefix};
