@@ -42,4 +42,21 @@ assert abs(m["transparency_ratio"] - s["transparency_ratio"]) < 1e-6 * s["transp
 assert abs(m["estimate_rmse_n"] - s["controlled"]["estimate_rmse_n"]) < 1e-6, (m["estimate_rmse_n"], s["controlled"]["estimate_rmse_n"])
 print(f"lucid metrics agrees: ratio {m['transparency_ratio']:.6f}")
 PY
+# A log the recorder lost messages of says so in the summary: here the passive log's second half,
+# dropped. The whole logs above said nothing of the kind.
+grep -qF "RECORDER LOST" "$tmp/out.txt" && { echo "FAIL: whole logs reported as lossy"; fail=1; }
+"$src/.venv/bin/python" - "$tmp/run/passive.lcmlog" "$tmp/half.lcmlog" <<'PY' || fail=1
+import lcm, sys
+events = list(lcm.EventLog(sys.argv[1], "r"))
+out = lcm.EventLog(sys.argv[2], "w", overwrite=True)
+for e in events[: len(events) // 2]:
+    out.write_event(e.timestamp, e.channel, e.data)
+out.close()
+PY
+out=$(env PYTHONPATH="$src/tools/python:$build/python" "$src/.venv/bin/python" -m lucid_analysis.demo_report \
+  --passive-summary "$tmp/run/passive.json" --controlled-summary "$tmp/run/controlled.json" \
+  --passive-log "$tmp/half.lcmlog" --controlled-log "$tmp/run/controlled.lcmlog" --mode full 2>&1)
+grep -qE "RECORDER LOST MESSAGES: $tmp/half.lcmlog holds SIM_TRUTH for [0-9]+ of 5000 ticks" <<< "$out" ||
+  { echo "FAIL: a half log was not reported as lossy:"; echo "$out"; fail=1; }
+grep -qF "RECORDER LOST MESSAGES: $tmp/run/controlled.lcmlog" <<< "$out" && { echo "FAIL: the whole log reported as lossy"; fail=1; }
 exit $fail

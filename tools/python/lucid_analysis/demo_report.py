@@ -129,7 +129,13 @@ def main(argv=None):
             print(f"  the board FAULTED (fault bits {c['board_faults']}, heartbeat misses {c['board_heartbeat_misses']}): "
                   "see BRIDGE_STATUS and CONTROLLER_STATUS in the log")
     print(f"  logs: {args.controlled_log} ({clog.events} events: {_log_completeness(clog, c['ticks'])})")
-    print(f"        {args.passive_log} ({plog.events} events)")
+    print(f"        {args.passive_log} ({plog.events} events: {_log_completeness(plog, p['ticks'])})")
+    for path, log, ticks in ((args.passive_log, plog, p["ticks"]), (args.controlled_log, clog, c["ticks"])):
+        # The simulator publishes SIM_TRUTH every tick: fewer in the log were lost by the recorder.
+        held = len(log["SIM_TRUTH"]) if "SIM_TRUTH" in log else 0
+        if held < ticks:
+            print(f"  the RECORDER LOST MESSAGES: {path} holds SIM_TRUTH for {held} of {ticks} ticks (lcm-logger could "
+                  "not keep up on this machine): metrics from this log are not the run's")
     if args.plot:
         _plot(plog, clog, args.plot, args.rate_hz)
         print(f"  plot: {args.plot}")
