@@ -72,7 +72,7 @@ out=$("$src/scripts/sim" --port "$p4" --no-logger --node-option --busy-poll 2>&1
 [ $rc -eq 2 ] && grep -q -- "--node-option needs --composed" <<< "$out" || { echo "FAIL --node-option alone: exit $rc: $out"; fail=1; }
 out=$("$src/scripts/sim" --port "$p4" --no-logger --composed --board emu 2>&1); rc=$?
 [ $rc -eq 2 ] && grep -q -- "--composed runs the simulated set's estimator and controller" <<< "$out" || { echo "FAIL --composed --board: exit $rc: $out"; fail=1; }
-for bad in 100 -1 high; do
+for bad in 100 -1 high 050; do
   out=$("$src/scripts/sim" --port "$p4" --no-logger --board emu --fifo-priority "$bad" 2>&1); rc=$?
   [ $rc -eq 2 ] && grep -qF -- "--fifo-priority must be 0..99, got '$bad'" <<< "$out" || { echo "FAIL --fifo-priority $bad: exit $rc: $out"; fail=1; }
 done

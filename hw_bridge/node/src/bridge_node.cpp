@@ -406,8 +406,8 @@ void BridgeNode::read_device(int64_t now) {
       std::size_t taken = 0;
       const link::DecodeStatus status = decoder_.push(rx_.data() + rx_at_, rx_len_ - rx_at_, taken);
       rx_at_ += taken;
-      if (status != link::DecodeStatus::kFrame) continue;
-      on_frame(now);
+      if (status == link::DecodeStatus::kNeedMore) continue;
+      if (status == link::DecodeStatus::kFrame) on_frame(now);  // or garbage ended: it counts time too
       if (!port_.is_open()) return;
       now = bus_.now_us();
       if (now >= until) return;

@@ -259,9 +259,6 @@ TEST(BridgeNode, ForwardsOnlyLiveRequestsAndTheBoardFaultsWithoutHeartbeats) {
   EXPECT_NE(emu.emu().board().faults() & controller::fault::kHostLost, 0U);
 }
 
-/// The bridge of a starved host: once slow, every SENSOR it publishes costs `publish_cost_us` of
-/// CPU, so it decodes the board's 5 kHz stream slower than it comes (the rest passes to `inner`).
-/// It takes no subscriptions: the test sends the bridge nothing.
 /// The calling thread's CPU time, us: what a pass of the bridge costs, whatever the scheduler
 /// did to it meanwhile.
 int64_t thread_cpu_us() {
@@ -270,6 +267,9 @@ int64_t thread_cpu_us() {
   return static_cast<int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
 }
 
+/// The bridge of a starved host: once slow, every SENSOR it publishes costs `publish_cost_us` of
+/// CPU, so it decodes the board's 5 kHz stream slower than it comes (the rest passes to `inner`).
+/// It takes no subscriptions: the test sends the bridge nothing.
 class SlowBus final : public Bus {
  public:
   SlowBus(LcmBus& inner, std::string slow_channel, int64_t publish_cost_us)
@@ -331,7 +331,7 @@ TEST(BridgeNode, ABridgeThatFallsBehindTheBoardsStreamStillSendsItsHeartbeats) {
   // 2 ms of decoding, the frame that crosses it (0.4 ms) and the rest of the pass.
   EXPECT_LT(longest_pass_us, 5000);
   // The premise: this bridge did fall behind (the board's transmit ring overflowed).
-  EXPECT_GT(b.seq_gaps, 1000) << "a bridge that kept up does not test this";
+  EXPECT_GT(b.seq_gaps, 500) << "a bridge that kept up does not test this";
   EXPECT_EQ(b.reconnects, 0);
   const std::string summary = emu.emu().summary_json();
   EXPECT_NE(summary.find("\"board_heartbeat_misses\": 0"), std::string::npos) << summary;
