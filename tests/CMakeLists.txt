@@ -294,6 +294,8 @@ add_test(NAME bench.performance_report
 lucid_bench_tiny(loop SERIAL ARGS --duration 1 --port 17642)
 lucid_bench_tiny(firmware SERIAL ARGS --duration 0.02 --port 17644 --profile)
 lucid_bench_tiny(soak SERIAL ARGS --duration 8 --warmup 3 --port 17647)
+# The board link under load: the normal scheduler's run may lose nothing (no ratio, nan).
+lucid_bench_tiny(board-load SERIAL ARGS --nan-allowed fifo_over_normal --busy 1 --runs 1 --duration 1 --port 17663)
 # One trial of a process fault, a forged sample, garbage, a flood and a board reset: each must fail safe
 # (exit 1 if not).
 lucid_bench_tiny(faults SERIAL ARGS --trials 1 --faults kill_controller,clock_forward,garbage,flood_sensor,reset_board,step_clock_forward --port 17648)
