@@ -21,12 +21,13 @@ def _read_json(path):
         return json.load(f)
 
 
+def _held(log, name):
+    """Events of channel `name` in the log (0 when it has none)."""
+    return len(log[name]) if name in log else 0
+
+
 def _log_completeness(log, ticks):
-    parts = []
-    for name in ("SENSOR", "SIM_TRUTH", "ESTIMATE", "COMMAND"):
-        n = len(log[name]) if name in log else 0
-        parts.append(f"{name} {n}/{ticks}")
-    return ", ".join(parts)
+    return ", ".join(f"{name} {_held(log, name)}/{ticks}" for name in ("SENSOR", "SIM_TRUTH", "ESTIMATE", "COMMAND"))
 
 
 def _plot(passive_log, controlled_log, out_png, rate_hz):
@@ -132,7 +133,7 @@ def main(argv=None):
     print(f"        {args.passive_log} ({plog.events} events: {_log_completeness(plog, p['ticks'])})")
     for path, log, ticks in ((args.passive_log, plog, p["ticks"]), (args.controlled_log, clog, c["ticks"])):
         # The simulator publishes SIM_TRUTH every tick: fewer in the log were lost by the recorder.
-        held = len(log["SIM_TRUTH"]) if "SIM_TRUTH" in log else 0
+        held = _held(log, "SIM_TRUTH")
         if held < ticks:
             print(f"  the RECORDER LOST MESSAGES: {path} holds SIM_TRUTH for {held} of {ticks} ticks (lcm-logger could "
                   "not keep up on this machine): metrics from this log are not the run's")
