@@ -343,5 +343,78 @@ TEST(KalmanFilter, EmptyMaskDoesNothing) {
   EXPECT_EQ(f.state()(0), 3.0);
 }
 
+// predict() computes only the upper triangle of A P Aᵀ and mirrors it: the result must be the
+// dense formula (with Q's symmetric part), checked in long double, and exactly symmetric.
+TEST(KalmanFilter, PredictionIsTheDenseProductAndExactlySymmetric) {
+  using Long = Eigen::Matrix<long double, 5, 5>;
+  std::mt19937_64 rng(23);
+  std::normal_distribution<double> nd;
+  Bench::Model m;
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) {
+      m.a(i, j) = (i == j ? 1.0 : 0.0) + 0.3 * nd(rng);
+      m.q(i, j) = 1e-3 * nd(rng);  // deliberately not symmetric
+    }
+  }
+  Bench::Covariance root;
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) root(i, j) = nd(rng);
+  }
+  const Bench::Covariance p0 = root * root.transpose() + Bench::Covariance::Identity();
+  Bench f;
+  f.reset(Bench::State::Zero(), p0);
+  f.predict(m, Bench::Input::Zero());
+  const Long a = m.a.cast<long double>();
+  const Long expected = a * p0.cast<long double>() * a.transpose() +
+                        (m.q.cast<long double>() + m.q.transpose().cast<long double>()) * 0.5L;
+  const Long got = f.covariance().cast<long double>();
+  EXPECT_LT(static_cast<double>((got - expected).norm() / expected.norm()), 1e-14);
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) EXPECT_EQ(f.covariance()(i, j), f.covariance()(j, i)) << i << "," << j;
+  }
+}
+
+// The row-wise update visits only a row's nonzero columns and corrects only P's upper triangle:
+// P stays exactly symmetric, a NaN in a row of C is not skipped as a zero (it makes the update
+// fail, committing nothing), and mask bits past the last row select nothing.
+TEST(KalmanFilter, RowWiseUpdateKeepsPSymmetricAndTakesEveryNonzeroColumn) {
+  const auto m = bench_model();
+  const uint32_t four = row_mask({bench::kRowXr, bench::kRowXdR, bench::kRowXh, bench::kRowXdH});
+  const uint32_t all = four | row_mask({bench::kRowXddR, bench::kRowXddH, bench::kRowFi});
+  Bench f, g;
+  f.reset(Bench::State::Zero(), Bench::Covariance::Identity() * 1e-4);
+  g.reset(Bench::State::Zero(), Bench::Covariance::Identity() * 1e-4);
+  std::mt19937_64 rng(29);
+  std::normal_distribution<double> nd;
+  for (int k = 0; k < 500; ++k) {
+    Bench::Input u;
+    u(0) = 5.0 * std::sin(0.02 * k);
+    Bench::Measurement z;
+    for (int j = 0; j < 7; ++j) z(j) = 1e-3 * nd(rng);
+    const uint32_t mask = k % 7 == 0 ? all : four;
+    f.predict(m, u);
+    g.predict(m, u);
+    const auto a = f.update(m, z, u, mask);
+    const auto b = g.update(m, z, u, mask | (1U << 20U) | (1U << 31U));  // bits past row 6
+    ASSERT_EQ(a.status, UpdateStatus::kUpdated) << k;
+    ASSERT_EQ(b.dof, a.dof) << k;
+    ASSERT_EQ(b.nis, a.nis) << k;
+  }
+  EXPECT_EQ(f.state(), g.state());
+  EXPECT_EQ(f.covariance(), g.covariance());
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) EXPECT_EQ(f.covariance()(i, j), f.covariance()(j, i)) << i << "," << j;
+  }
+
+  Bench::Model broken = m;
+  broken.c(bench::kRowXr, bench::kXh) = std::nan("");  // beside the row's 1
+  const Bench::State x = f.state();
+  const Bench::Covariance p = f.covariance();
+  const auto r = f.update(broken, Bench::Measurement::Zero(), Bench::Input::Zero(), four);
+  EXPECT_EQ(r.status, UpdateStatus::kNotPositive);
+  EXPECT_EQ(f.state(), x);
+  EXPECT_EQ(f.covariance(), p);
+}
+
 }  // namespace
 }  // namespace lucid::estimator

@@ -8,7 +8,8 @@
 //             uncorrelated rows (R diagonal over them, the usual case): one row at a time, as
 //             PX4-ECL fuses, with each row's innovation taken after the rows before it; for
 //             each row c, r:  s = c P cᵀ + r,  k = P cᵀ / s,  x <- x + k ν,
-//             P <- (I - k c) P (I - k c)ᵀ + k r kᵀ  (Joseph form, as two rank-1 corrections)
+//             P <- (I - k c) P (I - k c)ᵀ + k r kᵀ  (Joseph form, as two rank-1 corrections
+//             on P's upper triangle, mirrored; P cᵀ over c's nonzero columns only)
 //             correlated rows: the joint problem, S = C P Cᵀ + R, K = P Cᵀ S⁻¹ by Cholesky
 //             (one vector right-hand side at a time: Eigen's matrix-RHS solve pulls in malloc)
 //             Both are the same update in exact arithmetic (NIS and gate included: the NIS
@@ -20,8 +21,23 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cstdint>
+#include <type_traits>
+#include <utility>
 
 namespace lucid::estimator {
+
+namespace detail {
+template <class F, int... I>
+constexpr void unroll_each(F& f, std::integer_sequence<int, I...>) {
+  (f(std::integral_constant<int, I>{}), ...);
+}
+/// f(i) for i = 0 .. N-1 as compile-time constants: the small fixed-size loops below unrolled
+/// on every compiler and optimisation level (GCC at -O2 keeps a triangular loop nest rolled).
+template <int N, class F>
+constexpr void unroll(F&& f) {
+  unroll_each(f, std::make_integer_sequence<int, N>{});
+}
+}  // namespace detail
 
 /// Which measurement rows have correlated noise, worked out from R once, when the filter is set
 /// up (R is known then), so an update need not scan R: on the board that scan cost ~175 of the
@@ -117,18 +133,14 @@ class KalmanFilter {
 
   void predict(const Model& m, const Input& u) {
     x_ = m.a * x_ + m.b * u;
-    p_ = m.a * p_ * m.a.transpose() + m.q;
-    p_ = (p_ + p_.transpose()) * Scalar(0.5);
+    propagate(m.a, m.q);
   }
 
   /// The two halves of predict(), for a filter that takes its covariance from a
   /// CovarianceSchedule: the state alone, and the covariance alone (when the known one does not
   /// apply after all, e.g. a gated sample).
   void predict_state(const Model& m, const Input& u) { x_ = m.a * x_ + m.b * u; }
-  void predict_covariance(const Model& m) {
-    p_ = m.a * p_ * m.a.transpose() + m.q;
-    p_ = (p_ + p_.transpose()) * Scalar(0.5);
-  }
+  void predict_covariance(const Model& m) { propagate(m.a, m.q); }
 
   /// The update of update_innovation() when the posterior covariance is already known
   /// (CovarianceSchedule), for rows whose noise is uncorrelated (R diagonal over `mask`):
@@ -173,8 +185,7 @@ class KalmanFilter {
   /// (`phi`, discrete process noise `qd`).
   void predict_linearised(const State& x_next, const Covariance& phi, const Covariance& qd) {
     x_ = x_next;
-    p_ = phi * p_ * phi.transpose() + qd;
-    p_ = (p_ + p_.transpose()) * Scalar(0.5);
+    propagate(phi, qd);
   }
 
   /// Updates with the rows of `z` selected by `mask`. `nis_gate` <= 0 disables gating.
@@ -282,34 +293,76 @@ class KalmanFilter {
     return update_joint(nu, h, r, mask, nis_gate);
   }
 
+  /// P <- A P Aᵀ + Q, symmetric by construction: A P once (NX³ products), then the upper
+  /// triangle of (A P) Aᵀ (NX²(NX+1)/2), mirrored, with Q's symmetric part. The same matrix as
+  /// the full product averaged with its transpose, with 4/5 of its products for NX = 5.
+  void propagate(const Covariance& a, const Covariance& q) {
+    const Covariance ap = a * p_;
+    detail::unroll<NX * NX>([&](auto index) {
+      constexpr int kRow = decltype(index)::value % NX;
+      constexpr int kCol = decltype(index)::value / NX;
+      if constexpr (kRow <= kCol) {
+        Scalar sum = Scalar(0);
+        detail::unroll<NX>([&](auto i) {
+          constexpr int kI = decltype(i)::value;
+          sum += ap(kRow, kI) * a(kCol, kI);
+        });
+        const Scalar value = sum + (q(kRow, kCol) + q(kCol, kRow)) * Scalar(0.5);
+        p_(kRow, kCol) = value;
+        p_(kCol, kRow) = value;
+      }
+    });
+  }
+
   /// One used row at a time, on a copy that is committed only when the whole update passes.
+  /// Only a row's nonzero columns are visited: most rows of a mechanical model measure one
+  /// state (a position, a velocity), for which P cᵀ is a column of P. P stays symmetric: each
+  /// row's correction is computed on the upper triangle and mirrored.
   UpdateResult update_sequential(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
                                  const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask, Scalar nis_gate) {
     UpdateResult result;
     State x = x_;
     Covariance p = p_;
-    for (int j = 0; j < NZ; ++j) {
-      if (((mask >> j) & 1U) == 0U) continue;
+    for (Mask rest = mask & kAllRows; rest != 0U; rest &= rest - 1U) {
+      const int j = __builtin_ctz(rest);
       ++result.dof;
-      const Eigen::Matrix<Scalar, 1, NX> c = h.row(j);
-      const State pc = p * c.transpose();
-      const Scalar cpc = c.dot(pc);
+      // P cᵀ and c (x - x_prior) over c's nonzero columns (a NaN in c counts as nonzero).
+      State pc = State::Zero();
+      Scalar c_dx = Scalar(0);
+      for (int i = 0; i < NX; ++i) {
+        const Scalar ci = h(j, i);
+        if (ci == Scalar(0)) continue;
+        pc.noalias() += ci * p.col(i);
+        c_dx += ci * (x(i) - x_(i));
+      }
+      Scalar cpc = Scalar(0);
+      for (int i = 0; i < NX; ++i) {
+        if (h(j, i) != Scalar(0)) cpc += h(j, i) * pc(i);
+      }
       const Scalar s = cpc + r(j, j);
       if (!(s > Scalar(0))) {  // NaN too
         result.status = UpdateStatus::kNotPositive;
         return result;
       }
       // This row's innovation given the rows before it: ν_j - c (x - x_prior).
-      const Scalar innovation = nu(j) - c.dot(x - x_);
-      result.nis += innovation * innovation / s;
-      const State k = pc / s;
+      const Scalar innovation = nu(j) - c_dx;
+      const Scalar inverse_s = Scalar(1) / s;  // one division a row (14 cycles each on the M4F)
+      result.nis += innovation * innovation * inverse_s;
+      const State k = pc * inverse_s;
       x += k * innovation;
       // (I - k c) P (I - k c)ᵀ + r k kᵀ = M - (M cᵀ) kᵀ + r k kᵀ with M = P - k (P cᵀ)ᵀ and
-      // M cᵀ = P cᵀ - k c P cᵀ.
-      const State mc = pc - k * cpc;
-      const State v = mc - r(j, j) * k;
-      p.noalias() -= k * pc.transpose();
-      p.noalias() -= v * k.transpose();
+      // M cᵀ = P cᵀ - k c P cᵀ: P - k (P cᵀ)ᵀ - v kᵀ with v = M cᵀ - r k (for any k; with the
+      // optimal one v is only rounding, which this form keeps from making P indefinite).
+      const State v = (pc - k * cpc) - r(j, j) * k;
+      detail::unroll<NX * NX>([&](auto index) {
+        constexpr int kRow = decltype(index)::value % NX;
+        constexpr int kCol = decltype(index)::value / NX;
+        if constexpr (kRow <= kCol) {
+          const Scalar value = p(kRow, kCol) - k(kRow) * pc(kCol) - v(kRow) * k(kCol);
+          p(kRow, kCol) = value;
+          p(kCol, kRow) = value;
+        }
+      });
     }
     if (result.dof == 0) return result;
     if (nis_gate > Scalar(0) && result.nis > nis_gate) {
@@ -317,10 +370,13 @@ class KalmanFilter {
       return result;
     }
     x_ = x;
-    p_ = (p + p.transpose()) * Scalar(0.5);
+    p_ = p;
     result.status = UpdateStatus::kUpdated;
     return result;
   }
+
+  /// Every measurement row's bit.
+  static constexpr Mask kAllRows = NZ == 32 ? ~Mask(0) : (Mask(1) << static_cast<unsigned>(NZ)) - 1U;
 
   State x_ = State::Zero();
   Covariance p_ = Covariance::Identity();
