@@ -263,14 +263,21 @@ set_tests_properties(system.demo_interrupt PROPERTIES TIMEOUT 120 RESOURCE_LOCK 
 # (it rebuilds build/ under the running tests), fuzz (sanitized.subset runs it, 4 s a target) and
 # all (every bench at full size, about 20 minutes).
 # The lock: system.demo may run scripts/build on this build directory.
+# ALL_CORES: a sweep that runs on every core (lucid sweep's default --jobs): ctest counts it as
+# that many of its -j slots, so no real-time test runs beside it on a starved machine (a
+# bridge test beside bench.sensitivity lost 351 frames of its pty link in 1.2 s).
+cmake_host_system_information(RESULT lucid_cores QUERY NUMBER_OF_LOGICAL_CORES)
 function(lucid_bench_tiny name)
-  cmake_parse_arguments(BT "SERIAL" "" "ARGS" ${ARGN})
+  cmake_parse_arguments(BT "SERIAL;ALL_CORES" "" "ARGS" ${ARGN})
   add_test(NAME bench.${name}
     COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/scripts/bench_tiny_test.sh" "${PROJECT_SOURCE_DIR}" "${CMAKE_BINARY_DIR}"
             ${name} ${BT_ARGS})
   set_tests_properties(bench.${name} PROPERTIES TIMEOUT 300 RESOURCE_LOCK lucid_build_dir)
   if(BT_SERIAL)
     set_tests_properties(bench.${name} PROPERTIES RUN_SERIAL TRUE)
+  endif()
+  if(BT_ALL_CORES)
+    set_tests_properties(bench.${name} PROPERTIES PROCESSORS ${lucid_cores})
   endif()
 endfunction()
 if(NOT LUCID_SANITIZE)  # lucid-bench-kf-step counts allocations by interposing malloc, which ASan owns
@@ -280,10 +287,10 @@ lucid_bench_tiny(sim-speed ARGS --duration 0.2 --min-time 0.01)
 lucid_bench_tiny(replay ARGS --duration 0.3 --repeat 1 --port 17640)
 lucid_bench_tiny(link ARGS --samples 20)
 lucid_bench_tiny(auth ARGS --min-time 0.01)
-lucid_bench_tiny(transparency ARGS --seeds 1 --plant_sim.duration_s 1.5)
-lucid_bench_tiny(sensitivity ARGS --plant_sim.duration_s 1.5)
+lucid_bench_tiny(transparency ALL_CORES ARGS --seeds 1 --plant_sim.duration_s 1.5)
+lucid_bench_tiny(sensitivity ALL_CORES ARGS --plant_sim.duration_s 1.5)
 # Simulated recordings have no dataset KF to compare with, and no rest to tare on.
-lucid_bench_tiny(scaling ARGS --log-lengths 0.2,0.4 --grid-sizes 1,2 --plots @WORK@/plots --port 17646)
+lucid_bench_tiny(scaling ALL_CORES ARGS --log-lengths 0.2,0.4 --grid-sizes 1,2 --plots @WORK@/plots --port 17646)
 lucid_bench_tiny(estimation-ic2d
   ARGS --nan-allowed "(mean|session[0-9]+)_over_anchor|pairs_tared_mean_rmse_n" --sim-recordings 2 4 --sim-duration 4)
 # The writer of docs/PERFORMANCE.md on a made-up run (scripts/bench all runs it on a real one).
