@@ -336,7 +336,7 @@ struct SizeVisitor {
   }
 };
 struct WriteVisitor {
-  WireWriter& w;
+  SizedWireWriter& w;
   void operator()(uint8_t v) { w.u8(v); }
   void operator()(uint16_t v) { w.u16(v); }
   void operator()(uint32_t v) { w.u32(v); }
@@ -383,7 +383,7 @@ template <class P>
 std::size_t encode_frame(const P& payload, uint32_t seq, uint8_t* out, std::size_t capacity) {
   constexpr std::size_t kPayload = wire_size<P>();
   uint8_t raw[kHeaderSize + kPayload + kCrcSize];
-  WireWriter w(raw, sizeof raw);
+  SizedWireWriter w(raw);  // exactly the fields written below: wire_size<P>() sums P::visit()'s
   w.u8(kProtocolVersion);
   w.u8(static_cast<uint8_t>(P::kType));
   w.u16(static_cast<uint16_t>(kPayload));
@@ -391,7 +391,7 @@ std::size_t encode_frame(const P& payload, uint32_t seq, uint8_t* out, std::size
   detail::WriteVisitor visitor{w};
   P::visit(payload, visitor);
   w.u32(crc32c(raw, kHeaderSize + kPayload));
-  if (!w.ok() || capacity < 2) return 0;
+  if (capacity < 2) return 0;
   out[0] = 0U;
   const std::size_t n = cobs_encode(raw, sizeof raw, out + 1, capacity - 2);
   if (n == 0) return 0;
@@ -403,7 +403,7 @@ std::size_t encode_frame(const P& payload, uint32_t seq, uint8_t* out, std::size
 template <class P>
 uint32_t payload_crc_update(uint32_t state, const P& payload) {
   uint8_t raw[wire_size<P>()];
-  WireWriter w(raw, sizeof raw);
+  SizedWireWriter w(raw);
   detail::WriteVisitor visitor{w};
   P::visit(payload, visitor);
   return crc32c_update(state, raw, sizeof raw);

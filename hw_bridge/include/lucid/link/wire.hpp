@@ -5,8 +5,9 @@
 // ends (static_assert), sent as their bit pattern. On a little-endian machine (the Cortex-M4, x86,
 // AArch64) a field's bytes are already in wire order and are copied as one unaligned access
 // (memcpy of a fixed size: one LDR/STR on the M4, which the board does ~30 times per frame);
-// elsewhere they are shifted byte by byte. Portable: no heap, no exceptions; a write or read
-// past the buffer sets ok() false and does nothing.
+// elsewhere they are shifted byte by byte. Portable: no heap, no exceptions; a read past the
+// buffer (received bytes: untrusted) sets ok() false and does nothing; the writer writes only
+// into buffers sized from the fields it writes.
 
 #include <cstddef>
 #include <cstdint>
@@ -25,9 +26,12 @@ constexpr bool kLittleEndian = false;
 #endif
 }  // namespace detail
 
-class WireWriter {
+/// Writes fields into a buffer they are known to fit, with no bounds check: a frame's own
+/// buffer, sized by wire_size<P>() from the same visit() that writes it (frames.hpp). A check
+/// per field would cost more than its store on the board (~30 single stores a frame).
+class SizedWireWriter {
  public:
-  WireWriter(uint8_t* data, std::size_t capacity) : data_(data), capacity_(capacity) {}
+  explicit SizedWireWriter(uint8_t* data) : at_(data) {}
   void u8(uint8_t v) { put(v); }
   void u16(uint16_t v) { put(v); }
   void u32(uint32_t v) { put(v); }
@@ -38,27 +42,18 @@ class WireWriter {
     std::memcpy(&bits, &v, sizeof bits);
     put(bits);
   }
-  [[nodiscard]] std::size_t size() const { return size_; }
-  [[nodiscard]] bool ok() const { return ok_; }
 
  private:
   template <class U>
   void put(U v) {
-    if (!ok_ || capacity_ - size_ < sizeof(U)) {
-      ok_ = false;
-      return;
-    }
     if constexpr (detail::kLittleEndian) {
-      std::memcpy(data_ + size_, &v, sizeof v);
-      size_ += sizeof v;
+      std::memcpy(at_, &v, sizeof v);
+      at_ += sizeof v;
     } else {
-      for (std::size_t i = 0; i < sizeof(U); ++i) data_[size_++] = static_cast<uint8_t>(v >> (8U * i));
+      for (std::size_t i = 0; i < sizeof(U); ++i) *at_++ = static_cast<uint8_t>(v >> (8U * i));
     }
   }
-  uint8_t* data_;
-  std::size_t capacity_;
-  std::size_t size_ = 0;
-  bool ok_ = true;
+  uint8_t* at_;
 };
 
 class WireReader {
