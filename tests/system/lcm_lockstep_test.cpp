@@ -4,6 +4,7 @@
 // which shares the cores but none of the process, LCM or retry code.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -242,7 +243,16 @@ TEST(LcmLockstep, LucidRequestTareTaresTheLiveEstimatorOverLcm) {
   const auto absurd = request("50", "absurd");
   EXPECT_EQ(absurd.first, 1) << absurd.second;
   EXPECT_NE(absurd.second.find("REFUSED: tare_s = 50"), std::string::npos) << absurd.second;
-  const auto done = request("0.5", "done");
+  // A tare needs the controller seen disarmed in the last second: until the controller, started
+  // beside the estimator, has published its first status (a loaded CI machine once took longer
+  // than the two requests), the estimator rightly refuses with that reason. Only that refusal is
+  // retried, for 5 s at most (the plant runs 6 s).
+  auto done = request("0.5", "done");
+  for (int attempt = 0;
+       attempt < 10 && done.second.find("no CONTROLLER_STATUS in the last second") != std::string::npos; ++attempt) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    done = request("0.5", "done");
+  }
   EXPECT_EQ(done.first, 0) << done.second;
   EXPECT_NE(done.second.find("tare DONE, correction +"), std::string::npos) << done.second;
   const std::string key = "tare DONE, correction ";
