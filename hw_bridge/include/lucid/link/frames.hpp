@@ -337,6 +337,10 @@ struct SizeVisitor {
 };
 struct WriteVisitor {
   SizedWireWriter& w;
+  /// Only the field types below: a bool or int16_t field would otherwise promote to one of them
+  /// and write more bytes than SizeVisitor counted (the writer has no bounds check).
+  template <class T>
+  void operator()(T) = delete;
   void operator()(uint8_t v) { w.u8(v); }
   void operator()(uint16_t v) { w.u16(v); }
   void operator()(uint32_t v) { w.u32(v); }
