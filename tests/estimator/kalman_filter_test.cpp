@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <random>
 
 #include "lucid/estimator/agnostic_model.hpp"
@@ -414,6 +415,96 @@ TEST(KalmanFilter, RowWiseUpdateKeepsPSymmetricAndTakesEveryNonzeroColumn) {
   EXPECT_EQ(r.status, UpdateStatus::kNotPositive);
   EXPECT_EQ(f.state(), x);
   EXPECT_EQ(f.covariance(), p);
+}
+
+// reset() takes P0's symmetric part (propagate() and the row-wise update keep P symmetric by
+// mirroring, so an asymmetric P0 would otherwise never be repaired), and a symmetric P0 bit for
+// bit (the board's float run must equal the host's).
+TEST(KalmanFilter, ResetTakesTheSymmetricPartOfP0) {
+  Bench::Covariance p0;
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) p0(i, j) = (i == j ? 2.0 : 0.0) + 0.1 * (i + 1) - 0.07 * j;
+  }
+  ASSERT_NE(p0(0, 1), p0(1, 0));
+  Bench f;
+  f.reset(Bench::State::Zero(), p0);
+  for (int i = 0; i < 5; ++i) {
+    for (int j = 0; j < 5; ++j) EXPECT_DOUBLE_EQ(f.covariance()(i, j), 0.5 * (p0(i, j) + p0(j, i))) << i << "," << j;
+  }
+  Bench::Covariance symmetric;
+  for (int i = 0; i < 5; ++i) {
+    for (int j = i; j < 5; ++j) symmetric(i, j) = symmetric(j, i) = p0(i, j) / 3.0;
+  }
+  f.reset(Bench::State::Zero(), symmetric);
+  EXPECT_EQ(f.covariance(), symmetric);
+}
+
+// A variance below the smallest normal number (a subnormal S, or a subnormal R on the
+// known-posterior path) has a reciprocal that overflows to Inf; the update must fail and commit
+// nothing instead of writing NaN into the state.
+template <typename Scalar>
+void expect_subnormal_variance_refused() {
+  using F = KalmanFilter<Scalar, 1, 1, 1>;
+  typename F::Model m;
+  m.c(0, 0) = Scalar(1);
+  m.r(0, 0) = std::numeric_limits<Scalar>::denorm_min();
+  m.rows = index_rows(m.r);
+  F f;
+  f.reset(F::State::Constant(Scalar(2)), F::Covariance::Zero());
+  const auto a = f.update(m, F::Measurement::Constant(Scalar(3)), F::Input::Zero(), 1U);
+  EXPECT_EQ(a.status, UpdateStatus::kNotPositive);
+  EXPECT_EQ(f.state()(0), Scalar(2));
+  EXPECT_EQ(f.covariance()(0, 0), Scalar(0));
+  const auto b = f.update_known_posterior(F::Measurement::Constant(Scalar(1)), m.c, m.r, 1U, F::Covariance::Zero());
+  EXPECT_EQ(b.status, UpdateStatus::kNotPositive);
+  EXPECT_EQ(f.state()(0), Scalar(2));
+  // The smallest normal variance is still a variance.
+  m.r(0, 0) = std::numeric_limits<Scalar>::min();
+  const auto c = f.update(m, F::Measurement::Constant(Scalar(3)), F::Input::Zero(), 1U);
+  EXPECT_EQ(c.status, UpdateStatus::kUpdated);
+  EXPECT_TRUE(f.state().allFinite());
+}
+
+TEST(KalmanFilter, SubnormalVarianceFailsTheUpdateInsteadOfOverflowing) {
+  expect_subnormal_variance_refused<double>();
+  expect_subnormal_variance_refused<float>();
+}
+
+// Bits past the last row select nothing on every path that takes a mask: the row-wise update
+// with R scanned (an EKF's R, a model not indexed), the joint solve and the known-posterior
+// update. Without the masking they read R and C past their ends.
+TEST(KalmanFilter, MaskBitsPastTheLastRowSelectNothingOnEveryPath) {
+  const auto m = bench_model();
+  const uint32_t four = row_mask({bench::kRowXr, bench::kRowXdR, bench::kRowXh, bench::kRowXdH});
+  const uint32_t high = ~((1U << 7U) - 1U);  // every bit past row 6
+  Bench::Measurement nu;
+  for (int j = 0; j < 7; ++j) nu(j) = 1e-3 * (j + 1);
+  Bench::Covariance p0 = Bench::Covariance::Identity() * 1e-4;
+  Bench f, g;
+
+  f.reset(Bench::State::Zero(), p0);
+  g.reset(Bench::State::Zero(), p0);
+  const auto a = f.update_innovation(nu, m.c, m.r, four);  // R scanned
+  const auto b = g.update_innovation(nu, m.c, m.r, four | high);
+  EXPECT_EQ(a.status, UpdateStatus::kUpdated);
+  EXPECT_EQ(b.dof, a.dof);
+  EXPECT_EQ(b.nis, a.nis);
+  EXPECT_EQ(f.state(), g.state());
+  EXPECT_EQ(f.covariance(), g.covariance());
+
+  const auto c = f.update_joint(nu, m.c, m.r, four);
+  const auto d = g.update_joint(nu, m.c, m.r, four | high);
+  EXPECT_EQ(d.dof, c.dof);
+  EXPECT_EQ(f.state(), g.state());
+
+  const Bench::Covariance post = f.covariance();
+  const auto e = f.update_known_posterior(nu, m.c, m.r, four, post);
+  const auto h = g.update_known_posterior(nu, m.c, m.r, four | high, post);
+  EXPECT_EQ(e.status, UpdateStatus::kUpdated);
+  EXPECT_EQ(h.status, e.status);
+  EXPECT_EQ(h.dof, e.dof);
+  EXPECT_EQ(h.nis, e.nis);
+  EXPECT_EQ(f.state(), g.state());
 }
 
 }  // namespace

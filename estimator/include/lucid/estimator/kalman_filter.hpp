@@ -21,6 +21,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
 #include <type_traits>
 #include <utility>
 
@@ -106,7 +107,7 @@ enum class UpdateStatus : uint8_t {
   kUpdated,        ///< at least one row used
   kNoMeasurement,  ///< mask empty: nothing to do
   kGated,          ///< NIS above the gate: state and covariance unchanged
-  kNotPositive,    ///< S not positive definite (numerical failure): unchanged
+  kNotPositive,    ///< S not positive definite, or a variance subnormal (numerical failure): unchanged
 };
 
 template <typename Scalar, int NX, int NU, int NZ>
@@ -126,9 +127,11 @@ class KalmanFilter {
     int dof = 0;             ///< number of used rows
   };
 
+  /// Starts from x0 and P0's symmetric part (every later step keeps P exactly symmetric, and
+  /// propagate() relies on it). A symmetric P0 is taken bit for bit.
   void reset(const State& x0, const Covariance& p0) {
     x_ = x0;
-    p_ = p0;
+    p_ = (p0 + p0.transpose()) * Scalar(0.5);
   }
 
   void predict(const Model& m, const Input& u) {
@@ -147,16 +150,18 @@ class KalmanFilter {
   ///   w = Hᵀ R⁻¹ ν,  Δx = P⁺ w,  NIS = νᵀ R⁻¹ ν − wᵀ P⁺ w,
   /// the same Δx and NIS as the full update in exact arithmetic. Commits x and P = `p_post` when
   /// the NIS passes the gate (with no rows: P = `p_post`, which is then the prior); gated or a
-  /// non-positive row variance: nothing changes.
+  /// row variance below the smallest normal number (zero, negative, NaN, subnormal: its
+  /// reciprocal may overflow): nothing changes. `p_post` must be symmetric (a schedule's is).
+  /// Mask bits past the last row select nothing.
   [[nodiscard]] UpdateResult update_known_posterior(const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
                                                     const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask,
                                                     const Covariance& p_post, Scalar nis_gate = Scalar(0)) {
     UpdateResult result;
     State w = State::Zero();
     Scalar weighted = Scalar(0);
-    for (Mask rest = mask; rest != 0U; rest &= rest - 1U) {
+    for (Mask rest = mask & kAllRows; rest != 0U; rest &= rest - 1U) {
       const int j = __builtin_ctz(rest);
-      if (!(r(j, j) > Scalar(0))) {  // NaN too
+      if (!(r(j, j) >= kSmallestNormal)) {  // NaN too
         result.status = UpdateStatus::kNotPositive;
         return result;
       }
@@ -188,7 +193,8 @@ class KalmanFilter {
     propagate(phi, qd);
   }
 
-  /// Updates with the rows of `z` selected by `mask`. `nis_gate` <= 0 disables gating.
+  /// Updates with the rows of `z` selected by `mask` (bits past the last row select nothing).
+  /// `nis_gate` <= 0 disables gating.
   [[nodiscard]] UpdateResult update(const Model& m, const Measurement& z, const Input& u, Mask mask,
                                     Scalar nis_gate = Scalar(0)) {
     return update_innovation(z - m.c * x_ - m.d * u, m.c, m.r, m.rows, mask, nis_gate);
@@ -276,7 +282,7 @@ class KalmanFilter {
   /// True when no two used rows have correlated noise, from R itself (an EKF's R, or a model not
   /// indexed): it visits only the used pairs, 6 for the bench filter's usual 4 rows.
   static bool uncorrelated(const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask) {
-    for (Mask rest = mask; rest != 0U; rest &= rest - 1U) {
+    for (Mask rest = mask & kAllRows; rest != 0U; rest &= rest - 1U) {
       const int a = __builtin_ctz(rest);
       for (Mask later = rest & (rest - 1U); later != 0U; later &= later - 1U) {
         const int b = __builtin_ctz(later);
@@ -289,13 +295,14 @@ class KalmanFilter {
   /// Row-wise or joint (one call site of each, so the compiler inlines them as before).
   UpdateResult update_rows(bool rowwise, const Measurement& nu, const Eigen::Matrix<Scalar, NZ, NX>& h,
                            const Eigen::Matrix<Scalar, NZ, NZ>& r, Mask mask, Scalar nis_gate) {
-    if (rowwise) return update_sequential(nu, h, r, mask, nis_gate);
-    return update_joint(nu, h, r, mask, nis_gate);
+    if (rowwise) return update_sequential(nu, h, r, mask & kAllRows, nis_gate);
+    return update_joint(nu, h, r, mask & kAllRows, nis_gate);
   }
 
   /// P <- A P Aᵀ + Q, symmetric by construction: A P once (NX³ products), then the upper
-  /// triangle of (A P) Aᵀ (NX²(NX+1)/2), mirrored, with Q's symmetric part. The same matrix as
-  /// the full product averaged with its transpose, with 4/5 of its products for NX = 5.
+  /// triangle of (A P) Aᵀ (NX²(NX+1)/2), mirrored, with Q's symmetric part. For the symmetric P
+  /// this class keeps (reset() symmetrises P0, every step mirrors), the same matrix as the full
+  /// product averaged with its transpose, with 4/5 of its products for NX = 5.
   void propagate(const Covariance& a, const Covariance& q) {
     const Covariance ap = a * p_;
     detail::unroll<NX * NX>([&](auto index) {
@@ -314,7 +321,7 @@ class KalmanFilter {
     });
   }
 
-  /// One used row at a time, on a copy that is committed only when the whole update passes.
+  /// One used row at a time (`mask` within kAllRows), on a copy that is committed only when the whole update passes.
   /// Only a row's nonzero columns are visited: most rows of a mechanical model measure one
   /// state (a position, a velocity), for which P cᵀ is a column of P. P stays symmetric: each
   /// row's correction is computed on the upper triangle and mirrored.
@@ -323,7 +330,7 @@ class KalmanFilter {
     UpdateResult result;
     State x = x_;
     Covariance p = p_;
-    for (Mask rest = mask & kAllRows; rest != 0U; rest &= rest - 1U) {
+    for (Mask rest = mask; rest != 0U; rest &= rest - 1U) {
       const int j = __builtin_ctz(rest);
       ++result.dof;
       // P cᵀ and c (x - x_prior) over c's nonzero columns (a NaN in c counts as nonzero).
@@ -340,7 +347,8 @@ class KalmanFilter {
         if (h(j, i) != Scalar(0)) cpc += h(j, i) * pc(i);
       }
       const Scalar s = cpc + r(j, j);
-      if (!(s > Scalar(0))) {  // NaN too
+      // NaN too; a subnormal s would make 1/s overflow to Inf.
+      if (!(s >= kSmallestNormal)) {
         result.status = UpdateStatus::kNotPositive;
         return result;
       }
@@ -377,6 +385,8 @@ class KalmanFilter {
 
   /// Every measurement row's bit.
   static constexpr Mask kAllRows = NZ == 32 ? ~Mask(0) : (Mask(1) << static_cast<unsigned>(NZ)) - 1U;
+  /// The smallest variance an update divides by: below it (subnormal) the reciprocal overflows.
+  static constexpr Scalar kSmallestNormal = std::numeric_limits<Scalar>::min();
 
   State x_ = State::Zero();
   Covariance p_ = Covariance::Identity();
