@@ -465,14 +465,34 @@ void expect_subnormal_variance_refused() {
   EXPECT_TRUE(f.state().allFinite());
 }
 
+// The joint solve (correlated rows): Cholesky takes a subnormal pivot, and its solves overflow.
+template <typename Scalar>
+void expect_subnormal_joint_variance_refused() {
+  using F = KalmanFilter<Scalar, 1, 1, 2>;
+  typename F::Model m;
+  m.c.setZero();  // S = R
+  m.r << std::numeric_limits<Scalar>::denorm_min(), Scalar(0), Scalar(0), Scalar(1);
+  m.r(1, 0) = m.r(0, 1) = std::numeric_limits<Scalar>::denorm_min();  // correlated: the joint solve
+  m.rows = index_rows(m.r);
+  F f;
+  f.reset(F::State::Constant(Scalar(2)), F::Covariance::Constant(Scalar(1)));
+  const auto a = f.update(m, F::Measurement::Constant(Scalar(3)), F::Input::Zero(), 3U);
+  EXPECT_EQ(a.status, UpdateStatus::kNotPositive);
+  EXPECT_EQ(f.state()(0), Scalar(2));
+  EXPECT_EQ(f.covariance()(0, 0), Scalar(1));
+}
+
 TEST(KalmanFilter, SubnormalVarianceFailsTheUpdateInsteadOfOverflowing) {
   expect_subnormal_variance_refused<double>();
   expect_subnormal_variance_refused<float>();
+  expect_subnormal_joint_variance_refused<double>();
+  expect_subnormal_joint_variance_refused<float>();
 }
 
 // Bits past the last row select nothing on every path that takes a mask: the row-wise update
-// with R scanned (an EKF's R, a model not indexed), the joint solve and the known-posterior
-// update. Without the masking they read R and C past their ends.
+// with R scanned (an EKF's R, a model not indexed) and the known-posterior update, which read R
+// and C past their ends without the masking, and the joint solve (which only ever looked at
+// rows below NZ).
 TEST(KalmanFilter, MaskBitsPastTheLastRowSelectNothingOnEveryPath) {
   const auto m = bench_model();
   const uint32_t four = row_mask({bench::kRowXr, bench::kRowXdR, bench::kRowXh, bench::kRowXdH});

@@ -14,7 +14,9 @@
 //             (one vector right-hand side at a time: Eigen's matrix-RHS solve pulls in malloc)
 //             Both are the same update in exact arithmetic (NIS and gate included: the NIS
 //             of the joint innovation is the sum of the row-wise ones), and both commit
-//             nothing when the NIS is above the gate or a variance is not positive.
+//             nothing when the NIS is above the gate or a variance (a row's s, a Cholesky
+//             pivot's square) is below the smallest normal number: not positive, NaN, or so
+//             small that its reciprocal overflows.
 // For an EKF: predict_linearised() takes the propagated state and the linearised transition, and
 // update_innovation() the innovation z - h(x) and the Jacobian H; both share the code above.
 
@@ -131,7 +133,7 @@ class KalmanFilter {
   /// propagate() relies on it). A symmetric P0 is taken bit for bit.
   void reset(const State& x0, const Covariance& p0) {
     x_ = x0;
-    p_ = (p0 + p0.transpose()) * Scalar(0.5);
+    p_ = (p0 + p0.transpose()) * Scalar(0.5);  // as covariance() itself: symmetric, so no aliasing harm
   }
 
   void predict(const Model& m, const Input& u) {
@@ -245,6 +247,14 @@ class KalmanFilter {
     if (llt.info() != Eigen::Success) {
       result.status = UpdateStatus::kNotPositive;
       return result;
+    }
+    // LLT takes any positive pivot; one whose square is subnormal makes the solves overflow.
+    for (int j = 0; j < NZ; ++j) {
+      const Scalar pivot = llt.matrixLLT()(j, j);
+      if (!(pivot * pivot >= kSmallestNormal)) {
+        result.status = UpdateStatus::kNotPositive;
+        return result;
+      }
     }
     const Measurement s_inv_nu = llt.solve(innovation);
     result.nis = innovation.dot(s_inv_nu);
