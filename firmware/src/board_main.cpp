@@ -194,10 +194,18 @@ Io g_io{};
 Slot<Runner> g_runner;
 uint32_t g_real_us = 0;
 
-/// The boot's stream id: the RNG where there is one (not under QEMU), else the SysTick phase at
-/// boot mixed with a constant; never 0.
+/// Boots since RAM last lost its contents, in .noinit (stm32f405.ld): neither the startup code
+/// nor a loader writes it, so it survives a warm reset (watchdog, brown-out, NVIC, QEMU's
+/// system_reset); after a power-on it starts wherever SRAM came up.
+__attribute__((section(".noinit"))) volatile uint32_t g_boot_count;
+
+/// The boot's stream id: the RNG where there is one (not under QEMU), the cycle counter at boot
+/// (DWT on silicon; under QEMU SysTick, which has not started yet: a constant) and the boot
+/// count, mixed with a constant; never 0. The boot count is what tells a warm reset from the
+/// stream before it where nothing else differs (QEMU: no RNG, no DWT).
 uint32_t boot_stream_id() {
-  uint32_t id = 0x6C756364U;  // "lucd"
+  g_boot_count = g_boot_count + 1U;
+  uint32_t id = 0x6C756364U ^ (g_boot_count * 0x9E3779B9U);  // "lucd", the boot count (golden ratio)
   if (!g_emulated) {
     reg::at(reg::kRccAhb2enr) |= 1U << 6;  // RNG
     reg::at(reg::kRng + reg::kRngCr) = 1U << 2;
@@ -222,6 +230,40 @@ void timer_init() {
 }
 
 }  // namespace
+
+/// The independent watchdog: a core that stops completing ticks (a loop stuck in the tick, a
+/// receive interrupt storm starving SysTick, a hard lock-up) resets the chip, and a reset chip
+/// commands zero force (the DAC's reset level and `main`'s first act; the drive's enable needs a
+/// pull-down meanwhile). Refreshed only at the end of a completed tick. The window, LSI / 8 and
+/// a reload of 80, is 20 ms at the LSI's nominal 32 kHz and 13.6-37.6 ms over its 17-47 kHz
+/// range: above the costliest tick measured (one that takes a CONFIG: 383 916 instructions under
+/// QEMU, `scripts/bench firmware`, 2.3 ms before flash wait states and software double's cost
+/// on silicon), near the host heartbeat's 20 ms. Not under QEMU (no IWDG there), so unverified
+/// until run on silicon (docs/firmware.md's bring-up list).
+constexpr uint32_t kIwdgPrescalerDiv8 = 1U;
+constexpr uint32_t kIwdgReload = 80U;
+
+/// In the reference manual's order (RM0090 §21.3; ST's HAL does the same): the start key first,
+/// which also starts the LSI (the PVU/RVU flags clear only while it runs), then the prescaler
+/// and reload, then a reload once the LSI domain has taken them (a few LSI periods, ~0.2 ms;
+/// bounded at a few ms should the LSI never start: the watchdog then runs on the reset values,
+/// LSI / 4 x 4096, about 0.5 s).
+void watchdog_start() {
+  if (g_emulated) return;
+  reg::at(reg::kDbgmcuApb1Fz) |= reg::kDbgIwdgStop;  // a breakpoint does not reset the chip
+  reg::at(reg::kIwdg + reg::kIwdgKr) = reg::kIwdgKeyStart;
+  reg::at(reg::kIwdg + reg::kIwdgKr) = reg::kIwdgKeyUnlock;
+  reg::at(reg::kIwdg + reg::kIwdgPr) = kIwdgPrescalerDiv8;
+  reg::at(reg::kIwdg + reg::kIwdgRlr) = kIwdgReload;
+  for (int i = 0; i < 100000 && (reg::at(reg::kIwdg + reg::kIwdgSr) & 0x3U) != 0U; ++i) {
+    // PVU/RVU: the prescaler and reload are still on their way to the LSI domain
+  }
+  reg::at(reg::kIwdg + reg::kIwdgKr) = reg::kIwdgKeyReload;
+}
+
+void watchdog_refresh() {
+  if (!g_emulated) reg::at(reg::kIwdg + reg::kIwdgKr) = reg::kIwdgKeyReload;
+}
 
 // ---- interrupts: USART1 above SysTick, so no received byte waits for a tick ----
 
@@ -254,6 +296,7 @@ extern "C" void SysTick_Handler() {
   g_real_us += kPeriodUs;
   (void)(*g_runner).on_timer(g_real_us);
   if (g_rx.size() < g_rx.kCapacity) reg::at(reg::kUsart1 + reg::kUsartCr1) |= reg::kUsartCr1Rxneie;  // rx_resume
+  watchdog_refresh();  // this tick completed
 }
 
 /// Every fault: the actuator to zero first, then out: QEMU exits with code 3 (semihosting), a
@@ -283,6 +326,7 @@ int main() {
   loop.set_cycle_counter(&read_cycles);  // STATUS part_cycles_mean: the tick's cost by part
   g_runner.emplace(loop, g_io, g_rx, g_tx, kPeriodUs, kCyclesPerPeriod, kClocking);
   usart_init();
+  watchdog_start();  // after the set-up, before the first tick: from here a stalled loop resets
   timer_init();
   reg::enable_irq(reg::kIrqUsart1, 0x40);
   for (;;) asm volatile("wfi");

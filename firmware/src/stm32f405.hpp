@@ -48,6 +48,13 @@ constexpr uintptr_t kSpi1 = 0x40013000;
 constexpr uintptr_t kSpiCr1 = 0x00, kSpiSr = 0x08, kSpiDr = 0x0C;
 constexpr uintptr_t kRng = 0x50060800;
 constexpr uintptr_t kRngCr = 0x00, kRngSr = 0x04, kRngDr = 0x08;
+/// Independent watchdog (RM0090 §21): on the LSI RC (32 kHz nominal, 17-47 kHz), unstoppable
+/// once started; QEMU does not model it.
+constexpr uintptr_t kIwdg = 0x40003000;
+constexpr uintptr_t kIwdgKr = 0x00, kIwdgPr = 0x04, kIwdgRlr = 0x08, kIwdgSr = 0x0C;
+constexpr uint32_t kIwdgKeyUnlock = 0x5555U, kIwdgKeyReload = 0xAAAAU, kIwdgKeyStart = 0xCCCCU;
+constexpr uintptr_t kDbgmcuApb1Fz = 0xE0042008;
+constexpr uint32_t kDbgIwdgStop = 1U << 12;  ///< the IWDG halts while a debugger halts the core
 
 // ---- interrupt numbers (RM0090 table 61) ----
 constexpr int kIrqTim2 = 28;

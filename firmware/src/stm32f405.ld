@@ -17,4 +17,7 @@ SECTIONS
   .data : { _data_start = .; *(.data*) . = ALIGN(4); _data_end = .; } > RAM AT > FLASH
   _data_load = LOADADDR(.data);
   .bss (NOLOAD) : { _bss_start = .; *(.bss*) *(COMMON) . = ALIGN(4); _bss_end = .; } > RAM
+  /* Neither the startup code (no copy, no zeroing) nor a loader writes it: what a warm reset
+   * (watchdog, brown-out, NVIC, QEMU's system_reset) leaves in RAM. */
+  .noinit (NOLOAD) : { *(.noinit*) } > RAM
 }

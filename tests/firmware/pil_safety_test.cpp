@@ -6,15 +6,21 @@
 //   - the host falls silent (a killed bridge: no heartbeat, no sample) -> the board's force is
 //     exactly zero within the heartbeat timeout plus the fault ramp, by its own clock;
 //   - garbage on the UART is counted (STATUS) and the loop answers the next sample as before;
-//   - after the fault nothing re-arms by itself; a RESET and ARM + RUN request do.
+//   - after the fault nothing re-arms by itself; a RESET and ARM + RUN request do;
+//   - the chip reset mid-run (QEMU's monitor: `system_reset`, as a watchdog or a brown-out would)
+//     boots again with a new stream id and no CONFIG, at zero force from its first TELEMETRY,
+//     and arms again only on request.
 #include <gtest/gtest.h>
 #include <poll.h>
+#include <sys/socket.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <chrono>
 #include <cmath>
 #include <csignal>
 #include <cstdlib>
+#include <cstring>
 #include <limits>
 #include <random>
 #include <string>
@@ -113,6 +119,8 @@ class PilSafety : public ::testing::Test {
     dir_ = ::testing::TempDir() + "lucid-pil-safety-" + std::to_string(::getpid());
     ASSERT_EQ(std::system(("mkdir -p " + dir_).c_str()), 0);
     link_ = dir_ + "/board";
+    monitor_ = dir_ + "/monitor";
+    ASSERT_EQ(::setenv("LUCID_QEMU_MONITOR", monitor_.c_str(), 1), 0);
     qemu_ = std::make_unique<testing::ChildProcess>(LUCID_QEMU_BOARD, std::vector<std::string>{link_, LUCID_FW_PIL_ELF},
                                                     dir_ + "/qemu.out");
     for (int i = 0; i < 100 && ::access(link_.c_str(), F_OK) != 0; ++i) {
@@ -228,8 +236,56 @@ class PilSafety : public ::testing::Test {
     }
   }
 
+  /// ARM, then RUN in FULL, past the mode ramp, and the STATUS after it.
+  void engage(uint32_t& tick) {
+    request(lk::RequestAction::kArm);
+    run_ticks(tick, 5);
+    request(lk::RequestAction::kRun, ctl::Mode::kFull);
+    run_ticks(tick, 400);
+    keepalive(150);
+  }
+
+  /// The last TELEMETRY in FULL, pushing against the human.
+  ::testing::AssertionResult engaged_in_full() const {
+    if (host_->telemetry.empty() || host_->status.empty()) return ::testing::AssertionFailure() << "no frames";
+    const lk::TelemetryPayload& t = host_->telemetry.back();
+    if (t.mode == static_cast<uint8_t>(ctl::Mode::kFull) && std::fabs(t.f_cmd) > 0.05F) {
+      return ::testing::AssertionSuccess();
+    }
+    return ::testing::AssertionFailure() << "mode " << int{t.mode} << ", f_cmd " << t.f_cmd << " N, fault bits "
+                                         << t.fault_bits << ", host found silent "
+                                         << host_->status.back().pil_host_silent
+                                         << " times (a test host held up for 20 ms on a loaded machine)";
+  }
+
+  /// Resets the emulated chip through QEMU's monitor (scripts/qemu-board's LUCID_QEMU_MONITOR).
+  void reset_chip() {
+    sockaddr_un addr{};
+    addr.sun_family = AF_UNIX;
+    ASSERT_LT(monitor_.size(), sizeof addr.sun_path) << monitor_;
+    std::memcpy(addr.sun_path, monitor_.c_str(), monitor_.size() + 1);
+    int fd = -1;
+    int error = 0;
+    for (int i = 0; i < 50 && fd < 0; ++i) {  // a fresh socket per attempt (a failed connect leaves it unspecified)
+      fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+      ASSERT_GE(fd, 0) << std::strerror(errno);
+      if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) == 0) break;
+      error = errno;
+      ::close(fd);
+      fd = -1;
+      keepalive(20);  // the board must not see a silent host meanwhile
+    }
+    ASSERT_GE(fd, 0) << "no QEMU monitor at " << monitor_ << ": " << std::strerror(error);
+    const std::string command = "system_reset\n";
+    ASSERT_EQ(::write(fd, command.data(), command.size()), static_cast<ssize_t>(command.size()));
+    // Keep the link alive while QEMU takes the command (the board must see no silence before
+    // the reset itself), then hang up.
+    keepalive(100);
+    ::close(fd);
+  }
+
   static constexpr uint32_t kSession = 0xC0FFEEU;
-  std::string dir_, link_;
+  std::string dir_, link_, monitor_;
   std::unique_ptr<testing::ChildProcess> qemu_;
   std::unique_ptr<Host> host_;
 };
@@ -251,14 +307,8 @@ TEST_F(PilSafety, BadConfigIsRefusedAndSilenceZeroesTheForceAndOnlyARequestReArm
   ASSERT_EQ(answer_to(good), lk::AckReason::kOk);
   uint32_t tick = 0;
   run_ticks(tick, 20);
-  request(lk::RequestAction::kArm);
-  run_ticks(tick, 5);
-  request(lk::RequestAction::kRun, ctl::Mode::kFull);
-  run_ticks(tick, 400);  // past the mode ramp
-  ASSERT_FALSE(host_->telemetry.empty());
-  const lk::TelemetryPayload engaged = host_->telemetry.back();
-  ASSERT_EQ(engaged.mode, static_cast<uint8_t>(ctl::Mode::kFull));
-  ASSERT_GT(std::fabs(engaged.f_cmd), 0.05F) << "the law should push against the human";
+  engage(tick);
+  ASSERT_TRUE(engaged_in_full()) << "the law should push against the human";
 
   // Garbage between the frames: counted, and every sample after it is answered as before.
   // (In chunks of 16 bytes: QEMU's USART takes about 10 kB/s, and a heartbeat queued behind
@@ -320,15 +370,60 @@ TEST_F(PilSafety, BadConfigIsRefusedAndSilenceZeroesTheForceAndOnlyARequestReArm
   run_ticks(tick, 300);
   EXPECT_EQ(host_->telemetry.back().mode, static_cast<uint8_t>(ctl::Mode::kDisabled)) << "re-armed by itself";
   EXPECT_EQ(host_->telemetry.back().f_cmd, 0.0F);
-  request(lk::RequestAction::kArm);
-  run_ticks(tick, 5);
-  request(lk::RequestAction::kRun, ctl::Mode::kFull);
-  run_ticks(tick, 400);
-  keepalive(150);
-  EXPECT_EQ(host_->telemetry.back().mode, static_cast<uint8_t>(ctl::Mode::kFull))
-      << "fault bits " << host_->telemetry.back().fault_bits << ", host found silent "
-      << host_->status.back().pil_host_silent << " times (a test host held up for 20 ms on a loaded machine)";
-  EXPECT_GT(std::fabs(host_->telemetry.back().f_cmd), 0.05F);
+  engage(tick);
+  EXPECT_TRUE(engaged_in_full());
+}
+
+TEST_F(PilSafety, AChipResetMidRunBootsUnconfiguredAtZeroForceAndArmsOnlyOnRequest) {
+  handshake();
+  const lk::ConfigPayload good = config();
+  ASSERT_EQ(answer_to(good), lk::AckReason::kOk);
+  uint32_t tick = 0;
+  run_ticks(tick, 20);
+  engage(tick);
+  ASSERT_TRUE(engaged_in_full());
+  const lk::StatusPayload engaged = host_->status.back();
+  ASSERT_NE(engaged.config_fingerprint, 0U);
+
+  reset_chip();
+  // The booted board: a STATUS with an uptime below the old one's (the old board's only grew;
+  // the new one's starts near 0), for our session once it hears our heartbeats again.
+  ASSERT_TRUE(host_->wait_for(
+      [&] {
+        heartbeat();
+        host_->pump(20);
+        return !host_->status.empty() && host_->status.back().uptime_ms < engaged.uptime_ms &&
+               host_->status.back().session == kSession;
+      },
+      10000))
+      << "the board did not come back after the reset:\n"
+      << qemu_->output();
+  const lk::StatusPayload booted = host_->status.back();
+  EXPECT_NE(booted.stream_id, engaged.stream_id) << "a host cannot tell the reset board from the old one";
+  EXPECT_EQ(booted.config_fingerprint, 0U) << "a reset board must hold no CONFIG";
+  EXPECT_EQ(booted.mode, static_cast<uint8_t>(ctl::Mode::kDisabled));
+  EXPECT_EQ(booted.faults, 0U);
+
+  // From its first TELEMETRY of the new stream the force is exactly zero, with or without a
+  // CONFIG, until ARM + RUN.
+  const std::size_t first_new = host_->telemetry.size();
+  run_ticks(tick, 50);
+  ASSERT_EQ(answer_to(good), lk::AckReason::kOk);
+  run_ticks(tick, 300);
+  int new_stream = 0;
+  for (std::size_t i = 0; i < host_->telemetry.size(); ++i) {
+    const lk::TelemetryPayload& t = host_->telemetry[i];
+    if (t.stream_id != booted.stream_id) {
+      EXPECT_LT(i, first_new) << "a frame of the old stream after the new one's first";
+      continue;
+    }
+    ++new_stream;
+    ASSERT_EQ(t.f_cmd, 0.0F) << "frame " << i << " of the reset board";
+    ASSERT_EQ(t.mode, static_cast<uint8_t>(ctl::Mode::kDisabled)) << "frame " << i << ": re-armed by itself";
+  }
+  EXPECT_GE(new_stream, 350);
+  engage(tick);
+  EXPECT_TRUE(engaged_in_full());
 }
 
 }  // namespace
